@@ -1,0 +1,14 @@
+//! drillsim: a bond-graph drillstring vibration simulator and top-drive controller
+//! design tool.
+//!
+//! Data flow: [`scenario`] (TOML) → [`model`] (lumped segments built as a [`bondgraph`]
+//! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
+//! [`controllers`] drive) → [`output`] (CSV, JSON, plots).
+
+pub mod bondgraph;
+pub mod controllers;
+pub mod model;
+pub mod output;
+pub mod scenario;
+pub mod sim;
+pub mod solver;

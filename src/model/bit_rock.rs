@@ -1,0 +1,164 @@
+//! Bit–rock interaction, Eqs. 3–10 of the paper, with the Karnopp-type stick state of
+//! SPEC §4. All torques in N m, speeds in rad/s, forces in N.
+
+use serde::Serialize;
+
+/// Parameters of the bit–rock law.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BitRock {
+    /// Bit radius r_b (m).
+    pub radius: f64,
+    pub mu0: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub gamma: f64,
+    pub nu: f64,
+    /// Cutting coefficient ξ of Eq. 7.
+    pub xi: f64,
+    /// C_1, C_2 of Eq. 10 (C_2 < 0).
+    pub c1: f64,
+    pub c2: f64,
+    /// Threshold force W_fs (N): cutting only above it.
+    pub threshold_force: f64,
+    /// ω_stick (rad/s): the least half-width of the stick band.
+    pub omega_stick: f64,
+}
+
+/// Torque on bit split into its parts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tob {
+    pub total: f64,
+    pub friction: f64,
+    pub cutting: f64,
+}
+
+impl BitRock {
+    /// Friction coefficient μ(ω) of Eq. 8; odd in ω.
+    pub fn mu(&self, w: f64) -> f64 {
+        self.mu0 * (w.tanh() + self.alpha * w / (1.0 + self.beta * w.abs().powf(2.0 * self.gamma)) + self.nu * w)
+    }
+
+    /// Rate of penetration of Eq. 10 (m/s), clamped at 0; zero unless ω > 0 and WOB > W_fs.
+    pub fn rop(&self, wob: f64, w: f64) -> f64 {
+        if w > 0.0 && wob > self.threshold_force {
+            (self.c1 * wob * w.sqrt() + self.c2).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// Depth of cut per revolution, Eq. 9 (m).
+    pub fn depth_of_cut(&self, wob: f64, w: f64) -> f64 {
+        if w > 0.0 {
+            2.0 * std::f64::consts::PI * self.rop(wob, w) / w
+        } else {
+            0.0
+        }
+    }
+
+    /// Sliding law (Eqs. 3, 5–7) at bit speed ω ≠ 0.
+    pub fn sliding(&self, wob: f64, w: f64) -> Tob {
+        let friction = wob * self.radius * self.mu(w);
+        let cutting = if w > 0.0 && wob > self.threshold_force {
+            wob * self.radius * self.xi * (self.depth_of_cut(wob, w) / self.radius).sqrt()
+        } else {
+            0.0
+        };
+        Tob { total: friction + cutting, friction, cutting }
+    }
+
+    /// ω_peak = 4 (C_2 / (C_1 WOB))², the speed of the cutting-torque peak; 0 without cutting.
+    pub fn omega_peak(&self, wob: f64) -> f64 {
+        if wob > self.threshold_force {
+            let r = self.c2 / (self.c1 * wob);
+            4.0 * r * r
+        } else {
+            0.0
+        }
+    }
+
+    /// Half-width of the stick band, ω_band = max(ω_stick, ω_peak).
+    pub fn band(&self, wob: f64) -> f64 {
+        self.omega_stick.max(self.omega_peak(wob))
+    }
+
+    /// Torque the rock can hold a stuck bit against, in the direction of `t_str`:
+    /// forward, the maximum of the sliding law over 0 < ω ≤ ω_band; backward |TOB_f(−ω_band)|.
+    pub fn capacity(&self, wob: f64, t_str: f64) -> f64 {
+        if wob <= 0.0 {
+            return 0.0;
+        }
+        let band = self.band(wob);
+        if t_str < 0.0 {
+            return self.sliding(wob, -band).total.abs();
+        }
+        // Cutting starts where ROP leaves zero; the sum is unimodal on [ω₀, band].
+        let w0 = if wob > self.threshold_force { (self.c2 / (self.c1 * wob)).powi(2).min(band) } else { 0.0 };
+        let f = |w: f64| self.sliding(wob, w).total;
+        let (mut a, mut b) = (w0.max(1e-12), band);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+        let (mut fc, mut fd) = (f(c), f(d));
+        for _ in 0..60 {
+            if fc > fd {
+                b = d;
+                d = c;
+                fd = fc;
+                c = b - g * (b - a);
+                fc = f(c);
+            } else {
+                a = c;
+                c = d;
+                fc = fd;
+                d = a + g * (b - a);
+                fd = f(d);
+            }
+            if b - a < 1e-10 * band {
+                break;
+            }
+        }
+        fc.max(fd).max(f(band))
+    }
+
+    /// Torque on bit while slipping: the sliding law, evaluated at ±ω_band inside the band
+    /// (in the direction of the string torque, so the bit leaves the band without chatter).
+    pub fn slipping(&self, wob: f64, w: f64, t_str: f64) -> Tob {
+        if wob <= 0.0 {
+            return Tob::default();
+        }
+        let band = self.band(wob);
+        if w.abs() >= band {
+            self.sliding(wob, w)
+        } else if t_str >= 0.0 {
+            self.sliding(wob, band)
+        } else {
+            self.sliding(wob, -band)
+        }
+    }
+
+    /// Torque on bit in either state: a stuck bit takes the string torque.
+    pub fn torque(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> Tob {
+        if stuck {
+            Tob { total: t_str, friction: t_str, cutting: 0.0 }
+        } else {
+            self.slipping(wob, w, t_str)
+        }
+    }
+
+    /// Event function of the stick state: crosses from positive to negative at a transition.
+    /// Slipping: max(|ω| − ω_band, |T_str| − capacity); stuck: capacity − |T_str|.
+    pub fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
+        if stuck {
+            self.capacity(wob, t_str) - t_str.abs()
+        } else {
+            let band = self.band(wob.max(0.0));
+            let speed = w.abs() - band;
+            if speed > 0.0 {
+                // Scaled to N m so both branches are comparable: far from the band.
+                speed * 1e4
+            } else {
+                (speed * 1e4).max(t_str.abs() - self.capacity(wob, t_str))
+            }
+        }
+    }
+}

@@ -1,0 +1,230 @@
+//! The drillstring as a bond graph (the paper's Fig. C1, SPEC §1–5).
+//!
+//! Mechanical chains use the mobility analogy: a 1-junction per node (common velocity,
+//! forces summed), a 0-junction per segment compliance that forms the relative velocity
+//! of its two nodes, and a 1-junction below it holding the C and its Kelvin–Voigt R.
+//! Axial positive down; a spring's displacement is its compression (negative in tension);
+//! a torsional spring's displacement is its twist (upper node ahead of the lower).
+
+use super::geometry::Segment;
+use super::laws::{external, DrillLaw};
+use crate::bondgraph::{BondId, CLaw, ElemId, Graph, Kind, RLaw, Signal, Source};
+use crate::scenario::Scenario;
+
+/// Where the model's named quantities live in the graph.
+#[derive(Clone, Debug, Default)]
+pub struct Handles {
+    /// Axial I per node (segment tops, then the bit).
+    pub axial_mass: Vec<ElemId>,
+    /// Axial C per segment (compression).
+    pub axial_spring: Vec<ElemId>,
+    /// Bond carrying each axial segment force (compression + damping) into its lower node.
+    pub axial_force_bond: Vec<BondId>,
+    pub derrick: ElemId,
+    pub contact: ElemId,
+    /// Bond whose effort is the contact force (WOB) and whose flow is ḋ.
+    pub contact_bond: BondId,
+    pub torsional_inertia: Vec<ElemId>,
+    pub torsional_spring: Vec<ElemId>,
+    /// Bond carrying each segment's transmitted torque (twist + damping) into its lower node.
+    pub torque_bond: Vec<BondId>,
+    /// Mud torque R on the bit node and its bond.
+    pub bit_mud_bond: BondId,
+    pub bit_rock: ElemId,
+    pub bit_rock_bond: BondId,
+    pub motor_inductance: Option<ElemId>,
+    pub bit_angle: ElemId,
+    pub table_angle: ElemId,
+    pub drilled_depth: ElemId,
+    pub pump_flow: ElemId,
+    pub rop: ElemId,
+}
+
+/// Builds the graph of scenario `s` with lumped segments `segs`.
+pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (Graph<DrillLaw>, Handles) {
+    let mut g: Graph<DrillLaw> = Graph::new();
+    let mut h = Handles::default();
+    let n = segs.len();
+    let mo = &s.motor;
+    let mud = &s.mud;
+
+    let pump = g.add(
+        "mud pump flow Q(t)",
+        Kind::Block(
+            DrillLaw::PumpFlow { mean: mud.flow_mean_m3_s, amplitude: mud.flow_amplitude_m3_s, omega: mud.flow_frequency_rad_s },
+            vec![Signal::Time],
+        ),
+    );
+    h.pump_flow = pump;
+
+    // ---- Axial chain ----
+    let mut ax_nodes = vec![];
+    for (i, seg) in segs.iter().enumerate() {
+        let label = seg.label();
+        let node = g.one(format!("axial node [{label}]"));
+        let mut mass = seg.mass_kg;
+        let mut weight = seg.weight_n;
+        if i == 0 {
+            mass += s.rig.swivel_mass_kg;
+            weight += s.rig.swivel_mass_kg * s.well.gravity_m_s2;
+        }
+        let m = g.inertia(format!("mass [{label}]"), mass);
+        g.bond(node, m);
+        h.axial_mass.push(m);
+        let w = g.se(format!("buoyed weight [{label}]"), Source::Constant(weight));
+        g.bond(w, node);
+        if seg.bore_drag > 0.0 && seg.bore_area_m2 > 0.0 {
+            // B3: mud in the bore at V_p = Q / (π r_i²) drags the segment along.
+            let j = g.zero(format!("bore flow [{label}]"));
+            let v = g.sf(format!("bore mud velocity [{label}]"), Source::Scaled(1.0 / seg.bore_area_m2, Signal::Block(pump)));
+            g.bond(v, j);
+            g.bond(j, node);
+            let r = g.add(format!("bore drag [{label}]"), Kind::R(RLaw::Quadratic(seg.bore_drag)));
+            g.bond(j, r);
+        }
+        if seg.annulus_drag > 0.0 {
+            // B2: mud rising in the annulus at V_a = Q / (π (r_w² − r_o²)).
+            let j = g.zero(format!("annulus flow [{label}]"));
+            let v = g.sf(format!("annulus mud velocity [{label}]"), Source::Scaled(1.0 / seg.annulus_area_m2, Signal::Block(pump)));
+            g.bond(v, j);
+            g.bond(node, j);
+            let r = g.add(format!("annulus drag [{label}]"), Kind::R(RLaw::Quadratic(seg.annulus_drag)));
+            g.bond(j, r);
+        }
+        ax_nodes.push(node);
+    }
+    let bit_node = g.one("axial node [bit]");
+    let bit_mass = g.inertia("mass [bit]", s.bit.mass_kg);
+    g.bond(bit_node, bit_mass);
+    h.axial_mass.push(bit_mass);
+    let buoy = 1.0 - mud.density_kg_m3 / s.material.density_kg_m3;
+    let bit_w = g.se("buoyed weight [bit]", Source::Constant(s.bit.mass_kg * s.well.gravity_m_s2 * buoy));
+    g.bond(bit_w, bit_node);
+    ax_nodes.push(bit_node);
+
+    for (i, seg) in segs.iter().enumerate() {
+        let label = seg.label();
+        let rel = g.zero(format!("axial strain rate [{label}]"));
+        g.bond(ax_nodes[i], rel);
+        let force = g.bond(rel, ax_nodes[i + 1]);
+        let comp = g.one(format!("axial compliance [{label}]"));
+        g.bond(rel, comp);
+        let c = g.spring(format!("axial spring [{label}]"), seg.axial_stiffness_n_m);
+        g.bond(comp, c);
+        let r = g.damper(format!("axial damping [{label}]"), seg.axial_damping_n_s_m);
+        g.bond(comp, r);
+        h.axial_spring.push(c);
+        h.axial_force_bond.push(force);
+    }
+    // Cable and derrick spring: the hook end is fixed in the frame moving with the hole bottom.
+    h.derrick = g.spring("derrick spring", s.rig.derrick_stiffness_n_m);
+    g.bond(ax_nodes[0], h.derrick);
+
+    // ---- Torsional chain ----
+    let mut tor_nodes = vec![];
+    for (i, seg) in segs.iter().enumerate() {
+        let label = seg.label();
+        let node = g.one(format!("torsional node [{label}]"));
+        let mut inertia = seg.inertia_kg_m2;
+        if i == 0 {
+            inertia += mo.table_inertia_kg_m2 + mo.gear_ratio * mo.gear_ratio * mo.rotor_inertia_kg_m2;
+        }
+        let j = g.inertia(format!("inertia [{label}]"), inertia);
+        g.bond(node, j);
+        h.torsional_inertia.push(j);
+        if seg.mud_torque > 0.0 {
+            let r = g.damper(format!("mud torque [{label}]"), seg.mud_torque);
+            g.bond(node, r);
+        }
+        tor_nodes.push(node);
+    }
+    let bit_tnode = g.one("torsional node [bit]");
+    let jb = g.inertia("inertia [bit]", s.bit.inertia());
+    g.bond(bit_tnode, jb);
+    h.torsional_inertia.push(jb);
+    tor_nodes.push(bit_tnode);
+    for (i, seg) in segs.iter().enumerate() {
+        let label = seg.label();
+        let rel = g.zero(format!("twist rate [{label}]"));
+        g.bond(tor_nodes[i], rel);
+        let torque = g.bond(rel, tor_nodes[i + 1]);
+        let comp = g.one(format!("torsional compliance [{label}]"));
+        g.bond(rel, comp);
+        let c = g.spring(format!("torsional spring [{label}]"), seg.torsional_stiffness_n_m_rad);
+        g.bond(comp, c);
+        let r = g.damper(format!("torsional damping [{label}]"), seg.torsional_damping_n_m_s_rad);
+        g.bond(comp, r);
+        h.torsional_spring.push(c);
+        h.torque_bond.push(torque);
+    }
+    let table = tor_nodes[0];
+    let c_rt = g.damper("rotary table damping", mo.table_damping_n_m_s);
+    g.bond(table, c_rt);
+
+    // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
+    let circuit = g.one("armature circuit");
+    let v = g.se("motor voltage", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+    g.bond(v, circuit);
+    let l = g.inertia("armature inductance", mo.inductance_h);
+    g.bond(circuit, l);
+    let rm = g.damper("armature resistance", mo.resistance_ohm);
+    g.bond(circuit, rm);
+    let gy = g.add("motor constant", Kind::GY(crate::bondgraph::Modulus::Constant(mo.torque_constant_n_m_a)));
+    g.bond(circuit, gy);
+    let tf = g.add("gearbox", Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)));
+    let shaft = g.one("motor shaft");
+    g.bond(gy, shaft);
+    g.bond(shaft, tf);
+    g.bond(tf, table);
+    h.motor_inductance = Some(l);
+
+    // ---- Bit–rock interaction (Eqs. 1–10) ----
+    let bit_omega_bond = g.bonds_of(jb)[0];
+    h.bit_angle = g.add("bit angle", Kind::Integrator(Signal::Flow(bit_omega_bond)));
+    let table_omega_bond = g.bonds_of(h.torsional_inertia[0])[0];
+    h.table_angle = g.add("rotary table angle", Kind::Integrator(Signal::Flow(table_omega_bond)));
+
+    let contact_j = g.zero("bit penetration rate");
+    g.bond(bit_node, contact_j);
+    let surface = g.sf(
+        "rock surface rate",
+        Source::Law(
+            DrillLaw::SurfaceRate { s0: s.rock.surface_amplitude_m, b: s.rock.bit_factor },
+            vec![Signal::State(h.bit_angle), Signal::Flow(bit_omega_bond), Signal::External(external::PROFILE)],
+        ),
+    );
+    g.bond(contact_j, surface);
+    let contact_1 = g.one("rock contact");
+    h.contact_bond = g.bond(contact_j, contact_1);
+    h.contact = g.add("rock stiffness", Kind::C(CLaw::Unilateral { stiffness: s.rock.contact_stiffness_n_m }));
+    g.bond(contact_1, h.contact);
+    let cd = g.add(
+        "rock damping",
+        Kind::R(RLaw::Law(
+            DrillLaw::ContactDamper { damping: s.rock.contact_damping_n_s_m, stiffness: s.rock.contact_stiffness_n_m },
+            vec![Signal::State(h.contact)],
+        )),
+    );
+    g.bond(contact_1, cd);
+
+    let bit_mud = g.damper("mud torque [bit]", s.bit.mud_torque_n_m_s);
+    h.bit_mud_bond = g.bond(bit_tnode, bit_mud);
+    let wob = Signal::Effort(h.contact_bond);
+    h.bit_rock = g.add(
+        "bit-rock torque",
+        Kind::R(RLaw::Law(
+            DrillLaw::BitTorque(br),
+            vec![
+                wob,
+                Signal::Effort(*h.torque_bond.last().expect("at least one segment")),
+                Signal::Effort(h.bit_mud_bond),
+                Signal::External(external::STICK),
+            ],
+        )),
+    );
+    h.bit_rock_bond = g.bond(bit_tnode, h.bit_rock);
+    h.rop = g.add("rate of penetration", Kind::Block(DrillLaw::Rop(br), vec![wob, Signal::Flow(bit_omega_bond)]));
+    h.drilled_depth = g.add("drilled depth", Kind::Integrator(Signal::Block(h.rop)));
+    debug_assert_eq!(tor_nodes.len(), n + 1);
+    (g, h)
+}

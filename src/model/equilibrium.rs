@@ -1,0 +1,99 @@
+//! Equilibria of the compiled graph by Newton's method: chosen unknowns (states and
+//! external inputs) are solved so that chosen state derivatives vanish and chosen probes
+//! take given values. The Jacobian is by central differences; the drillstring's
+//! equilibria are linear in the unknowns apart from the contact spring, so two or three
+//! iterations reach machine precision.
+
+use crate::bondgraph::{Law, Plan, Probe};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+#[derive(Clone, Copy, Debug)]
+pub enum Unknown {
+    State(usize),
+    External(usize),
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum Equation {
+    /// d(state i)/dt = 0.
+    Stationary(usize),
+    /// probe = value.
+    Equals(Probe, f64),
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("no equilibrium found: {0}")]
+pub struct EquilibriumError(pub String);
+
+/// Solves for the unknowns, starting from (x, u); returns the final residual norm.
+pub fn solve<L: Law>(
+    plan: &Plan<L>,
+    x: &mut [f64],
+    u: &mut [f64],
+    unknowns: &[Unknown],
+    equations: &[Equation],
+    scale: &[f64],
+) -> Result<f64, EquilibriumError> {
+    let n = unknowns.len();
+    if n != equations.len() {
+        return Err(EquilibriumError(format!("{n} unknowns but {} equations", equations.len())));
+    }
+    let mut ws = plan.workspace();
+    let mut dx = vec![0.0; plan.n_states()];
+    let mut residual = |x: &[f64], u: &[f64], r: &mut [f64]| {
+        plan.rhs(0.0, x, u, &mut ws, &mut dx);
+        for (k, eq) in equations.iter().enumerate() {
+            r[k] = match *eq {
+                Equation::Stationary(i) => dx[i],
+                Equation::Equals(p, v) => plan.read(p, &ws) - v,
+            };
+        }
+    };
+    let get = |x: &[f64], u: &[f64], k: Unknown| match k {
+        Unknown::State(i) => x[i],
+        Unknown::External(j) => u[j],
+    };
+    fn put(x: &mut [f64], u: &mut [f64], k: Unknown, v: f64) {
+        match k {
+            Unknown::State(i) => x[i] = v,
+            Unknown::External(j) => u[j] = v,
+        }
+    }
+    let mut r = vec![0.0; n];
+    let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
+    let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    residual(x, u, &mut r);
+    let r0 = norm(&r).max(1.0);
+    for _ in 0..20 {
+        let mut jac = Mat::<f64>::zeros(n, n);
+        for (j, &k) in unknowns.iter().enumerate() {
+            let v = get(x, u, k);
+            let h = 1e-6 * scale[j].max(v.abs());
+            put(x, u, k, v + h);
+            residual(x, u, &mut rp);
+            put(x, u, k, v - h);
+            residual(x, u, &mut rm);
+            put(x, u, k, v);
+            for i in 0..n {
+                jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        let lu = jac.partial_piv_lu();
+        let mut step = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
+        lu.solve_in_place(&mut step);
+        for (j, &k) in unknowns.iter().enumerate() {
+            let s = step[(j, 0)];
+            if !s.is_finite() {
+                return Err(EquilibriumError("singular Jacobian: an unknown is not determined by the equations".into()));
+            }
+            put(x, u, k, get(x, u, k) + s);
+        }
+        residual(x, u, &mut r);
+        if norm(&r) <= 1e-11 * r0 {
+            return Ok(norm(&r));
+        }
+    }
+    Err(EquilibriumError(format!("Newton did not converge; residual {:.3e}", norm(&r))))
+}

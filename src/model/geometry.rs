@@ -1,0 +1,132 @@
+//! Lumped segments of the string (SPEC §1): per-segment mass, inertia, stiffness,
+//! Kelvin–Voigt damping and mud coefficients (App. B).
+
+use crate::scenario::Scenario;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SectionKind {
+    Kelly,
+    Pipe,
+    Collar,
+}
+
+impl SectionKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SectionKind::Kelly => "kelly",
+            SectionKind::Pipe => "pipe",
+            SectionKind::Collar => "collar",
+        }
+    }
+    /// Segments of the `paper-text` lumping on which the material damping is defined.
+    fn reference_segments(self) -> f64 {
+        match self {
+            SectionKind::Kelly => 1.0,
+            _ => 10.0,
+        }
+    }
+    /// The kelly is in the rig, above the rotary table: no annulus, no mud torque, no buoyancy.
+    pub fn in_hole(self) -> bool {
+        self != SectionKind::Kelly
+    }
+}
+
+/// One lumped segment: its mass and inertia sit at its top node, its compliance below.
+#[derive(Clone, Debug, Serialize)]
+pub struct Segment {
+    pub section: SectionKind,
+    /// 1-based index within its section.
+    pub index: usize,
+    /// Distance of the segment's top below the top of the kelly (m).
+    pub top_m: f64,
+    pub length_m: f64,
+    pub outer_radius_m: f64,
+    pub inner_radius_m: f64,
+    pub area_m2: f64,
+    pub polar_moment_m4: f64,
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+    pub axial_stiffness_n_m: f64,
+    pub torsional_stiffness_n_m_rad: f64,
+    pub axial_damping_n_s_m: f64,
+    pub torsional_damping_n_m_s_rad: f64,
+    /// Buoyed weight (N), positive down.
+    pub weight_n: f64,
+    /// B2 coefficient α_a ρ_m π (r_w + r_o) dx / 4 (N s²/m²); 0 for the kelly.
+    pub annulus_drag: f64,
+    /// B3 coefficient α_p ρ_m π r_i dx / 4 (N s²/m²).
+    pub bore_drag: f64,
+    /// B4 coefficient 2π μ_e r_o³ dx / (r_w − r_o) (N m s/rad); 0 for the kelly.
+    pub mud_torque: f64,
+    /// Cross sections the mud flows through: bore π r_i², annulus π (r_w² − r_o²) (m²).
+    pub bore_area_m2: f64,
+    pub annulus_area_m2: f64,
+}
+
+impl Segment {
+    pub fn label(&self) -> String {
+        format!("{} {}", self.section.name(), self.index)
+    }
+}
+
+/// The string as lumped segments, top to bottom.
+pub fn segments(s: &Scenario) -> Vec<Segment> {
+    let m = &s.material;
+    let buoyancy = 1.0 - s.mud.density_kg_m3 / m.density_kg_m3;
+    let rw = 0.5 * s.well.wellbore_diameter_m;
+    let st = &s.string;
+    let sections = [
+        (SectionKind::Kelly, st.kelly.length_m, st.kelly.outer_diameter_m, st.kelly.inner_diameter_m, st.kelly.segments),
+        (SectionKind::Pipe, st.pipe_length_m(), st.pipe.outer_diameter_m, st.pipe.inner_diameter_m, st.pipe.segments),
+        (SectionKind::Collar, st.collar.length_m, st.collar.outer_diameter_m, st.collar.inner_diameter_m, st.collar.segments),
+    ];
+    let mut out = vec![];
+    let mut top = 0.0;
+    for (kind, length, od, id, n) in sections {
+        let (ro, ri) = (0.5 * od, 0.5 * id);
+        let area = PI / 4.0 * (od * od - id * id);
+        let jp = PI / 32.0 * (od.powi(4) - id.powi(4));
+        let dx = length / n as f64;
+        let dx_ref = length / kind.reference_segments();
+        // c = 2ζ√(k m) on the reference segment, scaled so the section's total damping
+        // does not change with the segment count (SPEC §3).
+        let c_ax = 2.0 * m.damping_ratio * area * (m.youngs_modulus_pa * m.density_kg_m3).sqrt() * dx_ref / dx;
+        let c_tor = 2.0 * m.damping_ratio * jp * (m.shear_modulus_pa * m.density_kg_m3).sqrt() * dx_ref / dx;
+        for j in 0..n as usize {
+            let mass = m.density_kg_m3 * area * dx;
+            let g = s.well.gravity_m_s2;
+            let mud = &s.mud;
+            out.push(Segment {
+                section: kind,
+                index: j + 1,
+                top_m: top,
+                length_m: dx,
+                outer_radius_m: ro,
+                inner_radius_m: ri,
+                area_m2: area,
+                polar_moment_m4: jp,
+                mass_kg: mass,
+                inertia_kg_m2: m.density_kg_m3 * jp * dx,
+                axial_stiffness_n_m: m.youngs_modulus_pa * area / dx,
+                torsional_stiffness_n_m_rad: m.shear_modulus_pa * jp / dx,
+                axial_damping_n_s_m: c_ax,
+                torsional_damping_n_m_s_rad: c_tor,
+                weight_n: mass * g * if kind.in_hole() { buoyancy } else { 1.0 },
+                annulus_drag: if kind.in_hole() {
+                    mud.friction_factor_annulus * mud.density_kg_m3 * PI * (rw + ro) * dx / 4.0
+                } else {
+                    0.0
+                },
+                bore_drag: mud.friction_factor_bore * mud.density_kg_m3 * PI * ri * dx / 4.0,
+                mud_torque: if kind.in_hole() { 2.0 * PI * mud.viscosity_pa_s * ro.powi(3) / (rw - ro) * dx } else { 0.0 },
+                bore_area_m2: PI * ri * ri,
+                annulus_area_m2: PI * (rw * rw - ro * ro),
+            });
+            top += dx;
+        }
+    }
+    out
+}

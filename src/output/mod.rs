@@ -1,0 +1,96 @@
+//! Results on disk: the time series (CSV), the summary (JSON) and the overview plots
+//! (PNG, SVG). Every file is written to a temporary name and renamed into place, so a
+//! failed run never leaves a half-written file.
+
+pub mod plot;
+
+use crate::scenario::Scenario;
+use crate::sim::{RunResult, COLUMNS};
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes `bytes` to `path` through a temporary file in the same directory.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
+
+/// The time series as CSV text, one header row with units in the names.
+pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record(COLUMNS).expect("in-memory write");
+    let mut rec = Vec::with_capacity(COLUMNS.len());
+    for row in &result.rows {
+        rec.clear();
+        rec.extend(row.iter().map(|v| format!("{v:.9e}")));
+        w.write_record(&rec).expect("in-memory write");
+    }
+    w.into_inner().expect("in-memory write")
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    drillsim_version: &'static str,
+    scenario: &'a Scenario,
+    derived: Derived,
+    metrics: &'a crate::sim::metrics::Metrics,
+    solver: &'a crate::sim::SolverReport,
+}
+
+#[derive(Serialize)]
+struct Derived {
+    pipe_length_m: f64,
+    segments: usize,
+    motor_voltage_reference_v: f64,
+}
+
+pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
+    let s = Summary {
+        drillsim_version: env!("CARGO_PKG_VERSION"),
+        scenario,
+        derived: Derived {
+            pipe_length_m: scenario.string.pipe_length_m(),
+            segments: (scenario.string.kelly.segments + scenario.string.pipe.segments + scenario.string.collar.segments) as usize,
+            motor_voltage_reference_v: result.v_ref,
+        },
+        metrics: &result.metrics,
+        solver: &result.solver,
+    };
+    let mut v = serde_json::to_vec_pretty(&s).expect("summary serialises");
+    v.push(b'\n');
+    v
+}
+
+/// Writes timeseries.csv, summary.json, overview.png and overview.svg into `dir`.
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    // Render everything first, then move the files into place.
+    let csv = timeseries_csv(result);
+    let json = summary_json(scenario, result);
+    let title = format!("{} — {}", scenario.name, scenario.description);
+    let svg = plot::overview_svg(&result.rows, &title)?;
+    let png = plot::overview_png(&result.rows, &title)?;
+    let files = [
+        ("timeseries.csv", csv),
+        ("summary.json", json),
+        ("overview.svg", svg.into_bytes()),
+        ("overview.png", png),
+    ];
+    let mut out = vec![];
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes).map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        out.push(p);
+    }
+    Ok(out)
+}

@@ -1,0 +1,123 @@
+//! Overview plot in the layout of the paper's Figs. 10–13: table and bit speed, surface
+//! torque, WOB and TOB against time. Text is drawn with the DejaVu Sans font shipped in
+//! `assets/`, so no system font library is needed.
+
+use crate::sim::{column, NCOL};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    FONT.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES).ok().expect("bundled font is valid");
+    });
+}
+
+/// One panel: a y-axis label and its curves (column, legend, scale, colour).
+struct Panel {
+    ylabel: &'static str,
+    curves: Vec<(&'static str, &'static str, f64, RGBColor)>,
+}
+
+fn panels() -> Vec<Panel> {
+    vec![
+        Panel {
+            ylabel: "speed (rad/s)",
+            curves: vec![
+                ("table_speed_rad_s", "rotary table", 1.0, RGBColor(31, 119, 180)),
+                ("bit_speed_rad_s", "bit", 1.0, RGBColor(214, 39, 40)),
+            ],
+        },
+        Panel { ylabel: "surface torque (kN m)", curves: vec![("surface_torque_n_m", "surface torque", 1e-3, RGBColor(44, 160, 44))] },
+        Panel { ylabel: "WOB (kN)", curves: vec![("wob_n", "weight on bit", 1e-3, RGBColor(148, 103, 189))] },
+        Panel { ylabel: "TOB (kN m)", curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))] },
+    ]
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    register_font();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let areas = root.split_evenly((4, 1));
+    let t0 = rows.first().map_or(0.0, |r| r[0]);
+    let t1 = rows.last().map_or(1.0, |r| r[0]).max(t0 + 1e-9);
+    for (area, panel) in areas.iter().zip(panels()) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for &(col, _, scale, _) in &panel.curves {
+            let c = column(col);
+            for r in rows {
+                lo = lo.min(r[c] * scale);
+                hi = hi.max(r[c] * scale);
+            }
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            lo = 0.0;
+            hi = 1.0;
+        }
+        let pad = 0.05 * (hi - lo).max(1e-9);
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(panel.ylabel)
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        for &(col, name, scale, color) in &panel.curves {
+            let c = column(col);
+            chart
+                .draw_series(LineSeries::new(rows.iter().map(|r| (r[0], r[c] * scale)), color.stroke_width(1)))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+pub const SIZE: (u32, u32) = (1200, 1400);
+
+pub fn overview_svg(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<String> {
+    let mut s = String::new();
+    draw(SVGBackend::with_string(&mut s, SIZE).into_drawing_area(), rows, title)?;
+    Ok(s)
+}
+
+pub fn overview_png(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<Vec<u8>> {
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    draw(BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area(), rows, title)?;
+    let img = image_png(&buf, SIZE)?;
+    Ok(img)
+}
+
+/// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.
+fn image_png(rgb: &[u8], size: (u32, u32)) -> anyhow::Result<Vec<u8>> {
+    let img = image::RgbImage::from_raw(size.0, size.1, rgb.to_vec()).ok_or_else(|| anyhow::anyhow!("plot buffer size"))?;
+    let mut out = std::io::Cursor::new(vec![]);
+    img.write_to(&mut out, image::ImageFormat::Png)?;
+    Ok(out.into_inner())
+}

@@ -1,0 +1,448 @@
+//! Scenario files: every model parameter with its default (SPEC.md), loading from TOML,
+//! named presets, `--set path=value` overrides and validation.
+//!
+//! Order of application: built-in defaults ← scenario file ← preset ← `--set`.
+
+mod validate;
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+pub use validate::validate;
+
+/// Errors of scenario loading; each names the field and what is allowed.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario file '{path}': {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("scenario file '{path}' is not valid: {message}")]
+    Parse { path: String, message: String },
+    #[error("--set '{arg}': {message}")]
+    Set { arg: String, message: String },
+    #[error("unknown preset '{0}'; known presets: {1}")]
+    Preset(String, String),
+    #[error("{field} = {value}: {rule}")]
+    Invalid { field: String, value: String, rule: String },
+}
+
+/// One section of the string (kelly or collar): length, diameters and segment count.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Section {
+    pub length_m: f64,
+    pub outer_diameter_m: f64,
+    pub inner_diameter_m: f64,
+    pub segments: u32,
+}
+
+/// The drill pipe: its length follows from the depth.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipeSection {
+    pub outer_diameter_m: f64,
+    pub inner_diameter_m: f64,
+    pub segments: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StringSpec {
+    /// Measured depth of the bit = pipe length + collar length (m); sets the pipe length.
+    pub depth_m: f64,
+    pub kelly: Section,
+    pub pipe: PipeSection,
+    pub collar: Section,
+}
+
+impl Default for StringSpec {
+    fn default() -> Self {
+        StringSpec {
+            depth_m: 4200.0,
+            kelly: Section { length_m: 15.0, outer_diameter_m: 0.379, inner_diameter_m: 0.0825, segments: 1 },
+            pipe: PipeSection { outer_diameter_m: 0.101, inner_diameter_m: 0.0848, segments: 10 },
+            collar: Section { length_m: 200.0, outer_diameter_m: 0.171, inner_diameter_m: 0.0571, segments: 10 },
+        }
+    }
+}
+
+impl StringSpec {
+    pub fn pipe_length_m(&self) -> f64 {
+        self.depth_m - self.collar.length_m
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Material {
+    pub youngs_modulus_pa: f64,
+    pub shear_modulus_pa: f64,
+    pub density_kg_m3: f64,
+    /// Kelvin–Voigt damping ratio ζ_s on the `paper-text` segment of each section (SPEC §3).
+    pub damping_ratio: f64,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material { youngs_modulus_pa: 207e9, shear_modulus_pa: 80e9, density_kg_m3: 7800.0, damping_ratio: 0.1 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Well {
+    pub wellbore_diameter_m: f64,
+    pub gravity_m_s2: f64,
+}
+
+impl Default for Well {
+    fn default() -> Self {
+        Well { wellbore_diameter_m: 0.2, gravity_m_s2: 9.81 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rig {
+    /// Cable and derrick spring k_d (N/m).
+    pub derrick_stiffness_n_m: f64,
+    /// Swivel and derrick mass M_s (kg), on the top node with the kelly.
+    pub swivel_mass_kg: f64,
+}
+
+impl Default for Rig {
+    fn default() -> Self {
+        Rig { derrick_stiffness_n_m: 9.3e6, swivel_mass_kg: 7031.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Bit {
+    pub diameter_m: f64,
+    pub mass_kg: f64,
+    /// Polar inertia J_b (kg m²); 0 means ½ m_b r_b².
+    pub polar_inertia_kg_m2: f64,
+    /// Viscous mud torque coefficient on the bit node (N m s/rad); B4 has none for the bit.
+    pub mud_torque_n_m_s: f64,
+}
+
+impl Default for Bit {
+    fn default() -> Self {
+        Bit { diameter_m: 0.2, mass_kg: 65.0, polar_inertia_kg_m2: 0.0, mud_torque_n_m_s: 0.0 }
+    }
+}
+
+impl Bit {
+    pub fn inertia(&self) -> f64 {
+        if self.polar_inertia_kg_m2 > 0.0 {
+            self.polar_inertia_kg_m2
+        } else {
+            0.5 * self.mass_kg * (0.5 * self.diameter_m).powi(2)
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rock {
+    /// k_c (N/m), Eq. 1.
+    pub contact_stiffness_n_m: f64,
+    /// c_c (N s/m).
+    pub contact_damping_n_s_m: f64,
+    /// s_0 (m), Eq. 2.
+    pub surface_amplitude_m: f64,
+    /// b, Eq. 2.
+    pub bit_factor: f64,
+    /// W_fs (N), Eqs. 3–4.
+    pub threshold_force_n: f64,
+    /// μ_0, α, β, γ, ν of Eq. 8.
+    pub friction_mu0: f64,
+    pub friction_alpha: f64,
+    pub friction_beta: f64,
+    pub friction_gamma: f64,
+    pub friction_nu: f64,
+    /// ξ of Eq. 7.
+    pub cutting_xi: f64,
+    /// C_1 (m/(s N rad^½)) and C_2 (m/s) of Eq. 10.
+    pub rop_c1: f64,
+    pub rop_c2: f64,
+    /// ω_stick (rad/s): least half-width of the stick band (SPEC §4).
+    pub stick_speed_rad_s: f64,
+}
+
+impl Default for Rock {
+    fn default() -> Self {
+        Rock {
+            contact_stiffness_n_m: 1.16e9,
+            contact_damping_n_s_m: 1.5e5,
+            surface_amplitude_m: 0.001,
+            bit_factor: 1.0,
+            threshold_force_n: 10e3,
+            friction_mu0: 0.06,
+            friction_alpha: 2.0,
+            friction_beta: 1.0,
+            friction_gamma: 1.0,
+            friction_nu: 0.01,
+            cutting_xi: 1.0,
+            rop_c1: 1.35e-8,
+            rop_c2: -1.9e-4,
+            stick_speed_rad_s: 0.05,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mud {
+    pub density_kg_m3: f64,
+    /// Q_m (m³/s).
+    pub flow_mean_m3_s: f64,
+    /// Q_a (m³/s): pump pulsation amplitude (SPEC §2: 10 % of Q_m).
+    pub flow_amplitude_m3_s: f64,
+    /// ω_Q (rad/s).
+    pub flow_frequency_rad_s: f64,
+    /// μ_e (Pa s), B4.
+    pub viscosity_pa_s: f64,
+    /// Darcy–Weisbach factors α_a (annulus) and α_p (bore).
+    pub friction_factor_annulus: f64,
+    pub friction_factor_bore: f64,
+}
+
+impl Default for Mud {
+    fn default() -> Self {
+        Mud {
+            density_kg_m3: 1198.0,
+            flow_mean_m3_s: 0.022,
+            flow_amplitude_m3_s: 0.0022,
+            flow_frequency_rad_s: 25.13,
+            viscosity_pa_s: 0.03,
+            friction_factor_annulus: 0.045,
+            friction_factor_bore: 0.035,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Motor {
+    pub inductance_h: f64,
+    pub resistance_ohm: f64,
+    /// K_m (V s/rad = N m/A).
+    pub torque_constant_n_m_a: f64,
+    /// Gearbox ratio n (motor speed / table speed).
+    pub gear_ratio: f64,
+    pub rotor_inertia_kg_m2: f64,
+    pub table_inertia_kg_m2: f64,
+    /// C_rt (N m s/rad): viscous damping of the table to ground.
+    pub table_damping_n_m_s: f64,
+}
+
+impl Default for Motor {
+    fn default() -> Self {
+        Motor {
+            inductance_h: 0.005,
+            resistance_ohm: 0.01,
+            torque_constant_n_m_a: 6.0,
+            gear_ratio: 7.2,
+            rotor_inertia_kg_m2: 23.0,
+            table_inertia_kg_m2: 930.0,
+            table_damping_n_m_s: 425.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Operation {
+    /// ω_d (rad/s): desired rotary table speed.
+    pub rotary_speed_rad_s: f64,
+    /// Applied (static) weight on bit (N).
+    pub wob_n: f64,
+}
+
+impl Default for Operation {
+    fn default() -> Self {
+        Operation { rotary_speed_rad_s: 15.0, wob_n: 175e3 }
+    }
+}
+
+/// The top drive (SPEC §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DriveSpec {
+    /// Constant motor voltage V_ref for ω_d: a stiff speed source.
+    #[default]
+    Conventional,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitialKind {
+    /// Steady drilling at ω_d.
+    #[default]
+    Steady,
+    /// Axial equilibrium, string at rest and untwisted; the set point ramps up.
+    Static,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Initial {
+    pub state: InitialKind,
+    /// Set-point ramp from rest (s), `static` only; 0 = a step.
+    pub ramp_s: f64,
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial { state: InitialKind::Steady, ramp_s: 5.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Simulation {
+    pub duration_s: f64,
+    /// Interval of the rows of timeseries.csv (s).
+    pub output_interval_s: f64,
+    /// Relative tolerance of the integrator.
+    pub rtol: f64,
+    /// Absolute tolerance, relative to each state's nominal magnitude.
+    pub atol: f64,
+    /// Largest step (s).
+    pub max_step_s: f64,
+    /// Metrics are evaluated over the last `metrics_window_s` of the run.
+    pub metrics_window_s: f64,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Simulation {
+            duration_s: 100.0,
+            output_interval_s: 0.01,
+            rtol: 1e-5,
+            atol: 1e-5,
+            max_step_s: 1e-3,
+            metrics_window_s: 20.0,
+        }
+    }
+}
+
+/// A complete scenario. The default is the paper's Fig. 10 case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    pub string: StringSpec,
+    pub material: Material,
+    pub well: Well,
+    pub rig: Rig,
+    pub bit: Bit,
+    pub rock: Rock,
+    pub mud: Mud,
+    pub motor: Motor,
+    pub operation: Operation,
+    pub drive: DriveSpec,
+    pub initial: Initial,
+    pub simulation: Simulation,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "fig10".into(),
+            description: "Paper Fig. 10: 4200 m, 15 rad/s, 175 kN WOB, conventional drive".into(),
+            string: StringSpec::default(),
+            material: Material::default(),
+            well: Well::default(),
+            rig: Rig::default(),
+            bit: Bit::default(),
+            rock: Rock::default(),
+            mud: Mud::default(),
+            motor: Motor::default(),
+            operation: Operation::default(),
+            drive: DriveSpec::default(),
+            initial: Initial::default(),
+            simulation: Simulation::default(),
+        }
+    }
+}
+
+/// Named presets: (name, description, overrides).
+pub const PRESETS: &[(&str, &str, &[(&str, &str)])] = &[
+    (
+        "paper-text",
+        "segments 1/10/10 as the paper's text says",
+        &[("string.kelly.segments", "1"), ("string.pipe.segments", "10"), ("string.collar.segments", "10")],
+    ),
+    (
+        "paper-frequencies",
+        "segments 1/20/20, which reproduce the paper's natural frequencies",
+        &[("string.kelly.segments", "1"), ("string.pipe.segments", "20"), ("string.collar.segments", "20")],
+    ),
+];
+
+impl Scenario {
+    /// Reads a scenario file; missing fields take their defaults, unknown ones are errors.
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ScenarioError::Read { path: path.display().to_string(), source })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        toml::from_str(text).map_err(|e| ScenarioError::Parse { path: origin.into(), message: e.to_string() })
+    }
+
+    pub fn apply_preset(&mut self, name: &str) -> Result<(), ScenarioError> {
+        let Some((_, _, sets)) = PRESETS.iter().find(|p| p.0 == name) else {
+            let known: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
+            return Err(ScenarioError::Preset(name.into(), known.join(", ")));
+        };
+        for (k, v) in sets.iter() {
+            self.set(&format!("{k}={v}"))?;
+        }
+        Ok(())
+    }
+
+    /// Applies one `path.to.field=value` override. The path must name an existing field;
+    /// the value is read as TOML (number, bool, string; a bare word is a string).
+    pub fn set(&mut self, arg: &str) -> Result<(), ScenarioError> {
+        let err = |message: String| ScenarioError::Set { arg: arg.into(), message };
+        let (path, raw) = arg.split_once('=').ok_or_else(|| err("expected path.to.field=value".into()))?;
+        let path = path.trim();
+        let raw = raw.trim();
+        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+        let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
+        let keys: Vec<&str> = path.split('.').collect();
+        let mut node = &mut root;
+        for (i, key) in keys.iter().enumerate() {
+            let table = node.as_table_mut().ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
+            if !table.contains_key(*key) {
+                let mut known: Vec<&String> = table.keys().collect();
+                known.sort();
+                let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
+                let at = if i == 0 { "the scenario".to_string() } else { format!("'{}'", keys[..i].join(".")) };
+                return Err(err(format!("unknown key '{key}' in {at}; known keys: {}", known.join(", "))));
+            }
+            node = table.get_mut(*key).unwrap();
+        }
+        // Integers given for float fields and vice versa are converted.
+        let value = match (&*node, value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (_, v) => v,
+        };
+        *node = value;
+        *self = root.try_into().map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        Ok(())
+    }
+
+    /// The scenario as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scenario serialises")
+    }
+}

@@ -1,0 +1,283 @@
+//! A simulation run: the drillstring model, its drive and the stick state as a hybrid
+//! system for the integrator, plus the recording of outputs and metrics (SPEC §8).
+
+pub mod metrics;
+
+use crate::controllers::{Drive, Measurements};
+use crate::model::laws::external;
+use crate::model::{Drillstring, ModelError};
+use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
+use metrics::{Metrics, MetricsAccumulator};
+use serde::Serialize;
+
+/// Columns of the time series, with their units in the names.
+pub const COLUMNS: &[&str] = &[
+    "time_s",
+    "table_speed_rad_s",
+    "bit_speed_rad_s",
+    "bit_angle_rad",
+    "motor_current_a",
+    "motor_voltage_v",
+    "surface_torque_n_m",
+    "hook_load_n",
+    "wob_n",
+    "tob_n_m",
+    "tob_friction_n_m",
+    "tob_cutting_n_m",
+    "rop_m_s",
+    "depth_of_cut_m",
+    "bit_axial_velocity_m_s",
+    "drilled_depth_m",
+    "stuck",
+];
+pub const NCOL: usize = 17;
+
+/// Column index by name.
+pub fn column(name: &str) -> usize {
+    COLUMNS.iter().position(|c| *c == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+const EV_CONTACT: usize = 0;
+const EV_STICK: usize = 1;
+
+/// The model in motion: what the integrator advances.
+pub struct Simulation<'m> {
+    pub model: &'m Drillstring,
+    ws: crate::bondgraph::Workspace,
+    u: [f64; external::COUNT],
+    pub stuck: bool,
+    pub drive: Drive,
+    top_inertia: f64,
+    bit_inertia: f64,
+    inductance: f64,
+    pub rows: Vec<[f64; NCOL]>,
+    pub acc: MetricsAccumulator,
+}
+
+impl<'m> Simulation<'m> {
+    pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Self {
+        let bit_inertia = model.scenario.bit.inertia();
+        let window = model.scenario.simulation.duration_s - model.scenario.simulation.metrics_window_s;
+        let mut u = [0.0; external::COUNT];
+        u[external::PROFILE] = 1.0;
+        Simulation {
+            model,
+            ws: model.plan.workspace(),
+            u,
+            stuck,
+            drive,
+            top_inertia: model.top_inertia(),
+            bit_inertia,
+            inductance: model.scenario.motor.inductance_h,
+            rows: vec![],
+            acc: MetricsAccumulator::new(window.max(0.0)),
+        }
+    }
+
+    #[inline]
+    fn measure(&self, t: f64, x: &[f64]) -> Measurements {
+        let i = &self.model.idx;
+        Measurements {
+            t,
+            current: x[i.flux] / self.inductance,
+            table_angle: x[i.table_angle],
+            table_speed: x[i.table_momentum] / self.top_inertia,
+        }
+    }
+
+    /// Evaluates the whole graph at (t, x) into the workspace.
+    #[inline]
+    fn evaluate(&mut self, t: f64, x: &[f64]) {
+        let m = self.measure(t, x);
+        self.u[external::DRIVE] = self.drive.command(&m);
+        self.u[external::STICK] = if self.stuck { 1.0 } else { 0.0 };
+        self.model.plan.evaluate(t, x, &self.u, &mut self.ws);
+    }
+
+    fn bit_speed(&self, x: &[f64]) -> f64 {
+        x[self.model.idx.bit_momentum] / self.bit_inertia
+    }
+
+    fn wob(&self) -> f64 {
+        self.model.plan.read(self.model.probes.wob, &self.ws)
+    }
+}
+
+impl HybridSystem for Simulation<'_> {
+    fn dim(&self) -> usize {
+        self.model.n_states()
+    }
+
+    #[inline]
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+        self.evaluate(t, x);
+        self.model.plan.derivatives(&self.ws, dx);
+    }
+
+    fn n_events(&self) -> usize {
+        2
+    }
+
+    fn crossing(&self, i: usize) -> Crossing {
+        if i == EV_CONTACT {
+            Crossing::Any
+        } else {
+            Crossing::Falling
+        }
+    }
+
+    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
+        self.evaluate(t, x);
+        let r = &self.model.scenario.rock;
+        let q = x[self.model.idx.contact];
+        let ddot = self.model.plan.read(self.model.probes.penetration_rate, &self.ws);
+        let kq = r.contact_stiffness_n_m * q;
+        g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
+        let t_str = self.model.string_torque(&self.ws);
+        g[EV_STICK] = self.model.bit_rock.stick_switch(self.wob(), self.bit_speed(x), t_str, self.stuck);
+    }
+
+    fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {
+        match i {
+            EV_CONTACT => {
+                self.evaluate(t, x);
+                let on = self.wob() > 0.0;
+                self.acc.contact_change(t, on);
+            }
+            _ => {
+                self.stuck = !self.stuck;
+                if self.stuck {
+                    x[self.model.idx.bit_momentum] = 0.0;
+                }
+                self.acc.stick_change(t, self.stuck);
+            }
+        }
+    }
+
+    #[inline]
+    fn accepted(&mut self, t: f64, x: &[f64]) {
+        let w = self.bit_speed(x);
+        self.acc.step(t, w, x[self.model.idx.drilled_depth], self.stuck);
+    }
+
+    fn output(&mut self, t: f64, x: &[f64]) {
+        self.evaluate(t, x);
+        let md = self.model;
+        let p = &md.probes;
+        let read = |probe| md.plan.read(probe, &self.ws);
+        let wob = read(p.wob).max(0.0);
+        let w = self.bit_speed(x);
+        let t_str = md.string_torque(&self.ws);
+        let tob = md.bit_rock.torque(wob, w, t_str, self.stuck);
+        let idx = &md.idx;
+        let row = [
+            t,
+            x[idx.table_momentum] / self.top_inertia,
+            w,
+            x[idx.bit_angle],
+            x[idx.flux] / self.inductance,
+            read(p.voltage),
+            read(p.surface_torque),
+            md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick],
+            wob,
+            read(p.tob),
+            tob.friction,
+            tob.cutting,
+            read(p.rop),
+            md.bit_rock.depth_of_cut(wob, w),
+            x[idx.bit_axial_momentum] / md.scenario.bit.mass_kg,
+            x[idx.drilled_depth],
+            if self.stuck { 1.0 } else { 0.0 },
+        ];
+        self.acc.sample(&row);
+        self.rows.push(row);
+    }
+
+    fn state_name(&self, i: usize) -> String {
+        self.model.plan.state_name(i).to_string()
+    }
+}
+
+/// Work and speed of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct SolverReport {
+    pub method: &'static str,
+    pub rtol: f64,
+    pub atol: f64,
+    pub states: usize,
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub rhs_evals: u64,
+    pub events: u64,
+    pub wall_s: f64,
+    pub simulated_s: f64,
+    pub real_time_factor: f64,
+}
+
+/// Everything a run produces.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub rows: Vec<[f64; NCOL]>,
+    pub metrics: Metrics,
+    pub solver: SolverReport,
+    pub v_ref: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("simulation failed: {0}")]
+    Solve(#[from] SolveError),
+}
+
+/// Builds the drive a scenario asks for.
+pub fn drive_for(model: &Drillstring, v_ref: f64) -> Drive {
+    let s = &model.scenario;
+    match s.drive {
+        crate::scenario::DriveSpec::Conventional => Drive::Conventional {
+            v_ref,
+            ramp_s: if s.initial.state == crate::scenario::InitialKind::Static { s.initial.ramp_s } else { 0.0 },
+        },
+    }
+}
+
+/// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
+pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
+    let start = std::time::Instant::now();
+    let init = model.initial_state()?;
+    let s = &model.scenario;
+    let drive = drive_for(model, init.v_ref);
+    let mut sim = Simulation::new(model, drive, init.stuck);
+    let mut x = init.x.clone();
+    let opts = Options {
+        rtol: s.simulation.rtol,
+        atol: s.simulation.atol,
+        abs_scale: model.nominal_scales(),
+        h0: 1e-5,
+        h_max: s.simulation.max_step_s,
+        max_steps: 200_000_000,
+        output_interval: s.simulation.output_interval_s,
+    };
+    let stats: Stats = solver::integrate(&mut sim, 0.0, &mut x, s.simulation.duration_s, &opts, progress)?;
+    let wall = start.elapsed().as_secs_f64();
+    let metrics = sim.acc.finish(s.simulation.duration_s, &sim.rows);
+    Ok(RunResult {
+        rows: std::mem::take(&mut sim.rows),
+        metrics,
+        solver: SolverReport {
+            method: "dopri5 (Dormand–Prince 5(4), dense output, event location)",
+            rtol: s.simulation.rtol,
+            atol: s.simulation.atol,
+            states: model.n_states(),
+            steps: stats.steps,
+            rejected_steps: stats.rejected,
+            rhs_evals: stats.rhs_evals,
+            events: stats.events,
+            wall_s: wall,
+            simulated_s: s.simulation.duration_s,
+            real_time_factor: s.simulation.duration_s / wall.max(1e-9),
+        },
+        v_ref: init.v_ref,
+    })
+}

@@ -1,0 +1,312 @@
+//! Dormand–Prince 5(4) with dense output (Hairer, Nørsett & Wanner, *Solving ODEs I*,
+//! §II.5 and the DOPRI5 code), PI step control, and event location by the Illinois
+//! method on the dense output.
+
+use super::{Crossing, HybridSystem};
+
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// Integrator settings.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub rtol: f64,
+    /// Absolute tolerance of state i is `atol * abs_scale[i]`.
+    pub atol: f64,
+    pub abs_scale: Vec<f64>,
+    pub h0: f64,
+    pub h_max: f64,
+    pub max_steps: u64,
+    /// Interval of calls to `output` (from t0, including t0 and t_end).
+    pub output_interval: f64,
+}
+
+/// Work done by one integration.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Stats {
+    pub steps: u64,
+    pub rejected: u64,
+    pub rhs_evals: u64,
+    pub events: u64,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SolveError {
+    #[error("the solution became non-finite at t = {t:.6} s in state '{state}' (step {h:.3e} s); the model blew up there")]
+    NonFinite { t: f64, h: f64, state: String },
+    #[error("the step size collapsed to {h:.3e} s at t = {t:.6} s; state '{state}' limits it")]
+    StepCollapse { t: f64, h: f64, state: String },
+    #[error("more than {steps} steps by t = {t:.6} s; raise the step limit or loosen the tolerance")]
+    TooManySteps { t: f64, steps: u64 },
+}
+
+struct Dense {
+    t0: f64,
+    h: f64,
+    r: [Vec<f64>; 5],
+}
+
+impl Dense {
+    #[inline]
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let [r1, r2, r3, r4, r5] = &self.r;
+        for i in 0..out.len() {
+            out[i] = r1[i] + s * (r2[i] + s1 * (r3[i] + s * (r4[i] + s1 * r5[i])));
+        }
+    }
+}
+
+/// Advances `sys` from (t0, x) to t_end; `x` holds the final state on return.
+/// `progress` is called now and then with the current time.
+pub fn integrate<S: HybridSystem>(
+    sys: &mut S,
+    t0: f64,
+    x: &mut [f64],
+    t_end: f64,
+    opts: &Options,
+    mut progress: impl FnMut(f64),
+) -> Result<Stats, SolveError> {
+    let n = sys.dim();
+    let ne = sys.n_events();
+    let mut st = Stats::default();
+    let z = || vec![0.0; n];
+    let (mut k1, mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (z(), z(), z(), z(), z(), z(), z());
+    let (mut y, mut ynew, mut tmp) = (z(), z(), z());
+    let mut dense = Dense { t0, h: 1.0, r: [z(), z(), z(), z(), z()] };
+    let mut g_old = vec![0.0; ne];
+    let mut g_new = vec![0.0; ne];
+    let mut g_tmp = vec![0.0; ne];
+    y.copy_from_slice(x);
+    let mut t = t0;
+    sys.rhs(t, &y, &mut k1);
+    st.rhs_evals += 1;
+    sys.events(t, &y, &mut g_old);
+    sys.output(t, &y);
+    let mut n_out: u64 = 1;
+    let out_time = |k: u64| t0 + k as f64 * opts.output_interval;
+    let mut h = opts.h0.min(opts.h_max).max(1e-12);
+    let mut facold: f64 = 1e-4;
+    let mut last_progress = t;
+    let span = (t_end - t0).max(1e-300);
+
+    while t < t_end {
+        if st.steps >= opts.max_steps {
+            return Err(SolveError::TooManySteps { t, steps: st.steps });
+        }
+        let last = t + h >= t_end;
+        if last {
+            h = t_end - t;
+        }
+        h = h.min(opts.h_max);
+        // Stages.
+        for i in 0..n {
+            tmp[i] = y[i] + h * A21 * k1[i];
+        }
+        sys.rhs(t + C2 * h, &tmp, &mut k2);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+        }
+        sys.rhs(t + C3 * h, &tmp, &mut k3);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+        }
+        sys.rhs(t + C4 * h, &tmp, &mut k4);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+        }
+        sys.rhs(t + C5 * h, &tmp, &mut k5);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+        }
+        sys.rhs(t + h, &tmp, &mut k6);
+        for i in 0..n {
+            ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+        }
+        sys.rhs(t + h, &ynew, &mut k7);
+        st.rhs_evals += 6;
+        // Error estimate (RMS, scaled).
+        let mut err = 0.0;
+        let mut worst = (0usize, 0.0f64);
+        let mut finite = true;
+        for i in 0..n {
+            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let sc = opts.atol * opts.abs_scale[i] + opts.rtol * y[i].abs().max(ynew[i].abs());
+            let r = (e / sc) * (e / sc);
+            if !r.is_finite() || !ynew[i].is_finite() {
+                finite = false;
+                worst = (i, f64::INFINITY);
+            } else if r > worst.1 {
+                worst = (i, r);
+            }
+            err += r;
+        }
+        let err = if finite { (err / n as f64).sqrt() } else { f64::INFINITY };
+        let h_min = 1e-14 * t.abs().max(1.0);
+        if err <= 1.0 {
+            st.steps += 1;
+            // Dense output coefficients.
+            for i in 0..n {
+                let dy = ynew[i] - y[i];
+                let bspl = h * k1[i] - dy;
+                dense.r[0][i] = y[i];
+                dense.r[1][i] = dy;
+                dense.r[2][i] = bspl;
+                dense.r[3][i] = dy - h * k7[i] - bspl;
+                dense.r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+            }
+            dense.t0 = t;
+            dense.h = h;
+            let t_new = t + h;
+            sys.events(t_new, &ynew, &mut g_new);
+            // Earliest event in (t, t_new].
+            let mut first: Option<(usize, f64)> = None;
+            for i in 0..ne {
+                let hit = match sys.crossing(i) {
+                    Crossing::Falling => (g_old[i] > 0.0 && g_new[i] <= 0.0) || (g_old[i] == 0.0 && g_new[i] < 0.0),
+                    Crossing::Any => (g_old[i] > 0.0) != (g_new[i] > 0.0),
+                };
+                if !hit {
+                    continue;
+                }
+                let te = locate(sys, &dense, i, t, t_new, g_old[i], g_new[i], &mut tmp, &mut g_tmp);
+                if first.is_none_or(|(_, tf)| te < tf) {
+                    first = Some((i, te));
+                }
+            }
+            let t_stop = first.map_or(t_new, |(_, te)| te);
+            while n_out as f64 * opts.output_interval <= (t_stop - t0) * (1.0 + 1e-12) && out_time(n_out) <= t_end * (1.0 + 1e-15) {
+                let to = out_time(n_out).min(t_stop);
+                dense.eval(to, &mut tmp);
+                sys.output(to, &tmp);
+                n_out += 1;
+            }
+            match first {
+                Some((i, te)) => {
+                    dense.eval(te, &mut y);
+                    t = te;
+                    sys.accepted(t, &y);
+                    sys.handle_event(i, t, &mut y);
+                    st.events += 1;
+                    sys.rhs(t, &y, &mut k1);
+                    st.rhs_evals += 1;
+                    sys.events(t, &y, &mut g_old);
+                }
+                None => {
+                    t = t_new;
+                    std::mem::swap(&mut y, &mut ynew);
+                    std::mem::swap(&mut k1, &mut k7);
+                    std::mem::swap(&mut g_old, &mut g_new);
+                    sys.accepted(t, &y);
+                }
+            }
+            // PI step control.
+            let fac11 = err.max(1e-10).powf(0.2 - 0.04 * 0.75);
+            let fac = (fac11 / facold.powf(0.04) / 0.9).clamp(0.1, 5.0);
+            facold = err.max(1e-4);
+            h /= fac;
+            if t - last_progress > 0.01 * span {
+                progress(t);
+                last_progress = t;
+            }
+        } else {
+            st.rejected += 1;
+            let fac11 = if err.is_finite() { err.powf(0.2 - 0.04 * 0.75) } else { 10.0 };
+            h /= (fac11 / 0.9).clamp(1.0, 5.0).max(if err.is_finite() { 1.0 } else { 10.0 });
+            if h < h_min {
+                let state = sys.state_name(worst.0);
+                return Err(if finite {
+                    SolveError::StepCollapse { t, h, state }
+                } else {
+                    SolveError::NonFinite { t, h, state }
+                });
+            }
+        }
+    }
+    x.copy_from_slice(&y);
+    progress(t);
+    Ok(st)
+}
+
+/// Time of the zero of event function i in (ta, tb], by the Illinois variant of regula
+/// falsi on the dense output; returns a time at or just after the crossing.
+#[allow(clippy::too_many_arguments)]
+fn locate<S: HybridSystem>(
+    sys: &mut S,
+    dense: &Dense,
+    i: usize,
+    mut ta: f64,
+    mut tb: f64,
+    mut ga: f64,
+    mut gb: f64,
+    xbuf: &mut [f64],
+    gbuf: &mut [f64],
+) -> f64 {
+    let tol = 1e-12 * tb.abs().max(1.0);
+    let crossed = |g: f64, ga0: f64| if ga0 > 0.0 { g <= 0.0 } else { g > 0.0 };
+    let ga0 = ga;
+    let mut side = 0i8;
+    for _ in 0..100 {
+        if tb - ta <= tol {
+            break;
+        }
+        let mut tm = (ta * gb - tb * ga) / (gb - ga);
+        if !(tm > ta && tm < tb) {
+            tm = 0.5 * (ta + tb);
+        }
+        dense.eval(tm, xbuf);
+        sys.events(tm, xbuf, gbuf);
+        let gm = gbuf[i];
+        if crossed(gm, ga0) {
+            tb = tm;
+            gb = gm;
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            ta = tm;
+            ga = gm;
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    tb
+}

@@ -1,0 +1,48 @@
+//! Time integration of hybrid (switching) systems.
+//!
+//! The drillstring is a hybrid system: the stick state changes the vector field and
+//! resets the bit's momentum, and the rock contact switches on and off. The integrator is
+//! Dormand–Prince 5(4) with its 4th-order dense output, PI step-size control, and event
+//! location on the dense output, written here rather than taken from diffsol because the
+//! event handling must (a) stop exactly at each switch, (b) let the system change its
+//! mode and state there and restart, and (c) keep the step loop free of allocation and
+//! dynamic dispatch; diffsol's root finding stops but does not switch vector fields, and
+//! its 0.x API changes between minors. Why explicit: the measured stiffness of the
+//! model is moderate (|λ| ≈ 5e3 s⁻¹ from the bit on the rock spring) once the stick
+//! band removes the steep friction branch, so the stability-limited step of DOPRI5 is
+//! cheaper than implicit solves (see docs/solver.md).
+
+mod dopri5;
+
+pub use dopri5::{integrate, Options, SolveError, Stats};
+
+/// Direction of the zero crossing that triggers an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Crossing {
+    /// From positive to non-positive.
+    Falling,
+    /// Either way.
+    Any,
+}
+
+/// A system the integrator can advance. All methods are called through static dispatch.
+pub trait HybridSystem {
+    fn dim(&self) -> usize;
+    /// dx/dt at (t, x).
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]);
+    /// Number of event functions.
+    fn n_events(&self) -> usize;
+    fn crossing(&self, i: usize) -> Crossing;
+    /// Values of the event functions at (t, x).
+    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]);
+    /// Called at the located event time; may change the system's mode and the state.
+    fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]);
+    /// Called after every accepted step (and after each event) with the state at t.
+    fn accepted(&mut self, _t: f64, _x: &[f64]) {}
+    /// Called at each requested output time with the interpolated state.
+    fn output(&mut self, t: f64, x: &[f64]);
+    /// Name of state i, for error messages.
+    fn state_name(&self, i: usize) -> String {
+        format!("state {i}")
+    }
+}
