@@ -74,14 +74,23 @@ impl Rows {
         self.ptr.push(self.col.len() as u32);
         self.ptr.len() - 2
     }
+    /// Σ coef·z[col] over one row.
+    ///
+    /// Invariant (checked once in [`Plan::compile`]): every `col` < the length of the atom
+    /// vector and `ptr` is non-decreasing within `col`; so the unchecked reads are in bounds.
     #[inline(always)]
     fn dot(&self, row: usize, z: &[f64]) -> f64 {
-        let (a, b) = (self.ptr[row] as usize, self.ptr[row + 1] as usize);
-        let mut s = 0.0;
-        for k in a..b {
-            s += self.coef[k] * z[self.col[k] as usize];
+        debug_assert!(row + 1 < self.ptr.len());
+        // SAFETY: see the invariant above; `row` comes from the plan's own row tables.
+        unsafe {
+            let a = *self.ptr.get_unchecked(row) as usize;
+            let b = *self.ptr.get_unchecked(row + 1) as usize;
+            let mut s = 0.0;
+            for k in a..b {
+                s += *self.coef.get_unchecked(k) * *z.get_unchecked(*self.col.get_unchecked(k) as usize);
+            }
+            s
         }
-        s
     }
     fn nnz(&self) -> usize {
         self.col.len()
@@ -447,6 +456,8 @@ impl<L: Law> Plan<L> {
                 _ => {}
             }
         }
+        let z_len = (n + m + n_external + 2) as u32;
+        assert!(rows.col.iter().all(|&c| c < z_len), "plan rows index past the atom vector");
         let block_nl = cp.block_nl.clone();
         let nl = cp.nl;
         Ok(Plan {
@@ -479,9 +490,17 @@ impl<L: Law> Plan<L> {
     pub fn n_nonlinear(&self) -> usize {
         self.nl.len()
     }
-    /// Stored nonzeros: a measure of the work per evaluation.
+    /// Stored nonzeros of all rows, diagnostics included.
     pub fn nnz(&self) -> usize {
         self.rows.nnz()
+    }
+    /// Nonzeros read per evaluation: the work of one right-hand side.
+    pub fn nnz_per_evaluation(&self) -> usize {
+        let r = &self.rows;
+        let span = |a: usize, b: usize| (r.ptr[b] - r.ptr[a]) as usize;
+        let nl = span(self.nl_rows[0], *self.nl_rows.last().unwrap());
+        let d: usize = self.deriv_rows.iter().map(|&k| span(k, k + 1)).sum();
+        nl + d
     }
     pub fn causality(&self) -> &Causality {
         &self.causality
@@ -506,6 +525,7 @@ impl<L: Law> Plan<L> {
     #[inline]
     pub fn evaluate(&self, t: f64, x: &[f64], u: &[f64], ws: &mut Workspace) {
         let (n, m) = (self.n_states, self.nl.len());
+        assert_eq!(ws.z.len(), n + m + self.n_external + 2, "workspace of another plan");
         let z = &mut ws.z;
         z[..n].copy_from_slice(&x[..n]);
         z[n + m..n + m + self.n_external].copy_from_slice(&u[..self.n_external]);

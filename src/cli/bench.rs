@@ -1,5 +1,54 @@
-//! `drillsim bench`: speed figures of the right-hand side and of whole runs.
+//! `drillsim bench`: speed figures of the right-hand side and of whole Fig. 10 runs at
+//! the two paper segmentings. Performance targets live here, not in timed tests.
 
-pub fn run(_quick: bool) -> anyhow::Result<()> {
-    anyhow::bail!("not yet")
+use drillsim::model::Drillstring;
+use drillsim::scenario::Scenario;
+use drillsim::sim::{drive_for, Simulation};
+use drillsim::solver::HybridSystem;
+use std::time::Instant;
+
+pub fn run(quick: bool) -> anyhow::Result<()> {
+    println!("| preset | states | nonlinear laws | nonzeros per RHS | ns per RHS | Fig. 10 wall (s) | steps | RHS evals | real-time factor | stick-slip | bit-bounce | SSI |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for preset in ["paper-text", "paper-frequencies"] {
+        let mut s = Scenario::default();
+        s.apply_preset(preset)?;
+        let model = Drillstring::new(&s)?;
+        let init = model.initial_state()?;
+        let mut sim = Simulation::new(&model, drive_for(&model, init.v_ref), init.stuck);
+        let mut dx = vec![0.0; model.n_states()];
+        let reps = if quick { 20_000 } else { 200_000 };
+        let mut x = init.x.clone();
+        let t0 = Instant::now();
+        for k in 0..reps {
+            x[0] = init.x[0] * (1.0 + 1e-12 * k as f64);
+            sim.rhs(1.0, &x, &mut dx);
+            std::hint::black_box(&dx);
+        }
+        let ns = t0.elapsed().as_secs_f64() * 1e9 / reps as f64;
+        let runs = if quick { 1 } else { 3 };
+        let mut best: Option<drillsim::sim::RunResult> = None;
+        for _ in 0..runs {
+            let r = drillsim::sim::run(&model, |_| {})?;
+            if best.as_ref().is_none_or(|b| r.solver.wall_s < b.solver.wall_s) {
+                best = Some(r);
+            }
+        }
+        let r = best.expect("at least one run");
+        let (sv, m) = (&r.solver, &r.metrics);
+        println!(
+            "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {} | {} | {:.0}× | {} | {} | {:.2} |",
+            model.n_states(),
+            model.plan.n_nonlinear(),
+            model.plan.nnz_per_evaluation(),
+            sv.wall_s,
+            sv.steps,
+            sv.rhs_evals,
+            sv.real_time_factor,
+            m.stick_slip,
+            m.bit_bounce,
+            m.ssi
+        );
+    }
+    Ok(())
 }

@@ -35,7 +35,9 @@ pub struct Tob {
 impl BitRock {
     /// Friction coefficient μ(ω) of Eq. 8; odd in ω.
     pub fn mu(&self, w: f64) -> f64 {
-        self.mu0 * (w.tanh() + self.alpha * w / (1.0 + self.beta * w.abs().powf(2.0 * self.gamma)) + self.nu * w)
+        // γ = 1 (the paper's value) avoids a powf in the integration loop.
+        let p = if self.gamma == 1.0 { w * w } else { w.abs().powf(2.0 * self.gamma) };
+        self.mu0 * (w.tanh() + self.alpha * w / (1.0 + self.beta * p) + self.nu * w)
     }
 
     /// Rate of penetration of Eq. 10 (m/s), clamped at 0; zero unless ω > 0 and WOB > W_fs.
@@ -113,7 +115,8 @@ impl BitRock {
                 d = a + g * (b - a);
                 fd = f(d);
             }
-            if b - a < 1e-10 * band {
+            // The maximum's value converges quadratically in the bracket width.
+            if b - a < 1e-7 * band {
                 break;
             }
         }
@@ -147,9 +150,15 @@ impl BitRock {
 
     /// Event function of the stick state: crosses from positive to negative at a transition.
     /// Slipping: max(|ω| − ω_band, |T_str| − capacity); stuck: capacity − |T_str|.
+    ///
+    /// Both branches carry a margin δ = 1e-9·capacity (a hysteresis of 2δ): an event is
+    /// located just past its zero, and without the margin round-off could leave the new
+    /// state's function on the wrong side of zero, so it would never cross.
     pub fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
+        let margin = |cap: f64| 1e-9 * cap.max(1.0);
         if stuck {
-            self.capacity(wob, t_str) - t_str.abs()
+            let cap = self.capacity(wob, t_str);
+            cap - t_str.abs() + margin(cap)
         } else {
             let band = self.band(wob.max(0.0));
             let speed = w.abs() - band;
@@ -157,7 +166,8 @@ impl BitRock {
                 // Scaled to N m so both branches are comparable: far from the band.
                 speed * 1e4
             } else {
-                (speed * 1e4).max(t_str.abs() - self.capacity(wob, t_str))
+                let cap = self.capacity(wob, t_str);
+                (speed * 1e4).max(t_str.abs() - cap + margin(cap))
             }
         }
     }

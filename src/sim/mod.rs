@@ -50,6 +50,8 @@ pub struct Simulation<'m> {
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
+    /// d(T_str)/d(−φ̇_b): the last collar damper plus the bit's mud torque.
+    bit_speed_damping: f64,
     pub rows: Vec<[f64; NCOL]>,
     pub acc: MetricsAccumulator,
 }
@@ -69,6 +71,8 @@ impl<'m> Simulation<'m> {
             top_inertia: model.top_inertia(),
             bit_inertia,
             inductance: model.scenario.motor.inductance_h,
+            bit_speed_damping: model.segments.last().map_or(0.0, |g| g.torsional_damping_n_m_s_rad)
+                + model.scenario.bit.mud_torque_n_m_s,
             rows: vec![],
             acc: MetricsAccumulator::new(window.max(0.0)),
         }
@@ -126,15 +130,20 @@ impl HybridSystem for Simulation<'_> {
         }
     }
 
-    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
-        self.evaluate(t, x);
+    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64], fresh: bool) {
+        if !fresh {
+            self.evaluate(t, x);
+        }
         let r = &self.model.scenario.rock;
         let q = x[self.model.idx.contact];
         let ddot = self.model.plan.read(self.model.probes.penetration_rate, &self.ws);
         let kq = r.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
-        let t_str = self.model.string_torque(&self.ws);
-        g[EV_STICK] = self.model.bit_rock.stick_switch(self.wob(), self.bit_speed(x), t_str, self.stuck);
+        // The string torque the bit would feel at rest: the stick test must not depend on
+        // the bit-speed terms that the momentum reset at sticking removes.
+        let w = self.bit_speed(x);
+        let t_rest = self.model.string_torque(&self.ws) + self.bit_speed_damping * w;
+        g[EV_STICK] = self.model.bit_rock.stick_switch(self.wob(), w, t_rest, self.stuck);
     }
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {

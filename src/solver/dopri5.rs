@@ -116,12 +116,13 @@ pub fn integrate<S: HybridSystem>(
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
     st.rhs_evals += 1;
-    sys.events(t, &y, &mut g_old);
+    sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;
     let out_time = |k: u64| t0 + k as f64 * opts.output_interval;
     let mut h = opts.h0.min(opts.h_max).max(1e-12);
     let mut facold: f64 = 1e-4;
+    let mut rejected_last = false;
     let mut last_progress = t;
     let span = (t_end - t0).max(1e-300);
 
@@ -193,7 +194,7 @@ pub fn integrate<S: HybridSystem>(
             dense.t0 = t;
             dense.h = h;
             let t_new = t + h;
-            sys.events(t_new, &ynew, &mut g_new);
+            sys.events(t_new, &ynew, &mut g_new, true);
             // Earliest event in (t, t_new].
             let mut first: Option<(usize, f64)> = None;
             for i in 0..ne {
@@ -225,7 +226,7 @@ pub fn integrate<S: HybridSystem>(
                     st.events += 1;
                     sys.rhs(t, &y, &mut k1);
                     st.rhs_evals += 1;
-                    sys.events(t, &y, &mut g_old);
+                    sys.events(t, &y, &mut g_old, true);
                 }
                 None => {
                     t = t_new;
@@ -237,7 +238,11 @@ pub fn integrate<S: HybridSystem>(
             }
             // PI step control.
             let fac11 = err.max(1e-10).powf(0.2 - 0.04 * 0.75);
-            let fac = (fac11 / facold.powf(0.04) / 0.9).clamp(0.1, 5.0);
+            let mut fac = (fac11 / facold.powf(0.04) / 0.9).clamp(0.1, 5.0);
+            if rejected_last {
+                fac = fac.max(1.0);
+            }
+            rejected_last = false;
             facold = err.max(1e-4);
             h /= fac;
             if t - last_progress > 0.01 * span {
@@ -246,6 +251,7 @@ pub fn integrate<S: HybridSystem>(
             }
         } else {
             st.rejected += 1;
+            rejected_last = true;
             let fac11 = if err.is_finite() { err.powf(0.2 - 0.04 * 0.75) } else { 10.0 };
             h /= (fac11 / 0.9).clamp(1.0, 5.0).max(if err.is_finite() { 1.0 } else { 10.0 });
             if h < h_min {
@@ -290,7 +296,7 @@ fn locate<S: HybridSystem>(
             tm = 0.5 * (ta + tb);
         }
         dense.eval(tm, xbuf);
-        sys.events(tm, xbuf, gbuf);
+        sys.events(tm, xbuf, gbuf, false);
         let gm = gbuf[i];
         if crossed(gm, ga0) {
             tb = tm;

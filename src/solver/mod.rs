@@ -33,8 +33,9 @@ pub trait HybridSystem {
     /// Number of event functions.
     fn n_events(&self) -> usize;
     fn crossing(&self, i: usize) -> Crossing;
-    /// Values of the event functions at (t, x).
-    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]);
+    /// Values of the event functions at (t, x). `fresh` is true when the last `rhs` call
+    /// was at this very (t, x), so values cached by it may be reused.
+    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64], fresh: bool);
     /// Called at the located event time; may change the system's mode and the state.
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]);
     /// Called after every accepted step (and after each event) with the state at t.
