@@ -603,6 +603,19 @@ impl<L: Law> Plan<L> {
             .sum()
     }
 
+    /// d(stored energy)/dt = Σ ∂E/∂xᵢ ẋᵢ at state x with derivatives dx (the chain rule on
+    /// the storage laws alone; compare with [`power_report`](Self::power_report)).
+    pub fn storage_power(&self, x: &[f64], dx: &[f64]) -> f64 {
+        self.stores
+            .iter()
+            .map(|s| match *s {
+                Store::I { state, inertia } => x[state] / inertia * dx[state],
+                Store::C { state, law: CLaw::Linear { stiffness } } => stiffness * x[state] * dx[state],
+                Store::C { state, law: CLaw::Unilateral { stiffness } } => stiffness * x[state].max(0.0) * dx[state],
+            })
+            .sum()
+    }
+
     /// Power balance after `evaluate`: (element name, power) for every source (delivered to
     /// the graph) and every R (dissipated).
     pub fn power_report(&self, ws: &Workspace) -> PowerReport {

@@ -1,0 +1,229 @@
+//! The drillstring model against hand calculations: statics, steady twist, the bit–rock
+//! law, equilibrium residuals and the power balance of the compiled graph.
+
+mod common;
+
+use drillsim::model::laws::external;
+use drillsim::model::{bit_rock_of, Drillstring};
+use drillsim::scenario::{InitialKind, Scenario};
+use std::f64::consts::PI;
+
+const G: f64 = 9.81;
+
+fn no_flow() -> Scenario {
+    let mut s = Scenario::default();
+    s.mud.flow_mean_m3_s = 0.0;
+    s.mud.flow_amplitude_m3_s = 0.0;
+    s
+}
+
+/// Buoyed weight of a tube section from the scenario numbers alone.
+fn tube_weight(od: f64, id: f64, length: f64, buoyed: bool) -> f64 {
+    let a = PI / 4.0 * (od * od - id * id);
+    let b = if buoyed { 1.0 - 1198.0 / 7800.0 } else { 1.0 };
+    7800.0 * a * length * G * b
+}
+
+#[test]
+fn hook_load_is_buoyed_weight_minus_wob() {
+    for state in [InitialKind::Steady, InitialKind::Static] {
+        let mut s = no_flow();
+        s.initial.state = state;
+        let m = Drillstring::new(&s).unwrap();
+        let init = m.initial_state().unwrap();
+        let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx.derrick];
+        let weight = 7031.0 * G
+            + tube_weight(0.379, 0.0825, 15.0, false)
+            + tube_weight(0.101, 0.0848, 4000.0, true)
+            + tube_weight(0.171, 0.0571, 200.0, true)
+            + 65.0 * G * (1.0 - 1198.0 / 7800.0);
+        let expected = weight - 175e3;
+        assert!((hook - expected).abs() < 1e-6 * expected, "{state:?}: hook {hook} vs {expected}");
+    }
+}
+
+#[test]
+fn tension_profile_and_neutral_point() {
+    let s = no_flow();
+    let m = Drillstring::new(&s).unwrap();
+    let init = m.initial_state().unwrap();
+    let bit_w = 65.0 * G * (1.0 - 1198.0 / 7800.0);
+    let collar_w = tube_weight(0.171, 0.0571, 200.0, true);
+    let n_seg = m.segments.len();
+    let mut neutral_section = None;
+    for (i, seg) in m.segments.iter().enumerate() {
+        let c = m.handles.axial_spring[i];
+        let q = init.x[m.plan.state_index(c).unwrap()];
+        let tension = -seg.axial_stiffness_n_m * q;
+        // Weight hanging below this spring: the bit and every segment below segment i.
+        let below: f64 = m.segments[i + 1..].iter().map(|g| g.weight_n).sum::<f64>() + bit_w;
+        let expected = below - 175e3;
+        assert!((tension - expected).abs() < 1e-6 * 175e3, "spring {i}: {tension} vs {expected}");
+        if tension < 0.0 && neutral_section.is_none() {
+            neutral_section = Some(seg.section);
+        }
+        if i + 1 < n_seg && m.segments[i + 1].section.name() == "collar" && seg.section.name() == "pipe" {
+            // The spring at the pipe–collar joint carries the collars and the bit.
+            assert!((tension - (collar_w + bit_w - 175e3)).abs() < 1e-6 * 175e3);
+        }
+    }
+    assert_eq!(neutral_section.map(|s| s.name()), Some("collar"), "neutral point must lie in the collars");
+}
+
+#[test]
+fn hook_load_with_mean_mud_flow_includes_drag() {
+    let s = Scenario::default();
+    let m = Drillstring::new(&s).unwrap();
+    let init = m.initial_state().unwrap();
+    let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx.derrick];
+    // Drag at rest (App. B with V_n = 0): bore pushes down, annulus pushes up.
+    let q = 0.022;
+    let rw = 0.1;
+    let mut drag = 0.0;
+    for (od, id, len, hole) in [(0.379, 0.0825, 15.0, false), (0.101, 0.0848, 4000.0, true), (0.171, 0.0571, 200.0, true)] {
+        let (ro, ri): (f64, f64) = (od / 2.0, id / 2.0);
+        let vp = q / (PI * ri * ri);
+        drag += 0.035 * 1198.0 * PI * ri * len / 4.0 * vp * vp;
+        if hole {
+            let va = q / (PI * (rw * rw - ro * ro));
+            drag -= 0.045 * 1198.0 * PI * (rw + ro) * len / 4.0 * va * va;
+        }
+    }
+    let weight = 7031.0 * G
+        + tube_weight(0.379, 0.0825, 15.0, false)
+        + tube_weight(0.101, 0.0848, 4000.0, true)
+        + tube_weight(0.171, 0.0571, 200.0, true)
+        + 65.0 * G * (1.0 - 1198.0 / 7800.0);
+    let expected = weight + drag - 175e3;
+    assert!((hook - expected).abs() < 1e-6 * expected, "hook {hook} vs {expected} (drag {drag})");
+}
+
+#[test]
+fn steady_twist_is_series_compliance_plus_mud_share() {
+    // No cutting: the bit torque at ω_d is the constant friction W r_b μ(ω_d).
+    let mut s = no_flow();
+    s.rock.cutting_xi = 0.0;
+    let m = Drillstring::new(&s).unwrap();
+    let init = m.initial_state().unwrap();
+    let w = 15.0_f64;
+    let mu = 0.06 * (w.tanh() + 2.0 * w / (1.0 + w * w) + 0.01 * w);
+    let tob = 175e3 * 0.1 * mu;
+    let mut twist = 0.0;
+    let mut expected = 0.0;
+    let mut flex = 0.0;
+    let ro_rw = |ro: f64| 2.0 * PI * 0.03 * ro.powi(3) / (0.1 - ro);
+    for (i, seg) in m.segments.iter().enumerate() {
+        twist += init.x[m.plan.state_index(m.handles.torsional_spring[i]).unwrap()];
+        // Mud torque of the segments below spring i (their nodes lie below it).
+        let mud: f64 = m.segments[i + 1..]
+            .iter()
+            .map(|g| if g.section.in_hole() { ro_rw(g.outer_radius_m) * g.length_m * w } else { 0.0 })
+            .sum();
+        expected += (tob + mud) / seg.torsional_stiffness_n_m_rad;
+        flex += 1.0 / seg.torsional_stiffness_n_m_rad;
+    }
+    assert!((twist - expected).abs() < 1e-6 * expected, "twist {twist} vs {expected}");
+    // The bit torque's share alone is T / K_t with K_t the series stiffness.
+    assert!(tob * flex < twist);
+    // Motor current carries table damping plus surface torque; V_ref = n K_m ω + R I.
+    let current = init.x[m.idx.flux] / 0.005;
+    let t_surface: f64 = tob
+        + m.segments.iter().map(|g| if g.section.in_hole() { ro_rw(g.outer_radius_m) * g.length_m * w } else { 0.0 }).sum::<f64>();
+    let i_expected = (425.0 * w + t_surface) / (7.2 * 6.0);
+    assert!((current - i_expected).abs() < 1e-6 * i_expected, "current {current} vs {i_expected}");
+    assert!((init.v_ref - (7.2 * 6.0 * w + 0.01 * i_expected)).abs() < 1e-6 * init.v_ref);
+}
+
+#[test]
+fn initial_states_are_equilibria() {
+    for state in [InitialKind::Steady, InitialKind::Static] {
+        let mut s = Scenario::default();
+        s.initial.state = state;
+        let m = Drillstring::new(&s).unwrap();
+        let init = m.initial_state().unwrap();
+        let mut u = init.u.clone();
+        u[external::PROFILE] = 0.0;
+        let mut ws = m.plan.workspace();
+        let mut dx = vec![0.0; m.n_states()];
+        m.plan.rhs(0.0, &init.x, &u, &mut ws, &mut dx);
+        for i in 0..m.n_states() {
+            let e = m.plan.state_element(i);
+            if matches!(m.graph.elements[e].kind, drillsim::bondgraph::Kind::Integrator(_)) {
+                continue; // angles and drilled depth advance in steady drilling
+            }
+            let scale = m.nominal_scales()[i];
+            assert!(dx[i].abs() < 1e-6 * scale.max(1.0) * 1e3, "{state:?}: d/dt {} = {}", m.plan.state_name(i), dx[i]);
+        }
+        assert!((m.plan.read(m.probes.wob, &ws) - 175e3).abs() < 1e-6 * 175e3);
+        assert_eq!(init.stuck, state == InitialKind::Static);
+    }
+}
+
+#[test]
+fn drillstring_graph_power_balance() {
+    let s = Scenario::default();
+    let m = Drillstring::new(&s).unwrap();
+    let init = m.initial_state().unwrap();
+    // Random states of the size of the nominal ones, slipping and stuck.
+    let scales = m.nominal_scales();
+    for stick in [0.0, 1.0] {
+        let mut u = init.u.clone();
+        u[external::STICK] = stick;
+        common::check_power_balance(&m.plan, &u, &scales, 3 + stick as u64);
+    }
+}
+
+#[test]
+fn bit_law_values_match_the_paper_formulas() {
+    let br = bit_rock_of(&Scenario::default());
+    // Computed by hand from Eqs. 6–10 with Table C1 values (W = 175 kN, r_b = 0.1 m).
+    let cases = [
+        (0.026, 82.12996539697181, 11887.5313968754),
+        (1.0, 1860.173863753553, 6465.585742570694),
+        (15.0, 1346.8805309732545, 3390.2716328332563),
+        (24.0, 1389.3483535528594, 3021.1113684961065),
+    ];
+    for (w, friction, cutting) in cases {
+        let t = br.sliding(175e3, w);
+        assert!((t.friction - friction).abs() < 1e-9 * friction, "TOB_f({w}) = {}", t.friction);
+        assert!((t.cutting - cutting).abs() < 1e-9 * cutting, "TOB_c({w}) = {}", t.cutting);
+        assert!((t.total - friction - cutting).abs() < 1e-9 * cutting);
+    }
+    // ω_peak and the forward capacity (a dense scan of the sliding law gives 11970.4629).
+    assert!((br.omega_peak(175e3) - 0.0258716161361664).abs() < 1e-12);
+    assert!((br.capacity(175e3, 1.0) - 11970.462915836932).abs() < 1e-3);
+    // Below the threshold force: friction only.
+    let t = br.sliding(9e3, 15.0);
+    assert_eq!(t.cutting, 0.0);
+    assert!(t.friction > 0.0);
+    assert_eq!(br.rop(9e3, 15.0), 0.0);
+    // Negative speed: friction only, opposing the motion.
+    let t = br.sliding(175e3, -2.0);
+    assert_eq!(t.cutting, 0.0);
+    assert!(t.total < 0.0);
+    assert!((t.total + br.sliding(175e3, 2.0).friction).abs() < 1e-9, "friction is odd in ω");
+    // ROP clamp: below ω₀ = (C2 / (C1 W))² no penetration.
+    assert_eq!(br.rop(175e3, 0.005), 0.0);
+    assert!(br.rop(175e3, 0.01) > 0.0);
+}
+
+#[test]
+fn stick_state_holds_below_capacity_and_releases_above() {
+    let br = bit_rock_of(&Scenario::default());
+    let cap = br.capacity(175e3, 1.0);
+    // Stuck: holds while |T_str| < capacity.
+    assert!(br.stick_switch(175e3, 0.0, 0.9 * cap, true) > 0.0);
+    assert!(br.stick_switch(175e3, 0.0, 1.01 * cap, true) < 0.0);
+    // Backward capacity is the friction at −ω_band.
+    let back = br.capacity(175e3, -1.0);
+    assert!((back - br.sliding(175e3, -br.band(175e3)).total.abs()).abs() < 1e-12);
+    assert!(br.stick_switch(175e3, 0.0, -0.9 * back, true) > 0.0);
+    assert!(br.stick_switch(175e3, 0.0, -1.1 * back, true) < 0.0);
+    // Slipping: sticks only inside the band and below capacity.
+    assert!(br.stick_switch(175e3, 1.0, 0.5 * cap, false) > 0.0);
+    assert!(br.stick_switch(175e3, 0.01, 0.5 * cap, false) < 0.0);
+    assert!(br.stick_switch(175e3, 0.01, 1.5 * cap, false) > 0.0);
+    // A stuck bit takes the string torque; off bottom nothing holds it.
+    assert_eq!(br.torque(175e3, 0.0, 1234.0, true).total, 1234.0);
+    assert_eq!(br.capacity(0.0, 1.0), 0.0);
+}
