@@ -115,8 +115,9 @@ impl BitRock {
                 d = a + g * (b - a);
                 fd = f(d);
             }
-            // The maximum's value converges quadratically in the bracket width.
-            if b - a < 1e-7 * band {
+            // The maximum's value converges quadratically in the bracket width: 1e-4 of
+            // the band leaves a relative error of about 1e-8.
+            if b - a < 1e-4 * band {
                 break;
             }
         }
@@ -149,26 +150,17 @@ impl BitRock {
     }
 
     /// Event function of the stick state: crosses from positive to negative at a transition.
-    /// Slipping: max(|ω| − ω_band, |T_str| − capacity); stuck: capacity − |T_str|.
-    ///
-    /// Both branches carry a margin δ = 1e-9·capacity (a hysteresis of 2δ): an event is
-    /// located just past its zero, and without the margin round-off could leave the new
-    /// state's function on the wrong side of zero, so it would never cross.
+    /// Stuck: capacity − |T_str| + δ. Slipping: (|ω| − ω_band)·1e4 N m s while outside the
+    /// band (T_str unused); inside it the caller combines this with the stuck value at rest,
+    /// max(speed part, −stuck value). The margin δ = 1e-9·capacity makes a hysteresis of
+    /// 2δ: an event is located just past its zero, and without it round-off could leave
+    /// the new state's function on the wrong side of zero, never to cross.
     pub fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
-        let margin = |cap: f64| 1e-9 * cap.max(1.0);
         if stuck {
             let cap = self.capacity(wob, t_str);
-            cap - t_str.abs() + margin(cap)
+            cap - t_str.abs() + 1e-9 * cap.max(1.0)
         } else {
-            let band = self.band(wob.max(0.0));
-            let speed = w.abs() - band;
-            if speed > 0.0 {
-                // Scaled to N m so both branches are comparable: far from the band.
-                speed * 1e4
-            } else {
-                let cap = self.capacity(wob, t_str);
-                (speed * 1e4).max(t_str.abs() - cap + margin(cap))
-            }
+            (w.abs() - self.band(wob.max(0.0))) * 1e4
         }
     }
 }

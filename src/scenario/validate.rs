@@ -5,6 +5,15 @@ use super::{DriveSpec, Scenario, ScenarioError};
 
 struct Checker(Vec<ScenarioError>);
 
+/// A number as a person writes it: 0.01, 200, 1e-12.
+fn short(x: f64) -> String {
+    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e6) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 impl Checker {
     fn fail(&mut self, field: &str, value: impl ToString, rule: &str) {
         self.0.push(ScenarioError::Invalid { field: field.into(), value: value.to_string(), rule: rule.into() });
@@ -26,7 +35,7 @@ impl Checker {
     }
     fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            self.fail(field, v, &format!("must lie in [{lo}, {hi}]"));
+            self.fail(field, v, &format!("must lie in [{}, {}]", short(lo), short(hi)));
         }
     }
     fn segments(&mut self, field: &str, n: u32) {

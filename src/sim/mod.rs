@@ -50,8 +50,9 @@ pub struct Simulation<'m> {
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
-    /// d(T_str)/d(−φ̇_b): the last collar damper plus the bit's mud torque.
-    bit_speed_damping: f64,
+    /// Scratch state and workspace for the at-rest stick test.
+    rest: Vec<f64>,
+    ws_rest: crate::bondgraph::Workspace,
     pub rows: Vec<[f64; NCOL]>,
     pub acc: MetricsAccumulator,
 }
@@ -71,8 +72,8 @@ impl<'m> Simulation<'m> {
             top_inertia: model.top_inertia(),
             bit_inertia,
             inductance: model.scenario.motor.inductance_h,
-            bit_speed_damping: model.segments.last().map_or(0.0, |g| g.torsional_damping_n_m_s_rad)
-                + model.scenario.bit.mud_torque_n_m_s,
+            rest: vec![0.0; model.n_states()],
+            ws_rest: model.plan.workspace(),
             rows: vec![],
             acc: MetricsAccumulator::new(window.max(0.0)),
         }
@@ -139,11 +140,25 @@ impl HybridSystem for Simulation<'_> {
         let ddot = self.model.plan.read(self.model.probes.penetration_rate, &self.ws);
         let kq = r.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
-        // The string torque the bit would feel at rest: the stick test must not depend on
-        // the bit-speed terms that the momentum reset at sticking removes.
         let w = self.bit_speed(x);
-        let t_rest = self.model.string_torque(&self.ws) + self.bit_speed_damping * w;
-        g[EV_STICK] = self.model.bit_rock.stick_switch(self.wob(), w, t_rest, self.stuck);
+        let br = &self.model.bit_rock;
+        g[EV_STICK] = if self.stuck {
+            br.stick_switch(self.wob(), 0.0, self.model.string_torque(&self.ws), true)
+        } else if w.abs() > br.band(self.wob().max(0.0)) {
+            br.stick_switch(self.wob(), w, 0.0, false)
+        } else {
+            // Inside the band, test sticking on the state the bit would have if stopped
+            // now (its momentum reset, as at a stick event): the same evaluation the stuck
+            // state then makes, so the switch is consistent to the last bit.
+            self.rest.copy_from_slice(x);
+            self.rest[self.model.idx.bit_momentum] = 0.0;
+            let mut u = self.u;
+            u[external::STICK] = 1.0;
+            self.model.plan.evaluate(t, &self.rest, &u, &mut self.ws_rest);
+            let wob = self.model.plan.read(self.model.probes.wob, &self.ws_rest);
+            let excess = br.stick_switch(wob, 0.0, self.model.string_torque(&self.ws_rest), true);
+            br.stick_switch(wob, w, 0.0, false).max(-excess)
+        };
     }
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {

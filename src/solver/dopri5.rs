@@ -40,6 +40,7 @@ const D4: f64 = -10690763975.0 / 1880347072.0;
 const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
+const BETA: f64 = 0.08;
 
 /// Integrator settings.
 #[derive(Clone, Debug)]
@@ -92,6 +93,22 @@ impl Dense {
     }
 }
 
+/// out = y + h Σ a_j k_j. The slices are cut to one length first, so the loop runs
+/// without bounds checks.
+#[inline(always)]
+fn stage<const K: usize>(out: &mut [f64], y: &[f64], h: f64, ks: [&[f64]; K], a: [f64; K]) {
+    let n = out.len();
+    let y = &y[..n];
+    let ks = ks.map(|k| &k[..n]);
+    for i in 0..n {
+        let mut s = 0.0;
+        for j in 0..K {
+            s += a[j] * ks[j][i];
+        }
+        out[i] = y[i] + h * s;
+    }
+}
+
 /// Advances `sys` from (t0, x) to t_end; `x` holds the final state on return.
 /// `progress` is called now and then with the current time.
 pub fn integrate<S: HybridSystem>(
@@ -112,6 +129,7 @@ pub fn integrate<S: HybridSystem>(
     let mut g_old = vec![0.0; ne];
     let mut g_new = vec![0.0; ne];
     let mut g_tmp = vec![0.0; ne];
+    let mut hit = vec![false; ne];
     y.copy_from_slice(x);
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
@@ -136,75 +154,61 @@ pub fn integrate<S: HybridSystem>(
         }
         h = h.min(opts.h_max);
         // Stages.
-        for i in 0..n {
-            tmp[i] = y[i] + h * A21 * k1[i];
-        }
+        stage(&mut tmp, &y, h, [&k1], [A21]);
         sys.rhs(t + C2 * h, &tmp, &mut k2);
-        for i in 0..n {
-            tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
-        }
+        stage(&mut tmp, &y, h, [&k1, &k2], [A31, A32]);
         sys.rhs(t + C3 * h, &tmp, &mut k3);
-        for i in 0..n {
-            tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
-        }
+        stage(&mut tmp, &y, h, [&k1, &k2, &k3], [A41, A42, A43]);
         sys.rhs(t + C4 * h, &tmp, &mut k4);
-        for i in 0..n {
-            tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
-        }
+        stage(&mut tmp, &y, h, [&k1, &k2, &k3, &k4], [A51, A52, A53, A54]);
         sys.rhs(t + C5 * h, &tmp, &mut k5);
-        for i in 0..n {
-            tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
-        }
+        stage(&mut tmp, &y, h, [&k1, &k2, &k3, &k4, &k5], [A61, A62, A63, A64, A65]);
         sys.rhs(t + h, &tmp, &mut k6);
-        for i in 0..n {
-            ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
-        }
+        stage(&mut ynew, &y, h, [&k1, &k3, &k4, &k5, &k6], [A71, A73, A74, A75, A76]);
         sys.rhs(t + h, &ynew, &mut k7);
         st.rhs_evals += 6;
-        // Error estimate (RMS, scaled).
-        let mut err = 0.0;
-        let mut worst = (0usize, 0.0f64);
-        let mut finite = true;
-        for i in 0..n {
-            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+        // Error estimate (RMS, scaled); a non-finite value makes it NaN and rejects the step.
+        let hs = h;
+        let err_of = |i: usize| {
+            let e = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = opts.atol * opts.abs_scale[i] + opts.rtol * y[i].abs().max(ynew[i].abs());
-            let r = (e / sc) * (e / sc);
-            if !r.is_finite() || !ynew[i].is_finite() {
-                finite = false;
-                worst = (i, f64::INFINITY);
-            } else if r > worst.1 {
-                worst = (i, r);
-            }
-            err += r;
-        }
-        let err = if finite { (err / n as f64).sqrt() } else { f64::INFINITY };
+            (e / sc) * (e / sc)
+        };
+        let err = ((0..n).map(err_of).sum::<f64>() / n as f64).sqrt();
+        let finite = err.is_finite();
         let h_min = 1e-14 * t.abs().max(1.0);
         if err <= 1.0 {
             st.steps += 1;
-            // Dense output coefficients.
-            for i in 0..n {
-                let dy = ynew[i] - y[i];
-                let bspl = h * k1[i] - dy;
-                dense.r[0][i] = y[i];
-                dense.r[1][i] = dy;
-                dense.r[2][i] = bspl;
-                dense.r[3][i] = dy - h * k7[i] - bspl;
-                dense.r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
-            }
-            dense.t0 = t;
-            dense.h = h;
             let t_new = t + h;
             sys.events(t_new, &ynew, &mut g_new, true);
-            // Earliest event in (t, t_new].
-            let mut first: Option<(usize, f64)> = None;
+            let mut any_hit = false;
             for i in 0..ne {
-                let hit = match sys.crossing(i) {
-                    Crossing::Falling => (g_old[i] > 0.0 && g_new[i] <= 0.0) || (g_old[i] == 0.0 && g_new[i] < 0.0),
+                hit[i] = match sys.crossing(i) {
+                    // Sign changes between step ends only: an excursion shorter than a step
+                    // can be missed, which `h_max` bounds.
+                    Crossing::Falling => g_old[i] > 0.0 && g_new[i] <= 0.0,
                     Crossing::Any => (g_old[i] > 0.0) != (g_new[i] > 0.0),
                 };
-                if !hit {
-                    continue;
+                any_hit |= hit[i];
+            }
+            // Dense output only when a step holds an output time or an event.
+            let output_due = out_time(n_out) <= t_new * (1.0 + 1e-12) && out_time(n_out) <= t_end * (1.0 + 1e-15);
+            if any_hit || output_due {
+                for i in 0..n {
+                    let dy = ynew[i] - y[i];
+                    let bspl = h * k1[i] - dy;
+                    dense.r[0][i] = y[i];
+                    dense.r[1][i] = dy;
+                    dense.r[2][i] = bspl;
+                    dense.r[3][i] = dy - h * k7[i] - bspl;
+                    dense.r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
                 }
+                dense.t0 = t;
+                dense.h = h;
+            }
+            // Earliest event in (t, t_new].
+            let mut first: Option<(usize, f64)> = None;
+            for i in (0..ne).filter(|&i| hit[i]) {
                 let te = locate(sys, &dense, i, t, t_new, g_old[i], g_new[i], &mut tmp, &mut g_tmp);
                 if first.is_none_or(|(_, tf)| te < tf) {
                     first = Some((i, te));
@@ -237,8 +241,10 @@ pub fn integrate<S: HybridSystem>(
                 }
             }
             // PI step control.
-            let fac11 = err.max(1e-10).powf(0.2 - 0.04 * 0.75);
-            let mut fac = (fac11 / facold.powf(0.04) / 0.9).clamp(0.1, 5.0);
+            // PI control (Gustafsson): β = 0.08 damps the step-size oscillation at the
+            // stability limit, where this model runs; β = 0.04 rejected 15 % of the steps.
+            let fac11 = err.max(1e-10).powf(0.2 - BETA * 0.75);
+            let mut fac = (fac11 / facold.powf(BETA) / 0.9).clamp(0.1, 5.0);
             if rejected_last {
                 fac = fac.max(1.0);
             }
@@ -252,9 +258,13 @@ pub fn integrate<S: HybridSystem>(
         } else {
             st.rejected += 1;
             rejected_last = true;
-            let fac11 = if err.is_finite() { err.powf(0.2 - 0.04 * 0.75) } else { 10.0 };
+            let fac11 = if err.is_finite() { err.powf(0.2 - BETA * 0.75) } else { 10.0 };
             h /= (fac11 / 0.9).clamp(1.0, 5.0).max(if err.is_finite() { 1.0 } else { 10.0 });
             if h < h_min {
+                // The state with the largest scaled error (or a non-finite one) limits the step.
+                let worst = (0..n)
+                    .map(|i| (i, if ynew[i].is_finite() { err_of(i) } else { f64::INFINITY }))
+                    .fold((0, f64::NEG_INFINITY), |a, b| if b.1.is_nan() || b.1 > a.1 { b } else { a });
                 let state = sys.state_name(worst.0);
                 return Err(if finite {
                     SolveError::StepCollapse { t, h, state }
