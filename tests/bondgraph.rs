@@ -1,8 +1,10 @@
 //! The bond-graph core against hand-derived state equations, causality errors, power
 //! balance and energy conservation.
 
-use drillsim::bondgraph::{CLaw, Graph, GraphError, Kind, Modulus, NoLaw, Plan, RLaw, Signal, Source};
-use drillsim::solver::{integrate, Crossing, HybridSystem, Options};
+use drillsim::bondgraph::{
+    CLaw, Graph, GraphError, Kind, Modulus, NoLaw, Plan, RLaw, Signal, Source,
+};
+use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options};
 
 mod common;
 use common::{check_power_balance, Rng};
@@ -140,7 +142,9 @@ fn rigidly_coupled_inertias_are_derivative_causality() {
     let ti = g.inertia("table inertia", 930.0);
     g.bond(table, ti);
     match Plan::compile(&g) {
-        Err(GraphError::DerivativeCausality { element, .. }) => assert_eq!(element, "table inertia"),
+        Err(GraphError::DerivativeCausality { element, .. }) => {
+            assert_eq!(element, "table inertia")
+        }
         other => panic!("expected derivative causality, got {other:?}"),
     }
 }
@@ -173,7 +177,9 @@ fn resistor_network_without_storage_is_an_algebraic_loop() {
     g.bond(j0, r2);
     g.bond(j0, r3);
     match Plan::compile(&g) {
-        Err(GraphError::AlgebraicLoop { elements }) => assert!(elements.contains("R1"), "{elements}"),
+        Err(GraphError::AlgebraicLoop { elements }) => {
+            assert!(elements.contains("R1"), "{elements}")
+        }
         other => panic!("expected an algebraic loop, got {other:?}"),
     }
 }
@@ -193,7 +199,10 @@ fn bad_parameters_and_ports_are_named() {
     let i = g.inertia("m", 1.0);
     g.bond(j, i);
     let err = Plan::compile(&g).unwrap_err();
-    assert!(matches!(err, GraphError::PortCount { ref element, .. } if element == "lonely junction"), "{err}");
+    assert!(
+        matches!(err, GraphError::PortCount { ref element, .. } if element == "lonely junction"),
+        "{err}"
+    );
 }
 
 /// A chain of n masses and springs, fixed at the top by a spring to ground.
@@ -228,10 +237,17 @@ fn chain(n: usize, damping: f64) -> (Graph<NoLaw>, Vec<usize>) {
 fn lossless_chain_keeps_its_energy() {
     let (g, _) = chain(8, 0.0);
     let plan = Plan::compile(&g).unwrap();
-    let mut x: Vec<f64> = (0..plan.n_states()).map(|i| 0.1 * ((i * 7 % 5) as f64 - 2.0)).collect();
+    let mut x: Vec<f64> = (0..plan.n_states())
+        .map(|i| 0.1 * ((i * 7 % 5) as f64 - 2.0))
+        .collect();
     let e0 = plan.stored_energy(&x);
-    let mut sys = PlanSystem { plan: &plan, ws: plan.workspace(), energies: vec![] };
+    let mut sys = PlanSystem {
+        plan: &plan,
+        ws: plan.workspace(),
+        energies: vec![],
+    };
     let opts = Options {
+        method: Method::Dopri5,
         rtol: 1e-10,
         atol: 1e-12,
         abs_scale: vec![1.0; plan.n_states()],
@@ -242,8 +258,16 @@ fn lossless_chain_keeps_its_energy() {
     };
     let stats = integrate(&mut sys, 0.0, &mut x, 2000.0, &opts, |_| {}).unwrap();
     assert!(stats.steps > 100_000, "only {} steps", stats.steps);
-    let drift = sys.energies.iter().map(|e| (e - e0).abs() / e0).fold(0.0, f64::max);
-    assert!(drift < 1e-6, "energy drift {drift:e} over {} steps", stats.steps);
+    let drift = sys
+        .energies
+        .iter()
+        .map(|e| (e - e0).abs() / e0)
+        .fold(0.0, f64::max);
+    assert!(
+        drift < 1e-6,
+        "energy drift {drift:e} over {} steps",
+        stats.steps
+    );
 }
 
 #[test]

@@ -16,8 +16,18 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Runs `drillsim run` with `args`; expects failure with every `needles` in stderr, and no output.
 fn rejects(args: &[&str], needles: &[&str]) {
-    let out = scratch(&format!("bad-{}", args.join("_").replace(['/', '=', '.'], "-")));
-    let o = drillsim().arg("run").args(args).arg("--out").arg(&out).arg("-q").output().unwrap();
+    let out = scratch(&format!(
+        "bad-{}",
+        args.join("_").replace(['/', '=', '.'], "-")
+    ));
+    let o = drillsim()
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .arg("-q")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{args:?} should fail");
     for n in needles {
@@ -28,13 +38,38 @@ fn rejects(args: &[&str], needles: &[&str]) {
 
 #[test]
 fn validation_errors_name_field_value_and_range() {
-    rejects(&["--set", "string.collar.length_m=-5"], &["string.collar.length_m", "-5", "> 0"]);
-    rejects(&["--set", "string.pipe.inner_diameter_m=0.2"], &["string.pipe.inner_diameter_m", "0.2", "less than string.pipe.outer_diameter_m"]);
-    rejects(&["--set", "string.pipe.segments=0"], &["string.pipe.segments", "0", "from 1 to 2000"]);
-    rejects(&["--set", "operation.wob_n=nan"], &["operation.wob_n", "NaN", "finite"]);
-    rejects(&["--set", "operation.wobb=1"], &["unknown key 'wobb'", "wob_n"]);
-    rejects(&["--set", "simulation.rtol=1"], &["simulation.rtol", "[1e-12, 0.01]"]);
-    rejects(&["--preset", "paper-texts"], &["unknown preset", "paper-frequencies"]);
+    rejects(
+        &["--set", "string.collar.length_m=-5"],
+        &["string.collar.length_m", "-5", "> 0"],
+    );
+    rejects(
+        &["--set", "string.pipe.inner_diameter_m=0.2"],
+        &[
+            "string.pipe.inner_diameter_m",
+            "0.2",
+            "less than string.pipe.outer_diameter_m",
+        ],
+    );
+    rejects(
+        &["--set", "string.pipe.segments=0"],
+        &["string.pipe.segments", "0", "from 1 to 2000"],
+    );
+    rejects(
+        &["--set", "operation.wob_n=nan"],
+        &["operation.wob_n", "NaN", "finite"],
+    );
+    rejects(
+        &["--set", "operation.wobb=1"],
+        &["unknown key 'wobb'", "wob_n"],
+    );
+    rejects(
+        &["--set", "simulation.rtol=1"],
+        &["simulation.rtol", "[1e-12, 0.01]"],
+    );
+    rejects(
+        &["--preset", "paper-texts"],
+        &["unknown preset", "paper-frequencies"],
+    );
 }
 
 #[test]
@@ -43,21 +78,36 @@ fn file_errors_are_named() {
     std::fs::create_dir_all(&dir).unwrap();
     let typo = dir.join("typo.toml");
     std::fs::write(&typo, "[operation]\nwob = 150e3\n").unwrap();
-    rejects(&[typo.to_str().unwrap()], &["typo.toml", "unknown field `wob`", "wob_n"]);
+    rejects(
+        &[typo.to_str().unwrap()],
+        &["typo.toml", "unknown field `wob`", "wob_n"],
+    );
     let corrupt = dir.join("corrupt.toml");
     std::fs::write(&corrupt, "[operation\nwob_n = 1\n").unwrap();
     rejects(&[corrupt.to_str().unwrap()], &["corrupt.toml", "line 1"]);
     let wrong_type = dir.join("type.toml");
     std::fs::write(&wrong_type, "[string.pipe]\nsegments = \"ten\"\n").unwrap();
     rejects(&[wrong_type.to_str().unwrap()], &["type.toml", "segments"]);
-    rejects(&[dir.join("missing.toml").to_str().unwrap()], &["cannot read scenario file", "missing.toml"]);
+    rejects(
+        &[dir.join("missing.toml").to_str().unwrap()],
+        &["cannot read scenario file", "missing.toml"],
+    );
 }
 
 #[test]
 fn short_run_writes_readable_outputs() {
     let out = scratch("run");
     let o = drillsim()
-        .args(["run", "scenarios/fig10.toml", "--set", "simulation.duration_s=3", "--set", "simulation.metrics_window_s=1", "-q", "--out"])
+        .args([
+            "run",
+            "scenarios/fig10.toml",
+            "--set",
+            "simulation.duration_s=3",
+            "--set",
+            "simulation.metrics_window_s=1",
+            "-q",
+            "--out",
+        ])
         .arg(&out)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
@@ -76,17 +126,42 @@ fn short_run_writes_readable_outputs() {
             assert!(x.is_finite());
         }
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["stick_slip", "ssi", "bit_bounce", "lift_offs", "bit_speed_min_rad_s", "bit_speed_max_rad_s", "bit_speed_mean_rad_s", "mean_rop_m_s"] {
-        assert!(summary["metrics"].get(key).is_some(), "metrics.{key} missing");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "stick_slip",
+        "ssi",
+        "bit_bounce",
+        "lift_offs",
+        "bit_speed_min_rad_s",
+        "bit_speed_max_rad_s",
+        "bit_speed_mean_rad_s",
+        "mean_rop_m_s",
+    ] {
+        assert!(
+            summary["metrics"].get(key).is_some(),
+            "metrics.{key} missing"
+        );
     }
-    for key in ["steps", "rhs_evals", "wall_s", "simulated_s", "real_time_factor"] {
+    for key in [
+        "steps",
+        "rhs_evals",
+        "wall_s",
+        "simulated_s",
+        "real_time_factor",
+    ] {
         assert!(summary["solver"].get(key).is_some(), "solver.{key} missing");
     }
     assert_eq!(summary["scenario"]["simulation"]["duration_s"], 3.0);
     assert_png(&out.join("overview.png"));
-    assert!(std::fs::read_to_string(out.join("overview.svg")).unwrap().contains("<svg"));
-    let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains(".tmp")).collect();
+    assert!(std::fs::read_to_string(out.join("overview.svg"))
+        .unwrap()
+        .contains("<svg"));
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
     assert!(leftovers.is_empty(), "temporary files left behind");
 }
 
@@ -98,11 +173,24 @@ fn assert_png(p: &Path) {
 
 #[test]
 fn graph_prints_dot_and_help_explains_flags() {
-    let o = drillsim().args(["graph", "--set", "string.pipe.segments=2", "--set", "string.collar.segments=2"]).output().unwrap();
+    let o = drillsim()
+        .args([
+            "graph",
+            "--set",
+            "string.pipe.segments=2",
+            "--set",
+            "string.collar.segments=2",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success());
     let dot = String::from_utf8(o.stdout).unwrap();
     assert!(dot.starts_with("digraph"));
-    assert!(dot.contains("bit-rock torque") && dot.contains("derrick spring") && dot.contains("armature inductance"));
+    assert!(
+        dot.contains("bit-rock torque")
+            && dot.contains("derrick spring")
+            && dot.contains("armature inductance")
+    );
     let o = drillsim().args(["run", "--help"]).output().unwrap();
     let help = String::from_utf8(o.stdout).unwrap();
     for flag in ["--out", "--preset", "--set", "--quiet", "SCENARIO"] {
@@ -112,6 +200,9 @@ fn graph_prints_dot_and_help_explains_flags() {
 
 #[test]
 fn scenario_file_is_the_default() {
-    let file = drillsim::scenario::Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/fig10.toml")).unwrap();
+    let file = drillsim::scenario::Scenario::from_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/fig10.toml"),
+    )
+    .unwrap();
     assert_eq!(file, drillsim::scenario::Scenario::default());
 }

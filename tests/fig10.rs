@@ -20,12 +20,23 @@ fn close(a: &Metrics, b: &Metrics, what: &str) {
     assert_eq!(a.bit_bounce, b.bit_bounce, "{what}: bit-bounce flag");
     for (name, x, y) in [
         ("ssi", a.ssi, b.ssi),
-        ("bit_speed_mean", a.bit_speed_mean_rad_s, b.bit_speed_mean_rad_s),
-        ("bit_speed_max", a.bit_speed_max_rad_s, b.bit_speed_max_rad_s),
+        (
+            "bit_speed_mean",
+            a.bit_speed_mean_rad_s,
+            b.bit_speed_mean_rad_s,
+        ),
+        (
+            "bit_speed_max",
+            a.bit_speed_max_rad_s,
+            b.bit_speed_max_rad_s,
+        ),
         ("mean_rop", a.mean_rop_m_s, b.mean_rop_m_s),
         ("stuck_fraction", a.stuck_fraction, b.stuck_fraction),
     ] {
-        assert!((x - y).abs() <= 0.02 * x.abs(), "{what}: {name} moved from {x} to {y} (> 2 %)");
+        assert!(
+            (x - y).abs() <= 0.02 * x.abs(),
+            "{what}: {name} moved from {x} to {y} (> 2 %)"
+        );
     }
 }
 
@@ -34,7 +45,11 @@ fn fig10_sticks_slips_and_bounces_and_converges() {
     let base = metrics(&[]);
     assert!(base.stick_slip, "Fig. 10 must show stick-slip: {base:?}");
     assert!(base.bit_bounce, "Fig. 10 must show bit-bounce: {base:?}");
-    assert!(base.lift_offs > 0 && base.bit_speed_min_rad_s <= 0.0 && base.bit_speed_max_rad_s > 3.0 * 15.0);
+    assert!(
+        base.lift_offs > 0
+            && base.bit_speed_min_rad_s <= 0.0
+            && base.bit_speed_max_rad_s > 3.0 * 15.0
+    );
     let tight = metrics(&["simulation.rtol=1e-6", "simulation.atol=1e-6"]);
     close(&base, &tight, "tolerance / 10");
     let band = metrics(&["rock.stick_speed_rad_s=0.025"]);
@@ -43,7 +58,11 @@ fn fig10_sticks_slips_and_bounces_and_converges() {
 
 #[test]
 fn static_start_spins_up_from_rest() {
-    let m = metrics(&["initial.state=\"static\"", "simulation.duration_s=20", "simulation.metrics_window_s=5"]);
+    let m = metrics(&[
+        "initial.state=\"static\"",
+        "simulation.duration_s=20",
+        "simulation.metrics_window_s=5",
+    ]);
     assert!(m.bit_speed_max_rad_s > 1.0, "{m:?}");
     assert!(m.mean_rop_m_s > 0.0);
 }

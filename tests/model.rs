@@ -38,7 +38,10 @@ fn hook_load_is_buoyed_weight_minus_wob() {
             + tube_weight(0.171, 0.0571, 200.0, true)
             + 65.0 * G * (1.0 - 1198.0 / 7800.0);
         let expected = weight - 175e3;
-        assert!((hook - expected).abs() < 1e-6 * expected, "{state:?}: hook {hook} vs {expected}");
+        assert!(
+            (hook - expected).abs() < 1e-6 * expected,
+            "{state:?}: hook {hook} vs {expected}"
+        );
     }
 }
 
@@ -58,16 +61,26 @@ fn tension_profile_and_neutral_point() {
         // Weight hanging below this spring: the bit and every segment below segment i.
         let below: f64 = m.segments[i + 1..].iter().map(|g| g.weight_n).sum::<f64>() + bit_w;
         let expected = below - 175e3;
-        assert!((tension - expected).abs() < 1e-6 * 175e3, "spring {i}: {tension} vs {expected}");
+        assert!(
+            (tension - expected).abs() < 1e-6 * 175e3,
+            "spring {i}: {tension} vs {expected}"
+        );
         if tension < 0.0 && neutral_section.is_none() {
             neutral_section = Some(seg.section);
         }
-        if i + 1 < n_seg && m.segments[i + 1].section.name() == "collar" && seg.section.name() == "pipe" {
+        if i + 1 < n_seg
+            && m.segments[i + 1].section.name() == "collar"
+            && seg.section.name() == "pipe"
+        {
             // The spring at the pipe–collar joint carries the collars and the bit.
             assert!((tension - (collar_w + bit_w - 175e3)).abs() < 1e-6 * 175e3);
         }
     }
-    assert_eq!(neutral_section.map(|s| s.name()), Some("collar"), "neutral point must lie in the collars");
+    assert_eq!(
+        neutral_section.map(|s| s.name()),
+        Some("collar"),
+        "neutral point must lie in the collars"
+    );
 }
 
 #[test]
@@ -80,7 +93,11 @@ fn hook_load_with_mean_mud_flow_includes_drag() {
     let q = 0.022;
     let rw = 0.1;
     let mut drag = 0.0;
-    for (od, id, len, hole) in [(0.379, 0.0825, 15.0, false), (0.101, 0.0848, 4000.0, true), (0.171, 0.0571, 200.0, true)] {
+    for (od, id, len, hole) in [
+        (0.379, 0.0825, 15.0, false),
+        (0.101, 0.0848, 4000.0, true),
+        (0.171, 0.0571, 200.0, true),
+    ] {
         let (ro, ri): (f64, f64) = (od / 2.0, id / 2.0);
         let vp = q / (PI * ri * ri);
         drag += 0.035 * 1198.0 * PI * ri * len / 4.0 * vp * vp;
@@ -95,7 +112,10 @@ fn hook_load_with_mean_mud_flow_includes_drag() {
         + tube_weight(0.171, 0.0571, 200.0, true)
         + 65.0 * G * (1.0 - 1198.0 / 7800.0);
     let expected = weight + drag - 175e3;
-    assert!((hook - expected).abs() < 1e-6 * expected, "hook {hook} vs {expected} (drag {drag})");
+    assert!(
+        (hook - expected).abs() < 1e-6 * expected,
+        "hook {hook} vs {expected} (drag {drag})"
+    );
 }
 
 #[test]
@@ -117,20 +137,41 @@ fn steady_twist_is_series_compliance_plus_mud_share() {
         // Mud torque of the segments below spring i (their nodes lie below it).
         let mud: f64 = m.segments[i + 1..]
             .iter()
-            .map(|g| if g.section.in_hole() { ro_rw(g.outer_radius_m) * g.length_m * w } else { 0.0 })
+            .map(|g| {
+                if g.section.in_hole() {
+                    ro_rw(g.outer_radius_m) * g.length_m * w
+                } else {
+                    0.0
+                }
+            })
             .sum();
         expected += (tob + mud) / seg.torsional_stiffness_n_m_rad;
         flex += 1.0 / seg.torsional_stiffness_n_m_rad;
     }
-    assert!((twist - expected).abs() < 1e-6 * expected, "twist {twist} vs {expected}");
+    assert!(
+        (twist - expected).abs() < 1e-6 * expected,
+        "twist {twist} vs {expected}"
+    );
     // The bit torque's share alone is T / K_t with K_t the series stiffness.
     assert!(tob * flex < twist);
     // Motor current carries table damping plus surface torque; V_ref = n K_m ω + R I.
     let current = init.x[m.idx.flux] / 0.005;
     let t_surface: f64 = tob
-        + m.segments.iter().map(|g| if g.section.in_hole() { ro_rw(g.outer_radius_m) * g.length_m * w } else { 0.0 }).sum::<f64>();
+        + m.segments
+            .iter()
+            .map(|g| {
+                if g.section.in_hole() {
+                    ro_rw(g.outer_radius_m) * g.length_m * w
+                } else {
+                    0.0
+                }
+            })
+            .sum::<f64>();
     let i_expected = (425.0 * w + t_surface) / (7.2 * 6.0);
-    assert!((current - i_expected).abs() < 1e-6 * i_expected, "current {current} vs {i_expected}");
+    assert!(
+        (current - i_expected).abs() < 1e-6 * i_expected,
+        "current {current} vs {i_expected}"
+    );
     assert!((init.v_ref - (7.2 * 6.0 * w + 0.01 * i_expected)).abs() < 1e-6 * init.v_ref);
 }
 
@@ -148,11 +189,19 @@ fn initial_states_are_equilibria() {
         m.plan.rhs(0.0, &init.x, &u, &mut ws, &mut dx);
         for i in 0..m.n_states() {
             let e = m.plan.state_element(i);
-            if matches!(m.graph.elements[e].kind, drillsim::bondgraph::Kind::Integrator(_)) {
+            if matches!(
+                m.graph.elements[e].kind,
+                drillsim::bondgraph::Kind::Integrator(_)
+            ) {
                 continue; // angles and drilled depth advance in steady drilling
             }
             let scale = m.nominal_scales()[i];
-            assert!(dx[i].abs() < 1e-6 * scale.max(1.0) * 1e3, "{state:?}: d/dt {} = {}", m.plan.state_name(i), dx[i]);
+            assert!(
+                dx[i].abs() < 1e-6 * scale.max(1.0) * 1e3,
+                "{state:?}: d/dt {} = {}",
+                m.plan.state_name(i),
+                dx[i]
+            );
         }
         assert!((m.plan.read(m.probes.wob, &ws) - 175e3).abs() < 1e-6 * 175e3);
         assert_eq!(init.stuck, state == InitialKind::Static);
@@ -185,8 +234,16 @@ fn bit_law_values_match_the_paper_formulas() {
     ];
     for (w, friction, cutting) in cases {
         let t = br.sliding(175e3, w);
-        assert!((t.friction - friction).abs() < 1e-9 * friction, "TOB_f({w}) = {}", t.friction);
-        assert!((t.cutting - cutting).abs() < 1e-9 * cutting, "TOB_c({w}) = {}", t.cutting);
+        assert!(
+            (t.friction - friction).abs() < 1e-9 * friction,
+            "TOB_f({w}) = {}",
+            t.friction
+        );
+        assert!(
+            (t.cutting - cutting).abs() < 1e-9 * cutting,
+            "TOB_c({w}) = {}",
+            t.cutting
+        );
         assert!((t.total - friction - cutting).abs() < 1e-9 * cutting);
     }
     // ω_peak and the forward capacity (a dense scan of the sliding law gives 11970.4629).
@@ -201,7 +258,10 @@ fn bit_law_values_match_the_paper_formulas() {
     let t = br.sliding(175e3, -2.0);
     assert_eq!(t.cutting, 0.0);
     assert!(t.total < 0.0);
-    assert!((t.total + br.sliding(175e3, 2.0).friction).abs() < 1e-9, "friction is odd in ω");
+    assert!(
+        (t.total + br.sliding(175e3, 2.0).friction).abs() < 1e-9,
+        "friction is odd in ω"
+    );
     // ROP clamp: below ω₀ = (C2 / (C1 W))² no penetration.
     assert_eq!(br.rop(175e3, 0.005), 0.0);
     assert!(br.rop(175e3, 0.01) > 0.0);
@@ -221,7 +281,10 @@ fn stick_state_holds_below_capacity_and_releases_above() {
     assert!(br.stick_switch(175e3, 0.0, -1.1 * back, true) < 0.0);
     // Slipping: sticks only inside the band and below capacity (the simulation combines the
     // speed part with the stuck test at rest, as here).
-    let slip = |w: f64, t: f64| br.stick_switch(175e3, w, 0.0, false).max(-br.stick_switch(175e3, 0.0, t, true));
+    let slip = |w: f64, t: f64| {
+        br.stick_switch(175e3, w, 0.0, false)
+            .max(-br.stick_switch(175e3, 0.0, t, true))
+    };
     assert!(slip(1.0, 0.5 * cap) > 0.0);
     assert!(slip(0.01, 0.5 * cap) < 0.0);
     assert!(slip(0.01, 1.5 * cap) > 0.0);

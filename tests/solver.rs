@@ -1,7 +1,7 @@
 //! The DOPRI5 integrator against closed-form solutions: accuracy, dense output, event
 //! location, and a clear error when a solution blows up.
 
-use drillsim::solver::{integrate, Crossing, HybridSystem, Options, SolveError};
+use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options, SolveError};
 
 /// A test system given by closures.
 struct Sys<F: FnMut(f64, &[f64], &mut [f64])> {
@@ -41,83 +41,149 @@ impl<F: FnMut(f64, &[f64], &mut [f64])> HybridSystem for Sys<F> {
     }
 }
 
-fn opts(n: usize, tol: f64, dt: f64) -> Options {
-    Options { rtol: tol, atol: tol, abs_scale: vec![1.0; n], h0: 1e-4, h_max: 1.0, max_steps: 10_000_000, output_interval: dt }
+const METHODS: [Method; 2] = [Method::Dopri5, Method::Bs3];
+
+fn opts(method: Method, n: usize, tol: f64, dt: f64) -> Options {
+    Options {
+        method,
+        rtol: tol,
+        atol: tol,
+        abs_scale: vec![1.0; n],
+        h0: 1e-4,
+        h_max: 1.0,
+        max_steps: 10_000_000,
+        output_interval: dt,
+    }
 }
 
 #[test]
 fn exponential_decay_error_follows_the_tolerance() {
-    let mut errs = vec![];
-    for tol in [1e-6, 1e-8, 1e-10] {
-        let mut s = Sys { n: 1, f: |_, x: &[f64], d: &mut [f64]| d[0] = -x[0], outputs: vec![], bounce: None, impacts: vec![] };
-        let mut x = vec![1.0];
-        integrate(&mut s, 0.0, &mut x, 5.0, &opts(1, tol, 1.0), |_| {}).unwrap();
-        let e = (x[0] - (-5.0f64).exp()).abs();
-        assert!(e < 20.0 * tol, "tol {tol}: error {e}");
-        errs.push(e);
+    for method in METHODS {
+        let mut errs = vec![];
+        for tol in [1e-6, 1e-8, 1e-10] {
+            let mut s = Sys {
+                n: 1,
+                f: |_, x: &[f64], d: &mut [f64]| d[0] = -x[0],
+                outputs: vec![],
+                bounce: None,
+                impacts: vec![],
+            };
+            let mut x = vec![1.0];
+            integrate(&mut s, 0.0, &mut x, 5.0, &opts(method, 1, tol, 1.0), |_| {}).unwrap();
+            let e = (x[0] - (-5.0f64).exp()).abs();
+            assert!(e < 20.0 * tol, "{method:?} tol {tol}: error {e}");
+            errs.push(e);
+        }
+        assert!(
+            errs[2] < errs[0] * 1e-2,
+            "{method:?}: error must shrink with the tolerance: {errs:?}"
+        );
     }
-    assert!(errs[2] < errs[0] * 1e-2, "error must shrink with the tolerance: {errs:?}");
 }
 
 #[test]
 fn dense_output_of_a_harmonic_oscillator() {
-    let mut s = Sys {
-        n: 2,
-        f: |_, x: &[f64], d: &mut [f64]| {
-            d[0] = x[1];
-            d[1] = -x[0];
-        },
-        outputs: vec![],
-        bounce: None,
-        impacts: vec![],
-    };
-    let mut x = vec![1.0, 0.0];
-    integrate(&mut s, 0.0, &mut x, 20.0, &opts(2, 1e-9, 0.01), |_| {}).unwrap();
-    assert_eq!(s.outputs.len(), 2001);
-    for (t, y) in &s.outputs {
-        assert!((y[0] - t.cos()).abs() < 1e-7, "x({t}) = {} vs {}", y[0], t.cos());
-        assert!((y[1] + t.sin()).abs() < 1e-7);
+    for method in METHODS {
+        let mut s = Sys {
+            n: 2,
+            f: |_, x: &[f64], d: &mut [f64]| {
+                d[0] = x[1];
+                d[1] = -x[0];
+            },
+            outputs: vec![],
+            bounce: None,
+            impacts: vec![],
+        };
+        let mut x = vec![1.0, 0.0];
+        integrate(
+            &mut s,
+            0.0,
+            &mut x,
+            20.0,
+            &opts(method, 2, 1e-9, 0.01),
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(s.outputs.len(), 2001);
+        for (t, y) in &s.outputs {
+            assert!(
+                (y[0] - t.cos()).abs() < 1e-7,
+                "{method:?}: x({t}) = {} vs {}",
+                y[0],
+                t.cos()
+            );
+            assert!((y[1] + t.sin()).abs() < 1e-7);
+        }
     }
 }
 
 #[test]
 fn bouncing_ball_impacts_are_located() {
-    let g = 9.81;
-    let e = 0.8;
-    let mut s = Sys {
-        n: 2,
-        f: move |_, x: &[f64], d: &mut [f64]| {
-            d[0] = x[1];
-            d[1] = -g;
-        },
-        outputs: vec![],
-        bounce: Some(e),
-        impacts: vec![],
-    };
-    let mut x = vec![1.0, 0.0];
-    let mut o = opts(2, 1e-8, 0.1);
-    o.h_max = 0.05; // events are seen at step ends: the step must be shorter than a flight
-    integrate(&mut s, 0.0, &mut x, 2.0, &o, |_| {}).unwrap();
-    let t1 = (2.0 / g).sqrt();
-    let v1 = g * t1;
-    let t2 = t1 + 2.0 * e * v1 / g;
-    let t3 = t2 + 2.0 * e * e * v1 / g;
-    assert!(s.impacts.len() >= 3 && s.impacts.len() < 40, "{:?}", s.impacts);
-    for (got, want) in s.impacts.iter().zip([t1, t2, t3]) {
-        assert!((got - want).abs() < 1e-9, "impact at {got}, expected {want}: {:?}", s.impacts);
+    for method in METHODS {
+        let g = 9.81;
+        let e = 0.8;
+        let mut s = Sys {
+            n: 2,
+            f: move |_, x: &[f64], d: &mut [f64]| {
+                d[0] = x[1];
+                d[1] = -g;
+            },
+            outputs: vec![],
+            bounce: Some(e),
+            impacts: vec![],
+        };
+        let mut x = vec![1.0, 0.0];
+        let mut o = opts(method, 2, 1e-8, 0.1);
+        o.h_max = 0.05; // events are seen at step ends: the step must be shorter than a flight
+        integrate(&mut s, 0.0, &mut x, 2.0, &o, |_| {}).unwrap();
+        let t1 = (2.0 / g).sqrt();
+        let v1 = g * t1;
+        let t2 = t1 + 2.0 * e * v1 / g;
+        let t3 = t2 + 2.0 * e * e * v1 / g;
+        assert!(
+            s.impacts.len() >= 3 && s.impacts.len() < 40,
+            "{:?}",
+            s.impacts
+        );
+        for (got, want) in s.impacts.iter().zip([t1, t2, t3]) {
+            assert!(
+                (got - want).abs() < 1e-9,
+                "{method:?}: impact at {got}, expected {want}: {:?}",
+                s.impacts
+            );
+        }
     }
 }
 
 #[test]
 fn blow_up_names_time_and_state() {
     // y' = y², y(0) = 1: y = 1/(1 − t), infinite at t = 1.
-    let mut s = Sys { n: 1, f: |_, x: &[f64], d: &mut [f64]| d[0] = x[0] * x[0], outputs: vec![], bounce: None, impacts: vec![] };
+    let mut s = Sys {
+        n: 1,
+        f: |_, x: &[f64], d: &mut [f64]| d[0] = x[0] * x[0],
+        outputs: vec![],
+        bounce: None,
+        impacts: vec![],
+    };
     let mut x = vec![1.0];
-    let err = integrate(&mut s, 0.0, &mut x, 2.0, &opts(1, 1e-8, 0.5), |_| {}).unwrap_err();
-    let (SolveError::NonFinite { t, ref state, .. } | SolveError::StepCollapse { t, ref state, .. }) = err else {
+    let err = integrate(
+        &mut s,
+        0.0,
+        &mut x,
+        2.0,
+        &opts(Method::Bs3, 1, 1e-8, 0.5),
+        |_| {},
+    )
+    .unwrap_err();
+    let (SolveError::NonFinite { t, ref state, .. }
+    | SolveError::StepCollapse { t, ref state, .. }) = err
+    else {
         panic!("unexpected {err:?}")
     };
     assert!((t - 1.0).abs() < 1e-3, "blow-up reported at t = {t}");
     assert_eq!(state, "state 0");
-    assert!(err.to_string().contains("t = 0.99") || err.to_string().contains("t = 1.00"), "{err}");
+    assert!(
+        err.to_string().contains("t = 0.99") || err.to_string().contains("t = 1.00"),
+        "{err}"
+    );
 }

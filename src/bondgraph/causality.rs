@@ -58,14 +58,23 @@ impl<L: Law> Assigner<'_, L> {
                         // 1: exactly one bond takes its effort from the junction (the flow comes in there).
                         let zero = matches!(self.g.elements[e].kind, Kind::Zero);
                         let is_special = |by: ElemId| if zero { by != e } else { by == e };
-                        let special: Vec<usize> =
-                            ports.iter().copied().filter(|&b| self.effort_by[b].is_some_and(is_special)).collect();
-                        let open: Vec<usize> = ports.iter().copied().filter(|&b| self.effort_by[b].is_none()).collect();
+                        let special: Vec<usize> = ports
+                            .iter()
+                            .copied()
+                            .filter(|&b| self.effort_by[b].is_some_and(is_special))
+                            .collect();
+                        let open: Vec<usize> = ports
+                            .iter()
+                            .copied()
+                            .filter(|&b| self.effort_by[b].is_none())
+                            .collect();
                         if special.len() > 1 {
                             let el = &self.g.elements[e];
                             let names: Vec<String> = special
                                 .iter()
-                                .map(|&b| format!("'{}'", self.g.elements[self.g.bonds[b].other(e)].name))
+                                .map(|&b| {
+                                    format!("'{}'", self.g.elements[self.g.bonds[b].other(e)].name)
+                                })
                                 .collect();
                             return Err(GraphError::CausalConflict {
                                 junction: el.name.clone(),
@@ -91,21 +100,29 @@ impl<L: Law> Assigner<'_, L> {
                     Kind::TF(_) | Kind::GY(_) => {
                         let tf = matches!(self.g.elements[e].kind, Kind::TF(_));
                         for (known, other) in [(ports[0], ports[1]), (ports[1], ports[0])] {
-                            if let (Some(by), None) = (self.effort_by[known], self.effort_by[other]) {
+                            if let (Some(by), None) = (self.effort_by[known], self.effort_by[other])
+                            {
                                 let effort_in = by != e;
                                 // TF passes effort through; GY turns effort in into effort in.
-                                let other_by = if effort_in == tf { e } else { self.g.bonds[other].other(e) };
+                                let other_by = if effort_in == tf {
+                                    e
+                                } else {
+                                    self.g.bonds[other].other(e)
+                                };
                                 changed |= self.set(other, other_by, e)?;
                             }
                         }
-                        if let (Some(b0), Some(b1)) = (self.effort_by[ports[0]], self.effort_by[ports[1]]) {
+                        if let (Some(b0), Some(b1)) =
+                            (self.effort_by[ports[0]], self.effort_by[ports[1]])
+                        {
                             let (in0, in1) = (b0 != e, b1 != e);
                             if (tf && in0 == in1) || (!tf && in0 != in1) {
                                 let el = &self.g.elements[e];
                                 return Err(GraphError::CausalConflict {
                                     junction: el.name.clone(),
                                     symbol: el.kind.symbol(),
-                                    detail: "both ports imposed from outside in incompatible ways".into(),
+                                    detail: "both ports imposed from outside in incompatible ways"
+                                        .into(),
                                 });
                             }
                         }
@@ -123,7 +140,11 @@ impl<L: Law> Assigner<'_, L> {
 /// Assigns causality to every bond of `g` (which must have passed `check`).
 pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
     let ports: Vec<Vec<usize>> = (0..g.elements.len()).map(|e| g.bonds_of(e)).collect();
-    let mut a = Assigner { g, ports, effort_by: vec![None; g.bonds.len()] };
+    let mut a = Assigner {
+        g,
+        ports,
+        effort_by: vec![None; g.bonds.len()],
+    };
 
     for (e, el) in g.elements.iter().enumerate() {
         match el.kind {
@@ -147,7 +168,11 @@ pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
         if a.effort_by[b].is_some() {
             continue;
         }
-        let by = if matches!(el.kind, Kind::C(_)) { e } else { g.bonds[b].other(e) };
+        let by = if matches!(el.kind, Kind::C(_)) {
+            e
+        } else {
+            g.bonds[b].other(e)
+        };
         a.set(b, by, e)?;
         a.propagate()?;
     }
@@ -181,7 +206,9 @@ pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
         .map(|(_, el)| format!("'{}'", el.name))
         .collect();
     if !open.is_empty() {
-        return Err(GraphError::AlgebraicLoop { elements: open.join(", ") });
+        return Err(GraphError::AlgebraicLoop {
+            elements: open.join(", "),
+        });
     }
     let mut effort_by = Vec::with_capacity(g.bonds.len());
     for (b, by) in a.effort_by.iter().enumerate() {
@@ -190,7 +217,10 @@ pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
             None => {
                 let bond = g.bonds[b];
                 return Err(GraphError::Unconnected {
-                    element: format!("bond {b} ('{}' – '{}')", g.elements[bond.from].name, g.elements[bond.to].name),
+                    element: format!(
+                        "bond {b} ('{}' – '{}')",
+                        g.elements[bond.from].name, g.elements[bond.to].name
+                    ),
                 });
             }
         }
@@ -199,7 +229,9 @@ pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
     for (e, el) in g.elements.iter().enumerate() {
         if let Kind::R(RLaw::Quadratic(_) | RLaw::Law(..)) = el.kind {
             if effort_by[a.ports[e][0]] != e {
-                return Err(GraphError::NonInvertibleR { element: el.name.clone() });
+                return Err(GraphError::NonInvertibleR {
+                    element: el.name.clone(),
+                });
             }
         }
     }

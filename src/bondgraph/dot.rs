@@ -13,8 +13,15 @@ fn escape(s: &str) -> String {
 pub fn to_dot<L: Law>(g: &Graph<L>, plan: &Plan<L>, title: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "digraph \"{}\" {{", escape(title));
-    let _ = writeln!(s, "  graph [rankdir=TB, fontname=\"DejaVu Sans\", label=\"{}\", labelloc=t];", escape(title));
-    let _ = writeln!(s, "  node [fontname=\"DejaVu Sans\", fontsize=10, shape=plaintext];");
+    let _ = writeln!(
+        s,
+        "  graph [rankdir=TB, fontname=\"DejaVu Sans\", label=\"{}\", labelloc=t];",
+        escape(title)
+    );
+    let _ = writeln!(
+        s,
+        "  node [fontname=\"DejaVu Sans\", fontsize=10, shape=plaintext];"
+    );
     let _ = writeln!(s, "  edge [fontname=\"DejaVu Sans\", fontsize=8];");
     for (e, el) in g.elements.iter().enumerate() {
         let shape = match el.kind {
@@ -33,7 +40,11 @@ pub fn to_dot<L: Law>(g: &Graph<L>, plan: &Plan<L>, title: &str) -> String {
     for (b, bond) in g.bonds.iter().enumerate() {
         // Stroke at the end that receives the effort.
         let stroke_at_head = effort_by[b] == bond.from;
-        let (head, tail) = if stroke_at_head { ("teelvee", "none") } else { ("lvee", "tee") };
+        let (head, tail) = if stroke_at_head {
+            ("teelvee", "none")
+        } else {
+            ("lvee", "tee")
+        };
         let _ = writeln!(
             s,
             "  n{} -> n{} [dir=both, arrowhead={head}, arrowtail={tail}, label=\"{b}\"];",
@@ -49,7 +60,10 @@ pub fn to_dot<L: Law>(g: &Graph<L>, plan: &Plan<L>, title: &str) -> String {
                 _ => None,
             };
             if let Some(src) = src {
-                let _ = writeln!(s, "  n{src} -> n{e} [style=dashed, arrowhead=normal, color=gray40];");
+                let _ = writeln!(
+                    s,
+                    "  n{src} -> n{e} [style=dashed, arrowhead=normal, color=gray40];"
+                );
             }
         }
     }

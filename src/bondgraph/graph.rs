@@ -91,7 +91,9 @@ pub enum Modulus<L> {
 pub enum Kind<L> {
     Se(Source<L>),
     Sf(Source<L>),
-    I { inertia: f64 },
+    I {
+        inertia: f64,
+    },
     C(CLaw),
     R(RLaw<L>),
     TF(Modulus<L>),
@@ -173,17 +175,42 @@ impl Bond {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum GraphError {
     #[error("element '{element}' ({symbol}) must have {expected} bond(s), has {found}")]
-    PortCount { element: String, symbol: &'static str, expected: &'static str, found: usize },
+    PortCount {
+        element: String,
+        symbol: &'static str,
+        expected: &'static str,
+        found: usize,
+    },
     #[error("{what} of element '{element}' must be finite and {rule}, got {value}")]
-    BadParameter { element: String, what: &'static str, rule: &'static str, value: f64 },
-    #[error("bond {bond} of '{element}' must point {direction} (TF/GY port 1 points in, port 2 out)")]
-    BondDirection { element: String, bond: BondId, direction: &'static str },
+    BadParameter {
+        element: String,
+        what: &'static str,
+        rule: &'static str,
+        value: f64,
+    },
+    #[error(
+        "bond {bond} of '{element}' must point {direction} (TF/GY port 1 points in, port 2 out)"
+    )]
+    BondDirection {
+        element: String,
+        bond: BondId,
+        direction: &'static str,
+    },
     #[error("signal {signal:?} used by '{element}' refers to nothing that exists")]
     BadSignal { element: String, signal: Signal },
     #[error("causal conflict at '{junction}' ({symbol}): {detail}")]
-    CausalConflict { junction: String, symbol: &'static str, detail: String },
+    CausalConflict {
+        junction: String,
+        symbol: &'static str,
+        detail: String,
+    },
     #[error("derivative causality at '{element}' ({symbol}): its {imposed} is fixed by the rest of the graph (through '{via}'); merge it with the element that fixes it")]
-    DerivativeCausality { element: String, symbol: &'static str, imposed: &'static str, via: String },
+    DerivativeCausality {
+        element: String,
+        symbol: &'static str,
+        imposed: &'static str,
+        via: String,
+    },
     #[error("algebraic loop: the causality of R element(s) {elements} is not fixed by sources and storage elements")]
     AlgebraicLoop { elements: String },
     #[error("algebraic loop through the evaluation of {chain}")]
@@ -209,11 +236,17 @@ impl<L: Law> Default for Graph<L> {
 
 impl<L: Law> Graph<L> {
     pub fn new() -> Self {
-        Graph { elements: Vec::new(), bonds: Vec::new() }
+        Graph {
+            elements: Vec::new(),
+            bonds: Vec::new(),
+        }
     }
 
     pub fn add(&mut self, name: impl Into<String>, kind: Kind<L>) -> ElemId {
-        self.elements.push(Element { name: name.into(), kind });
+        self.elements.push(Element {
+            name: name.into(),
+            kind,
+        });
         self.elements.len() - 1
     }
 
@@ -248,7 +281,9 @@ impl<L: Law> Graph<L> {
 
     /// Bonds attached to element `e`, in insertion order.
     pub fn bonds_of(&self, e: ElemId) -> Vec<BondId> {
-        (0..self.bonds.len()).filter(|&b| self.bonds[b].from == e || self.bonds[b].to == e).collect()
+        (0..self.bonds.len())
+            .filter(|&b| self.bonds[b].from == e || self.bonds[b].to == e)
+            .collect()
     }
 
     pub fn find(&self, name: &str) -> Option<ElemId> {
@@ -282,10 +317,18 @@ impl<L: Law> Graph<L> {
                     }
                     let bs = self.bonds_of(id);
                     if self.bonds[bs[0]].to != id {
-                        return Err(GraphError::BondDirection { element: el.name.clone(), bond: bs[0], direction: "in" });
+                        return Err(GraphError::BondDirection {
+                            element: el.name.clone(),
+                            bond: bs[0],
+                            direction: "in",
+                        });
                     }
                     if self.bonds[bs[1]].from != id {
-                        return Err(GraphError::BondDirection { element: el.name.clone(), bond: bs[1], direction: "out" });
+                        return Err(GraphError::BondDirection {
+                            element: el.name.clone(),
+                            bond: bs[1],
+                            direction: "out",
+                        });
                     }
                 }
                 Kind::Zero | Kind::One => {
@@ -299,9 +342,16 @@ impl<L: Law> Graph<L> {
                     }
                 }
             }
-            let bad = |what, rule, value: f64| GraphError::BadParameter { element: el.name.clone(), what, rule, value };
+            let bad = |what, rule, value: f64| GraphError::BadParameter {
+                element: el.name.clone(),
+                what,
+                rule,
+                value,
+            };
             match &el.kind {
-                Kind::I { inertia } if !(inertia.is_finite() && *inertia > 0.0) => return Err(bad("inertia", "> 0", *inertia)),
+                Kind::I { inertia } if !(inertia.is_finite() && *inertia > 0.0) => {
+                    return Err(bad("inertia", "> 0", *inertia))
+                }
                 Kind::C(CLaw::Linear { stiffness } | CLaw::Unilateral { stiffness })
                     if !(stiffness.is_finite() && *stiffness > 0.0) =>
                 {
@@ -310,7 +360,9 @@ impl<L: Law> Graph<L> {
                 Kind::R(RLaw::Linear(r) | RLaw::Quadratic(r)) if !(r.is_finite() && *r >= 0.0) => {
                     return Err(bad("resistance", ">= 0", *r))
                 }
-                Kind::TF(Modulus::Constant(m)) | Kind::GY(Modulus::Constant(m)) if !(m.is_finite() && *m != 0.0) => {
+                Kind::TF(Modulus::Constant(m)) | Kind::GY(Modulus::Constant(m))
+                    if !(m.is_finite() && *m != 0.0) =>
+                {
                     return Err(bad("modulus", "non-zero", *m))
                 }
                 _ => {}
@@ -319,20 +371,31 @@ impl<L: Law> Graph<L> {
                 let ok = match sig {
                     Signal::Effort(b) | Signal::Flow(b) => b < self.bonds.len(),
                     Signal::State(e) => {
-                        matches!(self.elements.get(e).map(|x| &x.kind), Some(Kind::I { .. } | Kind::C(_) | Kind::Integrator(_)))
+                        matches!(
+                            self.elements.get(e).map(|x| &x.kind),
+                            Some(Kind::I { .. } | Kind::C(_) | Kind::Integrator(_))
+                        )
                     }
-                    Signal::Block(e) => matches!(self.elements.get(e).map(|x| &x.kind), Some(Kind::Block(..))),
+                    Signal::Block(e) => {
+                        matches!(self.elements.get(e).map(|x| &x.kind), Some(Kind::Block(..)))
+                    }
                     Signal::External(_) | Signal::Time => true,
                 };
                 if !ok {
-                    return Err(GraphError::BadSignal { element: el.name.clone(), signal: sig });
+                    return Err(GraphError::BadSignal {
+                        element: el.name.clone(),
+                        signal: sig,
+                    });
                 }
             }
         }
         for (b, bond) in self.bonds.iter().enumerate() {
             for e in [bond.from, bond.to] {
                 if e >= self.elements.len() {
-                    return Err(GraphError::BadSignal { element: format!("bond {b}"), signal: Signal::Effort(b) });
+                    return Err(GraphError::BadSignal {
+                        element: format!("bond {b}"),
+                        signal: Signal::Effort(b),
+                    });
                 }
             }
         }

@@ -7,5 +7,8 @@ pub mod dot;
 mod graph;
 mod plan;
 
-pub use graph::{Bond, BondId, CLaw, ElemId, Element, Graph, GraphError, Kind, Law, Modulus, NoLaw, RLaw, Signal, Source};
+pub use graph::{
+    Bond, BondId, CLaw, ElemId, Element, Graph, GraphError, Kind, Law, Modulus, NoLaw, RLaw,
+    Signal, Source,
+};
 pub use plan::{Plan, PowerReport, Probe, Workspace, MAX_LAW_INPUTS};

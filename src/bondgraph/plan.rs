@@ -8,7 +8,9 @@
 //! no dynamic dispatch and no look-up happens per evaluation.
 
 use super::causality::Causality;
-use super::graph::{BondId, CLaw, ElemId, Graph, GraphError, Kind, Law, Modulus, RLaw, Signal, Source};
+use super::graph::{
+    BondId, CLaw, ElemId, Graph, GraphError, Kind, Law, Modulus, RLaw, Signal, Source,
+};
 
 /// Largest number of inputs (own input + signals) of one nonlinear law.
 pub const MAX_LAW_INPUTS: usize = 8;
@@ -62,7 +64,11 @@ struct Rows {
 
 impl Rows {
     fn new() -> Self {
-        Rows { ptr: vec![0], col: vec![], coef: vec![] }
+        Rows {
+            ptr: vec![0],
+            col: vec![],
+            coef: vec![],
+        }
     }
     fn push(&mut self, cols: impl IntoIterator<Item = (u32, f64)>) -> usize {
         for (c, v) in cols {
@@ -87,7 +93,8 @@ impl Rows {
             let b = *self.ptr.get_unchecked(row + 1) as usize;
             let mut s = 0.0;
             for k in a..b {
-                s += *self.coef.get_unchecked(k) * *z.get_unchecked(*self.col.get_unchecked(k) as usize);
+                s += *self.coef.get_unchecked(k)
+                    * *z.get_unchecked(*self.col.get_unchecked(k) as usize);
             }
             s
         }
@@ -179,12 +186,17 @@ impl<L: Law> Compiler<'_, L> {
         Ok(match s {
             Signal::Effort(b) => self.var(2 * b + EFFORT)?,
             Signal::Flow(b) => self.var(2 * b + FLOW)?,
-            Signal::State(e) => vec![(Atom::State(self.state_of[e].expect("checked state signal")), 1.0)],
+            Signal::State(e) => vec![(
+                Atom::State(self.state_of[e].expect("checked state signal")),
+                1.0,
+            )],
             Signal::Block(e) => {
                 let k = match self.block_nl[e] {
                     Some(k) => k,
                     None => {
-                        let Kind::Block(law, sigs) = &self.g.elements[e].kind else { unreachable!() };
+                        let Kind::Block(law, sigs) = &self.g.elements[e].kind else {
+                            unreachable!()
+                        };
                         let (law, sigs) = (law.clone(), sigs.clone());
                         let k = self.push_law(NlOp::Law(law), vec![], &sigs)?;
                         self.block_nl[e] = Some(k);
@@ -203,7 +215,11 @@ impl<L: Law> Compiler<'_, L> {
         for &s in sigs {
             inputs.push(self.signal(s)?);
         }
-        assert!(inputs.len() <= MAX_LAW_INPUTS, "a law takes at most {} inputs", MAX_LAW_INPUTS - 1);
+        assert!(
+            inputs.len() <= MAX_LAW_INPUTS,
+            "a law takes at most {} inputs",
+            MAX_LAW_INPUTS - 1
+        );
         self.nl.push(op);
         self.nl_inputs.push(inputs);
         Ok(self.nl.len() - 1)
@@ -225,7 +241,11 @@ impl<L: Law> Compiler<'_, L> {
         Ok(match m {
             Modulus::Constant(n) => scaled(&x, if divide { 1.0 / n } else { *n }),
             Modulus::Law(law, sigs) => {
-                let op = if divide { NlOp::Divide(law.clone()) } else { NlOp::Scale(law.clone()) };
+                let op = if divide {
+                    NlOp::Divide(law.clone())
+                } else {
+                    NlOp::Scale(law.clone())
+                };
                 let k = self.push_law(op, x, sigs)?;
                 vec![(Atom::Nl(k), 1.0)]
             }
@@ -247,8 +267,13 @@ impl<L: Law> Compiler<'_, L> {
         }
         if self.visiting[v] {
             let start = self.stack.iter().position(|&s| s == v).unwrap_or(0);
-            let chain: Vec<String> = self.stack[start..].iter().map(|&s| self.var_name(s)).collect();
-            return Err(GraphError::EvaluationLoop { chain: chain.join(" → ") });
+            let chain: Vec<String> = self.stack[start..]
+                .iter()
+                .map(|&s| self.var_name(s))
+                .collect();
+            return Err(GraphError::EvaluationLoop {
+                chain: chain.join(" → "),
+            });
         }
         self.visiting[v] = true;
         self.stack.push(v);
@@ -263,13 +288,19 @@ impl<L: Law> Compiler<'_, L> {
         let b = v / 2;
         let is_effort = v % 2 == EFFORT;
         let by = self.c.effort_by[b];
-        let elem = if is_effort { by } else { self.g.bonds[b].other(by) };
+        let elem = if is_effort {
+            by
+        } else {
+            self.g.bonds[b].other(by)
+        };
         let kind = self.g.elements[elem].kind.clone();
         let name = self.g.elements[elem].name.clone();
         Ok(match kind {
             Kind::Se(s) | Kind::Sf(s) => self.source(&s)?,
             Kind::I { inertia } => vec![(Atom::State(self.state_of[elem].unwrap()), 1.0 / inertia)],
-            Kind::C(CLaw::Linear { stiffness }) => vec![(Atom::State(self.state_of[elem].unwrap()), stiffness)],
+            Kind::C(CLaw::Linear { stiffness }) => {
+                vec![(Atom::State(self.state_of[elem].unwrap()), stiffness)]
+            }
             Kind::C(CLaw::Unilateral { stiffness }) => {
                 let q = vec![(Atom::State(self.state_of[elem].unwrap()), 1.0)];
                 let k = self.push_law(NlOp::Unilateral(stiffness), q, &[])?;
@@ -280,11 +311,17 @@ impl<L: Law> Compiler<'_, L> {
                     let f = self.var(2 * b + FLOW)?;
                     match law {
                         RLaw::Linear(r) => scaled(&f, r),
-                        RLaw::Quadratic(c) => vec![(Atom::Nl(self.push_law(NlOp::Quadratic(c), f, &[])?), 1.0)],
-                        RLaw::Law(l, sigs) => vec![(Atom::Nl(self.push_law(NlOp::Law(l), f, &sigs)?), 1.0)],
+                        RLaw::Quadratic(c) => {
+                            vec![(Atom::Nl(self.push_law(NlOp::Quadratic(c), f, &[])?), 1.0)]
+                        }
+                        RLaw::Law(l, sigs) => {
+                            vec![(Atom::Nl(self.push_law(NlOp::Law(l), f, &sigs)?), 1.0)]
+                        }
                     }
                 } else {
-                    let RLaw::Linear(r) = law else { return Err(GraphError::NonInvertibleR { element: name }) };
+                    let RLaw::Linear(r) = law else {
+                        return Err(GraphError::NonInvertibleR { element: name });
+                    };
                     if r == 0.0 {
                         return Err(GraphError::BadParameter {
                             element: name,
@@ -302,7 +339,13 @@ impl<L: Law> Compiler<'_, L> {
                 // The special bond: effort in (0) or flow in (1).
                 let k = *ports
                     .iter()
-                    .find(|&&p| if zero { self.c.effort_by[p] != elem } else { self.c.effort_by[p] == elem })
+                    .find(|&&p| {
+                        if zero {
+                            self.c.effort_by[p] != elem
+                        } else {
+                            self.c.effort_by[p] == elem
+                        }
+                    })
                     .expect("causality assigned");
                 let common = if zero { EFFORT } else { FLOW };
                 if (is_effort && zero) || (!is_effort && !zero) {
@@ -325,10 +368,22 @@ impl<L: Law> Compiler<'_, L> {
                 let (b1, b2) = (ports[0], ports[1]);
                 let effort_in_at_1 = self.c.effort_by[b1] != elem;
                 match (effort_in_at_1, b == b1, is_effort) {
-                    (true, false, true) => { let x = self.var(2 * b1 + EFFORT)?; self.modulate(&m, x, false)? }
-                    (true, true, false) => { let x = self.var(2 * b2 + FLOW)?; self.modulate(&m, x, false)? }
-                    (false, true, true) => { let x = self.var(2 * b2 + EFFORT)?; self.modulate(&m, x, true)? }
-                    (false, false, false) => { let x = self.var(2 * b1 + FLOW)?; self.modulate(&m, x, true)? }
+                    (true, false, true) => {
+                        let x = self.var(2 * b1 + EFFORT)?;
+                        self.modulate(&m, x, false)?
+                    }
+                    (true, true, false) => {
+                        let x = self.var(2 * b2 + FLOW)?;
+                        self.modulate(&m, x, false)?
+                    }
+                    (false, true, true) => {
+                        let x = self.var(2 * b2 + EFFORT)?;
+                        self.modulate(&m, x, true)?
+                    }
+                    (false, false, false) => {
+                        let x = self.var(2 * b1 + FLOW)?;
+                        self.modulate(&m, x, true)?
+                    }
                     _ => unreachable!("TF computes only its own outputs"),
                 }
             }
@@ -367,7 +422,13 @@ impl<L: Law> Plan<L> {
             .elements
             .iter()
             .flat_map(|el| el.kind_signals())
-            .filter_map(|s| if let Signal::External(j) = s { Some(j + 1) } else { None })
+            .filter_map(|s| {
+                if let Signal::External(j) = s {
+                    Some(j + 1)
+                } else {
+                    None
+                }
+            })
             .max()
             .unwrap_or(0);
         let nb = g.bonds.len();
@@ -446,8 +507,14 @@ impl<L: Law> Plan<L> {
         let mut sources = vec![];
         for (e, el) in g.elements.iter().enumerate() {
             match &el.kind {
-                Kind::I { inertia } => stores.push(Store::I { state: state_of[e].unwrap(), inertia: *inertia }),
-                Kind::C(law) => stores.push(Store::C { state: state_of[e].unwrap(), law: *law }),
+                Kind::I { inertia } => stores.push(Store::I {
+                    state: state_of[e].unwrap(),
+                    inertia: *inertia,
+                }),
+                Kind::C(law) => stores.push(Store::C {
+                    state: state_of[e].unwrap(),
+                    law: *law,
+                }),
                 Kind::R(_) => resistors.push((e, cp.ports[e][0])),
                 Kind::Se(_) | Kind::Sf(_) => {
                     let b = cp.ports[e][0];
@@ -457,13 +524,19 @@ impl<L: Law> Plan<L> {
             }
         }
         let z_len = (n + m + n_external + 2) as u32;
-        assert!(rows.col.iter().all(|&c| c < z_len), "plan rows index past the atom vector");
+        assert!(
+            rows.col.iter().all(|&c| c < z_len),
+            "plan rows index past the atom vector"
+        );
         let block_nl = cp.block_nl.clone();
         let nl = cp.nl;
         Ok(Plan {
             n_states: n,
             n_external,
-            state_names: state_elements.iter().map(|&e| g.elements[e].name.clone()).collect(),
+            state_names: state_elements
+                .iter()
+                .map(|&e| g.elements[e].name.clone())
+                .collect(),
             state_elements,
             nl,
             nl_rows,
@@ -518,14 +591,20 @@ impl<L: Law> Plan<L> {
     }
 
     pub fn workspace(&self) -> Workspace {
-        Workspace { z: vec![0.0; self.n_states + self.nl.len() + self.n_external + 2] }
+        Workspace {
+            z: vec![0.0; self.n_states + self.nl.len() + self.n_external + 2],
+        }
     }
 
     /// Evaluates every atom at (t, x, u) into the workspace.
     #[inline]
     pub fn evaluate(&self, t: f64, x: &[f64], u: &[f64], ws: &mut Workspace) {
         let (n, m) = (self.n_states, self.nl.len());
-        assert_eq!(ws.z.len(), n + m + self.n_external + 2, "workspace of another plan");
+        assert_eq!(
+            ws.z.len(),
+            n + m + self.n_external + 2,
+            "workspace of another plan"
+        );
         let z = &mut ws.z;
         z[..n].copy_from_slice(&x[..n]);
         z[n + m..n + m + self.n_external].copy_from_slice(&u[..self.n_external]);
@@ -570,7 +649,9 @@ impl<L: Law> Plan<L> {
             Signal::Effort(b) => Probe::Row(self.effort_rows[b]),
             Signal::Flow(b) => Probe::Row(self.flow_rows[b]),
             Signal::State(e) => Probe::Atom(self.element_state[e].expect("state element")),
-            Signal::Block(e) => Probe::Atom(self.n_states + self.block_nl[e].expect("block element")),
+            Signal::Block(e) => {
+                Probe::Atom(self.n_states + self.block_nl[e].expect("block element"))
+            }
             Signal::External(j) => Probe::Atom(self.n_states + self.nl.len() + j),
             Signal::Time => Probe::Atom(self.n_states + self.nl.len() + self.n_external + 1),
         }
@@ -597,8 +678,14 @@ impl<L: Law> Plan<L> {
             .iter()
             .map(|s| match *s {
                 Store::I { state, inertia } => 0.5 * x[state] * x[state] / inertia,
-                Store::C { state, law: CLaw::Linear { stiffness } } => 0.5 * stiffness * x[state] * x[state],
-                Store::C { state, law: CLaw::Unilateral { stiffness } } => 0.5 * stiffness * x[state].max(0.0).powi(2),
+                Store::C {
+                    state,
+                    law: CLaw::Linear { stiffness },
+                } => 0.5 * stiffness * x[state] * x[state],
+                Store::C {
+                    state,
+                    law: CLaw::Unilateral { stiffness },
+                } => 0.5 * stiffness * x[state].max(0.0).powi(2),
             })
             .sum()
     }
@@ -610,8 +697,14 @@ impl<L: Law> Plan<L> {
             .iter()
             .map(|s| match *s {
                 Store::I { state, inertia } => x[state] / inertia * dx[state],
-                Store::C { state, law: CLaw::Linear { stiffness } } => stiffness * x[state] * dx[state],
-                Store::C { state, law: CLaw::Unilateral { stiffness } } => stiffness * x[state].max(0.0) * dx[state],
+                Store::C {
+                    state,
+                    law: CLaw::Linear { stiffness },
+                } => stiffness * x[state] * dx[state],
+                Store::C {
+                    state,
+                    law: CLaw::Unilateral { stiffness },
+                } => stiffness * x[state].max(0.0) * dx[state],
             })
             .sum()
     }
@@ -622,14 +715,22 @@ impl<L: Law> Plan<L> {
         let sources = self
             .sources
             .iter()
-            .map(|&(e, b, s)| (self.names[e].clone(), s * self.effort(b, ws) * self.flow(b, ws)))
+            .map(|&(e, b, s)| {
+                (
+                    self.names[e].clone(),
+                    s * self.effort(b, ws) * self.flow(b, ws),
+                )
+            })
             .collect();
         let dissipated = self
             .resistors
             .iter()
             .map(|&(e, b)| (self.names[e].clone(), self.effort(b, ws) * self.flow(b, ws)))
             .collect();
-        PowerReport { sources, dissipated }
+        PowerReport {
+            sources,
+            dissipated,
+        }
     }
 }
 
@@ -642,7 +743,8 @@ pub struct PowerReport {
 
 impl PowerReport {
     pub fn net(&self) -> f64 {
-        self.sources.iter().map(|s| s.1).sum::<f64>() - self.dissipated.iter().map(|s| s.1).sum::<f64>()
+        self.sources.iter().map(|s| s.1).sum::<f64>()
+            - self.dissipated.iter().map(|s| s.1).sum::<f64>()
     }
 }
 

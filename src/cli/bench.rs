@@ -30,7 +30,10 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         let mut best: Option<drillsim::sim::RunResult> = None;
         for _ in 0..runs {
             let r = drillsim::sim::run(&model, |_| {})?;
-            if best.as_ref().is_none_or(|b| r.solver.wall_s < b.solver.wall_s) {
+            if best
+                .as_ref()
+                .is_none_or(|b| r.solver.wall_s < b.solver.wall_s)
+            {
                 best = Some(r);
             }
         }

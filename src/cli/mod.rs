@@ -10,7 +10,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "drillsim", version, about = "Drillstring stick-slip and bit-bounce simulator (bond-graph model, top-drive controllers)")]
+#[command(
+    name = "drillsim",
+    version,
+    about = "Drillstring stick-slip and bit-bounce simulator (bond-graph model, top-drive controllers)"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -86,11 +90,22 @@ pub enum Command {
 pub fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scenario, out, quiet } => run(&scenario, out, quiet),
+        Command::Run {
+            scenario,
+            out,
+            quiet,
+        } => run(&scenario, out, quiet),
         Command::Graph { scenario } => {
             let s = scenario.resolve()?;
             let m = Drillstring::new(&s)?;
-            print!("{}", drillsim::bondgraph::dot::to_dot(&m.graph, &m.plan, &format!("drillsim bond graph: {}", s.name)));
+            print!(
+                "{}",
+                drillsim::bondgraph::dot::to_dot(
+                    &m.graph,
+                    &m.plan,
+                    &format!("drillsim bond graph: {}", s.name)
+                )
+            );
             Ok(())
         }
         Command::Show { scenario } => {
@@ -122,9 +137,11 @@ fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Result
         if bar.is_none() && started.elapsed().as_secs_f64() > 1.0 {
             let b = indicatif::ProgressBar::new((duration * 1000.0) as u64);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} simulated {msg} [{bar:40}] {percent}% eta {eta}")
-                    .expect("template")
-                    .progress_chars("=> "),
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} simulated {msg} [{bar:40}] {percent}% eta {eta}",
+                )
+                .expect("template")
+                .progress_chars("=> "),
             );
             bar = Some(b);
         }

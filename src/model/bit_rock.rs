@@ -36,7 +36,11 @@ impl BitRock {
     /// Friction coefficient μ(ω) of Eq. 8; odd in ω.
     pub fn mu(&self, w: f64) -> f64 {
         // γ = 1 (the paper's value) avoids a powf in the integration loop.
-        let p = if self.gamma == 1.0 { w * w } else { w.abs().powf(2.0 * self.gamma) };
+        let p = if self.gamma == 1.0 {
+            w * w
+        } else {
+            w.abs().powf(2.0 * self.gamma)
+        };
         self.mu0 * (w.tanh() + self.alpha * w / (1.0 + self.beta * p) + self.nu * w)
     }
 
@@ -66,7 +70,11 @@ impl BitRock {
         } else {
             0.0
         };
-        Tob { total: friction + cutting, friction, cutting }
+        Tob {
+            total: friction + cutting,
+            friction,
+            cutting,
+        }
     }
 
     /// ω_peak = 4 (C_2 / (C_1 WOB))², the speed of the cutting-torque peak; 0 without cutting.
@@ -95,7 +103,11 @@ impl BitRock {
             return self.sliding(wob, -band).total.abs();
         }
         // Cutting starts where ROP leaves zero; the sum is unimodal on [ω₀, band].
-        let w0 = if wob > self.threshold_force { (self.c2 / (self.c1 * wob)).powi(2).min(band) } else { 0.0 };
+        let w0 = if wob > self.threshold_force {
+            (self.c2 / (self.c1 * wob)).powi(2).min(band)
+        } else {
+            0.0
+        };
         let f = |w: f64| self.sliding(wob, w).total;
         let (mut a, mut b) = (w0.max(1e-12), band);
         let g = 0.5 * (5f64.sqrt() - 1.0);
@@ -143,7 +155,11 @@ impl BitRock {
     /// Torque on bit in either state: a stuck bit takes the string torque.
     pub fn torque(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> Tob {
         if stuck {
-            Tob { total: t_str, friction: t_str, cutting: 0.0 }
+            Tob {
+                total: t_str,
+                friction: t_str,
+                cutting: 0.0,
+            }
         } else {
             self.slipping(wob, w, t_str)
         }

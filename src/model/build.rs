@@ -41,7 +41,11 @@ pub struct Handles {
 }
 
 /// Builds the graph of scenario `s` with lumped segments `segs`.
-pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (Graph<DrillLaw>, Handles) {
+pub fn build(
+    s: &Scenario,
+    segs: &[Segment],
+    br: super::bit_rock::BitRock,
+) -> (Graph<DrillLaw>, Handles) {
     let mut g: Graph<DrillLaw> = Graph::new();
     let mut h = Handles::default();
     let n = segs.len();
@@ -51,7 +55,11 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
     let pump = g.add(
         "mud pump flow Q(t)",
         Kind::Block(
-            DrillLaw::PumpFlow { mean: mud.flow_mean_m3_s, amplitude: mud.flow_amplitude_m3_s, omega: mud.flow_frequency_rad_s },
+            DrillLaw::PumpFlow {
+                mean: mud.flow_mean_m3_s,
+                amplitude: mud.flow_amplitude_m3_s,
+                omega: mud.flow_frequency_rad_s,
+            },
             vec![Signal::Time],
         ),
     );
@@ -76,19 +84,31 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
         if seg.bore_drag > 0.0 && seg.bore_area_m2 > 0.0 {
             // B3: mud in the bore at V_p = Q / (π r_i²) drags the segment along.
             let j = g.zero(format!("bore flow [{label}]"));
-            let v = g.sf(format!("bore mud velocity [{label}]"), Source::Scaled(1.0 / seg.bore_area_m2, Signal::Block(pump)));
+            let v = g.sf(
+                format!("bore mud velocity [{label}]"),
+                Source::Scaled(1.0 / seg.bore_area_m2, Signal::Block(pump)),
+            );
             g.bond(v, j);
             g.bond(j, node);
-            let r = g.add(format!("bore drag [{label}]"), Kind::R(RLaw::Quadratic(seg.bore_drag)));
+            let r = g.add(
+                format!("bore drag [{label}]"),
+                Kind::R(RLaw::Quadratic(seg.bore_drag)),
+            );
             g.bond(j, r);
         }
         if seg.annulus_drag > 0.0 {
             // B2: mud rising in the annulus at V_a = Q / (π (r_w² − r_o²)).
             let j = g.zero(format!("annulus flow [{label}]"));
-            let v = g.sf(format!("annulus mud velocity [{label}]"), Source::Scaled(1.0 / seg.annulus_area_m2, Signal::Block(pump)));
+            let v = g.sf(
+                format!("annulus mud velocity [{label}]"),
+                Source::Scaled(1.0 / seg.annulus_area_m2, Signal::Block(pump)),
+            );
             g.bond(v, j);
             g.bond(node, j);
-            let r = g.add(format!("annulus drag [{label}]"), Kind::R(RLaw::Quadratic(seg.annulus_drag)));
+            let r = g.add(
+                format!("annulus drag [{label}]"),
+                Kind::R(RLaw::Quadratic(seg.annulus_drag)),
+            );
             g.bond(j, r);
         }
         ax_nodes.push(node);
@@ -98,7 +118,10 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
     g.bond(bit_node, bit_mass);
     h.axial_mass.push(bit_mass);
     let buoy = 1.0 - mud.density_kg_m3 / s.material.density_kg_m3;
-    let bit_w = g.se("buoyed weight [bit]", Source::Constant(s.bit.mass_kg * s.well.gravity_m_s2 * buoy));
+    let bit_w = g.se(
+        "buoyed weight [bit]",
+        Source::Constant(s.bit.mass_kg * s.well.gravity_m_s2 * buoy),
+    );
     g.bond(bit_w, bit_node);
     ax_nodes.push(bit_node);
 
@@ -127,7 +150,8 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
         let node = g.one(format!("torsional node [{label}]"));
         let mut inertia = seg.inertia_kg_m2;
         if i == 0 {
-            inertia += mo.table_inertia_kg_m2 + mo.gear_ratio * mo.gear_ratio * mo.rotor_inertia_kg_m2;
+            inertia +=
+                mo.table_inertia_kg_m2 + mo.gear_ratio * mo.gear_ratio * mo.rotor_inertia_kg_m2;
         }
         let j = g.inertia(format!("inertia [{label}]"), inertia);
         g.bond(node, j);
@@ -150,9 +174,15 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
         let torque = g.bond(rel, tor_nodes[i + 1]);
         let comp = g.one(format!("torsional compliance [{label}]"));
         g.bond(rel, comp);
-        let c = g.spring(format!("torsional spring [{label}]"), seg.torsional_stiffness_n_m_rad);
+        let c = g.spring(
+            format!("torsional spring [{label}]"),
+            seg.torsional_stiffness_n_m_rad,
+        );
         g.bond(comp, c);
-        let r = g.damper(format!("torsional damping [{label}]"), seg.torsional_damping_n_m_s_rad);
+        let r = g.damper(
+            format!("torsional damping [{label}]"),
+            seg.torsional_damping_n_m_s_rad,
+        );
         g.bond(comp, r);
         h.torsional_spring.push(c);
         h.torque_bond.push(torque);
@@ -163,15 +193,26 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
 
     // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
     let circuit = g.one("armature circuit");
-    let v = g.se("motor voltage", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+    let v = g.se(
+        "motor voltage",
+        Source::Scaled(1.0, Signal::External(external::DRIVE)),
+    );
     g.bond(v, circuit);
     let l = g.inertia("armature inductance", mo.inductance_h);
     g.bond(circuit, l);
     let rm = g.damper("armature resistance", mo.resistance_ohm);
     g.bond(circuit, rm);
-    let gy = g.add("motor constant", Kind::GY(crate::bondgraph::Modulus::Constant(mo.torque_constant_n_m_a)));
+    let gy = g.add(
+        "motor constant",
+        Kind::GY(crate::bondgraph::Modulus::Constant(
+            mo.torque_constant_n_m_a,
+        )),
+    );
     g.bond(circuit, gy);
-    let tf = g.add("gearbox", Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)));
+    let tf = g.add(
+        "gearbox",
+        Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)),
+    );
     let shaft = g.one("motor shaft");
     g.bond(gy, shaft);
     g.bond(shaft, tf);
@@ -182,26 +223,44 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
     let bit_omega_bond = g.bonds_of(jb)[0];
     h.bit_angle = g.add("bit angle", Kind::Integrator(Signal::Flow(bit_omega_bond)));
     let table_omega_bond = g.bonds_of(h.torsional_inertia[0])[0];
-    h.table_angle = g.add("rotary table angle", Kind::Integrator(Signal::Flow(table_omega_bond)));
+    h.table_angle = g.add(
+        "rotary table angle",
+        Kind::Integrator(Signal::Flow(table_omega_bond)),
+    );
 
     let contact_j = g.zero("bit penetration rate");
     g.bond(bit_node, contact_j);
     let surface = g.sf(
         "rock surface rate",
         Source::Law(
-            DrillLaw::SurfaceRate { s0: s.rock.surface_amplitude_m, b: s.rock.bit_factor },
-            vec![Signal::State(h.bit_angle), Signal::Flow(bit_omega_bond), Signal::External(external::PROFILE)],
+            DrillLaw::SurfaceRate {
+                s0: s.rock.surface_amplitude_m,
+                b: s.rock.bit_factor,
+            },
+            vec![
+                Signal::State(h.bit_angle),
+                Signal::Flow(bit_omega_bond),
+                Signal::External(external::PROFILE),
+            ],
         ),
     );
     g.bond(contact_j, surface);
     let contact_1 = g.one("rock contact");
     h.contact_bond = g.bond(contact_j, contact_1);
-    h.contact = g.add("rock stiffness", Kind::C(CLaw::Unilateral { stiffness: s.rock.contact_stiffness_n_m }));
+    h.contact = g.add(
+        "rock stiffness",
+        Kind::C(CLaw::Unilateral {
+            stiffness: s.rock.contact_stiffness_n_m,
+        }),
+    );
     g.bond(contact_1, h.contact);
     let cd = g.add(
         "rock damping",
         Kind::R(RLaw::Law(
-            DrillLaw::ContactDamper { damping: s.rock.contact_damping_n_s_m, stiffness: s.rock.contact_stiffness_n_m },
+            DrillLaw::ContactDamper {
+                damping: s.rock.contact_damping_n_s_m,
+                stiffness: s.rock.contact_stiffness_n_m,
+            },
             vec![Signal::State(h.contact)],
         )),
     );
@@ -223,7 +282,10 @@ pub fn build(s: &Scenario, segs: &[Segment], br: super::bit_rock::BitRock) -> (G
         )),
     );
     h.bit_rock_bond = g.bond(bit_tnode, h.bit_rock);
-    h.rop = g.add("rate of penetration", Kind::Block(DrillLaw::Rop(br), vec![wob, Signal::Flow(bit_omega_bond)]));
+    h.rop = g.add(
+        "rate of penetration",
+        Kind::Block(DrillLaw::Rop(br), vec![wob, Signal::Flow(bit_omega_bond)]),
+    );
     h.drilled_depth = g.add("drilled depth", Kind::Integrator(Signal::Block(h.rop)));
     debug_assert_eq!(tor_nodes.len(), n + 1);
     (g, h)

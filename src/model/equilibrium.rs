@@ -37,7 +37,10 @@ pub fn solve<L: Law>(
 ) -> Result<f64, EquilibriumError> {
     let n = unknowns.len();
     if n != equations.len() {
-        return Err(EquilibriumError(format!("{n} unknowns but {} equations", equations.len())));
+        return Err(EquilibriumError(format!(
+            "{n} unknowns but {} equations",
+            equations.len()
+        )));
     }
     let mut ws = plan.workspace();
     let mut dx = vec![0.0; plan.n_states()];
@@ -86,7 +89,9 @@ pub fn solve<L: Law>(
         for (j, &k) in unknowns.iter().enumerate() {
             let s = step[(j, 0)];
             if !s.is_finite() {
-                return Err(EquilibriumError("singular Jacobian: an unknown is not determined by the equations".into()));
+                return Err(EquilibriumError(
+                    "singular Jacobian: an unknown is not determined by the equations".into(),
+                ));
             }
             put(x, u, k, get(x, u, k) + s);
         }
@@ -95,5 +100,8 @@ pub fn solve<L: Law>(
             return Ok(norm(&r));
         }
     }
-    Err(EquilibriumError(format!("Newton did not converge; residual {:.3e}", norm(&r))))
+    Err(EquilibriumError(format!(
+        "Newton did not converge; residual {:.3e}",
+        norm(&r)
+    )))
 }

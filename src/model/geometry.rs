@@ -79,9 +79,27 @@ pub fn segments(s: &Scenario) -> Vec<Segment> {
     let rw = 0.5 * s.well.wellbore_diameter_m;
     let st = &s.string;
     let sections = [
-        (SectionKind::Kelly, st.kelly.length_m, st.kelly.outer_diameter_m, st.kelly.inner_diameter_m, st.kelly.segments),
-        (SectionKind::Pipe, st.pipe_length_m(), st.pipe.outer_diameter_m, st.pipe.inner_diameter_m, st.pipe.segments),
-        (SectionKind::Collar, st.collar.length_m, st.collar.outer_diameter_m, st.collar.inner_diameter_m, st.collar.segments),
+        (
+            SectionKind::Kelly,
+            st.kelly.length_m,
+            st.kelly.outer_diameter_m,
+            st.kelly.inner_diameter_m,
+            st.kelly.segments,
+        ),
+        (
+            SectionKind::Pipe,
+            st.pipe_length_m(),
+            st.pipe.outer_diameter_m,
+            st.pipe.inner_diameter_m,
+            st.pipe.segments,
+        ),
+        (
+            SectionKind::Collar,
+            st.collar.length_m,
+            st.collar.outer_diameter_m,
+            st.collar.inner_diameter_m,
+            st.collar.segments,
+        ),
     ];
     let mut out = vec![];
     let mut top = 0.0;
@@ -93,8 +111,12 @@ pub fn segments(s: &Scenario) -> Vec<Segment> {
         let dx_ref = length / kind.reference_segments();
         // c = 2ζ√(k m) on the reference segment, scaled so the section's total damping
         // does not change with the segment count (SPEC §3).
-        let c_ax = 2.0 * m.damping_ratio * area * (m.youngs_modulus_pa * m.density_kg_m3).sqrt() * dx_ref / dx;
-        let c_tor = 2.0 * m.damping_ratio * jp * (m.shear_modulus_pa * m.density_kg_m3).sqrt() * dx_ref / dx;
+        let c_ax =
+            2.0 * m.damping_ratio * area * (m.youngs_modulus_pa * m.density_kg_m3).sqrt() * dx_ref
+                / dx;
+        let c_tor =
+            2.0 * m.damping_ratio * jp * (m.shear_modulus_pa * m.density_kg_m3).sqrt() * dx_ref
+                / dx;
         for j in 0..n as usize {
             let mass = m.density_kg_m3 * area * dx;
             let g = s.well.gravity_m_s2;
@@ -121,7 +143,11 @@ pub fn segments(s: &Scenario) -> Vec<Segment> {
                     0.0
                 },
                 bore_drag: mud.friction_factor_bore * mud.density_kg_m3 * PI * ri * dx / 4.0,
-                mud_torque: if kind.in_hole() { 2.0 * PI * mud.viscosity_pa_s * ro.powi(3) / (rw - ro) * dx } else { 0.0 },
+                mud_torque: if kind.in_hole() {
+                    2.0 * PI * mud.viscosity_pa_s * ro.powi(3) / (rw - ro) * dx
+                } else {
+                    0.0
+                },
                 bore_area_m2: PI * ri * ri,
                 annulus_area_m2: PI * (rw * rw - ro * ro),
             });

@@ -17,7 +17,11 @@ pub mod external {
 #[derive(Clone, Debug)]
 pub enum DrillLaw {
     /// Mud pump flow Q(t) = Q_m + Q_a sin(ω_Q t) (App. B); signals [t].
-    PumpFlow { mean: f64, amplitude: f64, omega: f64 },
+    PumpFlow {
+        mean: f64,
+        amplitude: f64,
+        omega: f64,
+    },
     /// Rate of the rock surface under the bit, ṡ = s_0 b cos(b φ_b) φ̇_b (Eq. 2);
     /// signals [φ_b, φ̇_b, profile gate].
     SurfaceRate { s0: f64, b: f64 },
@@ -35,7 +39,11 @@ impl Law for DrillLaw {
     #[inline]
     fn eval(&self, input: f64, s: &[f64]) -> f64 {
         match self {
-            DrillLaw::PumpFlow { mean, amplitude, omega } => mean + amplitude * (omega * s[0]).sin(),
+            DrillLaw::PumpFlow {
+                mean,
+                amplitude,
+                omega,
+            } => mean + amplitude * (omega * s[0]).sin(),
             DrillLaw::SurfaceRate { s0, b } => s[2] * s0 * b * (b * s[0]).cos() * s[1],
             DrillLaw::ContactDamper { damping, stiffness } => {
                 let d = s[0];

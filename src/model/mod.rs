@@ -121,7 +121,16 @@ impl Drillstring {
             rop: plan.probe(Signal::Block(h.rop)),
             voltage: plan.probe(Signal::External(external::DRIVE)),
         };
-        Ok(Drillstring { scenario: s.clone(), segments, bit_rock, graph, plan, handles: h, idx, probes })
+        Ok(Drillstring {
+            scenario: s.clone(),
+            segments,
+            bit_rock,
+            graph,
+            plan,
+            handles: h,
+            idx,
+            probes,
+        })
     }
 
     pub fn n_states(&self) -> usize {
@@ -131,7 +140,9 @@ impl Drillstring {
     /// Polar inertia of the top node: kelly + rotary table + n² motor rotor.
     pub fn top_inertia(&self) -> f64 {
         let m = &self.scenario.motor;
-        self.segments[0].inertia_kg_m2 + m.table_inertia_kg_m2 + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kg_m2
+        self.segments[0].inertia_kg_m2
+            + m.table_inertia_kg_m2
+            + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kg_m2
     }
 
     fn inertia_of(&self, state: usize) -> f64 {
@@ -148,7 +159,8 @@ impl Drillstring {
 
     /// Torque the string applies to the bit node, T_str (SPEC §4).
     pub fn string_torque(&self, ws: &Workspace) -> f64 {
-        self.plan.read(self.probes.collar_torque, ws) - self.plan.read(self.probes.bit_mud_torque, ws)
+        self.plan.read(self.probes.collar_torque, ws)
+            - self.plan.read(self.probes.bit_mud_torque, ws)
     }
 
     /// Initial state of the scenario (SPEC §7), solved from the graph's equilibrium equations.
@@ -158,7 +170,11 @@ impl Drillstring {
         let mut x = vec![0.0; n];
         let mut u = vec![0.0; external::COUNT];
         let steady = s.initial.state == InitialKind::Steady;
-        let omega = if steady { s.operation.rotary_speed_rad_s } else { 0.0 };
+        let omega = if steady {
+            s.operation.rotary_speed_rad_s
+        } else {
+            0.0
+        };
         // The rock profile is held still: the equilibrium of the profile-averaged motion.
         u[external::PROFILE] = 0.0;
         u[external::STICK] = if steady && omega > 0.0 { 0.0 } else { 1.0 };
@@ -200,7 +216,11 @@ impl Drillstring {
             equations.push(Equation::Stationary(self.idx.flux));
         }
         equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
-        let v_ref = if steady { u[external::DRIVE] } else { self.steady_voltage()? };
+        let v_ref = if steady {
+            u[external::DRIVE]
+        } else {
+            self.steady_voltage()?
+        };
         u[external::PROFILE] = 1.0;
         let stuck = u[external::STICK] > 0.5;
         Ok(InitialState { x, u, stuck, v_ref })
@@ -235,7 +255,8 @@ impl Drillstring {
                 }
                 crate::bondgraph::Kind::C(law) => {
                     let k = match law {
-                        crate::bondgraph::CLaw::Linear { stiffness } | crate::bondgraph::CLaw::Unilateral { stiffness } => *stiffness,
+                        crate::bondgraph::CLaw::Linear { stiffness }
+                        | crate::bondgraph::CLaw::Unilateral { stiffness } => *stiffness,
                     };
                     if self.handles.torsional_spring.contains(&e) {
                         torque / k

@@ -32,7 +32,8 @@ pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
     let mut rec = Vec::with_capacity(COLUMNS.len());
     for row in &result.rows {
         rec.clear();
-        rec.extend(row.iter().map(|v| format!("{v:.9e}")));
+        // Shortest text that reads back to the same number.
+        rec.extend(row.iter().map(|v| format!("{v}")));
         w.write_record(&rec).expect("in-memory write");
     }
     w.into_inner().expect("in-memory write")
@@ -60,7 +61,9 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
         scenario,
         derived: Derived {
             pipe_length_m: scenario.string.pipe_length_m(),
-            segments: (scenario.string.kelly.segments + scenario.string.pipe.segments + scenario.string.collar.segments) as usize,
+            segments: (scenario.string.kelly.segments
+                + scenario.string.pipe.segments
+                + scenario.string.collar.segments) as usize,
             motor_voltage_reference_v: result.v_ref,
         },
         metrics: &result.metrics,
@@ -72,8 +75,13 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
 }
 
 /// Writes timeseries.csv, summary.json, overview.png and overview.svg into `dir`.
-pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+pub fn write_run(
+    dir: &Path,
+    scenario: &Scenario,
+    result: &RunResult,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     // Render everything first, then move the files into place.
     let csv = timeseries_csv(result);
     let json = summary_json(scenario, result);
@@ -89,7 +97,8 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> anyhow:
     let mut out = vec![];
     for (name, bytes) in files {
         let p = dir.join(name);
-        write_atomic(&p, &bytes).map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
         out.push(p);
     }
     Ok(out)

@@ -12,7 +12,9 @@ const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 fn register_font() {
     FONT.call_once(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES).ok().expect("bundled font is valid");
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES)
+            .ok()
+            .expect("bundled font is valid");
     });
 }
 
@@ -27,17 +29,40 @@ fn panels() -> Vec<Panel> {
         Panel {
             ylabel: "speed (rad/s)",
             curves: vec![
-                ("table_speed_rad_s", "rotary table", 1.0, RGBColor(31, 119, 180)),
+                (
+                    "table_speed_rad_s",
+                    "rotary table",
+                    1.0,
+                    RGBColor(31, 119, 180),
+                ),
                 ("bit_speed_rad_s", "bit", 1.0, RGBColor(214, 39, 40)),
             ],
         },
-        Panel { ylabel: "surface torque (kN m)", curves: vec![("surface_torque_n_m", "surface torque", 1e-3, RGBColor(44, 160, 44))] },
-        Panel { ylabel: "WOB (kN)", curves: vec![("wob_n", "weight on bit", 1e-3, RGBColor(148, 103, 189))] },
-        Panel { ylabel: "TOB (kN m)", curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))] },
+        Panel {
+            ylabel: "surface torque (kN m)",
+            curves: vec![(
+                "surface_torque_n_m",
+                "surface torque",
+                1e-3,
+                RGBColor(44, 160, 44),
+            )],
+        },
+        Panel {
+            ylabel: "WOB (kN)",
+            curves: vec![("wob_n", "weight on bit", 1e-3, RGBColor(148, 103, 189))],
+        },
+        Panel {
+            ylabel: "TOB (kN m)",
+            curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))],
+        },
     ]
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<()>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    rows: &[[f64; NCOL]],
+    title: &str,
+) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -81,10 +106,15 @@ where
         for &(col, name, scale, color) in &panel.curves {
             let c = column(col);
             chart
-                .draw_series(LineSeries::new(rows.iter().map(|r| (r[0], r[c] * scale)), color.stroke_width(1)))
+                .draw_series(LineSeries::new(
+                    rows.iter().map(|r| (r[0], r[c] * scale)),
+                    color.stroke_width(1),
+                ))
                 .map_err(err)?
                 .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -103,20 +133,29 @@ pub const SIZE: (u32, u32) = (1200, 1400);
 
 pub fn overview_svg(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<String> {
     let mut s = String::new();
-    draw(SVGBackend::with_string(&mut s, SIZE).into_drawing_area(), rows, title)?;
+    draw(
+        SVGBackend::with_string(&mut s, SIZE).into_drawing_area(),
+        rows,
+        title,
+    )?;
     Ok(s)
 }
 
 pub fn overview_png(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<Vec<u8>> {
     let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
-    draw(BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area(), rows, title)?;
+    draw(
+        BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area(),
+        rows,
+        title,
+    )?;
     let img = image_png(&buf, SIZE)?;
     Ok(img)
 }
 
 /// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.
 fn image_png(rgb: &[u8], size: (u32, u32)) -> anyhow::Result<Vec<u8>> {
-    let img = image::RgbImage::from_raw(size.0, size.1, rgb.to_vec()).ok_or_else(|| anyhow::anyhow!("plot buffer size"))?;
+    let img = image::RgbImage::from_raw(size.0, size.1, rgb.to_vec())
+        .ok_or_else(|| anyhow::anyhow!("plot buffer size"))?;
     let mut out = std::io::Cursor::new(vec![]);
     img.write_to(&mut out, image::ImageFormat::Png)?;
     Ok(out.into_inner())

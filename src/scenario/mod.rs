@@ -14,7 +14,10 @@ pub use validate::validate;
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     #[error("cannot read scenario file '{path}': {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("scenario file '{path}' is not valid: {message}")]
     Parse { path: String, message: String },
     #[error("--set '{arg}': {message}")]
@@ -22,7 +25,11 @@ pub enum ScenarioError {
     #[error("unknown preset '{0}'; known presets: {1}")]
     Preset(String, String),
     #[error("{field} = {value}: {rule}")]
-    Invalid { field: String, value: String, rule: String },
+    Invalid {
+        field: String,
+        value: String,
+        rule: String,
+    },
 }
 
 /// One section of the string (kelly or collar): length, diameters and segment count.
@@ -58,9 +65,23 @@ impl Default for StringSpec {
     fn default() -> Self {
         StringSpec {
             depth_m: 4200.0,
-            kelly: Section { length_m: 15.0, outer_diameter_m: 0.379, inner_diameter_m: 0.0825, segments: 1 },
-            pipe: PipeSection { outer_diameter_m: 0.101, inner_diameter_m: 0.0848, segments: 10 },
-            collar: Section { length_m: 200.0, outer_diameter_m: 0.171, inner_diameter_m: 0.0571, segments: 10 },
+            kelly: Section {
+                length_m: 15.0,
+                outer_diameter_m: 0.379,
+                inner_diameter_m: 0.0825,
+                segments: 1,
+            },
+            pipe: PipeSection {
+                outer_diameter_m: 0.101,
+                inner_diameter_m: 0.0848,
+                segments: 10,
+            },
+            collar: Section {
+                length_m: 200.0,
+                outer_diameter_m: 0.171,
+                inner_diameter_m: 0.0571,
+                segments: 10,
+            },
         }
     }
 }
@@ -83,7 +104,12 @@ pub struct Material {
 
 impl Default for Material {
     fn default() -> Self {
-        Material { youngs_modulus_pa: 207e9, shear_modulus_pa: 80e9, density_kg_m3: 7800.0, damping_ratio: 0.1 }
+        Material {
+            youngs_modulus_pa: 207e9,
+            shear_modulus_pa: 80e9,
+            density_kg_m3: 7800.0,
+            damping_ratio: 0.1,
+        }
     }
 }
 
@@ -96,7 +122,10 @@ pub struct Well {
 
 impl Default for Well {
     fn default() -> Self {
-        Well { wellbore_diameter_m: 0.2, gravity_m_s2: 9.81 }
+        Well {
+            wellbore_diameter_m: 0.2,
+            gravity_m_s2: 9.81,
+        }
     }
 }
 
@@ -111,7 +140,10 @@ pub struct Rig {
 
 impl Default for Rig {
     fn default() -> Self {
-        Rig { derrick_stiffness_n_m: 9.3e6, swivel_mass_kg: 7031.0 }
+        Rig {
+            derrick_stiffness_n_m: 9.3e6,
+            swivel_mass_kg: 7031.0,
+        }
     }
 }
 
@@ -128,7 +160,12 @@ pub struct Bit {
 
 impl Default for Bit {
     fn default() -> Self {
-        Bit { diameter_m: 0.2, mass_kg: 65.0, polar_inertia_kg_m2: 0.0, mud_torque_n_m_s: 0.0 }
+        Bit {
+            diameter_m: 0.2,
+            mass_kg: 65.0,
+            polar_inertia_kg_m2: 0.0,
+            mud_torque_n_m_s: 0.0,
+        }
     }
 }
 
@@ -262,7 +299,10 @@ pub struct Operation {
 
 impl Default for Operation {
     fn default() -> Self {
-        Operation { rotary_speed_rad_s: 15.0, wob_n: 175e3 }
+        Operation {
+            rotary_speed_rad_s: 15.0,
+            wob_n: 175e3,
+        }
     }
 }
 
@@ -295,7 +335,10 @@ pub struct Initial {
 
 impl Default for Initial {
     fn default() -> Self {
-        Initial { state: InitialKind::Steady, ramp_s: 5.0 }
+        Initial {
+            state: InitialKind::Steady,
+            ramp_s: 5.0,
+        }
     }
 }
 
@@ -303,6 +346,8 @@ impl Default for Initial {
 #[serde(deny_unknown_fields, default)]
 pub struct Simulation {
     pub duration_s: f64,
+    /// Integration method: "bs3" (default, see docs/solver.md) or "dopri5".
+    pub method: crate::solver::Method,
     /// Interval of the rows of timeseries.csv (s).
     pub output_interval_s: f64,
     /// Relative tolerance of the integrator.
@@ -319,6 +364,7 @@ impl Default for Simulation {
     fn default() -> Self {
         Simulation {
             duration_s: 100.0,
+            method: crate::solver::Method::default(),
             output_interval_s: 0.01,
             rtol: 1e-5,
             atol: 1e-5,
@@ -374,25 +420,38 @@ pub const PRESETS: &[(&str, &str, &[(&str, &str)])] = &[
     (
         "paper-text",
         "segments 1/10/10 as the paper's text says",
-        &[("string.kelly.segments", "1"), ("string.pipe.segments", "10"), ("string.collar.segments", "10")],
+        &[
+            ("string.kelly.segments", "1"),
+            ("string.pipe.segments", "10"),
+            ("string.collar.segments", "10"),
+        ],
     ),
     (
         "paper-frequencies",
         "segments 1/20/20, which reproduce the paper's natural frequencies",
-        &[("string.kelly.segments", "1"), ("string.pipe.segments", "20"), ("string.collar.segments", "20")],
+        &[
+            ("string.kelly.segments", "1"),
+            ("string.pipe.segments", "20"),
+            ("string.collar.segments", "20"),
+        ],
     ),
 ];
 
 impl Scenario {
     /// Reads a scenario file; missing fields take their defaults, unknown ones are errors.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Read { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
         Self::from_toml(&text, &path.display().to_string())
     }
 
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        toml::from_str(text).map_err(|e| ScenarioError::Parse { path: origin.into(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: origin.into(),
+            message: e.to_string(),
+        })
     }
 
     pub fn apply_preset(&mut self, name: &str) -> Result<(), ScenarioError> {
@@ -409,8 +468,13 @@ impl Scenario {
     /// Applies one `path.to.field=value` override. The path must name an existing field;
     /// the value is read as TOML (number, bool, string; a bare word is a string).
     pub fn set(&mut self, arg: &str) -> Result<(), ScenarioError> {
-        let err = |message: String| ScenarioError::Set { arg: arg.into(), message };
-        let (path, raw) = arg.split_once('=').ok_or_else(|| err("expected path.to.field=value".into()))?;
+        let err = |message: String| ScenarioError::Set {
+            arg: arg.into(),
+            message,
+        };
+        let (path, raw) = arg
+            .split_once('=')
+            .ok_or_else(|| err("expected path.to.field=value".into()))?;
         let path = path.trim();
         let raw = raw.trim();
         let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
@@ -421,13 +485,22 @@ impl Scenario {
         let keys: Vec<&str> = path.split('.').collect();
         let mut node = &mut root;
         for (i, key) in keys.iter().enumerate() {
-            let table = node.as_table_mut().ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
+            let table = node
+                .as_table_mut()
+                .ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
             if !table.contains_key(*key) {
                 let mut known: Vec<&String> = table.keys().collect();
                 known.sort();
                 let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
-                let at = if i == 0 { "the scenario".to_string() } else { format!("'{}'", keys[..i].join(".")) };
-                return Err(err(format!("unknown key '{key}' in {at}; known keys: {}", known.join(", "))));
+                let at = if i == 0 {
+                    "the scenario".to_string()
+                } else {
+                    format!("'{}'", keys[..i].join("."))
+                };
+                return Err(err(format!(
+                    "unknown key '{key}' in {at}; known keys: {}",
+                    known.join(", ")
+                )));
             }
             node = table.get_mut(*key).unwrap();
         }
@@ -437,7 +510,9 @@ impl Scenario {
             (_, v) => v,
         };
         *node = value;
-        *self = root.try_into().map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        *self = root
+            .try_into()
+            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
         Ok(())
     }
 

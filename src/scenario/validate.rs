@@ -16,7 +16,11 @@ fn short(x: f64) -> String {
 
 impl Checker {
     fn fail(&mut self, field: &str, value: impl ToString, rule: &str) {
-        self.0.push(ScenarioError::Invalid { field: field.into(), value: value.to_string(), rule: rule.into() });
+        self.0.push(ScenarioError::Invalid {
+            field: field.into(),
+            value: value.to_string(),
+            rule: rule.into(),
+        });
     }
     fn positive(&mut self, field: &str, v: f64) {
         if !(v.is_finite() && v > 0.0) {
@@ -35,7 +39,11 @@ impl Checker {
     }
     fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            self.fail(field, v, &format!("must lie in [{}, {}]", short(lo), short(hi)));
+            self.fail(
+                field,
+                v,
+                &format!("must lie in [{}, {}]", short(lo), short(hi)),
+            );
         }
     }
     fn segments(&mut self, field: &str, n: u32) {
@@ -63,27 +71,48 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("string.kelly.length_m", st.kelly.length_m);
     c.positive("string.collar.length_m", st.collar.length_m);
     c.positive("string.depth_m", st.depth_m);
-    if st.depth_m.is_finite() && st.collar.length_m.is_finite() && st.depth_m <= st.collar.length_m {
+    if st.depth_m.is_finite() && st.collar.length_m.is_finite() && st.depth_m <= st.collar.length_m
+    {
         c.fail(
             "string.depth_m",
             st.depth_m,
-            &format!("must exceed string.collar.length_m ({}): the pipe length is depth − collar length", st.collar.length_m),
+            &format!(
+                "must exceed string.collar.length_m ({}): the pipe length is depth − collar length",
+                st.collar.length_m
+            ),
         );
     }
-    c.tube("string.kelly", st.kelly.outer_diameter_m, st.kelly.inner_diameter_m);
-    c.tube("string.pipe", st.pipe.outer_diameter_m, st.pipe.inner_diameter_m);
-    c.tube("string.collar", st.collar.outer_diameter_m, st.collar.inner_diameter_m);
+    c.tube(
+        "string.kelly",
+        st.kelly.outer_diameter_m,
+        st.kelly.inner_diameter_m,
+    );
+    c.tube(
+        "string.pipe",
+        st.pipe.outer_diameter_m,
+        st.pipe.inner_diameter_m,
+    );
+    c.tube(
+        "string.collar",
+        st.collar.outer_diameter_m,
+        st.collar.inner_diameter_m,
+    );
     c.segments("string.kelly.segments", st.kelly.segments);
     c.segments("string.pipe.segments", st.pipe.segments);
     c.segments("string.collar.segments", st.collar.segments);
     let dw = s.well.wellbore_diameter_m;
     c.positive("well.wellbore_diameter_m", dw);
-    for (name, od) in [("string.pipe", st.pipe.outer_diameter_m), ("string.collar", st.collar.outer_diameter_m)] {
+    for (name, od) in [
+        ("string.pipe", st.pipe.outer_diameter_m),
+        ("string.collar", st.collar.outer_diameter_m),
+    ] {
         if od.is_finite() && dw.is_finite() && od >= dw {
             c.fail(
                 &format!("{name}.outer_diameter_m"),
                 od,
-                &format!("must be less than well.wellbore_diameter_m ({dw}): the annulus must be open"),
+                &format!(
+                    "must be less than well.wellbore_diameter_m ({dw}): the annulus must be open"
+                ),
             );
         }
     }
@@ -91,7 +120,12 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("material.youngs_modulus_pa", s.material.youngs_modulus_pa);
     c.positive("material.shear_modulus_pa", s.material.shear_modulus_pa);
     c.positive("material.density_kg_m3", s.material.density_kg_m3);
-    c.range("material.damping_ratio", s.material.damping_ratio, 0.0, 10.0);
+    c.range(
+        "material.damping_ratio",
+        s.material.damping_ratio,
+        0.0,
+        10.0,
+    );
     c.positive("rig.derrick_stiffness_n_m", s.rig.derrick_stiffness_n_m);
     c.non_negative("rig.swivel_mass_kg", s.rig.swivel_mass_kg);
     c.positive("bit.diameter_m", s.bit.diameter_m);
@@ -112,13 +146,24 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.non_negative("rock.cutting_xi", r.cutting_xi);
     c.positive("rock.rop_c1", r.rop_c1);
     if !(r.rop_c2.is_finite() && r.rop_c2 < 0.0) {
-        c.fail("rock.rop_c2", r.rop_c2, "must be a finite number < 0 (the ROP threshold of Eq. 10)");
+        c.fail(
+            "rock.rop_c2",
+            r.rop_c2,
+            "must be a finite number < 0 (the ROP threshold of Eq. 10)",
+        );
     }
     c.positive("rock.stick_speed_rad_s", r.stick_speed_rad_s);
     let m = &s.mud;
     c.non_negative("mud.density_kg_m3", m.density_kg_m3);
-    if m.density_kg_m3.is_finite() && s.material.density_kg_m3.is_finite() && m.density_kg_m3 >= s.material.density_kg_m3 {
-        c.fail("mud.density_kg_m3", m.density_kg_m3, "must be less than material.density_kg_m3 (the string would float)");
+    if m.density_kg_m3.is_finite()
+        && s.material.density_kg_m3.is_finite()
+        && m.density_kg_m3 >= s.material.density_kg_m3
+    {
+        c.fail(
+            "mud.density_kg_m3",
+            m.density_kg_m3,
+            "must be less than material.density_kg_m3 (the string would float)",
+        );
     }
     c.non_negative("mud.flow_mean_m3_s", m.flow_mean_m3_s);
     c.non_negative("mud.flow_amplitude_m3_s", m.flow_amplitude_m3_s);
@@ -134,7 +179,12 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.non_negative("motor.rotor_inertia_kg_m2", mo.rotor_inertia_kg_m2);
     c.positive("motor.table_inertia_kg_m2", mo.table_inertia_kg_m2);
     c.non_negative("motor.table_damping_n_m_s", mo.table_damping_n_m_s);
-    c.range("operation.rotary_speed_rad_s", s.operation.rotary_speed_rad_s, 0.0, 200.0);
+    c.range(
+        "operation.rotary_speed_rad_s",
+        s.operation.rotary_speed_rad_s,
+        0.0,
+        200.0,
+    );
     c.positive("operation.wob_n", s.operation.wob_n);
     match s.drive {
         DriveSpec::Conventional => {}
@@ -151,7 +201,11 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         && sim.duration_s.is_finite()
         && sim.duration_s / sim.output_interval_s > 2e7
     {
-        c.fail("simulation.output_interval_s", sim.output_interval_s, "gives more than 2e7 output rows; use a longer interval");
+        c.fail(
+            "simulation.output_interval_s",
+            sim.output_interval_s,
+            "gives more than 2e7 output rows; use a longer interval",
+        );
     }
     match c.0.into_iter().next() {
         Some(e) => Err(e),

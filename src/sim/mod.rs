@@ -34,7 +34,10 @@ pub const NCOL: usize = 17;
 
 /// Column index by name.
 pub fn column(name: &str) -> usize {
-    COLUMNS.iter().position(|c| *c == name).unwrap_or_else(|| panic!("no column {name}"))
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 const EV_CONTACT: usize = 0;
@@ -60,7 +63,8 @@ pub struct Simulation<'m> {
 impl<'m> Simulation<'m> {
     pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Self {
         let bit_inertia = model.scenario.bit.inertia();
-        let window = model.scenario.simulation.duration_s - model.scenario.simulation.metrics_window_s;
+        let window =
+            model.scenario.simulation.duration_s - model.scenario.simulation.metrics_window_s;
         let mut u = [0.0; external::COUNT];
         u[external::PROFILE] = 1.0;
         Simulation {
@@ -137,7 +141,10 @@ impl HybridSystem for Simulation<'_> {
         }
         let r = &self.model.scenario.rock;
         let q = x[self.model.idx.contact];
-        let ddot = self.model.plan.read(self.model.probes.penetration_rate, &self.ws);
+        let ddot = self
+            .model
+            .plan
+            .read(self.model.probes.penetration_rate, &self.ws);
         let kq = r.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         let w = self.bit_speed(x);
@@ -154,7 +161,9 @@ impl HybridSystem for Simulation<'_> {
             self.rest[self.model.idx.bit_momentum] = 0.0;
             let mut u = self.u;
             u[external::STICK] = 1.0;
-            self.model.plan.evaluate(t, &self.rest, &u, &mut self.ws_rest);
+            self.model
+                .plan
+                .evaluate(t, &self.rest, &u, &mut self.ws_rest);
             let wob = self.model.plan.read(self.model.probes.wob, &self.ws_rest);
             let excess = br.stick_switch(wob, 0.0, self.model.string_torque(&self.ws_rest), true);
             br.stick_switch(wob, w, 0.0, false).max(-excess)
@@ -181,7 +190,8 @@ impl HybridSystem for Simulation<'_> {
     #[inline]
     fn accepted(&mut self, t: f64, x: &[f64]) {
         let w = self.bit_speed(x);
-        self.acc.step(t, w, x[self.model.idx.drilled_depth], self.stuck);
+        self.acc
+            .step(t, w, x[self.model.idx.drilled_depth], self.stuck);
     }
 
     fn output(&mut self, t: f64, x: &[f64]) {
@@ -261,7 +271,11 @@ pub fn drive_for(model: &Drillstring, v_ref: f64) -> Drive {
     match s.drive {
         crate::scenario::DriveSpec::Conventional => Drive::Conventional {
             v_ref,
-            ramp_s: if s.initial.state == crate::scenario::InitialKind::Static { s.initial.ramp_s } else { 0.0 },
+            ramp_s: if s.initial.state == crate::scenario::InitialKind::Static {
+                s.initial.ramp_s
+            } else {
+                0.0
+            },
         },
     }
 }
@@ -275,6 +289,7 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
     let mut sim = Simulation::new(model, drive, init.stuck);
     let mut x = init.x.clone();
     let opts = Options {
+        method: s.simulation.method,
         rtol: s.simulation.rtol,
         atol: s.simulation.atol,
         abs_scale: model.nominal_scales(),
@@ -283,14 +298,21 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
         max_steps: 200_000_000,
         output_interval: s.simulation.output_interval_s,
     };
-    let stats: Stats = solver::integrate(&mut sim, 0.0, &mut x, s.simulation.duration_s, &opts, progress)?;
+    let stats: Stats = solver::integrate(
+        &mut sim,
+        0.0,
+        &mut x,
+        s.simulation.duration_s,
+        &opts,
+        progress,
+    )?;
     let wall = start.elapsed().as_secs_f64();
     let metrics = sim.acc.finish(s.simulation.duration_s, &sim.rows);
     Ok(RunResult {
         rows: std::mem::take(&mut sim.rows),
         metrics,
         solver: SolverReport {
-            method: "dopri5 (Dormand–Prince 5(4), dense output, event location)",
+            method: s.simulation.method.describe(),
             rtol: s.simulation.rtol,
             atol: s.simulation.atol,
             states: model.n_states(),

@@ -14,7 +14,7 @@
 
 mod dopri5;
 
-pub use dopri5::{integrate, Options, SolveError, Stats};
+pub use dopri5::{integrate, Method, Options, SolveError, Stats};
 
 /// Direction of the zero crossing that triggers an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
