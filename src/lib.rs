@@ -5,6 +5,7 @@
 //! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
 //! [`controllers`] drive) → [`output`] (CSV, JSON, plots).
 
+pub mod analysis;
 pub mod bondgraph;
 pub mod controllers;
 pub mod model;

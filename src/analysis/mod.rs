@@ -1,0 +1,4 @@
+//! Analyses on the model: linearisation and natural frequencies.
+
+pub mod linear;
+pub mod modes;
