@@ -49,40 +49,59 @@ fn conservative(s: &Scenario) -> Scenario {
     c
 }
 
-fn chain(m: &Drillstring, jac: &Mat<f64>, masses: &[usize], springs: &[usize]) -> Result<(ChainModes, Option<f64>), ModelError> {
-    let st = |e: usize| m.plan.state_index(e).expect("state");
-    let p: Vec<usize> = masses.iter().map(|&e| st(e)).collect();
-    let q: Vec<usize> = springs.iter().map(|&e| st(e)).collect();
+/// Modes of one chain of a linearised conservative graph: `p` are the momentum states with
+/// their inertias, `q` the displacement states, `jac` the Jacobian of the whole graph. The
+/// `rigid` lowest modes (structurally zero: a free–free torsional chain has one) are
+/// returned apart, as frequencies.
+pub fn chain_modes(jac: &Mat<f64>, p: &[usize], inertia: &[f64], q: &[usize], rigid: usize) -> Result<(ChainModes, Vec<f64>), faer::linalg::evd::EvdError> {
     let n = p.len();
-    let inertia: Vec<f64> = p.iter().map(|&i| m.speed(&one_at(m.n_states(), i), i)).map(|inv| 1.0 / inv).collect();
-    // −J_pq J_qp = K M⁻¹, then S = M^{-½} K M^{-½} = M^{-½} (K M⁻¹) M^{½}.
-    let kminv = Mat::<f64>::from_fn(n, n, |a, b| -(0..q.len()).map(|c| jac[(p[a], q[c])] * jac[(q[c], p[b])]).sum::<f64>());
+    // −J_pq J_qp = K M⁻¹, and S = M^{-½} K M^{-½} = M^{-½} (K M⁻¹) M^{½}, symmetric.
+    // A chain couples only neighbours, so the product runs over the nonzeros alone.
+    let nz = |rows: &[usize], cols: &[usize]| -> Vec<Vec<(usize, f64)>> {
+        rows.iter().map(|&r| cols.iter().enumerate().filter_map(|(j, &c)| {
+            let v = jac[(r, c)];
+            (v != 0.0).then_some((j, v))
+        }).collect()).collect()
+    };
+    let (jpq, jqp) = (nz(p, q), nz(q, p));
+    let mut kminv = Mat::<f64>::zeros(n, n);
+    for (a, row) in jpq.iter().enumerate() {
+        for &(c, v) in row {
+            for &(b, w) in &jqp[c] {
+                kminv[(a, b)] -= v * w;
+            }
+        }
+    }
     let sym = Mat::<f64>::from_fn(n, n, |a, b| {
         let v = kminv[(a, b)] * inertia[b].sqrt() / inertia[a].sqrt();
         let w = kminv[(b, a)] * inertia[a].sqrt() / inertia[b].sqrt();
         0.5 * (v + w)
     });
-    let eig = sym
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!("eigen solver: {e:?}"))))?;
-    let lam = eig.S();
-    let u = eig.U();
-    let scale = (0..n).map(|k| lam[k].abs()).fold(0.0, f64::max);
-    let mut rigid = None;
+    let eig = sym.self_adjoint_eigen(Side::Lower)?;
+    let (lam, u) = (eig.S(), eig.U());
     let mut out = ChainModes { omega_rad_s: vec![], shapes: vec![] };
+    let mut rigid_w = vec![];
     for k in 0..n {
-        let w2 = lam[k];
-        if w2.abs() < 1e-9 * scale {
-            rigid = Some(w2.abs().sqrt());
+        if k < rigid {
+            rigid_w.push(lam[k].abs().sqrt());
             continue;
         }
         let mut shape: Vec<f64> = (0..n).map(|a| u[(a, k)] / inertia[a].sqrt()).collect();
         let big = shape.iter().copied().fold(0.0f64, |acc, v| if v.abs() > acc.abs() { v } else { acc });
         shape.iter_mut().for_each(|v| *v /= big);
-        out.omega_rad_s.push(w2.max(0.0).sqrt());
+        out.omega_rad_s.push(lam[k].max(0.0).sqrt());
         out.shapes.push(shape);
     }
-    Ok((out, rigid))
+    Ok((out, rigid_w))
+}
+
+fn chain(m: &Drillstring, jac: &Mat<f64>, masses: &[usize], springs: &[usize], rigid: usize) -> Result<(ChainModes, Vec<f64>), ModelError> {
+    let st = |e: usize| m.plan.state_index(e).expect("state");
+    let p: Vec<usize> = masses.iter().map(|&e| st(e)).collect();
+    let q: Vec<usize> = springs.iter().map(|&e| st(e)).collect();
+    let inertia: Vec<f64> = p.iter().map(|&i| 1.0 / m.speed(&one_at(m.n_states(), i), i)).collect();
+    chain_modes(jac, &p, &inertia, &q, rigid)
+        .map_err(|e| ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!("eigen solver: {e:?}"))))
 }
 
 fn one_at(n: usize, i: usize) -> Vec<f64> {
@@ -103,10 +122,10 @@ pub fn modes(s: &Scenario) -> Result<ModeReport, ModelError> {
     let h = &m.handles;
     let mut axial_springs = h.axial_spring.clone();
     axial_springs.push(h.derrick);
-    let (off, _) = chain(&m, &jac, &h.axial_mass, &axial_springs)?;
+    let (off, _) = chain(&m, &jac, &h.axial_mass, &axial_springs, 0)?;
     axial_springs.push(h.contact);
-    let (on, _) = chain(&m, &jac, &h.axial_mass, &axial_springs)?;
-    let (tor, rigid) = chain(&m, &jac, &h.torsional_inertia, &h.torsional_spring)?;
+    let (on, _) = chain(&m, &jac, &h.axial_mass, &axial_springs, 0)?;
+    let (tor, rigid) = chain(&m, &jac, &h.torsional_inertia, &h.torsional_spring, 1)?;
     let mut depth: Vec<f64> = m.segments.iter().map(|g| g.top_m).collect();
     depth.push(m.segments.last().map_or(0.0, |g| g.top_m + g.length_m));
     Ok(ModeReport {
@@ -114,6 +133,6 @@ pub fn modes(s: &Scenario) -> Result<ModeReport, ModelError> {
         axial_off_bottom: off,
         axial_on_bottom: on,
         torsional: tor,
-        torsional_rigid_body_rad_s: rigid.unwrap_or(0.0),
+        torsional_rigid_body_rad_s: rigid[0],
     })
 }

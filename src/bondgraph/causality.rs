@@ -18,6 +18,9 @@ struct Assigner<'g, L> {
     g: &'g Graph<L>,
     ports: Vec<Vec<usize>>,
     effort_by: Vec<Option<ElemId>>,
+    /// Elements whose rules may fire since one of their bonds got its causality.
+    queue: Vec<ElemId>,
+    queued: Vec<bool>,
 }
 
 impl<L: Law> Assigner<'_, L> {
@@ -41,16 +44,25 @@ impl<L: Law> Assigner<'_, L> {
             }
             None => {
                 self.effort_by[b] = Some(by);
+                let bond = self.g.bonds[b];
+                for e in [bond.from, bond.to] {
+                    if !self.queued[e] {
+                        self.queued[e] = true;
+                        self.queue.push(e);
+                    }
+                }
                 Ok(true)
             }
         }
     }
 
-    /// Applies the junction, TF and GY rules until nothing changes.
+    /// Applies the junction, TF and GY rules at every element whose bonds changed, until
+    /// nothing changes (a work list: linear in the graph's size).
     fn propagate(&mut self) -> Result<(), GraphError> {
-        loop {
+        while let Some(e) = self.queue.pop() {
+            self.queued[e] = false;
             let mut changed = false;
-            for e in 0..self.g.elements.len() {
+            {
                 let ports = self.ports[e].clone();
                 match self.g.elements[e].kind {
                     Kind::Zero | Kind::One => {
@@ -130,21 +142,16 @@ impl<L: Law> Assigner<'_, L> {
                     _ => {}
                 }
             }
-            if !changed {
-                return Ok(());
-            }
+            let _ = changed;
         }
+        Ok(())
     }
 }
 
 /// Assigns causality to every bond of `g` (which must have passed `check`).
 pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
-    let ports: Vec<Vec<usize>> = (0..g.elements.len()).map(|e| g.bonds_of(e)).collect();
-    let mut a = Assigner {
-        g,
-        ports,
-        effort_by: vec![None; g.bonds.len()],
-    };
+    let ports = g.port_lists();
+    let mut a = Assigner { g, ports, effort_by: vec![None; g.bonds.len()], queue: vec![], queued: vec![false; g.elements.len()] };
 
     for (e, el) in g.elements.iter().enumerate() {
         match el.kind {

@@ -279,6 +279,22 @@ impl<L: Law> Graph<L> {
         self.add(name, Kind::One)
     }
 
+    /// The bonds of every element, in insertion order: one pass over the bonds.
+    pub fn port_lists(&self) -> Vec<Vec<BondId>> {
+        let mut ports = vec![vec![]; self.elements.len()];
+        for (b, bond) in self.bonds.iter().enumerate() {
+            if let Some(p) = ports.get_mut(bond.from) {
+                p.push(b);
+            }
+            if bond.to != bond.from {
+                if let Some(p) = ports.get_mut(bond.to) {
+                    p.push(b);
+                }
+            }
+        }
+        ports
+    }
+
     /// Bonds attached to element `e`, in insertion order.
     pub fn bonds_of(&self, e: ElemId) -> Vec<BondId> {
         (0..self.bonds.len())
@@ -297,8 +313,16 @@ impl<L: Law> Graph<L> {
 
     /// Structural checks that do not need causality: port counts, parameters, signals.
     pub(crate) fn check(&self) -> Result<(), GraphError> {
+        for (b, bond) in self.bonds.iter().enumerate() {
+            for e in [bond.from, bond.to] {
+                if e >= self.elements.len() {
+                    return Err(GraphError::BadSignal { element: format!("bond {b}"), signal: Signal::Effort(b) });
+                }
+            }
+        }
+        let ports = self.port_lists();
         for (id, el) in self.elements.iter().enumerate() {
-            let n = self.bonds_of(id).len();
+            let n = ports[id].len();
             let port_err = |expected| GraphError::PortCount {
                 element: el.name.clone(),
                 symbol: el.kind.symbol(),
@@ -315,7 +339,7 @@ impl<L: Law> Graph<L> {
                     if n != 2 {
                         return Err(port_err("exactly 2"));
                     }
-                    let bs = self.bonds_of(id);
+                    let bs = &ports[id];
                     if self.bonds[bs[0]].to != id {
                         return Err(GraphError::BondDirection {
                             element: el.name.clone(),

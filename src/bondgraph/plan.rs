@@ -409,7 +409,7 @@ impl<L: Law> Plan<L> {
     pub fn compile(g: &Graph<L>) -> Result<Self, GraphError> {
         g.check()?;
         let c = super::causality::assign(g)?;
-        let ports: Vec<Vec<BondId>> = (0..g.elements.len()).map(|e| g.bonds_of(e)).collect();
+        let ports = g.port_lists();
         let mut state_of = vec![None; g.elements.len()];
         let mut state_elements = vec![];
         for (e, el) in g.elements.iter().enumerate() {

@@ -72,6 +72,21 @@ pub enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
     },
+    /// Undamped natural frequencies and mode shapes: axial off and on bottom, torsional.
+    Modes {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Print {"axial_off_bottom": [...], "torsional": [...], "axial_on_bottom": [...]}
+        /// (rad/s, ascending, every mode) instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Also write mode_shapes.csv, modes.json and mode-shape plots (PNG, SVG) here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Modes shown in the table.
+        #[arg(long, default_value_t = 8, value_name = "N")]
+        count: usize,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -108,6 +123,7 @@ pub fn main() -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Command::Modes { scenario, json, out, count } => modes(&scenario, json, out, count),
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())
@@ -180,4 +196,41 @@ fn yes(b: bool) -> &'static str {
     } else {
         "no"
     }
+}
+
+fn modes(args: &ScenarioArgs, json: bool, out: Option<PathBuf>, count: usize) -> anyhow::Result<()> {
+    let s = args.resolve()?;
+    let started = std::time::Instant::now();
+    let r = drillsim::analysis::modes::modes(&s)?;
+    let wall = started.elapsed().as_secs_f64();
+    if json {
+        let v = serde_json::json!({
+            "axial_off_bottom": r.axial_off_bottom.omega_rad_s,
+            "torsional": r.torsional.omega_rad_s,
+            "axial_on_bottom": r.axial_on_bottom.omega_rad_s,
+        });
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!("scenario {}: natural frequencies, rad/s (Hz)", s.name);
+        println!("{:>4}  {:>18}  {:>18}  {:>18}", "mode", "axial off bottom", "torsional", "axial on bottom");
+        let cell = |v: &Vec<f64>, k: usize| v.get(k).map_or(String::new(), |w| format!("{w:.3} ({:.4})", w / std::f64::consts::TAU));
+        for k in 0..count {
+            println!(
+                "{:>4}  {:>18}  {:>18}  {:>18}",
+                k + 1,
+                cell(&r.axial_off_bottom.omega_rad_s, k),
+                cell(&r.torsional.omega_rad_s, k),
+                cell(&r.axial_on_bottom.omega_rad_s, k)
+            );
+        }
+        println!("torsional rigid-body mode: {:.2e} rad/s (0 in exact arithmetic); {} nodes; {:.3} s", r.torsional_rigid_body_rad_s, r.node_depth_m.len(), wall);
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_modes(&dir, &s, &r)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
 }

@@ -103,3 +103,49 @@ pub fn write_run(
     }
     Ok(out)
 }
+
+/// Writes the mode report: modes.json, mode_shapes.csv and one PNG/SVG figure per chain.
+pub fn write_modes(dir: &Path, scenario: &Scenario, r: &crate::analysis::modes::ModeReport) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let chains = [
+        ("axial_off_bottom", "axial, bit off bottom", "axial displacement (normalised)", &r.axial_off_bottom),
+        ("torsional", "torsional, top inertia free", "rotation (normalised)", &r.torsional),
+        ("axial_on_bottom", "axial, bit on the rock", "axial displacement (normalised)", &r.axial_on_bottom),
+    ];
+    let mut w = csv::Writer::from_writer(vec![]);
+    let mut header = vec!["node_depth_m".to_string()];
+    for (key, _, _, c) in &chains {
+        for k in 0..c.omega_rad_s.len() {
+            header.push(format!("{key}_{}", k + 1));
+        }
+    }
+    w.write_record(&header)?;
+    for (i, d) in r.node_depth_m.iter().enumerate() {
+        let mut rec = vec![format!("{d}")];
+        for (_, _, _, c) in &chains {
+            rec.extend(c.shapes.iter().map(|s| format!("{}", s[i])));
+        }
+        w.write_record(&rec)?;
+    }
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("mode_shapes.csv".into(), w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?),
+        ("modes.json".into(), {
+            let mut v = serde_json::to_vec_pretty(&serde_json::json!({ "scenario": scenario, "modes": r }))?;
+            v.push(b'\n');
+            v
+        }),
+    ];
+    for (key, what, xlabel, c) in &chains {
+        let title = format!("{} — {what}", scenario.name);
+        let (svg, png) = plot::mode_shapes_files(&title, &r.node_depth_m, &c.omega_rad_s, &c.shapes, xlabel)?;
+        files.push((format!("{key}.svg"), svg.into_bytes()));
+        files.push((format!("{key}.png"), png));
+    }
+    let mut out = vec![];
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes).map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        out.push(p);
+    }
+    Ok(out)
+}

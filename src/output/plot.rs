@@ -160,3 +160,59 @@ fn image_png(rgb: &[u8], size: (u32, u32)) -> anyhow::Result<Vec<u8>> {
     img.write_to(&mut out, image::ImageFormat::Png)?;
     Ok(out.into_inner())
 }
+
+/// Mode shapes: one panel per mode, shape against depth below the kelly top.
+pub fn mode_shapes<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    depth: &[f64],
+    omega: &[f64],
+    shapes: &[Vec<f64>],
+    ylabel: &str,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    register_font();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let count = shapes.len().min(8);
+    let areas = root.split_evenly((2, 4));
+    let dmax = depth.last().copied().unwrap_or(1.0).max(1e-9);
+    for (k, area) in areas.iter().enumerate().take(count) {
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .caption(format!("mode {}: {:.3} rad/s ({:.4} Hz)", k + 1, omega[k], omega[k] / std::f64::consts::TAU), ("sans-serif", 14))
+            .x_label_area_size(32)
+            .y_label_area_size(56)
+            .build_cartesian_2d(-1.1f64..1.1f64, dmax..0.0f64)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(ylabel)
+            .y_desc("depth below kelly top (m)")
+            .label_style(("sans-serif", 11))
+            .axis_desc_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        let color = RGBColor(31, 119, 180);
+        chart
+            .draw_series(LineSeries::new(shapes[k].iter().zip(depth).map(|(v, d)| (*v, *d)), color.stroke_width(2)))
+            .map_err(err)?;
+        chart.draw_series(shapes[k].iter().zip(depth).map(|(v, d)| Circle::new((*v, *d), 2, color.filled()))).map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Mode-shape figure as (SVG text, PNG bytes).
+pub fn mode_shapes_files(title: &str, depth: &[f64], omega: &[f64], shapes: &[Vec<f64>], xlabel: &str) -> anyhow::Result<(String, Vec<u8>)> {
+    let size = (1600, 1000);
+    let mut svg = String::new();
+    mode_shapes(SVGBackend::with_string(&mut svg, size).into_drawing_area(), title, depth, omega, shapes, xlabel)?;
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    mode_shapes(BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(), title, depth, omega, shapes, xlabel)?;
+    Ok((svg, image_png(&buf, size)?))
+}
