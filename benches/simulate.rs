@@ -23,7 +23,9 @@ fn rhs(c: &mut Criterion) {
         let init = m.initial_state().unwrap();
         let mut sim = Simulation::new(&m, drive_for(&m, init.v_ref), init.stuck);
         let mut dx = vec![0.0; m.n_states()];
-        c.bench_function(&format!("rhs/{preset}"), |b| b.iter(|| sim.rhs(black_box(1.0), black_box(&init.x), &mut dx)));
+        c.bench_function(&format!("rhs/{preset}"), |b| {
+            b.iter(|| sim.rhs(black_box(1.0), black_box(&init.x), &mut dx))
+        });
     }
 }
 
@@ -32,7 +34,9 @@ fn run(c: &mut Criterion) {
     g.sample_size(10);
     for preset in ["paper-text", "paper-frequencies"] {
         let m = model(preset, 10.0);
-        g.bench_function(preset, |b| b.iter(|| drillsim::sim::run(&m, |_| {}).unwrap()));
+        g.bench_function(preset, |b| {
+            b.iter(|| drillsim::sim::run(&m, |_| {}).unwrap())
+        });
     }
     g.finish();
 }

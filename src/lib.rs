@@ -8,6 +8,7 @@
 pub mod analysis;
 pub mod bondgraph;
 pub mod controllers;
+pub mod linalg;
 pub mod model;
 pub mod output;
 pub mod scenario;

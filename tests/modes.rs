@@ -34,13 +34,23 @@ fn uniform_fixed_free_chain_matches_the_discrete_dispersion() {
     let plan = Plan::compile(&g).unwrap();
     let x = vec![0.0; plan.n_states()];
     let jac = jacobian(&plan, 0.0, &x, &[], &vec![1.0; plan.n_states()]);
-    let p: Vec<usize> = masses.iter().map(|&e| plan.state_index(e).unwrap()).collect();
-    let q: Vec<usize> = springs.iter().map(|&e| plan.state_index(e).unwrap()).collect();
+    let p: Vec<usize> = masses
+        .iter()
+        .map(|&e| plan.state_index(e).unwrap())
+        .collect();
+    let q: Vec<usize> = springs
+        .iter()
+        .map(|&e| plan.state_index(e).unwrap())
+        .collect();
     let (modes, _) = chain_modes(&jac, &p, &vec![m; n], &q, 0).unwrap();
     for j in 1..=n {
-        let exact = 2.0 * (k / m).sqrt() * ((2 * j - 1) as f64 * PI / (2.0 * (2 * n + 1) as f64)).sin();
+        let exact =
+            2.0 * (k / m).sqrt() * ((2 * j - 1) as f64 * PI / (2.0 * (2 * n + 1) as f64)).sin();
         let got = modes.omega_rad_s[j - 1];
-        assert!((got - exact).abs() <= 1e-12 * exact.max(1.0), "mode {j}: {got} vs {exact}");
+        assert!(
+            (got - exact).abs() <= 1e-12 * exact.max(1.0),
+            "mode {j}: {got} vs {exact}"
+        );
     }
 }
 
@@ -49,7 +59,16 @@ fn uniform_rod(refine: u32) -> Scenario {
     let mut s = Scenario::default();
     s.string.depth_m = 2200.0;
     s.string.kelly.length_m = 20.0;
-    for (od, id) in [(&mut s.string.kelly.outer_diameter_m, &mut s.string.kelly.inner_diameter_m), (&mut s.string.collar.outer_diameter_m, &mut s.string.collar.inner_diameter_m)] {
+    for (od, id) in [
+        (
+            &mut s.string.kelly.outer_diameter_m,
+            &mut s.string.kelly.inner_diameter_m,
+        ),
+        (
+            &mut s.string.collar.outer_diameter_m,
+            &mut s.string.collar.inner_diameter_m,
+        ),
+    ] {
         *od = 0.101;
         *id = 0.0848;
     }
@@ -79,22 +98,40 @@ fn torsional_modes_converge_to_the_continuous_rod() {
     }
     for j in 0..3 {
         // Second order in the segment length: each halving cuts the error about fourfold.
-        assert!(errors[1][j] < errors[0][j] / 3.5 && errors[2][j] < errors[1][j] / 3.5, "mode {}: {:?}", j + 1, errors);
+        assert!(
+            errors[1][j] < errors[0][j] / 3.5 && errors[2][j] < errors[1][j] / 3.5,
+            "mode {}: {:?}",
+            j + 1,
+            errors
+        );
     }
     assert!(errors[2][0] < 1e-5, "{errors:?}");
 }
 
 const PAPER: [(&str, [f64; 8]); 3] = [
-    ("axial off bottom", [2.3, 8.7, 15.7, 20.9, 25.7, 32.7, 40.0, 47.3]),
+    (
+        "axial off bottom",
+        [2.3, 8.7, 15.7, 20.9, 25.7, 32.7, 40.0, 47.3],
+    ),
     ("torsional", [1.2, 5.3, 10.1, 14.9, 19.8, 24.4, 28.9, 33.3]),
-    ("axial on bottom", [7.7, 15.1, 20.5, 25.1, 31.8, 37.9, 42.1, 48.0]),
+    (
+        "axial on bottom",
+        [7.7, 15.1, 20.5, 25.1, 31.8, 37.9, 42.1, 48.0],
+    ),
 ];
 
 fn table_c1(preset: &str) -> [Vec<f64>; 3] {
-    let mut s = Scenario::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/table-c1.toml")).unwrap();
+    let mut s = Scenario::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/table-c1.toml"),
+    )
+    .unwrap();
     s.apply_preset(preset).unwrap();
     let r = modes(&s).unwrap();
-    [r.axial_off_bottom.omega_rad_s, r.torsional.omega_rad_s, r.axial_on_bottom.omega_rad_s]
+    [
+        r.axial_off_bottom.omega_rad_s,
+        r.torsional.omega_rad_s,
+        r.axial_on_bottom.omega_rad_s,
+    ]
 }
 
 #[test]
@@ -103,7 +140,14 @@ fn paper_frequencies_preset_reproduces_all_24_frequencies() {
     for ((name, paper), got) in PAPER.iter().zip(&got) {
         for k in 0..8 {
             let rel = (got[k] - paper[k]).abs() / paper[k];
-            assert!(rel < 0.015, "{name} mode {}: {:.3} vs paper {} ({:.1} %)", k + 1, got[k], paper[k], 100.0 * rel);
+            assert!(
+                rel < 0.015,
+                "{name} mode {}: {:.3} vs paper {} ({:.1} %)",
+                k + 1,
+                got[k],
+                paper[k],
+                100.0 * rel
+            );
         }
     }
 }
@@ -114,7 +158,14 @@ fn paper_text_preset_reproduces_the_first_four() {
     for ((name, paper), got) in PAPER.iter().zip(&got) {
         for k in 0..4 {
             let rel = (got[k] - paper[k]).abs() / paper[k];
-            assert!(rel < 0.04, "{name} mode {}: {:.3} vs paper {} ({:.1} %)", k + 1, got[k], paper[k], 100.0 * rel);
+            assert!(
+                rel < 0.04,
+                "{name} mode {}: {:.3} vs paper {} ({:.1} %)",
+                k + 1,
+                got[k],
+                paper[k],
+                100.0 * rel
+            );
         }
         // Modes 5–8 fall low: the 10-segment pipe's dispersion (docs/analysis.md).
         assert!(got[7] < paper[7]);

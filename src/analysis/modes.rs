@@ -53,15 +53,28 @@ fn conservative(s: &Scenario) -> Scenario {
 /// their inertias, `q` the displacement states, `jac` the Jacobian of the whole graph. The
 /// `rigid` lowest modes (structurally zero: a free–free torsional chain has one) are
 /// returned apart, as frequencies.
-pub fn chain_modes(jac: &Mat<f64>, p: &[usize], inertia: &[f64], q: &[usize], rigid: usize) -> Result<(ChainModes, Vec<f64>), faer::linalg::evd::EvdError> {
+pub fn chain_modes(
+    jac: &Mat<f64>,
+    p: &[usize],
+    inertia: &[f64],
+    q: &[usize],
+    rigid: usize,
+) -> Result<(ChainModes, Vec<f64>), faer::linalg::evd::EvdError> {
     let n = p.len();
     // −J_pq J_qp = K M⁻¹, and S = M^{-½} K M^{-½} = M^{-½} (K M⁻¹) M^{½}, symmetric.
     // A chain couples only neighbours, so the product runs over the nonzeros alone.
     let nz = |rows: &[usize], cols: &[usize]| -> Vec<Vec<(usize, f64)>> {
-        rows.iter().map(|&r| cols.iter().enumerate().filter_map(|(j, &c)| {
-            let v = jac[(r, c)];
-            (v != 0.0).then_some((j, v))
-        }).collect()).collect()
+        rows.iter()
+            .map(|&r| {
+                cols.iter()
+                    .enumerate()
+                    .filter_map(|(j, &c)| {
+                        let v = jac[(r, c)];
+                        (v != 0.0).then_some((j, v))
+                    })
+                    .collect()
+            })
+            .collect()
     };
     let (jpq, jqp) = (nz(p, q), nz(q, p));
     let mut kminv = Mat::<f64>::zeros(n, n);
@@ -79,7 +92,10 @@ pub fn chain_modes(jac: &Mat<f64>, p: &[usize], inertia: &[f64], q: &[usize], ri
     });
     let eig = sym.self_adjoint_eigen(Side::Lower)?;
     let (lam, u) = (eig.S(), eig.U());
-    let mut out = ChainModes { omega_rad_s: vec![], shapes: vec![] };
+    let mut out = ChainModes {
+        omega_rad_s: vec![],
+        shapes: vec![],
+    };
     let mut rigid_w = vec![];
     for k in 0..n {
         if k < rigid {
@@ -87,7 +103,10 @@ pub fn chain_modes(jac: &Mat<f64>, p: &[usize], inertia: &[f64], q: &[usize], ri
             continue;
         }
         let mut shape: Vec<f64> = (0..n).map(|a| u[(a, k)] / inertia[a].sqrt()).collect();
-        let big = shape.iter().copied().fold(0.0f64, |acc, v| if v.abs() > acc.abs() { v } else { acc });
+        let big = shape
+            .iter()
+            .copied()
+            .fold(0.0f64, |acc, v| if v.abs() > acc.abs() { v } else { acc });
         shape.iter_mut().for_each(|v| *v /= big);
         out.omega_rad_s.push(lam[k].max(0.0).sqrt());
         out.shapes.push(shape);
@@ -95,13 +114,25 @@ pub fn chain_modes(jac: &Mat<f64>, p: &[usize], inertia: &[f64], q: &[usize], ri
     Ok((out, rigid_w))
 }
 
-fn chain(m: &Drillstring, jac: &Mat<f64>, masses: &[usize], springs: &[usize], rigid: usize) -> Result<(ChainModes, Vec<f64>), ModelError> {
+fn chain(
+    m: &Drillstring,
+    jac: &Mat<f64>,
+    masses: &[usize],
+    springs: &[usize],
+    rigid: usize,
+) -> Result<(ChainModes, Vec<f64>), ModelError> {
     let st = |e: usize| m.plan.state_index(e).expect("state");
     let p: Vec<usize> = masses.iter().map(|&e| st(e)).collect();
     let q: Vec<usize> = springs.iter().map(|&e| st(e)).collect();
-    let inertia: Vec<f64> = p.iter().map(|&i| 1.0 / m.speed(&one_at(m.n_states(), i), i)).collect();
-    chain_modes(jac, &p, &inertia, &q, rigid)
-        .map_err(|e| ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!("eigen solver: {e:?}"))))
+    let inertia: Vec<f64> = p
+        .iter()
+        .map(|&i| 1.0 / m.speed(&one_at(m.n_states(), i), i))
+        .collect();
+    chain_modes(jac, &p, &inertia, &q, rigid).map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
+            "eigen solver: {e:?}"
+        )))
+    })
 }
 
 fn one_at(n: usize, i: usize) -> Vec<f64> {

@@ -151,7 +151,13 @@ impl<L: Law> Assigner<'_, L> {
 /// Assigns causality to every bond of `g` (which must have passed `check`).
 pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
     let ports = g.port_lists();
-    let mut a = Assigner { g, ports, effort_by: vec![None; g.bonds.len()], queue: vec![], queued: vec![false; g.elements.len()] };
+    let mut a = Assigner {
+        g,
+        ports,
+        effort_by: vec![None; g.bonds.len()],
+        queue: vec![],
+        queued: vec![false; g.elements.len()],
+    };
 
     for (e, el) in g.elements.iter().enumerate() {
         match el.kind {

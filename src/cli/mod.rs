@@ -87,6 +87,22 @@ pub enum Command {
         #[arg(long, default_value_t = 8, value_name = "N")]
         count: usize,
     },
+    /// LQR gains of the reduced model (Eqs. 11–20) for one or more depths.
+    Lqr {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Depths (m): a range start:stop:step (1000:5000:250) or a list (2200,4200)
+        /// [default: the scenario's depth].
+        #[arg(long, value_name = "RANGE|LIST")]
+        depths: Option<String>,
+        /// Print a JSON list, one object per depth:
+        /// {"depth_m", "gains": [K1..K5], "closed_loop_poles": [[re, im], ...]}.
+        #[arg(long)]
+        json: bool,
+        /// Also write lqr_gains.csv, lqr_gains.json and the gains-against-depth plot here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -123,7 +139,18 @@ pub fn main() -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Modes { scenario, json, out, count } => modes(&scenario, json, out, count),
+        Command::Modes {
+            scenario,
+            json,
+            out,
+            count,
+        } => modes(&scenario, json, out, count),
+        Command::Lqr {
+            scenario,
+            depths,
+            json,
+            out,
+        } => lqr(&scenario, depths.as_deref(), json, out),
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())
@@ -198,7 +225,12 @@ fn yes(b: bool) -> &'static str {
     }
 }
 
-fn modes(args: &ScenarioArgs, json: bool, out: Option<PathBuf>, count: usize) -> anyhow::Result<()> {
+fn modes(
+    args: &ScenarioArgs,
+    json: bool,
+    out: Option<PathBuf>,
+    count: usize,
+) -> anyhow::Result<()> {
     let s = args.resolve()?;
     let started = std::time::Instant::now();
     let r = drillsim::analysis::modes::modes(&s)?;
@@ -212,8 +244,15 @@ fn modes(args: &ScenarioArgs, json: bool, out: Option<PathBuf>, count: usize) ->
         println!("{}", serde_json::to_string(&v)?);
     } else {
         println!("scenario {}: natural frequencies, rad/s (Hz)", s.name);
-        println!("{:>4}  {:>18}  {:>18}  {:>18}", "mode", "axial off bottom", "torsional", "axial on bottom");
-        let cell = |v: &Vec<f64>, k: usize| v.get(k).map_or(String::new(), |w| format!("{w:.3} ({:.4})", w / std::f64::consts::TAU));
+        println!(
+            "{:>4}  {:>18}  {:>18}  {:>18}",
+            "mode", "axial off bottom", "torsional", "axial on bottom"
+        );
+        let cell = |v: &Vec<f64>, k: usize| {
+            v.get(k).map_or(String::new(), |w| {
+                format!("{w:.3} ({:.4})", w / std::f64::consts::TAU)
+            })
+        };
         for k in 0..count {
             println!(
                 "{:>4}  {:>18}  {:>18}  {:>18}",
@@ -223,10 +262,108 @@ fn modes(args: &ScenarioArgs, json: bool, out: Option<PathBuf>, count: usize) ->
                 cell(&r.axial_on_bottom.omega_rad_s, k)
             );
         }
-        println!("torsional rigid-body mode: {:.2e} rad/s (0 in exact arithmetic); {} nodes; {:.3} s", r.torsional_rigid_body_rad_s, r.node_depth_m.len(), wall);
+        println!(
+            "torsional rigid-body mode: {:.2e} rad/s (0 in exact arithmetic); {} nodes; {:.3} s",
+            r.torsional_rigid_body_rad_s,
+            r.node_depth_m.len(),
+            wall
+        );
     }
     if let Some(dir) = out {
         for f in drillsim::output::write_modes(&dir, &s, &r)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parses `start:stop:step` or `a,b,c` into depths.
+pub fn parse_depths(text: &str) -> anyhow::Result<Vec<f64>> {
+    let num = |v: &str| -> anyhow::Result<f64> {
+        let x: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--depths: '{v}' is not a number"))?;
+        anyhow::ensure!(
+            x.is_finite() && x > 0.0,
+            "--depths: {x} must be a finite depth > 0 m"
+        );
+        Ok(x)
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    let depths = match parts.len() {
+        1 => text
+            .split(',')
+            .map(num)
+            .collect::<anyhow::Result<Vec<_>>>()?,
+        3 => {
+            let (a, b, st) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+            anyhow::ensure!(
+                b >= a,
+                "--depths {text}: stop ({b}) must not be below start ({a})"
+            );
+            let n = ((b - a) / st + 1e-9).floor() as usize + 1;
+            anyhow::ensure!(n <= 10_000, "--depths {text}: {n} depths; at most 10000");
+            (0..n).map(|i| a + i as f64 * st).collect()
+        }
+        _ => anyhow::bail!("--depths '{text}': expected start:stop:step or a comma-separated list"),
+    };
+    anyhow::ensure!(!depths.is_empty(), "--depths: no depth given");
+    Ok(depths)
+}
+
+fn lqr(
+    args: &ScenarioArgs,
+    depths: Option<&str>,
+    json: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let base = args.resolve()?;
+    let depths = match depths {
+        Some(t) => parse_depths(t)?,
+        None => vec![base.string.depth_m],
+    };
+    let weights = drillsim::controllers::lqr::Weights::default();
+    let mut designs = vec![];
+    for d in depths {
+        let mut s = base.clone();
+        s.string.depth_m = d;
+        validate(&s).map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?;
+        designs.push(
+            drillsim::controllers::lqr::design(&s, &weights)
+                .map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?,
+        );
+    }
+    if json {
+        let list: Vec<_> = designs
+            .iter()
+            .map(|d| serde_json::json!({"depth_m": d.depth_m, "gains": d.gains, "closed_loop_poles": d.closed_loop_poles}))
+            .collect();
+        println!("{}", serde_json::to_string(&list)?);
+    } else {
+        println!(
+            "LQR gains (Q = diag(1, 20000, 1, 80000, 950000), r = 950), V_c = V_ref − K (x − x_d)"
+        );
+        println!(
+            "{:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>14}",
+            "depth m", "K1", "K2", "K3", "K4", "K5", "slowest pole"
+        );
+        for d in &designs {
+            let slow = d
+                .closed_loop_poles
+                .iter()
+                .map(|p| p[0])
+                .fold(f64::NEG_INFINITY, f64::max);
+            println!(
+                "{:>8.0} {:>10.5} {:>9.4} {:>9.4} {:>9.3} {:>9.3} {:>12.4}/s",
+                d.depth_m, d.gains[0], d.gains[1], d.gains[2], d.gains[3], d.gains[4], slow
+            );
+        }
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_lqr(&dir, &base, &designs)? {
             if !json {
                 println!("wrote {}", f.display());
             }

@@ -3,6 +3,8 @@
 //! variants of [`Drive`], dispatched by `match`, so the integration loop stays free of
 //! dynamic dispatch.
 
+pub mod lqr;
+
 /// Surface (and, where a scenario allows a downhole tool, bit) measurements.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measurements {

@@ -105,12 +105,32 @@ pub fn write_run(
 }
 
 /// Writes the mode report: modes.json, mode_shapes.csv and one PNG/SVG figure per chain.
-pub fn write_modes(dir: &Path, scenario: &Scenario, r: &crate::analysis::modes::ModeReport) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+pub fn write_modes(
+    dir: &Path,
+    scenario: &Scenario,
+    r: &crate::analysis::modes::ModeReport,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let chains = [
-        ("axial_off_bottom", "axial, bit off bottom", "axial displacement (normalised)", &r.axial_off_bottom),
-        ("torsional", "torsional, top inertia free", "rotation (normalised)", &r.torsional),
-        ("axial_on_bottom", "axial, bit on the rock", "axial displacement (normalised)", &r.axial_on_bottom),
+        (
+            "axial_off_bottom",
+            "axial, bit off bottom",
+            "axial displacement (normalised)",
+            &r.axial_off_bottom,
+        ),
+        (
+            "torsional",
+            "torsional, top inertia free",
+            "rotation (normalised)",
+            &r.torsional,
+        ),
+        (
+            "axial_on_bottom",
+            "axial, bit on the rock",
+            "axial displacement (normalised)",
+            &r.axial_on_bottom,
+        ),
     ];
     let mut w = csv::Writer::from_writer(vec![]);
     let mut header = vec!["node_depth_m".to_string()];
@@ -128,23 +148,87 @@ pub fn write_modes(dir: &Path, scenario: &Scenario, r: &crate::analysis::modes::
         w.write_record(&rec)?;
     }
     let mut files: Vec<(String, Vec<u8>)> = vec![
-        ("mode_shapes.csv".into(), w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?),
+        (
+            "mode_shapes.csv".into(),
+            w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+        ),
         ("modes.json".into(), {
-            let mut v = serde_json::to_vec_pretty(&serde_json::json!({ "scenario": scenario, "modes": r }))?;
+            let mut v = serde_json::to_vec_pretty(
+                &serde_json::json!({ "scenario": scenario, "modes": r }),
+            )?;
             v.push(b'\n');
             v
         }),
     ];
     for (key, what, xlabel, c) in &chains {
         let title = format!("{} — {what}", scenario.name);
-        let (svg, png) = plot::mode_shapes_files(&title, &r.node_depth_m, &c.omega_rad_s, &c.shapes, xlabel)?;
+        let (svg, png) =
+            plot::mode_shapes_files(&title, &r.node_depth_m, &c.omega_rad_s, &c.shapes, xlabel)?;
         files.push((format!("{key}.svg"), svg.into_bytes()));
         files.push((format!("{key}.png"), png));
     }
     let mut out = vec![];
     for (name, bytes) in files {
         let p = dir.join(name);
-        write_atomic(&p, &bytes).map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// Writes lqr_gains.csv, lqr_gains.json and the gains-against-depth plot (PNG, SVG).
+pub fn write_lqr(
+    dir: &Path,
+    scenario: &Scenario,
+    designs: &[crate::controllers::lqr::Design],
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record([
+        "depth_m",
+        "k1_v_per_a",
+        "k2_v_per_rad",
+        "k3_v_s_per_rad",
+        "k4_v_per_rad",
+        "k5_v_s_per_rad",
+        "slowest_pole_re_1_s",
+    ])?;
+    for d in designs {
+        let slow = d
+            .closed_loop_poles
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut rec = vec![format!("{}", d.depth_m)];
+        rec.extend(d.gains.iter().map(|g| format!("{g}")));
+        rec.push(format!("{slow}"));
+        w.write_record(&rec)?;
+    }
+    let depth: Vec<f64> = designs.iter().map(|d| d.depth_m).collect();
+    let gains: Vec<[f64; 5]> = designs.iter().map(|d| d.gains).collect();
+    let (svg, png) = plot::gains_files(
+        &format!("{} — LQR gains against depth (Fig. 7)", scenario.name),
+        &depth,
+        &gains,
+    )?;
+    let mut json = serde_json::to_vec_pretty(designs)?;
+    json.push(b'\n');
+    let files = [
+        (
+            "lqr_gains.csv",
+            w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+        ),
+        ("lqr_gains.json", json),
+        ("lqr_gains.svg", svg.into_bytes()),
+        ("lqr_gains.png", png),
+    ];
+    let mut out = vec![];
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
         out.push(p);
     }
     Ok(out)

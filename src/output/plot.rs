@@ -183,7 +183,15 @@ where
     for (k, area) in areas.iter().enumerate().take(count) {
         let mut chart = ChartBuilder::on(area)
             .margin(8)
-            .caption(format!("mode {}: {:.3} rad/s ({:.4} Hz)", k + 1, omega[k], omega[k] / std::f64::consts::TAU), ("sans-serif", 14))
+            .caption(
+                format!(
+                    "mode {}: {:.3} rad/s ({:.4} Hz)",
+                    k + 1,
+                    omega[k],
+                    omega[k] / std::f64::consts::TAU
+                ),
+                ("sans-serif", 14),
+            )
             .x_label_area_size(32)
             .y_label_area_size(56)
             .build_cartesian_2d(-1.1f64..1.1f64, dmax..0.0f64)
@@ -199,20 +207,143 @@ where
             .map_err(err)?;
         let color = RGBColor(31, 119, 180);
         chart
-            .draw_series(LineSeries::new(shapes[k].iter().zip(depth).map(|(v, d)| (*v, *d)), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                shapes[k].iter().zip(depth).map(|(v, d)| (*v, *d)),
+                color.stroke_width(2),
+            ))
             .map_err(err)?;
-        chart.draw_series(shapes[k].iter().zip(depth).map(|(v, d)| Circle::new((*v, *d), 2, color.filled()))).map_err(err)?;
+        chart
+            .draw_series(
+                shapes[k]
+                    .iter()
+                    .zip(depth)
+                    .map(|(v, d)| Circle::new((*v, *d), 2, color.filled())),
+            )
+            .map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
 }
 
 /// Mode-shape figure as (SVG text, PNG bytes).
-pub fn mode_shapes_files(title: &str, depth: &[f64], omega: &[f64], shapes: &[Vec<f64>], xlabel: &str) -> anyhow::Result<(String, Vec<u8>)> {
+pub fn mode_shapes_files(
+    title: &str,
+    depth: &[f64],
+    omega: &[f64],
+    shapes: &[Vec<f64>],
+    xlabel: &str,
+) -> anyhow::Result<(String, Vec<u8>)> {
     let size = (1600, 1000);
     let mut svg = String::new();
-    mode_shapes(SVGBackend::with_string(&mut svg, size).into_drawing_area(), title, depth, omega, shapes, xlabel)?;
+    mode_shapes(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        title,
+        depth,
+        omega,
+        shapes,
+        xlabel,
+    )?;
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    mode_shapes(BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(), title, depth, omega, shapes, xlabel)?;
+    mode_shapes(
+        BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(),
+        title,
+        depth,
+        omega,
+        shapes,
+        xlabel,
+    )?;
+    Ok((svg, image_png(&buf, size)?))
+}
+
+/// LQR gains against depth (the paper's Fig. 7): one panel per gain.
+pub fn gains_vs_depth<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    depth: &[f64],
+    gains: &[[f64; 5]],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    register_font();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let areas = root.split_evenly((5, 1));
+    let (d0, d1) = (
+        depth.first().copied().unwrap_or(0.0),
+        depth.last().copied().unwrap_or(1.0),
+    );
+    let (d0, d1) = if d1 > d0 {
+        (d0, d1)
+    } else {
+        (d0 - 1.0, d0 + 1.0)
+    };
+    let units = [
+        "K1 (V/A)",
+        "K2 (V/rad)",
+        "K3 (V s/rad)",
+        "K4 (V/rad)",
+        "K5 (V s/rad)",
+    ];
+    for (k, area) in areas.iter().enumerate() {
+        let lo = gains.iter().map(|g| g[k]).fold(f64::INFINITY, f64::min);
+        let hi = gains.iter().map(|g| g[k]).fold(f64::NEG_INFINITY, f64::max);
+        let pad = 0.1 * (hi - lo).max(1e-3 * hi.abs().max(1e-12));
+        let mut chart = ChartBuilder::on(area)
+            .margin(6)
+            .x_label_area_size(30)
+            .y_label_area_size(70)
+            .build_cartesian_2d(d0..d1, (lo - pad)..(hi + pad))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("depth (m)")
+            .y_desc(units[k])
+            .label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 13))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        let color = RGBColor(31, 119, 180);
+        chart
+            .draw_series(LineSeries::new(
+                depth.iter().zip(gains).map(|(d, g)| (*d, g[k])),
+                color.stroke_width(2),
+            ))
+            .map_err(err)?;
+        chart
+            .draw_series(
+                depth
+                    .iter()
+                    .zip(gains)
+                    .map(|(d, g)| Circle::new((*d, g[k]), 3, color.filled())),
+            )
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+pub fn gains_files(
+    title: &str,
+    depth: &[f64],
+    gains: &[[f64; 5]],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    let size = (1000, 1400);
+    let mut svg = String::new();
+    gains_vs_depth(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        title,
+        depth,
+        gains,
+    )?;
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    gains_vs_depth(
+        BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(),
+        title,
+        depth,
+        gains,
+    )?;
     Ok((svg, image_png(&buf, size)?))
 }
