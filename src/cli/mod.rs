@@ -103,6 +103,24 @@ pub enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Linear stability of steady drilling at (ω_d, WOB): eigenvalues of the full model with
+    /// its drive, linearised about steady rotation with the bit sliding on bottom.
+    Stability {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Rotary speed ω_d (rad/s) [default: the scenario's operation.rotary_speed_rad_s].
+        #[arg(long, value_name = "RAD_S")]
+        omega: Option<f64>,
+        /// Applied WOB (N) [default: the scenario's operation.wob_n].
+        #[arg(long, value_name = "N")]
+        wob: Option<f64>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also write stability.json, eigenvalues.csv and the unstable modes' shapes here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -151,6 +169,13 @@ pub fn main() -> anyhow::Result<()> {
             json,
             out,
         } => lqr(&scenario, depths.as_deref(), json, out),
+        Command::Stability {
+            scenario,
+            omega,
+            wob,
+            json,
+            out,
+        } => stability(&scenario, omega, wob, json, out),
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())
@@ -364,6 +389,83 @@ fn lqr(
     }
     if let Some(dir) = out {
         for f in drillsim::output::write_lqr(&dir, &base, &designs)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn stability(
+    args: &ScenarioArgs,
+    omega: Option<f64>,
+    wob: Option<f64>,
+    json: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let mut s = args.resolve()?;
+    if let Some(w) = omega {
+        s.operation.rotary_speed_rad_s = w;
+    }
+    if let Some(f) = wob {
+        s.operation.wob_n = f;
+    }
+    validate(&s)?;
+    let r = drillsim::analysis::stability::stability(&s)?;
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "steady drilling at ω_d = {} rad/s, WOB = {} N ({} m, {} drive): linearly {}; largest growth rate {:.5} 1/s",
+            s.operation.rotary_speed_rad_s,
+            s.operation.wob_n,
+            s.string.depth_m,
+            match s.drive {
+                drillsim::scenario::DriveSpec::Conventional => "conventional",
+            },
+            if r.stable { "STABLE" } else { "UNSTABLE" },
+            r.max_growth_rate
+        );
+        if s.rock.surface_amplitude_m > 0.0 {
+            println!("  (about the profile-averaged state: the rock profile's periodic forcing is not in the linearisation; docs/analysis.md)");
+        }
+        for u in &r.unstable {
+            let e = &u.eigenvalue;
+            println!(
+                "  unstable mode: λ = {:.5} ± {:.5}i 1/s (ζ = {:.4}, period {:.2} s)",
+                e.re,
+                e.im,
+                e.damping_ratio,
+                if e.im > 0.0 {
+                    std::f64::consts::TAU / e.im
+                } else {
+                    f64::INFINITY
+                }
+            );
+            let pick: Vec<String> = r
+                .node_depth_m
+                .iter()
+                .zip(&u.torsional_speed_shape)
+                .step_by((r.node_depth_m.len() / 8).max(1))
+                .map(|(d, v)| format!("{d:.0} m: {v:.2}"))
+                .collect();
+            println!(
+                "    torsional speed amplitude along the string: {}",
+                pick.join(", ")
+            );
+        }
+        println!("  lowest eigenvalues (re, im) 1/s, damping ratio:");
+        for e in r.eigenvalues.iter().filter(|e| e.im >= 0.0).take(10) {
+            println!(
+                "    {:>12.5} {:>12.5}  ζ = {:.4}",
+                e.re, e.im, e.damping_ratio
+            );
+        }
+        println!("  {} neutral eigenvalues (|λ| ≤ 1e-9 ‖J‖: the bit angle, table angle and drilled depth integrators, and round-off splits of their zeros)", r.neutral);
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_stability(&dir, &s, &r)? {
             if !json {
                 println!("wrote {}", f.display());
             }

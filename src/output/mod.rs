@@ -233,3 +233,61 @@ pub fn write_lqr(
     }
     Ok(out)
 }
+
+/// Writes stability.json, eigenvalues.csv and, if any, the unstable modes' shapes (PNG, SVG).
+pub fn write_stability(
+    dir: &Path,
+    scenario: &Scenario,
+    r: &crate::analysis::stability::StabilityReport,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record(["re_1_s", "im_rad_s", "damping_ratio"])?;
+    for e in &r.eigenvalues {
+        w.write_record([
+            format!("{}", e.re),
+            format!("{}", e.im),
+            format!("{}", e.damping_ratio),
+        ])?;
+    }
+    let mut json =
+        serde_json::to_vec_pretty(&serde_json::json!({ "scenario": scenario, "stability": r }))?;
+    json.push(b'\n');
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        (
+            "eigenvalues.csv".into(),
+            w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+        ),
+        ("stability.json".into(), json),
+    ];
+    if !r.unstable.is_empty() {
+        let omega: Vec<f64> = r.unstable.iter().map(|u| u.eigenvalue.im).collect();
+        let shapes: Vec<Vec<f64>> = r
+            .unstable
+            .iter()
+            .map(|u| u.torsional_speed_shape.clone())
+            .collect();
+        let title = format!(
+            "{} — unstable modes at {} rad/s, {} N (torsional speed amplitude)",
+            scenario.name, r.rotary_speed_rad_s, r.wob_n
+        );
+        let (svg, png) = plot::mode_shapes_files(
+            &title,
+            &r.node_depth_m,
+            &omega,
+            &shapes,
+            "speed amplitude (normalised)",
+        )?;
+        files.push(("unstable_modes.svg".into(), svg.into_bytes()));
+        files.push(("unstable_modes.png".into(), png));
+    }
+    let mut out = vec![];
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        out.push(p);
+    }
+    Ok(out)
+}

@@ -83,6 +83,12 @@ impl<'m> Simulation<'m> {
         }
     }
 
+    /// Switches the rock profile's motion on (simulation) or off (the profile-averaged
+    /// steady state, for linearisation).
+    pub fn set_profile(&mut self, on: bool) {
+        self.u[external::PROFILE] = if on { 1.0 } else { 0.0 };
+    }
+
     #[inline]
     fn measure(&self, t: f64, x: &[f64]) -> Measurements {
         let i = &self.model.idx;

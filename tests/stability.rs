@@ -1,0 +1,101 @@
+//! Linear stability of steady drilling: the finite-difference Jacobian's accuracy, the
+//! Fig. 10 instability, and the prediction against time simulations on both sides of the
+//! boundary.
+
+use drillsim::analysis::stability::{linearise, stability};
+use drillsim::model::Drillstring;
+use drillsim::scenario::Scenario;
+
+#[test]
+fn finite_difference_jacobian_is_accurate() {
+    let s = Scenario::default();
+    let (j6, m, _) = linearise(&s, 1e-6).unwrap();
+    let (j7, _, _) = linearise(&s, 1e-7).unwrap();
+    let n = m.n_states();
+    let d = m.nominal_scales();
+    let mut diff: f64 = 0.0;
+    let mut norm: f64 = 0.0;
+    for i in 0..n {
+        for k in 0..n {
+            let (a, b) = (j6[(i, k)] * d[k] / d[i], j7[(i, k)] * d[k] / d[i]);
+            diff = diff.max((a - b).abs());
+            norm = norm.max(a.abs());
+        }
+    }
+    assert!(
+        diff <= 1e-6 * norm,
+        "Jacobians at two step sizes differ by {diff:e} (norm {norm:e})"
+    );
+}
+
+#[test]
+fn fig10_steady_drilling_is_unstable_in_the_first_torsional_mode() {
+    let r = stability(&Scenario::default()).unwrap();
+    assert!(!r.stable);
+    assert_eq!(
+        r.unstable.len(),
+        1,
+        "{:?}",
+        r.unstable.iter().map(|u| &u.eigenvalue).collect::<Vec<_>>()
+    );
+    let u = &r.unstable[0];
+    assert!(
+        u.eigenvalue.re > 0.05 && u.eigenvalue.im > 0.5 && u.eigenvalue.im < 1.0,
+        "{:?}",
+        u.eigenvalue
+    );
+    // The bit end moves most; the heavy top barely.
+    assert!(u.torsional_speed_shape.last().unwrap() > &0.99 && u.torsional_speed_shape[0] < 0.05);
+}
+
+/// Range of the 2 s moving average of the bit speed in [t0, t1]: the slow torsional
+/// oscillation without the fast forced response.
+fn slow_amplitude(rows: &[[f64; drillsim::sim::NCOL]], t0: f64, t1: f64) -> f64 {
+    let c = drillsim::sim::column("bit_speed_rad_s");
+    let avg = |i: usize| {
+        let (a, b) = (i.saturating_sub(100), (i + 100).min(rows.len() - 1));
+        (a..=b).map(|k| rows[k][c]).sum::<f64>() / (b - a + 1) as f64
+    };
+    let v: Vec<f64> = (0..rows.len())
+        .filter(|&i| rows[i][0] >= t0 && rows[i][0] <= t1)
+        .map(avg)
+        .collect();
+    v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min)
+}
+
+#[test]
+fn prediction_matches_simulation_on_both_sides_of_the_boundary() {
+    // A flat rock (s₀ = 0) makes steady drilling an exact equilibrium of the model, so the
+    // linearisation is the whole story; the boundary is near 44 rad/s (docs/analysis.md).
+    for (omega, grows) in [(30.0, true), (60.0, false)] {
+        let mut s = Scenario::default();
+        s.rock.surface_amplitude_m = 0.0;
+        s.operation.rotary_speed_rad_s = omega;
+        s.simulation.duration_s = 200.0;
+        let r = stability(&s).unwrap();
+        assert_eq!(
+            !r.stable, grows,
+            "{omega} rad/s: growth rate {}",
+            r.max_growth_rate
+        );
+        let m = Drillstring::new(&s).unwrap();
+        let run = drillsim::sim::run(&m, |_| {}).unwrap();
+        let (early, late) = (
+            slow_amplitude(&run.rows, 20.0, 60.0),
+            slow_amplitude(&run.rows, 160.0, 198.0),
+        );
+        if grows {
+            assert!(
+                late > 3.0 * early,
+                "{omega} rad/s: predicted growth {}, simulated {early} → {late}",
+                r.max_growth_rate
+            );
+        } else {
+            assert!(
+                late < 0.5 * early,
+                "{omega} rad/s: predicted decay {}, simulated {early} → {late}",
+                r.max_growth_rate
+            );
+        }
+    }
+}
