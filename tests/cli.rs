@@ -206,3 +206,97 @@ fn scenario_file_is_the_default() {
     .unwrap();
     assert_eq!(file, drillsim::scenario::Scenario::default());
 }
+
+#[test]
+fn analysis_commands_print_json_in_the_documented_shape() {
+    let o = drillsim()
+        .args(["modes", "scenarios/table-c1.toml", "--json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["axial_off_bottom", "torsional", "axial_on_bottom"] {
+        let w: Vec<f64> = serde_json::from_value(v[key].clone()).unwrap();
+        assert!(
+            w.len() >= 8 && w.windows(2).all(|p| p[0] <= p[1]),
+            "{key}: {w:?}"
+        );
+    }
+    let o = drillsim()
+        .args(["lqr", "--depths", "2200,4200", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v.len(), 2);
+    assert_eq!(v[1]["depth_m"], 4200.0);
+    assert_eq!(v[1]["gains"].as_array().unwrap().len(), 5);
+    assert_eq!(v[1]["closed_loop_poles"].as_array().unwrap().len(), 5);
+    let o = drillsim()
+        .args(["lqr", "--depths", "1000:5000:250", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        serde_json::from_slice::<Vec<serde_json::Value>>(&o.stdout)
+            .unwrap()
+            .len(),
+        17
+    );
+    let o = drillsim()
+        .args(["stability", "--omega", "15", "--wob", "175e3", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["stable"], false);
+    for bad in ["5000:1000:250", "a,b", "1:2", "-5"] {
+        let o = drillsim()
+            .args(["lqr", &format!("--depths={bad}")])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "--depths {bad} should fail");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--depths"),
+            "{bad}"
+        );
+    }
+    let o = drillsim()
+        .args(["stability", "--omega", "-3"])
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success()
+            && String::from_utf8_lossy(&o.stderr).contains("operation.rotary_speed_rad_s")
+    );
+}
+
+#[test]
+fn analysis_outputs_are_written() {
+    let out = scratch("analysis");
+    for args in [
+        vec!["modes", "--out"],
+        vec!["lqr", "--depths", "2000:3000:500", "--out"],
+        vec!["stability", "--out"],
+    ] {
+        let o = drillsim().args(&args).arg(&out).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    for f in [
+        "mode_shapes.csv",
+        "modes.json",
+        "torsional.png",
+        "axial_off_bottom.svg",
+        "lqr_gains.csv",
+        "lqr_gains.png",
+        "stability.json",
+        "eigenvalues.csv",
+        "unstable_modes.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    assert_png(&out.join("lqr_gains.png"));
+}

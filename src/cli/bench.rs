@@ -56,7 +56,11 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
     println!();
     println!("| analysis | segments | states | wall (ms) |");
     println!("|---|---|---|---|");
-    for (label, segs) in [("modes", (10, 10)), ("modes", (20, 20)), ("modes", (200, 200))] {
+    for (label, segs) in [
+        ("modes", (10, 10)),
+        ("modes", (20, 20)),
+        ("modes", (200, 200)),
+    ] {
         let mut s = Scenario::default();
         s.string.depth_m = 2200.0;
         s.string.pipe.segments = segs.0;
@@ -65,19 +69,31 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         let t0 = Instant::now();
         let r = drillsim::analysis::modes::modes(&s)?;
         std::hint::black_box(&r);
-        println!("| {label} | 1/{}/{} | {states} | {:.1} |", segs.0, segs.1, t0.elapsed().as_secs_f64() * 1e3);
+        println!(
+            "| {label} | 1/{}/{} | {states} | {:.1} |",
+            segs.0,
+            segs.1,
+            t0.elapsed().as_secs_f64() * 1e3
+        );
     }
     let s = Scenario::default();
     let t0 = Instant::now();
     let r = drillsim::analysis::stability::stability(&s)?;
     std::hint::black_box(&r);
-    println!("| stability (Fig. 10 point) | 1/10/10 | {} | {:.1} |", Drillstring::new(&s)?.n_states(), t0.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "| stability (Fig. 10 point) | 1/10/10 | {} | {:.1} |",
+        Drillstring::new(&s)?.n_states(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
     let t0 = Instant::now();
     for k in 0..17 {
         let mut s = Scenario::default();
         s.string.depth_m = 1000.0 + 250.0 * k as f64;
         std::hint::black_box(drillsim::controllers::lqr::design(&s, &Default::default())?);
     }
-    println!("| lqr, 17 depths (1000:5000:250) | — | 5 | {:.1} |", t0.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "| lqr, 17 depths (1000:5000:250) | — | 5 | {:.1} |",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
     Ok(())
 }
