@@ -261,7 +261,7 @@ fn analysis_commands_print_json_in_the_documented_shape() {
         );
     }
     let o = drillsim()
-        .args(["stability", "--omega", "-3"])
+        .args(["stability", "--omega=-3"])
         .output()
         .unwrap();
     assert!(
