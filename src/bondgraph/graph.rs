@@ -416,16 +416,6 @@ impl<L: Law> Graph<L> {
                 }
             }
         }
-        for (b, bond) in self.bonds.iter().enumerate() {
-            for e in [bond.from, bond.to] {
-                if e >= self.elements.len() {
-                    return Err(GraphError::BadSignal {
-                        element: format!("bond {b}"),
-                        signal: Signal::Effort(b),
-                    });
-                }
-            }
-        }
         Ok(())
     }
 }

@@ -25,6 +25,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     })
 }
 
+/// Creates `dir` and writes each (name, bytes) into it atomically; returns the paths.
+fn write_files<N: AsRef<str>>(
+    dir: &Path,
+    files: impl IntoIterator<Item = (N, Vec<u8>)>,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let mut out = vec![];
+    for (name, bytes) in files {
+        let p = dir.join(name.as_ref());
+        write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
 /// The time series as CSV text, one header row with units in the names.
 pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(vec![]);
@@ -80,28 +97,18 @@ pub fn write_run(
     scenario: &Scenario,
     result: &RunResult,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     // Render everything first, then move the files into place.
     let csv = timeseries_csv(result);
     let json = summary_json(scenario, result);
     let title = format!("{} — {}", scenario.name, scenario.description);
-    let svg = plot::overview_svg(&result.rows, &title)?;
-    let png = plot::overview_png(&result.rows, &title)?;
+    let (svg, png) = plot::overview_files(&result.rows, &title)?;
     let files = [
         ("timeseries.csv", csv),
         ("summary.json", json),
         ("overview.svg", svg.into_bytes()),
         ("overview.png", png),
     ];
-    let mut out = vec![];
-    for (name, bytes) in files {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        out.push(p);
-    }
-    Ok(out)
+    write_files(dir, files)
 }
 
 /// Writes the mode report: modes.json, mode_shapes.csv and one PNG/SVG figure per chain.
@@ -110,8 +117,6 @@ pub fn write_modes(
     scenario: &Scenario,
     r: &crate::analysis::modes::ModeReport,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let chains = [
         (
             "axial_off_bottom",
@@ -167,14 +172,7 @@ pub fn write_modes(
         files.push((format!("{key}.svg"), svg.into_bytes()));
         files.push((format!("{key}.png"), png));
     }
-    let mut out = vec![];
-    for (name, bytes) in files {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        out.push(p);
-    }
-    Ok(out)
+    write_files(dir, files)
 }
 
 /// Writes lqr_gains.csv, lqr_gains.json and the gains-against-depth plot (PNG, SVG).
@@ -183,8 +181,6 @@ pub fn write_lqr(
     scenario: &Scenario,
     designs: &[crate::controllers::lqr::Design],
 ) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record([
         "depth_m",
@@ -224,14 +220,7 @@ pub fn write_lqr(
         ("lqr_gains.svg", svg.into_bytes()),
         ("lqr_gains.png", png),
     ];
-    let mut out = vec![];
-    for (name, bytes) in files {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        out.push(p);
-    }
-    Ok(out)
+    write_files(dir, files)
 }
 
 /// Writes stability.json, eigenvalues.csv and, if any, the unstable modes' shapes (PNG, SVG).
@@ -240,8 +229,6 @@ pub fn write_stability(
     scenario: &Scenario,
     r: &crate::analysis::stability::StabilityReport,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record(["re_1_s", "im_rad_s", "damping_ratio"])?;
     for e in &r.eigenvalues {
@@ -282,12 +269,5 @@ pub fn write_stability(
         files.push(("unstable_modes.svg".into(), svg.into_bytes()));
         files.push(("unstable_modes.png".into(), png));
     }
-    let mut out = vec![];
-    for (name, bytes) in files {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        out.push(p);
-    }
-    Ok(out)
+    write_files(dir, files)
 }

@@ -131,25 +131,27 @@ where
 
 pub const SIZE: (u32, u32) = (1200, 1400);
 
-pub fn overview_svg(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<String> {
-    let mut s = String::new();
-    draw(
-        SVGBackend::with_string(&mut s, SIZE).into_drawing_area(),
-        rows,
-        title,
-    )?;
-    Ok(s)
+/// Renders one drawing to SVG text and PNG bytes; `$draw` is run once per backend.
+macro_rules! svg_and_png {
+    ($size:expr, |$root:ident| $draw:expr) => {{
+        let size: (u32, u32) = $size;
+        let mut svg = String::new();
+        {
+            let $root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            $draw?;
+        }
+        let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+        {
+            let $root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+            $draw?;
+        }
+        Ok((svg, image_png(&buf, size)?))
+    }};
 }
 
-pub fn overview_png(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<Vec<u8>> {
-    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
-    draw(
-        BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area(),
-        rows,
-        title,
-    )?;
-    let img = image_png(&buf, SIZE)?;
-    Ok(img)
+/// The overview figure as (SVG text, PNG bytes).
+pub fn overview_files(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!(SIZE, |root| draw(root, rows, title))
 }
 
 /// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.
@@ -233,26 +235,9 @@ pub fn mode_shapes_files(
     shapes: &[Vec<f64>],
     xlabel: &str,
 ) -> anyhow::Result<(String, Vec<u8>)> {
-    let size = (1600, 1000);
-    let mut svg = String::new();
-    mode_shapes(
-        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
-        title,
-        depth,
-        omega,
-        shapes,
-        xlabel,
-    )?;
-    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    mode_shapes(
-        BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(),
-        title,
-        depth,
-        omega,
-        shapes,
-        xlabel,
-    )?;
-    Ok((svg, image_png(&buf, size)?))
+    svg_and_png!((1600, 1000), |root| mode_shapes(
+        root, title, depth, omega, shapes, xlabel
+    ))
 }
 
 /// LQR gains against depth (the paper's Fig. 7): one panel per gain.
@@ -325,25 +310,13 @@ where
     Ok(())
 }
 
+/// The gains-against-depth figure as (SVG text, PNG bytes).
 pub fn gains_files(
     title: &str,
     depth: &[f64],
     gains: &[[f64; 5]],
 ) -> anyhow::Result<(String, Vec<u8>)> {
-    let size = (1000, 1400);
-    let mut svg = String::new();
-    gains_vs_depth(
-        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
-        title,
-        depth,
-        gains,
-    )?;
-    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    gains_vs_depth(
-        BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(),
-        title,
-        depth,
-        gains,
-    )?;
-    Ok((svg, image_png(&buf, size)?))
+    svg_and_png!((1000, 1400), |root| gains_vs_depth(
+        root, title, depth, gains
+    ))
 }
