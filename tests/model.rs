@@ -155,7 +155,8 @@ fn steady_twist_is_series_compliance_plus_mud_share() {
     // The bit torque's share alone is T / K_t with K_t the series stiffness.
     assert!(tob * flex < twist);
     // Motor current carries table damping plus surface torque; V_ref = n K_m ω + R I.
-    let current = init.x[m.idx.flux] / 0.005;
+    let current = init.x[m.idx.flux.unwrap()] / 0.005;
+    assert!((init.steady.current_a - current).abs() < 1e-12 * current);
     let t_surface: f64 = tob
         + m.segments
             .iter()
@@ -172,7 +173,8 @@ fn steady_twist_is_series_compliance_plus_mud_share() {
         (current - i_expected).abs() < 1e-6 * i_expected,
         "current {current} vs {i_expected}"
     );
-    assert!((init.v_ref - (7.2 * 6.0 * w + 0.01 * i_expected)).abs() < 1e-6 * init.v_ref);
+    let v_ref = init.steady.voltage_v;
+    assert!((v_ref - (7.2 * 6.0 * w + 0.01 * i_expected)).abs() < 1e-6 * v_ref);
 }
 
 #[test]

@@ -15,7 +15,7 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         s.apply_preset(preset)?;
         let model = Drillstring::new(&s)?;
         let init = model.initial_state()?;
-        let mut sim = Simulation::new(&model, drive_for(&model, init.v_ref), init.stuck);
+        let mut sim = Simulation::new(&model, drive_for(&model, &init)?, init.stuck);
         let mut dx = vec![0.0; model.n_states()];
         let reps = if quick { 20_000 } else { 200_000 };
         let mut x = init.x.clone();

@@ -421,9 +421,7 @@ fn stability(
             s.operation.rotary_speed_rad_s,
             s.operation.wob_n,
             s.string.depth_m,
-            match s.drive {
-                drillsim::scenario::DriveSpec::Conventional => "conventional",
-            },
+            s.drive.name(),
             if r.stable { "STABLE" } else { "UNSTABLE" },
             r.max_growth_rate
         );

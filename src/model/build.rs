@@ -32,7 +32,11 @@ pub struct Handles {
     pub bit_mud_bond: BondId,
     pub bit_rock: ElemId,
     pub bit_rock_bond: BondId,
+    /// The armature inductance (motor drives) or the STRS virtual spring (STRS).
     pub motor_inductance: Option<ElemId>,
+    pub strs_spring: Option<ElemId>,
+    /// Bond whose effort is the drive's torque on the rotary table.
+    pub drive_bond: BondId,
     pub bit_angle: ElemId,
     pub table_angle: ElemId,
     pub drilled_depth: ElemId,
@@ -191,33 +195,39 @@ pub fn build(
     let c_rt = g.damper("rotary table damping", mo.table_damping_n_m_s);
     g.bond(table, c_rt);
 
-    // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
-    let circuit = g.one("armature circuit");
-    let v = g.se(
-        "motor voltage",
-        Source::Scaled(1.0, Signal::External(external::DRIVE)),
-    );
-    g.bond(v, circuit);
-    let l = g.inertia("armature inductance", mo.inductance_h);
-    g.bond(circuit, l);
-    let rm = g.damper("armature resistance", mo.resistance_ohm);
-    g.bond(circuit, rm);
-    let gy = g.add(
-        "motor constant",
-        Kind::GY(crate::bondgraph::Modulus::Constant(
-            mo.torque_constant_n_m_a,
-        )),
-    );
-    g.bond(circuit, gy);
-    let tf = g.add(
-        "gearbox",
-        Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)),
-    );
-    let shaft = g.one("motor shaft");
-    g.bond(gy, shaft);
-    g.bond(shaft, tf);
-    g.bond(tf, table);
-    h.motor_inductance = Some(l);
+    if let crate::scenario::DriveSpec::Strs { stiffness_n_m_rad, damping_n_m_s_rad } = s.drive {
+        // ---- Top drive: STRS virtual elements (Fig. 8 d) ----
+        // An ideal speed source (the set point, an external input) in series with the
+        // virtual spring and damper in parallel, on the rotary table.
+        let source = g.sf("STRS speed set point", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+        let rel = g.zero("STRS wind-up rate");
+        g.bond(source, rel);
+        h.drive_bond = g.bond(rel, table);
+        let comp = g.one("STRS virtual elements");
+        g.bond(rel, comp);
+        let ks = g.spring("STRS virtual spring", stiffness_n_m_rad);
+        g.bond(comp, ks);
+        let cs = g.damper("STRS virtual damper", damping_n_m_s_rad);
+        g.bond(comp, cs);
+        h.strs_spring = Some(ks);
+    } else {
+        // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
+        let circuit = g.one("armature circuit");
+        let v = g.se("motor voltage", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+        g.bond(v, circuit);
+        let l = g.inertia("armature inductance", mo.inductance_h);
+        g.bond(circuit, l);
+        let rm = g.damper("armature resistance", mo.resistance_ohm);
+        g.bond(circuit, rm);
+        let gy = g.add("motor constant", Kind::GY(crate::bondgraph::Modulus::Constant(mo.torque_constant_n_m_a)));
+        g.bond(circuit, gy);
+        let tf = g.add("gearbox", Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)));
+        let shaft = g.one("motor shaft");
+        g.bond(gy, shaft);
+        g.bond(shaft, tf);
+        h.drive_bond = g.bond(tf, table);
+        h.motor_inductance = Some(l);
+    }
 
     // ---- Bit–rock interaction (Eqs. 1–10) ----
     let bit_omega_bond = g.bonds_of(jb)[0];

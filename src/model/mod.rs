@@ -24,7 +24,10 @@ pub struct StateIndex {
     pub top_axial_momentum: usize,
     pub contact: usize,
     pub derrick: usize,
-    pub flux: usize,
+    /// Armature flux L·I (motor drives).
+    pub flux: Option<usize>,
+    /// Wind-up of the STRS virtual spring (STRS).
+    pub strs_spring: Option<usize>,
     pub bit_angle: usize,
     pub table_angle: usize,
     pub drilled_depth: usize,
@@ -41,16 +44,32 @@ pub struct Probes {
     pub tob: Probe,
     pub rop: Probe,
     pub voltage: Probe,
+    pub drive_torque: Probe,
 }
 
-/// Initial state: the state vector, the external inputs and the stick flag.
+/// Initial state: the state vector, the external inputs and the stick flag, with the
+/// steady-drilling values at ω_d that drives refer to.
 #[derive(Clone, Debug)]
 pub struct InitialState {
     pub x: Vec<f64>,
     pub u: Vec<f64>,
     pub stuck: bool,
-    /// Steady motor voltage for ω_d (the conventional drive's V_ref).
-    pub v_ref: f64,
+    pub steady: SteadyDrilling,
+}
+
+/// Steady drilling at ω_d and the applied WOB (profile-averaged).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct SteadyDrilling {
+    /// Motor voltage V_ref (motor drives; 0 for STRS).
+    pub voltage_v: f64,
+    /// Motor current I_ss (motor drives).
+    pub current_a: f64,
+    /// Wind-up of the STRS virtual spring θ₀ (STRS).
+    pub strs_wind_up_rad: f64,
+    /// Total twist of the string, table ahead of bit (rad).
+    pub twist_rad: f64,
+    /// Torque on bit (N m).
+    pub tob_n_m: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -106,7 +125,8 @@ impl Drillstring {
             top_axial_momentum: st(h.axial_mass[0]),
             contact: st(h.contact),
             derrick: st(h.derrick),
-            flux: st(h.motor_inductance.expect("motor")),
+            flux: h.motor_inductance.map(st),
+            strs_spring: h.strs_spring.map(st),
             bit_angle: st(h.bit_angle),
             table_angle: st(h.table_angle),
             drilled_depth: st(h.drilled_depth),
@@ -120,6 +140,7 @@ impl Drillstring {
             tob: plan.probe(Signal::Effort(h.bit_rock_bond)),
             rop: plan.probe(Signal::Block(h.rop)),
             voltage: plan.probe(Signal::External(external::DRIVE)),
+            drive_torque: plan.probe(Signal::Effort(h.drive_bond)),
         };
         Ok(Drillstring {
             scenario: s.clone(),
@@ -200,38 +221,52 @@ impl Drillstring {
         }
         equations.push(Equation::Equals(self.probes.wob, wob));
         if steady {
-            // Torsional: twists and motor current carrying the steady load at ω_d, and the
-            // voltage that holds the current.
+            // Torsional: twists carrying the steady load at ω_d, and the drive's state that
+            // holds it: motor current and voltage, or the STRS spring's wind-up.
             for &c in &h.torsional_spring {
                 unknowns.push(Unknown::State(st(c)));
                 scale.push(1e-2);
             }
-            unknowns.push(Unknown::State(self.idx.flux));
-            scale.push(1.0);
-            unknowns.push(Unknown::External(external::DRIVE));
-            scale.push(100.0);
             for &j in &h.torsional_inertia {
                 equations.push(Equation::Stationary(st(j)));
             }
-            equations.push(Equation::Stationary(self.idx.flux));
+            if let Some(flux) = self.idx.flux {
+                unknowns.push(Unknown::State(flux));
+                scale.push(1.0);
+                unknowns.push(Unknown::External(external::DRIVE));
+                scale.push(100.0);
+                equations.push(Equation::Stationary(flux));
+            } else if let Some(ks) = self.idx.strs_spring {
+                u[external::DRIVE] = omega;
+                unknowns.push(Unknown::State(ks));
+                scale.push(1.0);
+            }
         }
         equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
-        let v_ref = if steady {
-            u[external::DRIVE]
+        let steady_values = if steady {
+            let mut ws = self.plan.workspace();
+            self.plan.evaluate(0.0, &x, &u, &mut ws);
+            SteadyDrilling {
+                voltage_v: if self.idx.flux.is_some() { u[external::DRIVE] } else { 0.0 },
+                current_a: self.idx.flux.map_or(0.0, |f| x[f] / s.motor.inductance_h),
+                strs_wind_up_rad: self.idx.strs_spring.map_or(0.0, |k| x[k]),
+                twist_rad: h.torsional_spring.iter().map(|&c| x[st(c)]).sum(),
+                tob_n_m: self.plan.read(self.probes.tob, &ws),
+            }
         } else {
-            self.steady_voltage()?
+            let mut sd = self.scenario.clone();
+            sd.initial.state = InitialKind::Steady;
+            Drillstring::new(&sd)?.initial_state()?.steady
         };
+        if !steady {
+            u[external::DRIVE] = 0.0;
+        }
+        // The table angle starts ahead of the bit angle by the twist, so φ_rt − φ_b is the
+        // physical twist (the LQR reads it).
+        x[self.idx.table_angle] = h.torsional_spring.iter().map(|&c| x[st(c)]).sum();
         u[external::PROFILE] = 1.0;
         let stuck = u[external::STICK] > 0.5;
-        Ok(InitialState { x, u, stuck, v_ref })
-    }
-
-    /// Motor voltage of steady drilling at ω_d (V_ref of the conventional drive).
-    pub fn steady_voltage(&self) -> Result<f64, ModelError> {
-        let mut s = self.scenario.clone();
-        s.initial.state = InitialKind::Steady;
-        let m = Drillstring::new(&s)?;
-        Ok(m.initial_state()?.v_ref)
+        Ok(InitialState { x, u, stuck, steady: steady_values })
     }
 
     /// Nominal magnitude of each state, for the integrator's absolute tolerance.
@@ -258,7 +293,7 @@ impl Drillstring {
                         crate::bondgraph::CLaw::Linear { stiffness }
                         | crate::bondgraph::CLaw::Unilateral { stiffness } => *stiffness,
                     };
-                    if self.handles.torsional_spring.contains(&e) {
+                    if self.handles.torsional_spring.contains(&e) || Some(e) == self.handles.strs_spring {
                         torque / k
                     } else {
                         force / k

@@ -69,7 +69,7 @@ struct Summary<'a> {
 struct Derived {
     pipe_length_m: f64,
     segments: usize,
-    motor_voltage_reference_v: f64,
+    steady_drilling: crate::model::SteadyDrilling,
 }
 
 pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
@@ -81,7 +81,7 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
             segments: (scenario.string.kelly.segments
                 + scenario.string.pipe.segments
                 + scenario.string.collar.segments) as usize,
-            motor_voltage_reference_v: result.v_ref,
+            steady_drilling: result.steady,
         },
         metrics: &result.metrics,
         solver: &result.solver,

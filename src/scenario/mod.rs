@@ -313,6 +313,47 @@ pub enum DriveSpec {
     /// Constant motor voltage V_ref for ω_d: a stiff speed source.
     #[default]
     Conventional,
+    /// Soft-torque rotary system (Fig. 8 c–d): an ideal speed source ω_d in series with a
+    /// virtual spring K_s and damper C_s in parallel, on the rotary table; no motor.
+    Strs {
+        /// K_s (N m/rad).
+        #[serde(default = "default_strs_stiffness")]
+        stiffness_n_m_rad: f64,
+        /// C_s (N m s/rad).
+        #[serde(default = "default_strs_damping")]
+        damping_n_m_s_rad: f64,
+    },
+    /// LQR of Sec. III on the DC motor: V_c = V_ref − K (x − x_d), conventional before
+    /// `switch_on_s`. It reads the bit angle and speed from a downhole measurement.
+    Lqr {
+        /// Switch-on time (s); 0 = from the start.
+        #[serde(default)]
+        switch_on_s: f64,
+        /// K₁…K₅; empty = designed for the scenario's depth with the paper's weights.
+        #[serde(default)]
+        gains: Vec<f64>,
+    },
+}
+
+fn default_strs_stiffness() -> f64 {
+    1300.0
+}
+fn default_strs_damping() -> f64 {
+    700.0
+}
+
+impl DriveSpec {
+    pub fn name(&self) -> &'static str {
+        match self {
+            DriveSpec::Conventional => "conventional",
+            DriveSpec::Strs { .. } => "strs",
+            DriveSpec::Lqr { .. } => "lqr",
+        }
+    }
+    /// Whether the drive acts through the DC motor (else through the STRS speed source).
+    pub fn uses_motor(&self) -> bool {
+        !matches!(self, DriveSpec::Strs { .. })
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -3,7 +3,9 @@
 
 pub mod metrics;
 
-use crate::controllers::{Drive, Measurements};
+use crate::controllers::{lqr, Drive, LqrLaw, Measurements};
+use crate::model::{InitialState, SteadyDrilling};
+use crate::scenario::{DriveSpec, InitialKind};
 use crate::model::laws::external;
 use crate::model::{Drillstring, ModelError};
 use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
@@ -18,6 +20,7 @@ pub const COLUMNS: &[&str] = &[
     "bit_angle_rad",
     "motor_current_a",
     "motor_voltage_v",
+    "drive_torque_n_m",
     "surface_torque_n_m",
     "hook_load_n",
     "wob_n",
@@ -30,7 +33,7 @@ pub const COLUMNS: &[&str] = &[
     "drilled_depth_m",
     "stuck",
 ];
-pub const NCOL: usize = 17;
+pub const NCOL: usize = 18;
 
 /// Column index by name.
 pub fn column(name: &str) -> usize {
@@ -42,6 +45,7 @@ pub fn column(name: &str) -> usize {
 
 const EV_CONTACT: usize = 0;
 const EV_STICK: usize = 1;
+const EV_SWITCH: usize = 2;
 
 /// The model in motion: what the integrator advances.
 pub struct Simulation<'m> {
@@ -94,9 +98,11 @@ impl<'m> Simulation<'m> {
         let i = &self.model.idx;
         Measurements {
             t,
-            current: x[i.flux] / self.inductance,
+            current: i.flux.map_or(0.0, |f| x[f] / self.inductance),
             table_angle: x[i.table_angle],
             table_speed: x[i.table_momentum] / self.top_inertia,
+            bit_angle: x[i.bit_angle],
+            bit_speed: x[i.bit_momentum] / self.bit_inertia,
         }
     }
 
@@ -130,7 +136,7 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn n_events(&self) -> usize {
-        2
+        3
     }
 
     fn crossing(&self, i: usize) -> Crossing {
@@ -153,6 +159,8 @@ impl HybridSystem for Simulation<'_> {
             .read(self.model.probes.penetration_rate, &self.ws);
         let kq = r.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
+        // The drive's switch-on time, located like any other event.
+        g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
         let w = self.bit_speed(x);
         let br = &self.model.bit_rock;
         g[EV_STICK] = if self.stuck {
@@ -183,6 +191,7 @@ impl HybridSystem for Simulation<'_> {
                 let on = self.wob() > 0.0;
                 self.acc.contact_change(t, on);
             }
+            EV_SWITCH => self.drive.switch_on(x[self.model.idx.table_angle]),
             _ => {
                 self.stuck = !self.stuck;
                 if self.stuck {
@@ -215,8 +224,9 @@ impl HybridSystem for Simulation<'_> {
             x[idx.table_momentum] / self.top_inertia,
             w,
             x[idx.bit_angle],
-            x[idx.flux] / self.inductance,
-            read(p.voltage),
+            idx.flux.map_or(0.0, |f| x[f] / self.inductance),
+            if idx.flux.is_some() { read(p.voltage) } else { 0.0 },
+            read(p.drive_torque),
             read(p.surface_torque),
             md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick],
             wob,
@@ -260,7 +270,7 @@ pub struct RunResult {
     pub rows: Vec<[f64; NCOL]>,
     pub metrics: Metrics,
     pub solver: SolverReport,
-    pub v_ref: f64,
+    pub steady: SteadyDrilling,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -269,21 +279,40 @@ pub enum SimError {
     Model(#[from] ModelError),
     #[error("simulation failed: {0}")]
     Solve(#[from] SolveError),
+    #[error("drive design: {0}")]
+    Design(String),
 }
 
-/// Builds the drive a scenario asks for.
-pub fn drive_for(model: &Drillstring, v_ref: f64) -> Drive {
+/// Builds the drive a scenario asks for, referred to its steady drilling state.
+pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, SimError> {
     let s = &model.scenario;
-    match s.drive {
-        crate::scenario::DriveSpec::Conventional => Drive::Conventional {
-            v_ref,
-            ramp_s: if s.initial.state == crate::scenario::InitialKind::Static {
-                s.initial.ramp_s
+    let ramp_s = if s.initial.state == InitialKind::Static { s.initial.ramp_s } else { 0.0 };
+    let sd = &init.steady;
+    Ok(match &s.drive {
+        DriveSpec::Conventional => Drive::Conventional { v_ref: sd.voltage_v, ramp_s },
+        DriveSpec::Strs { .. } => Drive::Strs { omega_d: s.operation.rotary_speed_rad_s, ramp_s },
+        DriveSpec::Lqr { switch_on_s, gains } => {
+            let gains: [f64; 5] = if gains.len() == 5 {
+                [gains[0], gains[1], gains[2], gains[3], gains[4]]
             } else {
-                0.0
-            },
-        },
-    }
+                lqr::design(s, &lqr::Weights::default()).map_err(|e| SimError::Design(e.to_string()))?.gains
+            };
+            let p = lqr::reduced_params(s);
+            let omega = s.operation.rotary_speed_rad_s;
+            // T_ss: the bit torque at ω_d plus every mud torque (SPEC §5).
+            let mud: f64 = model.segments.iter().map(|g| g.mud_torque).sum::<f64>() * omega;
+            let law = LqrLaw {
+                gains,
+                v_ref: sd.voltage_v,
+                current: sd.current_a,
+                twist: (sd.tob_n_m + mud) / p.stiffness,
+                omega_d: omega,
+                switch_on_s: *switch_on_s,
+                angle_on: (*switch_on_s <= 0.0).then_some(init.x[model.idx.table_angle]),
+            };
+            Drive::Lqr { law, ramp_s }
+        }
+    })
 }
 
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
@@ -291,7 +320,7 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
     let start = std::time::Instant::now();
     let init = model.initial_state()?;
     let s = &model.scenario;
-    let drive = drive_for(model, init.v_ref);
+    let drive = drive_for(model, &init)?;
     let mut sim = Simulation::new(model, drive, init.stuck);
     let mut x = init.x.clone();
     let opts = Options {
@@ -330,6 +359,6 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
             simulated_s: s.simulation.duration_s,
             real_time_factor: s.simulation.duration_s / wall.max(1e-9),
         },
-        v_ref: init.v_ref,
+        steady: init.steady,
     })
 }
