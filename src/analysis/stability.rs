@@ -51,7 +51,13 @@ pub fn linearise(
     let m = Drillstring::new(&s)?;
     let init = m.initial_state()?;
     let jac = {
-        let mut sim = Simulation::new(&m, drive_for(&m, &init).map_err(|e| ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string())))?, false);
+        let mut sim = Simulation::new(
+            &m,
+            drive_for(&m, &init).map_err(|e| {
+                ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
+            })?,
+            false,
+        );
         sim.set_profile(false);
         jacobian_of(&init.x, &m.nominal_scales(), rel_step, |x, dx| {
             sim.rhs(0.0, x, dx)

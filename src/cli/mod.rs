@@ -121,6 +121,35 @@ pub enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Run several scenarios and write one table of their metrics and one picture of their
+    /// bit speeds (e.g. `drillsim compare fig10 fig11 fig12 fig13`).
+    Compare {
+        /// Scenario files, or names of files in scenarios/ (fig10 = scenarios/fig10.toml).
+        #[arg(required = true)]
+        scenarios: Vec<String>,
+        /// Apply to every scenario, like `run --set`. Repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/compare")]
+        out: PathBuf,
+    },
+    /// Linear stability (and, with --simulate, simulated metrics) while one field sweeps a
+    /// range, e.g. `scan drive.stiffness_n_m_rad 200:3000:100 --set drive.kind=strs`.
+    Scan {
+        /// The field to sweep (a --set path).
+        field: String,
+        /// Values: start:stop:step or a comma-separated list.
+        values: String,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Also simulate each point and report stick-slip, SSI and bit-bounce.
+        #[arg(long)]
+        simulate: bool,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -176,6 +205,18 @@ pub fn main() -> anyhow::Result<()> {
             json,
             out,
         } => stability(&scenario, omega, wob, json, out),
+        Command::Compare {
+            scenarios,
+            sets,
+            out,
+        } => compare(&scenarios, &sets, &out),
+        Command::Scan {
+            field,
+            values,
+            scenario,
+            simulate,
+            json,
+        } => scan(&field, &values, &scenario, simulate, json),
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())
@@ -470,4 +511,127 @@ fn stability(
         }
     }
     Ok(())
+}
+
+/// A scenario argument: a path, or the name of a file in scenarios/.
+fn scenario_path(arg: &str) -> PathBuf {
+    let p = PathBuf::from(arg);
+    if p.exists() || arg.ends_with(".toml") {
+        p
+    } else {
+        PathBuf::from("scenarios").join(format!("{arg}.toml"))
+    }
+}
+
+fn compare(names: &[String], sets: &[String], out: &std::path::Path) -> anyhow::Result<()> {
+    let mut runs = vec![];
+    for name in names {
+        let args = ScenarioArgs {
+            scenario: Some(scenario_path(name)),
+            preset: None,
+            sets: sets.to_vec(),
+        };
+        let s = args.resolve()?;
+        let m = Drillstring::new(&s)?;
+        let r = drillsim::sim::run(&m, |_| {})?;
+        runs.push((s, r));
+    }
+    println!("| scenario | drive | ω_d (rad/s) | stick-slip | SSI | stuck fraction | bit-bounce | lift-offs | bit speed min / max / mean (rad/s) | mean ROP (m/h) | real-time factor |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for (s, r) in &runs {
+        let m = &r.metrics;
+        println!(
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {:.0}× |",
+            s.name, s.drive.name(), s.operation.rotary_speed_rad_s, yes(m.stick_slip), m.ssi, m.stuck_fraction, yes(m.bit_bounce), m.lift_offs,
+            m.bit_speed_min_rad_s, m.bit_speed_max_rad_s, m.bit_speed_mean_rad_s, m.mean_rop_m_h, r.solver.real_time_factor
+        );
+    }
+    for f in drillsim::output::write_compare(out, &runs)? {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+fn scan(
+    field: &str,
+    values: &str,
+    args: &ScenarioArgs,
+    simulate: bool,
+    json: bool,
+) -> anyhow::Result<()> {
+    let base = args.resolve()?;
+    let values = parse_values(values)?;
+    let mut rows = vec![];
+    for v in values {
+        let mut s = base.clone();
+        s.set(&format!("{field}={v}"))?;
+        validate(&s)?;
+        let st = drillsim::analysis::stability::stability(&s)?;
+        let sim = if simulate {
+            Some(drillsim::sim::run(&Drillstring::new(&s)?, |_| {})?.metrics)
+        } else {
+            None
+        };
+        rows.push(serde_json::json!({ "value": v, "linearly_stable": st.stable, "max_growth_rate": st.max_growth_rate, "simulated": sim }));
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{field:>28}  linear stability (growth rate 1/s){}",
+        if simulate {
+            "   simulated: stick-slip, SSI, bit-bounce"
+        } else {
+            ""
+        }
+    );
+    for r in &rows {
+        let stable = if r["linearly_stable"] == true {
+            "stable  "
+        } else {
+            "UNSTABLE"
+        };
+        let mut line = format!(
+            "{:>28}  {stable} {:+.5}",
+            r["value"],
+            r["max_growth_rate"].as_f64().unwrap_or(f64::NAN)
+        );
+        if let Some(m) = r["simulated"].as_object() {
+            line += &format!(
+                "             {:5} {:.3} {}",
+                m["stick_slip"],
+                m["ssi"].as_f64().unwrap_or(f64::NAN),
+                m["bit_bounce"]
+            );
+        }
+        println!("{line}");
+    }
+    Ok(())
+}
+
+/// start:stop:step or a comma-separated list of numbers.
+fn parse_values(text: &str) -> anyhow::Result<Vec<f64>> {
+    let num = |v: &str| -> anyhow::Result<f64> {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| anyhow::anyhow!("values: '{v}' is not a finite number"))
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    match parts.len() {
+        1 => text.split(',').map(num).collect(),
+        3 => {
+            let (a, b, st) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+            anyhow::ensure!(
+                st > 0.0 && b >= a,
+                "values {text}: need start <= stop and step > 0"
+            );
+            let n = ((b - a) / st + 1e-9).floor() as usize + 1;
+            anyhow::ensure!(n <= 10_000, "values {text}: {n} points; at most 10000");
+            Ok((0..n).map(|i| a + i as f64 * st).collect())
+        }
+        _ => anyhow::bail!("values '{text}': expected start:stop:step or a comma-separated list"),
+    }
 }

@@ -195,11 +195,18 @@ pub fn build(
     let c_rt = g.damper("rotary table damping", mo.table_damping_n_m_s);
     g.bond(table, c_rt);
 
-    if let crate::scenario::DriveSpec::Strs { stiffness_n_m_rad, damping_n_m_s_rad } = s.drive {
+    if let crate::scenario::DriveSpec::Strs {
+        stiffness_n_m_rad,
+        damping_n_m_s_rad,
+    } = s.drive
+    {
         // ---- Top drive: STRS virtual elements (Fig. 8 d) ----
         // An ideal speed source (the set point, an external input) in series with the
         // virtual spring and damper in parallel, on the rotary table.
-        let source = g.sf("STRS speed set point", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+        let source = g.sf(
+            "STRS speed set point",
+            Source::Scaled(1.0, Signal::External(external::DRIVE)),
+        );
         let rel = g.zero("STRS wind-up rate");
         g.bond(source, rel);
         h.drive_bond = g.bond(rel, table);
@@ -213,15 +220,26 @@ pub fn build(
     } else {
         // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
         let circuit = g.one("armature circuit");
-        let v = g.se("motor voltage", Source::Scaled(1.0, Signal::External(external::DRIVE)));
+        let v = g.se(
+            "motor voltage",
+            Source::Scaled(1.0, Signal::External(external::DRIVE)),
+        );
         g.bond(v, circuit);
         let l = g.inertia("armature inductance", mo.inductance_h);
         g.bond(circuit, l);
         let rm = g.damper("armature resistance", mo.resistance_ohm);
         g.bond(circuit, rm);
-        let gy = g.add("motor constant", Kind::GY(crate::bondgraph::Modulus::Constant(mo.torque_constant_n_m_a)));
+        let gy = g.add(
+            "motor constant",
+            Kind::GY(crate::bondgraph::Modulus::Constant(
+                mo.torque_constant_n_m_a,
+            )),
+        );
         g.bond(circuit, gy);
-        let tf = g.add("gearbox", Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)));
+        let tf = g.add(
+            "gearbox",
+            Kind::TF(crate::bondgraph::Modulus::Constant(mo.gear_ratio)),
+        );
         let shaft = g.one("motor shaft");
         g.bond(gy, shaft);
         g.bond(shaft, tf);

@@ -247,7 +247,11 @@ impl Drillstring {
             let mut ws = self.plan.workspace();
             self.plan.evaluate(0.0, &x, &u, &mut ws);
             SteadyDrilling {
-                voltage_v: if self.idx.flux.is_some() { u[external::DRIVE] } else { 0.0 },
+                voltage_v: if self.idx.flux.is_some() {
+                    u[external::DRIVE]
+                } else {
+                    0.0
+                },
                 current_a: self.idx.flux.map_or(0.0, |f| x[f] / s.motor.inductance_h),
                 strs_wind_up_rad: self.idx.strs_spring.map_or(0.0, |k| x[k]),
                 twist_rad: h.torsional_spring.iter().map(|&c| x[st(c)]).sum(),
@@ -266,7 +270,12 @@ impl Drillstring {
         x[self.idx.table_angle] = h.torsional_spring.iter().map(|&c| x[st(c)]).sum();
         u[external::PROFILE] = 1.0;
         let stuck = u[external::STICK] > 0.5;
-        Ok(InitialState { x, u, stuck, steady: steady_values })
+        Ok(InitialState {
+            x,
+            u,
+            stuck,
+            steady: steady_values,
+        })
     }
 
     /// Nominal magnitude of each state, for the integrator's absolute tolerance.
@@ -293,7 +302,9 @@ impl Drillstring {
                         crate::bondgraph::CLaw::Linear { stiffness }
                         | crate::bondgraph::CLaw::Unilateral { stiffness } => *stiffness,
                     };
-                    if self.handles.torsional_spring.contains(&e) || Some(e) == self.handles.strs_spring {
+                    if self.handles.torsional_spring.contains(&e)
+                        || Some(e) == self.handles.strs_spring
+                    {
                         torque / k
                     } else {
                         force / k

@@ -271,3 +271,63 @@ pub fn write_stability(
     }
     write_files(dir, files)
 }
+
+/// Writes compare.csv and compare.json (one row of metrics per run) and compare.png/svg
+/// (their bit speeds).
+pub fn write_compare(dir: &Path, runs: &[(Scenario, RunResult)]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record([
+        "scenario",
+        "drive",
+        "rotary_speed_rad_s",
+        "stick_slip",
+        "ssi",
+        "stuck_fraction",
+        "bit_bounce",
+        "lift_offs",
+        "bit_speed_min_rad_s",
+        "bit_speed_max_rad_s",
+        "bit_speed_mean_rad_s",
+        "mean_rop_m_h",
+        "real_time_factor",
+    ])?;
+    let mut json = vec![];
+    for (s, r) in runs {
+        let m = &r.metrics;
+        w.write_record([
+            s.name.clone(),
+            s.drive.name().into(),
+            format!("{}", s.operation.rotary_speed_rad_s),
+            format!("{}", m.stick_slip),
+            format!("{}", m.ssi),
+            format!("{}", m.stuck_fraction),
+            format!("{}", m.bit_bounce),
+            format!("{}", m.lift_offs),
+            format!("{}", m.bit_speed_min_rad_s),
+            format!("{}", m.bit_speed_max_rad_s),
+            format!("{}", m.bit_speed_mean_rad_s),
+            format!("{}", m.mean_rop_m_h),
+            format!("{}", r.solver.real_time_factor),
+        ])?;
+        json.push(serde_json::json!({ "scenario": s.name, "drive": s.drive.name(), "metrics": m, "solver": r.solver }));
+    }
+    let plots: Vec<(String, Vec<[f64; crate::sim::NCOL]>)> = runs
+        .iter()
+        .map(|(s, r)| (format!("{} — {}", s.name, s.description), r.rows.clone()))
+        .collect();
+    let (svg, png) = plot::compare_files(&plots)?;
+    let mut j = serde_json::to_vec_pretty(&json)?;
+    j.push(b'\n');
+    write_files(
+        dir,
+        [
+            (
+                "compare.csv",
+                w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+            ),
+            ("compare.json", j),
+            ("compare.svg", svg.into_bytes()),
+            ("compare.png", png),
+        ],
+    )
+}

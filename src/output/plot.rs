@@ -320,3 +320,74 @@ pub fn gains_files(
         root, title, depth, gains
     ))
 }
+
+/// Bit speed of several runs, one panel each (for `drillsim compare`).
+pub fn compare_bit_speed<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    runs: &[(String, Vec<[f64; NCOL]>)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    register_font();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root
+        .titled(
+            "bit speed (red) and rotary table speed (blue)",
+            ("sans-serif", 22),
+        )
+        .map_err(err)?;
+    let areas = root.split_evenly((runs.len().max(1), 1));
+    let (cb, ct) = (column("bit_speed_rad_s"), column("table_speed_rad_s"));
+    let lo = runs
+        .iter()
+        .flat_map(|r| r.1.iter().map(|x| x[cb].min(x[ct])))
+        .fold(f64::INFINITY, f64::min)
+        .min(0.0);
+    let hi = runs
+        .iter()
+        .flat_map(|r| r.1.iter().map(|x| x[cb].max(x[ct])))
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(1.0);
+    for (area, (name, rows)) in areas.iter().zip(runs) {
+        let t1 = rows.last().map_or(1.0, |r| r[0]).max(1e-9);
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .caption(name, ("sans-serif", 15))
+            .x_label_area_size(30)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..t1, lo..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc("speed (rad/s)")
+            .label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 13))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (r[0], r[ct])),
+                RGBColor(31, 119, 180).stroke_width(1),
+            ))
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (r[0], r[cb])),
+                RGBColor(214, 39, 40).stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The comparison figure as (SVG text, PNG bytes).
+pub fn compare_files(runs: &[(String, Vec<[f64; NCOL]>)]) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1200, 300 * runs.len().max(1) as u32 + 60), |root| {
+        compare_bit_speed(root, runs)
+    })
+}

@@ -188,14 +188,21 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("operation.wob_n", s.operation.wob_n);
     match &s.drive {
         DriveSpec::Conventional => {}
-        DriveSpec::Strs { stiffness_n_m_rad, damping_n_m_s_rad } => {
+        DriveSpec::Strs {
+            stiffness_n_m_rad,
+            damping_n_m_s_rad,
+        } => {
             c.positive("drive.stiffness_n_m_rad", *stiffness_n_m_rad);
             c.non_negative("drive.damping_n_m_s_rad", *damping_n_m_s_rad);
         }
         DriveSpec::Lqr { switch_on_s, gains } => {
             c.non_negative("drive.switch_on_s", *switch_on_s);
             if !(gains.is_empty() || gains.len() == 5) {
-                c.fail("drive.gains", format!("{gains:?}"), "must be empty (designed) or hold the five gains K1..K5");
+                c.fail(
+                    "drive.gains",
+                    format!("{gains:?}"),
+                    "must be empty (designed) or hold the five gains K1..K5",
+                );
             }
             for (k, g) in gains.iter().enumerate() {
                 c.finite(&format!("drive.gains[{k}]"), *g);

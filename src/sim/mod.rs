@@ -4,10 +4,10 @@
 pub mod metrics;
 
 use crate::controllers::{lqr, Drive, LqrLaw, Measurements};
-use crate::model::{InitialState, SteadyDrilling};
-use crate::scenario::{DriveSpec, InitialKind};
 use crate::model::laws::external;
 use crate::model::{Drillstring, ModelError};
+use crate::model::{InitialState, SteadyDrilling};
+use crate::scenario::{DriveSpec, InitialKind};
 use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
 use metrics::{Metrics, MetricsAccumulator};
 use serde::Serialize;
@@ -225,7 +225,11 @@ impl HybridSystem for Simulation<'_> {
             w,
             x[idx.bit_angle],
             idx.flux.map_or(0.0, |f| x[f] / self.inductance),
-            if idx.flux.is_some() { read(p.voltage) } else { 0.0 },
+            if idx.flux.is_some() {
+                read(p.voltage)
+            } else {
+                0.0
+            },
             read(p.drive_torque),
             read(p.surface_torque),
             md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick],
@@ -286,16 +290,28 @@ pub enum SimError {
 /// Builds the drive a scenario asks for, referred to its steady drilling state.
 pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, SimError> {
     let s = &model.scenario;
-    let ramp_s = if s.initial.state == InitialKind::Static { s.initial.ramp_s } else { 0.0 };
+    let ramp_s = if s.initial.state == InitialKind::Static {
+        s.initial.ramp_s
+    } else {
+        0.0
+    };
     let sd = &init.steady;
     Ok(match &s.drive {
-        DriveSpec::Conventional => Drive::Conventional { v_ref: sd.voltage_v, ramp_s },
-        DriveSpec::Strs { .. } => Drive::Strs { omega_d: s.operation.rotary_speed_rad_s, ramp_s },
+        DriveSpec::Conventional => Drive::Conventional {
+            v_ref: sd.voltage_v,
+            ramp_s,
+        },
+        DriveSpec::Strs { .. } => Drive::Strs {
+            omega_d: s.operation.rotary_speed_rad_s,
+            ramp_s,
+        },
         DriveSpec::Lqr { switch_on_s, gains } => {
             let gains: [f64; 5] = if gains.len() == 5 {
                 [gains[0], gains[1], gains[2], gains[3], gains[4]]
             } else {
-                lqr::design(s, &lqr::Weights::default()).map_err(|e| SimError::Design(e.to_string()))?.gains
+                lqr::design(s, &lqr::Weights::default())
+                    .map_err(|e| SimError::Design(e.to_string()))?
+                    .gains
             };
             let p = lqr::reduced_params(s);
             let omega = s.operation.rotary_speed_rad_s;
