@@ -1,0 +1,108 @@
+//! Drives on the full plant: STRS against its closed form and its energy accounting, the LQR
+//! switch-on, and the paper's claims for Figs. 11–13 (metrics over the last 20 s).
+
+mod common;
+
+use drillsim::model::laws::external;
+use drillsim::model::Drillstring;
+use drillsim::scenario::Scenario;
+use drillsim::sim::metrics::Metrics;
+use drillsim::sim::{column, RunResult};
+use std::path::Path;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"))).unwrap()
+}
+
+fn run(s: &Scenario) -> RunResult {
+    drillsim::scenario::validate(s).unwrap();
+    drillsim::sim::run(&Drillstring::new(s).unwrap(), |_| {}).unwrap()
+}
+
+#[test]
+fn strs_table_sees_exactly_the_virtual_spring_damper_torque() {
+    let s = scenario("fig12");
+    let m = Drillstring::new(&s).unwrap();
+    let ks_state = m.idx.strs_spring.unwrap();
+    let init = m.initial_state().unwrap();
+    let mut rng = common::Rng(5);
+    let mut ws = m.plan.workspace();
+    for _ in 0..20 {
+        let mut x = init.x.clone();
+        x[ks_state] += 0.5 * rng.next();
+        x[m.idx.table_momentum] *= 1.0 + 0.3 * rng.next();
+        let mut u = init.u.clone();
+        u[external::DRIVE] = 15.0 + rng.next();
+        m.plan.evaluate(0.0, &x, &u, &mut ws);
+        let table_speed = x[m.idx.table_momentum] / m.top_inertia();
+        let closed_form = 1300.0 * x[ks_state] + 700.0 * (u[external::DRIVE] - table_speed);
+        let got = m.plan.read(m.probes.drive_torque, &ws);
+        assert!((got - closed_form).abs() <= 1e-9 * closed_form.abs().max(1.0), "{got} vs {closed_form}");
+    }
+    // Steady state: the wind-up carries the surface torque plus the table damping.
+    m.plan.evaluate(0.0, &init.x, &init.u, &mut ws);
+    let surface = m.plan.read(m.probes.surface_torque, &ws);
+    let theta0 = init.steady.strs_wind_up_rad;
+    assert!((1300.0 * theta0 - (surface + 425.0 * 15.0)).abs() < 1e-6 * surface);
+    // Energy: the virtual spring stores, the damper dissipates, the speed source delivers,
+    // and the graph balances (power report against the storage rate).
+    let scales = m.nominal_scales();
+    common::check_power_balance(&m.plan, &init.u, &scales, 17);
+    let report = m.plan.power_report(&ws);
+    assert!(report.sources.iter().any(|(n, _)| n == "STRS speed set point"));
+    assert!(report.dissipated.iter().any(|(n, p)| n == "STRS virtual damper" && *p >= 0.0));
+}
+
+fn claims(m: &Metrics, stick_slip: bool, bounce: bool, what: &str) {
+    assert_eq!(m.stick_slip, stick_slip, "{what}: stick-slip {m:?}");
+    assert_eq!(m.bit_bounce, bounce, "{what}: bit-bounce {m:?}");
+}
+
+#[test]
+fn fig11_lqr_ends_stick_slip_and_bit_bounce() {
+    let s = scenario("fig11");
+    let r = run(&s);
+    claims(&r.metrics, false, false, "Fig. 11");
+    // The bit turns forward near ω_d throughout the window, ROP is up on Fig. 10's.
+    assert!(r.metrics.bit_speed_min_rad_s > 0.5 * 15.0 && r.metrics.bit_speed_max_rad_s < 1.5 * 15.0, "{:?}", r.metrics);
+    // Conventional (constant V_ref) until the switch-on at 40 s, the LQR law after it.
+    let (tc, vc) = (column("time_s"), column("motor_voltage_v"));
+    let before: Vec<f64> = r.rows.iter().filter(|x| x[tc] < 39.99).map(|x| x[vc]).collect();
+    assert!(before.iter().all(|v| (v - before[0]).abs() < 1e-9));
+    let after = r.rows.iter().find(|x| x[tc] > 40.005).unwrap()[vc];
+    assert!((after - before[0]).abs() > 1.0, "the LQR changes the voltage at switch-on");
+    // The slow residual oscillation (the full plant's second torsional mode, docs) decays.
+    let mut long = s.clone();
+    long.simulation.duration_s = 200.0;
+    let r = run(&long);
+    claims(&r.metrics, false, false, "Fig. 11, 200 s");
+    assert!(r.metrics.ssi < 0.1 && (r.metrics.bit_speed_mean_rad_s - 15.0).abs() < 0.3, "{:?}", r.metrics);
+}
+
+#[test]
+fn fig12_strs_at_15_rad_s_keeps_stick_slip() {
+    claims(&run(&scenario("fig12")).metrics, true, true, "Fig. 12");
+}
+
+#[test]
+fn fig13_strs_at_24_rad_s_has_no_stick_slip() {
+    let m = run(&scenario("fig13")).metrics;
+    claims(&m, false, false, "Fig. 13");
+    assert!(m.ssi < 0.05, "{m:?}");
+}
+
+#[test]
+fn strs_k_s_window_at_24_rad_s() {
+    // SPEC §5: at 4200 m, 24 rad/s, C_s = 700, steady drilling is linearly stable only for
+    // K_s ≈ 1100–1400 N m/rad; 1300 is the most stable.
+    let growth = |ks: f64| {
+        let mut s = scenario("fig13");
+        s.set(&format!("drive.stiffness_n_m_rad={ks}")).unwrap();
+        drillsim::analysis::stability::stability(&s).unwrap().max_growth_rate
+    };
+    assert!(growth(800.0) > 0.0 && growth(2000.0) > 0.0);
+    for ks in [1100.0, 1200.0, 1300.0, 1400.0] {
+        assert!(growth(ks) < 0.0, "K_s = {ks}");
+    }
+    assert!(growth(1300.0) < growth(1100.0) && growth(1300.0) < growth(1500.0));
+}
