@@ -11,7 +11,10 @@ use drillsim::sim::{column, RunResult};
 use std::path::Path;
 
 fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"))).unwrap()
+    Scenario::from_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")),
+    )
+    .unwrap()
 }
 
 fn run(s: &Scenario) -> RunResult {
@@ -37,7 +40,10 @@ fn strs_table_sees_exactly_the_virtual_spring_damper_torque() {
         let table_speed = x[m.idx.table_momentum] / m.top_inertia();
         let closed_form = 1300.0 * x[ks_state] + 700.0 * (u[external::DRIVE] - table_speed);
         let got = m.plan.read(m.probes.drive_torque, &ws);
-        assert!((got - closed_form).abs() <= 1e-9 * closed_form.abs().max(1.0), "{got} vs {closed_form}");
+        assert!(
+            (got - closed_form).abs() <= 1e-9 * closed_form.abs().max(1.0),
+            "{got} vs {closed_form}"
+        );
     }
     // Steady state: the wind-up carries the surface torque plus the table damping.
     m.plan.evaluate(0.0, &init.x, &init.u, &mut ws);
@@ -49,8 +55,14 @@ fn strs_table_sees_exactly_the_virtual_spring_damper_torque() {
     let scales = m.nominal_scales();
     common::check_power_balance(&m.plan, &init.u, &scales, 17);
     let report = m.plan.power_report(&ws);
-    assert!(report.sources.iter().any(|(n, _)| n == "STRS speed set point"));
-    assert!(report.dissipated.iter().any(|(n, p)| n == "STRS virtual damper" && *p >= 0.0));
+    assert!(report
+        .sources
+        .iter()
+        .any(|(n, _)| n == "STRS speed set point"));
+    assert!(report
+        .dissipated
+        .iter()
+        .any(|(n, p)| n == "STRS virtual damper" && *p >= 0.0));
 }
 
 fn claims(m: &Metrics, stick_slip: bool, bounce: bool, what: &str) {
@@ -64,19 +76,35 @@ fn fig11_lqr_ends_stick_slip_and_bit_bounce() {
     let r = run(&s);
     claims(&r.metrics, false, false, "Fig. 11");
     // The bit turns forward near ω_d throughout the window, ROP is up on Fig. 10's.
-    assert!(r.metrics.bit_speed_min_rad_s > 0.5 * 15.0 && r.metrics.bit_speed_max_rad_s < 1.5 * 15.0, "{:?}", r.metrics);
+    assert!(
+        r.metrics.bit_speed_min_rad_s > 0.5 * 15.0 && r.metrics.bit_speed_max_rad_s < 1.5 * 15.0,
+        "{:?}",
+        r.metrics
+    );
     // Conventional (constant V_ref) until the switch-on at 40 s, the LQR law after it.
     let (tc, vc) = (column("time_s"), column("motor_voltage_v"));
-    let before: Vec<f64> = r.rows.iter().filter(|x| x[tc] < 39.99).map(|x| x[vc]).collect();
+    let before: Vec<f64> = r
+        .rows
+        .iter()
+        .filter(|x| x[tc] < 39.99)
+        .map(|x| x[vc])
+        .collect();
     assert!(before.iter().all(|v| (v - before[0]).abs() < 1e-9));
     let after = r.rows.iter().find(|x| x[tc] > 40.005).unwrap()[vc];
-    assert!((after - before[0]).abs() > 1.0, "the LQR changes the voltage at switch-on");
+    assert!(
+        (after - before[0]).abs() > 1.0,
+        "the LQR changes the voltage at switch-on"
+    );
     // The slow residual oscillation (the full plant's second torsional mode, docs) decays.
     let mut long = s.clone();
     long.simulation.duration_s = 200.0;
     let r = run(&long);
     claims(&r.metrics, false, false, "Fig. 11, 200 s");
-    assert!(r.metrics.ssi < 0.1 && (r.metrics.bit_speed_mean_rad_s - 15.0).abs() < 0.3, "{:?}", r.metrics);
+    assert!(
+        r.metrics.ssi < 0.1 && (r.metrics.bit_speed_mean_rad_s - 15.0).abs() < 0.3,
+        "{:?}",
+        r.metrics
+    );
 }
 
 #[test]
@@ -98,11 +126,87 @@ fn strs_k_s_window_at_24_rad_s() {
     let growth = |ks: f64| {
         let mut s = scenario("fig13");
         s.set(&format!("drive.stiffness_n_m_rad={ks}")).unwrap();
-        drillsim::analysis::stability::stability(&s).unwrap().max_growth_rate
+        drillsim::analysis::stability::stability(&s)
+            .unwrap()
+            .max_growth_rate
     };
     assert!(growth(800.0) > 0.0 && growth(2000.0) > 0.0);
     for ks in [1100.0, 1200.0, 1300.0, 1400.0] {
         assert!(growth(ks) < 0.0, "K_s = {ks}");
     }
     assert!(growth(1300.0) < growth(1100.0) && growth(1300.0) < growth(1500.0));
+}
+
+#[test]
+fn soft_speed_gains_follow_the_tuning_rule() {
+    let s = Scenario::default();
+    let (p, i) = drillsim::sim::soft_speed_gains(&s);
+    // P: torsional impedance of the 0.101/0.0848 m pipe, J_p √(G ρ).
+    let jp = std::f64::consts::PI / 32.0 * (0.101f64.powi(4) - 0.0848f64.powi(4));
+    assert!((p - jp * (80e9f64 * 7800.0).sqrt()).abs() < 1e-9 * p);
+    // I: ω_s² J_top with ω_s the reduced model's √(K_t / J): 0.748 rad/s at 4200 m, the
+    // frequency of the unstable mode at the Fig. 10 point.
+    let r = drillsim::controllers::lqr::reduced_params(&s);
+    let ws = (r.stiffness / r.bottom_inertia).sqrt();
+    assert!((ws - 0.748).abs() < 0.002, "{ws}");
+    assert!((i - ws * ws * r.top_inertia).abs() < 1e-9 * i);
+}
+
+#[test]
+fn strs_through_the_motor_matches_the_ideal_strs_and_shows_bistability() {
+    let mut ideal = scenario("fig12");
+    let mut motor = ideal.clone();
+    motor.set("drive.kind=\"strs-motor\"").unwrap();
+    let (a, b) = (run(&ideal).metrics, run(&motor).metrics);
+    claims(&b, true, true, "STRS through the motor at 15 rad/s");
+    assert!(
+        (a.ssi - b.ssi).abs() < 0.05 * a.ssi,
+        "ideal SSI {} vs motor {}",
+        a.ssi,
+        b.ssi
+    );
+    ideal.set("operation.rotary_speed_rad_s=24").unwrap();
+    motor.set("operation.rotary_speed_rad_s=24").unwrap();
+    claims(
+        &run(&motor).metrics,
+        false,
+        false,
+        "STRS through the motor at 24 rad/s",
+    );
+    // SPEC §7: from rest the same drive falls into the stick-slip cycle that coexists with
+    // the (linearly stable) steady drilling.
+    motor.set("initial.state=\"static\"").unwrap();
+    claims(
+        &run(&motor).metrics,
+        true,
+        true,
+        "STRS through the motor at 24 rad/s from rest",
+    );
+}
+
+#[test]
+fn sampled_drive_holds_its_command_and_noise_is_seeded() {
+    let mut s = scenario("fig11");
+    s.simulation.duration_s = 45.0;
+    s.simulation.metrics_window_s = 5.0;
+    s.set("measurement.sample_rate_hz=10").unwrap();
+    let r = run(&s);
+    let (tc, vc) = (column("time_s"), column("motor_voltage_v"));
+    // Zero-order hold: constant within each 0.1 s sample interval after switch-on (a row at
+    // a sample instant still shows the value held before it).
+    for w in r.rows.windows(2) {
+        let (a, b) = (w[0][tc], w[1][tc]);
+        if a > 40.05 && (a * 10.0 - 1e-6).floor() == (b * 10.0 - 1e-6).floor() {
+            assert_eq!(
+                w[0][vc], w[1][vc],
+                "voltage changed inside a sample interval at {a}–{b} s"
+            );
+        }
+    }
+    s.set("measurement.bit_speed_noise_rad_s=0.5").unwrap();
+    let m1 = run(&s).metrics;
+    let m2 = run(&s).metrics;
+    assert_eq!(m1, m2, "the same seed gives the same run");
+    s.set("measurement.seed=99").unwrap();
+    assert_ne!(run(&s).metrics.ssi, m1.ssi, "another seed, other noise");
 }

@@ -14,9 +14,56 @@ pub struct Measurements {
     /// Rotary table angle (rad) and speed (rad/s).
     pub table_angle: f64,
     pub table_speed: f64,
+    /// Surface torque (the kelly's torque, N m) and hook load (N).
+    pub surface_torque: f64,
+    pub hook_load: f64,
     /// Downhole channel: bit angle (rad) and speed (rad/s), for drives that need them.
     pub bit_angle: f64,
     pub bit_speed: f64,
+}
+
+/// Seeded Gaussian noise (xorshift64* and Box–Muller), so a run is reproducible.
+#[derive(Clone, Debug)]
+pub struct Noise {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Noise {
+    pub fn new(seed: u64) -> Self {
+        Noise {
+            state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+            spare: None,
+        }
+    }
+    fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        let v = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        ((v >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    /// A standard normal variate.
+    pub fn gauss(&mut self) -> f64 {
+        if let Some(v) = self.spare.take() {
+            return v;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let a = std::f64::consts::TAU * u2;
+        self.spare = Some(r * a.sin());
+        r * a.cos()
+    }
+    /// Adds the scenario's noise to each channel.
+    pub fn corrupt(&mut self, m: &mut Measurements, spec: &crate::scenario::Measurement) {
+        m.current += spec.current_noise_a * self.gauss();
+        m.table_angle += spec.table_angle_noise_rad * self.gauss();
+        m.table_speed += spec.table_speed_noise_rad_s * self.gauss();
+        m.surface_torque += spec.surface_torque_noise_n_m * self.gauss();
+        m.hook_load += spec.hook_load_noise_n * self.gauss();
+        m.bit_angle += spec.bit_angle_noise_rad * self.gauss();
+        m.bit_speed += spec.bit_speed_noise_rad_s * self.gauss();
+    }
 }
 
 /// The LQR law's fixed parts: V_c = V_ref − K (x − x_d) (Eq. 16, SPEC §5).
@@ -43,6 +90,49 @@ pub enum Drive {
     Strs { omega_d: f64, ramp_s: f64 },
     /// LQR; conventional (ramped) until switched on.
     Lqr { law: LqrLaw, ramp_s: f64 },
+    /// A virtual spring–damper (STRS through the motor, or the SoftSpeed PI) realised by the
+    /// DC motor with a current loop.
+    MotorTorque(MotorTorqueLaw),
+}
+
+/// T_v = K (θ_set − φ_rt + θ₀) + C (ω_set − φ̇_rt), made by the motor: the current command
+/// I_c = T_v / (n K_m), and V = R_m I_c + n K_m φ̇_rt + L ω_c (I_c − I), so that
+/// dI/dt = (R_m/L + ω_c)(I_c − I).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotorTorqueLaw {
+    pub stiffness: f64,
+    pub damping: f64,
+    pub omega_d: f64,
+    pub ramp_s: f64,
+    /// Wind-up that carries the steady load: θ₀ = n K_m I_ss / K.
+    pub wind_up: f64,
+    /// Table angle at t = 0 (its reference starts there).
+    pub angle_0: f64,
+    pub current_loop: f64,
+    /// n K_m, R_m, L.
+    pub torque_per_amp: f64,
+    pub resistance: f64,
+    pub inductance: f64,
+}
+
+impl MotorTorqueLaw {
+    /// Speed set point and its integral (the reference angle) at t, with the ramp.
+    fn set_point(&self, t: f64) -> (f64, f64) {
+        let w = self.omega_d;
+        if self.ramp_s > 0.0 && t < self.ramp_s {
+            (w * t / self.ramp_s, 0.5 * w * t * t / self.ramp_s)
+        } else if self.ramp_s > 0.0 {
+            (w, w * (t - 0.5 * self.ramp_s))
+        } else {
+            (w, w * t)
+        }
+    }
+
+    pub fn virtual_torque(&self, m: &Measurements) -> f64 {
+        let (w, theta) = self.set_point(m.t);
+        self.stiffness * (theta + self.angle_0 - m.table_angle + self.wind_up)
+            + self.damping * (w - m.table_speed)
+    }
 }
 
 fn ramp(value: f64, t: f64, ramp_s: f64) -> f64 {
@@ -61,6 +151,12 @@ impl Drive {
         match self {
             Drive::Conventional { v_ref, ramp_s } => ramp(*v_ref, m.t, *ramp_s),
             Drive::Strs { omega_d, ramp_s } => ramp(*omega_d, m.t, *ramp_s),
+            Drive::MotorTorque(law) => {
+                let i_cmd = law.virtual_torque(m) / law.torque_per_amp;
+                law.resistance * i_cmd
+                    + law.torque_per_amp * m.table_speed
+                    + law.inductance * law.current_loop * (i_cmd - m.current)
+            }
             Drive::Lqr { law, ramp_s } => match law.angle_on {
                 None => ramp(law.v_ref, m.t, *ramp_s),
                 Some(angle_on) => {
@@ -99,6 +195,7 @@ impl Drive {
             Drive::Conventional { .. } => "conventional",
             Drive::Strs { .. } => "strs",
             Drive::Lqr { .. } => "lqr",
+            Drive::MotorTorque(_) => "motor-torque",
         }
     }
 }

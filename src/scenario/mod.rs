@@ -323,6 +323,24 @@ pub enum DriveSpec {
         #[serde(default = "default_strs_damping")]
         damping_n_m_s_rad: f64,
     },
+    /// The STRS virtual spring–damper realised through the DC motor: a current loop makes
+    /// the motor torque follow the virtual torque (the real drive's inertia stays).
+    StrsMotor {
+        #[serde(default = "default_strs_stiffness")]
+        stiffness_n_m_rad: f64,
+        #[serde(default = "default_strs_damping")]
+        damping_n_m_s_rad: f64,
+        /// Bandwidth of the current loop (rad/s).
+        #[serde(default = "default_current_loop")]
+        current_loop_rad_s: f64,
+    },
+    /// SoftSpeed-type tuned PI speed controller through the DC motor (Kyllingstad &
+    /// Nessjøen 2009): P = the drill pipe's torsional impedance J_p √(G ρ), I = ω_s² J_top
+    /// with ω_s = √(K_t / J) the stick-slip frequency of the reduced model.
+    SoftSpeed {
+        #[serde(default = "default_current_loop")]
+        current_loop_rad_s: f64,
+    },
     /// LQR of Sec. III on the DC motor: V_c = V_ref − K (x − x_d), conventional before
     /// `switch_on_s`. It reads the bit angle and speed from a downhole measurement.
     Lqr {
@@ -341,18 +359,57 @@ fn default_strs_stiffness() -> f64 {
 fn default_strs_damping() -> f64 {
     700.0
 }
+fn default_current_loop() -> f64 {
+    200.0
+}
 
 impl DriveSpec {
     pub fn name(&self) -> &'static str {
         match self {
             DriveSpec::Conventional => "conventional",
             DriveSpec::Strs { .. } => "strs",
+            DriveSpec::StrsMotor { .. } => "strs-motor",
+            DriveSpec::SoftSpeed { .. } => "soft-speed",
             DriveSpec::Lqr { .. } => "lqr",
         }
     }
     /// Whether the drive acts through the DC motor (else through the STRS speed source).
     pub fn uses_motor(&self) -> bool {
         !matches!(self, DriveSpec::Strs { .. })
+    }
+}
+
+/// What the drive measures: sampling (zero-order hold) and seeded Gaussian noise per channel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Measurement {
+    /// Drive update rate (Hz); 0 = continuous (no noise allowed then).
+    pub sample_rate_hz: f64,
+    /// Noise standard deviations, per channel.
+    pub current_noise_a: f64,
+    pub table_angle_noise_rad: f64,
+    pub table_speed_noise_rad_s: f64,
+    pub surface_torque_noise_n_m: f64,
+    pub hook_load_noise_n: f64,
+    pub bit_angle_noise_rad: f64,
+    pub bit_speed_noise_rad_s: f64,
+    /// Seed of the noise generator: the same seed gives the same run.
+    pub seed: u64,
+}
+
+impl Measurement {
+    pub fn noisy(&self) -> bool {
+        [
+            self.current_noise_a,
+            self.table_angle_noise_rad,
+            self.table_speed_noise_rad_s,
+            self.surface_torque_noise_n_m,
+            self.hook_load_noise_n,
+            self.bit_angle_noise_rad,
+            self.bit_speed_noise_rad_s,
+        ]
+        .iter()
+        .any(|&v| v != 0.0)
     }
 }
 
@@ -431,6 +488,7 @@ pub struct Scenario {
     pub motor: Motor,
     pub operation: Operation,
     pub drive: DriveSpec,
+    pub measurement: Measurement,
     pub initial: Initial,
     pub simulation: Simulation,
 }
@@ -450,6 +508,7 @@ impl Default for Scenario {
             motor: Motor::default(),
             operation: Operation::default(),
             drive: DriveSpec::default(),
+            measurement: Measurement::default(),
             initial: Initial::default(),
             simulation: Simulation::default(),
         }

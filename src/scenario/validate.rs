@@ -195,6 +195,18 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             c.positive("drive.stiffness_n_m_rad", *stiffness_n_m_rad);
             c.non_negative("drive.damping_n_m_s_rad", *damping_n_m_s_rad);
         }
+        DriveSpec::StrsMotor {
+            stiffness_n_m_rad,
+            damping_n_m_s_rad,
+            current_loop_rad_s,
+        } => {
+            c.positive("drive.stiffness_n_m_rad", *stiffness_n_m_rad);
+            c.non_negative("drive.damping_n_m_s_rad", *damping_n_m_s_rad);
+            c.positive("drive.current_loop_rad_s", *current_loop_rad_s);
+        }
+        DriveSpec::SoftSpeed { current_loop_rad_s } => {
+            c.positive("drive.current_loop_rad_s", *current_loop_rad_s)
+        }
         DriveSpec::Lqr { switch_on_s, gains } => {
             c.non_negative("drive.switch_on_s", *switch_on_s);
             if !(gains.is_empty() || gains.len() == 5) {
@@ -208,6 +220,26 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
                 c.finite(&format!("drive.gains[{k}]"), *g);
             }
         }
+    }
+    let ms = &s.measurement;
+    c.range("measurement.sample_rate_hz", ms.sample_rate_hz, 0.0, 1e5);
+    for (name, v) in [
+        ("current_noise_a", ms.current_noise_a),
+        ("table_angle_noise_rad", ms.table_angle_noise_rad),
+        ("table_speed_noise_rad_s", ms.table_speed_noise_rad_s),
+        ("surface_torque_noise_n_m", ms.surface_torque_noise_n_m),
+        ("hook_load_noise_n", ms.hook_load_noise_n),
+        ("bit_angle_noise_rad", ms.bit_angle_noise_rad),
+        ("bit_speed_noise_rad_s", ms.bit_speed_noise_rad_s),
+    ] {
+        c.non_negative(&format!("measurement.{name}"), v);
+    }
+    if ms.noisy() && ms.sample_rate_hz <= 0.0 {
+        c.fail(
+            "measurement.sample_rate_hz",
+            ms.sample_rate_hz,
+            "must be > 0 when a noise is set (noise is drawn once per sample, held between samples)",
+        );
     }
     c.non_negative("initial.ramp_s", s.initial.ramp_s);
     let sim = &s.simulation;

@@ -46,6 +46,7 @@ pub fn column(name: &str) -> usize {
 const EV_CONTACT: usize = 0;
 const EV_STICK: usize = 1;
 const EV_SWITCH: usize = 2;
+const EV_SAMPLE: usize = 3;
 
 /// The model in motion: what the integrator advances.
 pub struct Simulation<'m> {
@@ -57,6 +58,11 @@ pub struct Simulation<'m> {
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
+    /// Sampled drive: the period, the next sample time and the held command.
+    sample_period: Option<f64>,
+    next_sample: f64,
+    held: f64,
+    noise: crate::controllers::Noise,
     /// Scratch state and workspace for the at-rest stick test.
     rest: Vec<f64>,
     ws_rest: crate::bondgraph::Workspace,
@@ -80,6 +86,11 @@ impl<'m> Simulation<'m> {
             top_inertia: model.top_inertia(),
             bit_inertia,
             inductance: model.scenario.motor.inductance_h,
+            sample_period: (model.scenario.measurement.sample_rate_hz > 0.0)
+                .then(|| 1.0 / model.scenario.measurement.sample_rate_hz),
+            next_sample: 0.0,
+            held: f64::NAN,
+            noise: crate::controllers::Noise::new(model.scenario.measurement.seed),
             rest: vec![0.0; model.n_states()],
             ws_rest: model.plan.workspace(),
             rows: vec![],
@@ -101,6 +112,8 @@ impl<'m> Simulation<'m> {
             current: i.flux.map_or(0.0, |f| x[f] / self.inductance),
             table_angle: x[i.table_angle],
             table_speed: x[i.table_momentum] / self.top_inertia,
+            surface_torque: self.surface_torque(x),
+            hook_load: self.model.scenario.rig.derrick_stiffness_n_m * x[i.derrick],
             bit_angle: x[i.bit_angle],
             bit_speed: x[i.bit_momentum] / self.bit_inertia,
         }
@@ -109,10 +122,41 @@ impl<'m> Simulation<'m> {
     /// Evaluates the whole graph at (t, x) into the workspace.
     #[inline]
     fn evaluate(&mut self, t: f64, x: &[f64]) {
-        let m = self.measure(t, x);
-        self.u[external::DRIVE] = self.drive.command(&m);
+        self.u[external::DRIVE] = match self.sample_period {
+            None => self.drive.command(&self.measure(t, x)),
+            Some(_) => {
+                if self.held.is_nan() {
+                    self.sample(t, x);
+                }
+                self.held
+            }
+        };
         self.u[external::STICK] = if self.stuck { 1.0 } else { 0.0 };
         self.model.plan.evaluate(t, x, &self.u, &mut self.ws);
+    }
+
+    /// Torque in the kelly compliance from the states (spring and damper).
+    fn surface_torque(&self, x: &[f64]) -> f64 {
+        let md = self.model;
+        let seg = &md.segments[0];
+        let twist = x[md
+            .plan
+            .state_index(md.handles.torsional_spring[0])
+            .expect("state")];
+        let below = md
+            .plan
+            .state_index(md.handles.torsional_inertia[1])
+            .expect("state");
+        let rate = x[md.idx.table_momentum] / self.top_inertia - md.speed(x, below);
+        seg.torsional_stiffness_n_m_rad * twist + seg.torsional_damping_n_m_s_rad * rate
+    }
+
+    /// A drive update of a sampled drive: measure (with noise), command, hold.
+    fn sample(&mut self, t: f64, x: &[f64]) {
+        let mut m = self.measure(t, x);
+        self.noise.corrupt(&mut m, &self.model.scenario.measurement);
+        self.held = self.drive.command(&m);
+        self.next_sample = t + self.sample_period.unwrap_or(f64::INFINITY);
     }
 
     fn bit_speed(&self, x: &[f64]) -> f64 {
@@ -136,7 +180,7 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn n_events(&self) -> usize {
-        3
+        4
     }
 
     fn crossing(&self, i: usize) -> Crossing {
@@ -161,6 +205,11 @@ impl HybridSystem for Simulation<'_> {
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         // The drive's switch-on time, located like any other event.
         g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
+        g[EV_SAMPLE] = if self.sample_period.is_some() {
+            self.next_sample - t
+        } else {
+            1.0
+        };
         let w = self.bit_speed(x);
         let br = &self.model.bit_rock;
         g[EV_STICK] = if self.stuck {
@@ -192,6 +241,7 @@ impl HybridSystem for Simulation<'_> {
                 self.acc.contact_change(t, on);
             }
             EV_SWITCH => self.drive.switch_on(x[self.model.idx.table_angle]),
+            EV_SAMPLE => self.sample(t, x),
             _ => {
                 self.stuck = !self.stuck;
                 if self.stuck {
@@ -305,6 +355,22 @@ pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, SimE
             omega_d: s.operation.rotary_speed_rad_s,
             ramp_s,
         },
+        DriveSpec::StrsMotor {
+            stiffness_n_m_rad,
+            damping_n_m_s_rad,
+            current_loop_rad_s,
+        } => motor_torque(
+            model,
+            init,
+            *stiffness_n_m_rad,
+            *damping_n_m_s_rad,
+            *current_loop_rad_s,
+            ramp_s,
+        ),
+        DriveSpec::SoftSpeed { current_loop_rad_s } => {
+            let (p, i) = soft_speed_gains(s);
+            motor_torque(model, init, i, p, *current_loop_rad_s, ramp_s)
+        }
         DriveSpec::Lqr { switch_on_s, gains } => {
             let gains: [f64; 5] = if gains.len() == 5 {
                 [gains[0], gains[1], gains[2], gains[3], gains[4]]
@@ -328,6 +394,44 @@ pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, SimE
             };
             Drive::Lqr { law, ramp_s }
         }
+    })
+}
+
+/// SoftSpeed tuning (Kyllingstad & Nessjøen, SPE/IADC 119660, 2009): P = the drill pipe's
+/// torsional characteristic impedance J_p √(G ρ), I = ω_s² J_top with ω_s = √(K_t / J), the
+/// stick-slip frequency of the reduced model of Sec. III. Returns (P, I).
+pub fn soft_speed_gains(s: &crate::scenario::Scenario) -> (f64, f64) {
+    let p = &s.string.pipe;
+    let jp =
+        std::f64::consts::PI / 32.0 * (p.outer_diameter_m.powi(4) - p.inner_diameter_m.powi(4));
+    let impedance = jp * (s.material.shear_modulus_pa * s.material.density_kg_m3).sqrt();
+    let r = lqr::reduced_params(s);
+    let omega_s2 = r.stiffness / r.bottom_inertia;
+    (impedance, omega_s2 * r.top_inertia)
+}
+
+fn motor_torque(
+    model: &Drillstring,
+    init: &InitialState,
+    k: f64,
+    c: f64,
+    current_loop: f64,
+    ramp_s: f64,
+) -> Drive {
+    let s = &model.scenario;
+    let mo = &s.motor;
+    let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
+    Drive::MotorTorque(crate::controllers::MotorTorqueLaw {
+        stiffness: k,
+        damping: c,
+        omega_d: s.operation.rotary_speed_rad_s,
+        ramp_s,
+        wind_up: nk * init.steady.current_a / k,
+        angle_0: init.x[model.idx.table_angle],
+        current_loop,
+        torque_per_amp: nk,
+        resistance: mo.resistance_ohm,
+        inductance: mo.inductance_h,
     })
 }
 
