@@ -210,3 +210,29 @@ fn sampled_drive_holds_its_command_and_noise_is_seeded() {
     s.set("measurement.seed=99").unwrap();
     assert_ne!(run(&s).metrics.ssi, m1.ssi, "another seed, other noise");
 }
+
+#[test]
+fn surface_measurements_match_the_graph() {
+    use drillsim::solver::HybridSystem;
+    // The drive's surface-torque measurement (from the states) equals the kelly bond's effort.
+    let s = Scenario::default();
+    let m = Drillstring::new(&s).unwrap();
+    let init = m.initial_state().unwrap();
+    let out = drillsim::sim::run(&m, |_| {}).unwrap();
+    let c = column("surface_torque_n_m");
+    assert!(out.rows.iter().all(|r| r[c].is_finite()));
+    let mut sim =
+        drillsim::sim::Simulation::new(&m, drillsim::sim::drive_for(&m, &init).unwrap(), false);
+    let mut dx = vec![0.0; m.n_states()];
+    let mut x = init.x.clone();
+    x[m.idx.table_momentum] *= 1.01;
+    sim.rhs(0.0, &x, &mut dx);
+    let mut ws = m.plan.workspace();
+    m.plan.evaluate(0.0, &x, &init.u, &mut ws);
+    let graph = m.plan.read(m.probes.surface_torque, &ws);
+    let measured = sim.measurements(0.0, &x).surface_torque;
+    assert!(
+        (graph - measured).abs() < 1e-9 * graph.abs(),
+        "{graph} vs {measured}"
+    );
+}

@@ -61,7 +61,6 @@ impl<L: Law> Assigner<'_, L> {
     fn propagate(&mut self) -> Result<(), GraphError> {
         while let Some(e) = self.queue.pop() {
             self.queued[e] = false;
-            let mut changed = false;
             {
                 let ports = self.ports[e].clone();
                 match self.g.elements[e].kind {
@@ -101,12 +100,12 @@ impl<L: Law> Assigner<'_, L> {
                         if special.len() == 1 {
                             for b in open {
                                 let by = if zero { e } else { self.g.bonds[b].other(e) };
-                                changed |= self.set(b, by, e)?;
+                                self.set(b, by, e)?;
                             }
                         } else if open.len() == 1 {
                             let b = open[0];
                             let by = if zero { self.g.bonds[b].other(e) } else { e };
-                            changed |= self.set(b, by, e)?;
+                            self.set(b, by, e)?;
                         }
                     }
                     Kind::TF(_) | Kind::GY(_) => {
@@ -121,7 +120,7 @@ impl<L: Law> Assigner<'_, L> {
                                 } else {
                                     self.g.bonds[other].other(e)
                                 };
-                                changed |= self.set(other, other_by, e)?;
+                                self.set(other, other_by, e)?;
                             }
                         }
                         if let (Some(b0), Some(b1)) =
@@ -142,7 +141,6 @@ impl<L: Law> Assigner<'_, L> {
                     _ => {}
                 }
             }
-            let _ = changed;
         }
         Ok(())
     }

@@ -9,8 +9,9 @@ pub mod lqr;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measurements {
     pub t: f64,
-    /// Armature current (A); 0 without a motor.
+    /// Armature current (A) and the voltage last applied (V); 0 without a motor.
     pub current: f64,
+    pub voltage: f64,
     /// Rotary table angle (rad) and speed (rad/s).
     pub table_angle: f64,
     pub table_speed: f64,

@@ -63,11 +63,38 @@ pub struct Simulation<'m> {
     next_sample: f64,
     held: f64,
     noise: crate::controllers::Noise,
+    kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
     rest: Vec<f64>,
     ws_rest: crate::bondgraph::Workspace,
     pub rows: Vec<[f64; NCOL]>,
     pub acc: MetricsAccumulator,
+}
+
+/// What the surface-torque measurement reads: the kelly spring's state, the node below it.
+#[derive(Clone, Copy, Debug)]
+struct KellyProbe {
+    twist: usize,
+    below_momentum: usize,
+    below_inertia: f64,
+    stiffness: f64,
+    damping: f64,
+}
+
+impl KellyProbe {
+    fn new(m: &Drillstring) -> Self {
+        let st = |e| m.plan.state_index(e).expect("state");
+        let below = st(m.handles.torsional_inertia[1]);
+        let mut unit = vec![0.0; m.n_states()];
+        unit[below] = 1.0;
+        KellyProbe {
+            twist: st(m.handles.torsional_spring[0]),
+            below_momentum: below,
+            below_inertia: 1.0 / m.speed(&unit, below),
+            stiffness: m.segments[0].torsional_stiffness_n_m_rad,
+            damping: m.segments[0].torsional_damping_n_m_s_rad,
+        }
+    }
 }
 
 impl<'m> Simulation<'m> {
@@ -91,6 +118,7 @@ impl<'m> Simulation<'m> {
             next_sample: 0.0,
             held: f64::NAN,
             noise: crate::controllers::Noise::new(model.scenario.measurement.seed),
+            kelly: KellyProbe::new(model),
             rest: vec![0.0; model.n_states()],
             ws_rest: model.plan.workspace(),
             rows: vec![],
@@ -104,12 +132,22 @@ impl<'m> Simulation<'m> {
         self.u[external::PROFILE] = if on { 1.0 } else { 0.0 };
     }
 
+    /// What the drive would measure at (t, x), without noise.
+    pub fn measurements(&self, t: f64, x: &[f64]) -> Measurements {
+        self.measure(t, x)
+    }
+
     #[inline]
     fn measure(&self, t: f64, x: &[f64]) -> Measurements {
         let i = &self.model.idx;
         Measurements {
             t,
             current: i.flux.map_or(0.0, |f| x[f] / self.inductance),
+            voltage: if i.flux.is_some() {
+                self.u[external::DRIVE]
+            } else {
+                0.0
+            },
             table_angle: x[i.table_angle],
             table_speed: x[i.table_momentum] / self.top_inertia,
             surface_torque: self.surface_torque(x),
@@ -136,19 +174,12 @@ impl<'m> Simulation<'m> {
     }
 
     /// Torque in the kelly compliance from the states (spring and damper).
+    #[inline]
     fn surface_torque(&self, x: &[f64]) -> f64 {
-        let md = self.model;
-        let seg = &md.segments[0];
-        let twist = x[md
-            .plan
-            .state_index(md.handles.torsional_spring[0])
-            .expect("state")];
-        let below = md
-            .plan
-            .state_index(md.handles.torsional_inertia[1])
-            .expect("state");
-        let rate = x[md.idx.table_momentum] / self.top_inertia - md.speed(x, below);
-        seg.torsional_stiffness_n_m_rad * twist + seg.torsional_damping_n_m_s_rad * rate
+        let k = &self.kelly;
+        let rate = x[self.model.idx.table_momentum] / self.top_inertia
+            - x[k.below_momentum] / k.below_inertia;
+        k.stiffness * x[k.twist] + k.damping * rate
     }
 
     /// A drive update of a sampled drive: measure (with noise), command, hold.
