@@ -18,6 +18,30 @@ fn register_font() {
     });
 }
 
+/// Axes, grid and their labels, the same in every figure.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    x: &str,
+    y: &str,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x)
+        .y_desc(y)
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| anyhow::anyhow!("plot: {e:?}"))
+}
+
 /// One panel: a y-axis label and its curves (column, legend, scale, colour).
 struct Panel {
     ylabel: &'static str,
@@ -90,19 +114,12 @@ where
         let pad = 0.05 * (hi - lo).max(1e-9);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
+            .margin_right(28)
             .x_label_area_size(36)
             .y_label_area_size(64)
             .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(panel.ylabel)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut chart, "time (s)", panel.ylabel)?;
         for &(col, name, scale, color) in &panel.curves {
             let c = column(col);
             chart
@@ -185,6 +202,7 @@ where
     for (k, area) in areas.iter().enumerate().take(count) {
         let mut chart = ChartBuilder::on(area)
             .margin(8)
+            .margin_right(28)
             .caption(
                 format!(
                     "mode {}: {:.3} rad/s ({:.4} Hz)",
@@ -198,15 +216,7 @@ where
             .y_label_area_size(56)
             .build_cartesian_2d(-1.1f64..1.1f64, dmax..0.0f64)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(ylabel)
-            .y_desc("depth below kelly top (m)")
-            .label_style(("sans-serif", 11))
-            .axis_desc_style(("sans-serif", 12))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut chart, ylabel, "depth below kelly top (m)")?;
         let color = RGBColor(31, 119, 180);
         chart
             .draw_series(LineSeries::new(
@@ -277,19 +287,12 @@ where
         let pad = 0.1 * (hi - lo).max(1e-3 * hi.abs().max(1e-12));
         let mut chart = ChartBuilder::on(area)
             .margin(6)
+            .margin_right(28)
             .x_label_area_size(30)
             .y_label_area_size(70)
             .build_cartesian_2d(d0..d1, (lo - pad)..(hi + pad))
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("depth (m)")
-            .y_desc(units[k])
-            .label_style(("sans-serif", 12))
-            .axis_desc_style(("sans-serif", 13))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut chart, "depth (m)", units[k])?;
         let color = RGBColor(31, 119, 180);
         chart
             .draw_series(LineSeries::new(
@@ -354,20 +357,13 @@ where
         let t1 = rows.last().map_or(1.0, |r| r[0]).max(1e-9);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
+            .margin_right(28)
             .caption(name, ("sans-serif", 15))
             .x_label_area_size(30)
             .y_label_area_size(56)
             .build_cartesian_2d(0.0..t1, lo..hi)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("speed (rad/s)")
-            .label_style(("sans-serif", 12))
-            .axis_desc_style(("sans-serif", 13))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut chart, "time (s)", "speed (rad/s)")?;
         chart
             .draw_series(LineSeries::new(
                 rows.iter().map(|r| (r[0], r[ct])),
