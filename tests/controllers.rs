@@ -189,7 +189,7 @@ fn sampled_drive_holds_its_command_and_noise_is_seeded() {
     let mut s = scenario("fig11");
     s.simulation.duration_s = 45.0;
     s.simulation.metrics_window_s = 5.0;
-    s.set("measurement.sample_rate_hz=10").unwrap();
+    s.set("measurement.drive_rate_hz=10").unwrap();
     let r = run(&s);
     let (tc, vc) = (column("time_s"), column("motor_voltage_v"));
     // Zero-order hold: constant within each 0.1 s sample interval after switch-on (a row at
@@ -203,12 +203,37 @@ fn sampled_drive_holds_its_command_and_noise_is_seeded() {
             );
         }
     }
-    s.set("measurement.bit_speed_noise_rad_s=0.5").unwrap();
+    s.set("measurement.bit_speed.noise=0.5").unwrap();
     let m1 = run(&s).metrics;
     let m2 = run(&s).metrics;
     assert_eq!(m1, m2, "the same seed gives the same run");
     s.set("measurement.seed=99").unwrap();
     assert_ne!(run(&s).metrics.ssi, m1.ssi, "another seed, other noise");
+}
+
+#[test]
+fn a_slow_downhole_channel_is_held_between_its_samples() {
+    // The LQR reading its bit speed through a 2 Hz telemetry channel, from the start.
+    let mut s = scenario("fig11");
+    s.set("drive.switch_on_s=0").unwrap();
+    s.simulation.duration_s = 30.0;
+    s.simulation.metrics_window_s = 10.0;
+    let live = run(&s).metrics;
+    s.set("measurement.bit_speed.sample_rate_hz=2").unwrap();
+    s.set("measurement.bit_angle.sample_rate_hz=2").unwrap();
+    let held = run(&s);
+    assert!(held.rows.iter().all(|r| r.iter().all(|v| v.is_finite())));
+    assert_ne!(held.metrics, live, "the held channel changes the control");
+    assert!(
+        held.solver.events >= 2 * 30,
+        "one event per channel sample: {}",
+        held.solver.events
+    );
+    // Noise on a continuous channel of a continuous drive has no sample to be drawn at.
+    let mut bad = scenario("fig11");
+    bad.set("measurement.current.noise=1").unwrap();
+    let err = drillsim::scenario::validate(&bad).unwrap_err().to_string();
+    assert!(err.contains("measurement.current.sample_rate_hz"), "{err}");
 }
 
 #[test]

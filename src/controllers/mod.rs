@@ -23,6 +23,35 @@ pub struct Measurements {
     pub bit_speed: f64,
 }
 
+impl Measurements {
+    /// Channel k in the order of `scenario::CHANNELS`.
+    pub fn channel(&self, k: usize) -> f64 {
+        [
+            self.current,
+            self.voltage,
+            self.table_angle,
+            self.table_speed,
+            self.surface_torque,
+            self.hook_load,
+            self.bit_angle,
+            self.bit_speed,
+        ][k]
+    }
+    pub fn set_channel(&mut self, k: usize, v: f64) {
+        let slot = match k {
+            0 => &mut self.current,
+            1 => &mut self.voltage,
+            2 => &mut self.table_angle,
+            3 => &mut self.table_speed,
+            4 => &mut self.surface_torque,
+            5 => &mut self.hook_load,
+            6 => &mut self.bit_angle,
+            _ => &mut self.bit_speed,
+        };
+        *slot = v;
+    }
+}
+
 /// Seeded Gaussian noise (xorshift64* and Box–Muller), so a run is reproducible.
 #[derive(Clone, Debug)]
 pub struct Noise {
@@ -55,15 +84,13 @@ impl Noise {
         self.spare = Some(r * a.sin());
         r * a.cos()
     }
-    /// Adds the scenario's noise to each channel.
-    pub fn corrupt(&mut self, m: &mut Measurements, spec: &crate::scenario::Measurement) {
-        m.current += spec.current_noise_a * self.gauss();
-        m.table_angle += spec.table_angle_noise_rad * self.gauss();
-        m.table_speed += spec.table_speed_noise_rad_s * self.gauss();
-        m.surface_torque += spec.surface_torque_noise_n_m * self.gauss();
-        m.hook_load += spec.hook_load_noise_n * self.gauss();
-        m.bit_angle += spec.bit_angle_noise_rad * self.gauss();
-        m.bit_speed += spec.bit_speed_noise_rad_s * self.gauss();
+    /// A noise sample of standard deviation `sigma` (no draw when it is 0).
+    pub fn sample(&mut self, sigma: f64) -> f64 {
+        if sigma > 0.0 {
+            sigma * self.gauss()
+        } else {
+            0.0
+        }
     }
 }
 

@@ -379,37 +379,65 @@ impl DriveSpec {
     }
 }
 
-/// What the drive measures: sampling (zero-order hold) and seeded Gaussian noise per channel.
+/// One measured channel: seeded Gaussian noise (standard deviation, in the channel's unit)
+/// and its own sample rate (zero-order hold; 0 = continuous).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Channel {
+    pub noise: f64,
+    pub sample_rate_hz: f64,
+}
+
+/// What the drive measures (SPEC §5). A channel with a sample rate is sampled and held at
+/// it (a downhole channel sent by mud-pulse telemetry, say, at 1 Hz); a drive with
+/// `drive_rate_hz` > 0 updates its command at that rate and holds it. Noise is drawn once per
+/// sample, so a noisy channel needs its own rate or a sampled drive.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Measurement {
-    /// Drive update rate (Hz); 0 = continuous (no noise allowed then).
-    pub sample_rate_hz: f64,
-    /// Noise standard deviations, per channel.
-    pub current_noise_a: f64,
-    pub table_angle_noise_rad: f64,
-    pub table_speed_noise_rad_s: f64,
-    pub surface_torque_noise_n_m: f64,
-    pub hook_load_noise_n: f64,
-    pub bit_angle_noise_rad: f64,
-    pub bit_speed_noise_rad_s: f64,
+    /// Drive update rate (Hz); 0 = continuous.
+    pub drive_rate_hz: f64,
     /// Seed of the noise generator: the same seed gives the same run.
     pub seed: u64,
+    /// Armature current (A).
+    pub current: Channel,
+    /// Motor voltage (V).
+    pub voltage: Channel,
+    /// Rotary table angle (rad) and speed (rad/s).
+    pub table_angle: Channel,
+    pub table_speed: Channel,
+    /// Surface (kelly) torque (N m) and hook load (N).
+    pub surface_torque: Channel,
+    pub hook_load: Channel,
+    /// The downhole channel: bit angle (rad) and speed (rad/s).
+    pub bit_angle: Channel,
+    pub bit_speed: Channel,
 }
 
+/// The channels in a fixed order (`Measurement::channels`, `Measurements::channel`).
+pub const CHANNELS: [&str; 8] = [
+    "current",
+    "voltage",
+    "table_angle",
+    "table_speed",
+    "surface_torque",
+    "hook_load",
+    "bit_angle",
+    "bit_speed",
+];
+
 impl Measurement {
-    pub fn noisy(&self) -> bool {
+    pub fn channels(&self) -> [Channel; 8] {
         [
-            self.current_noise_a,
-            self.table_angle_noise_rad,
-            self.table_speed_noise_rad_s,
-            self.surface_torque_noise_n_m,
-            self.hook_load_noise_n,
-            self.bit_angle_noise_rad,
-            self.bit_speed_noise_rad_s,
+            self.current,
+            self.voltage,
+            self.table_angle,
+            self.table_speed,
+            self.surface_torque,
+            self.hook_load,
+            self.bit_angle,
+            self.bit_speed,
         ]
-        .iter()
-        .any(|&v| v != 0.0)
     }
 }
 

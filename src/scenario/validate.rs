@@ -222,24 +222,22 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         }
     }
     let ms = &s.measurement;
-    c.range("measurement.sample_rate_hz", ms.sample_rate_hz, 0.0, 1e5);
-    for (name, v) in [
-        ("current_noise_a", ms.current_noise_a),
-        ("table_angle_noise_rad", ms.table_angle_noise_rad),
-        ("table_speed_noise_rad_s", ms.table_speed_noise_rad_s),
-        ("surface_torque_noise_n_m", ms.surface_torque_noise_n_m),
-        ("hook_load_noise_n", ms.hook_load_noise_n),
-        ("bit_angle_noise_rad", ms.bit_angle_noise_rad),
-        ("bit_speed_noise_rad_s", ms.bit_speed_noise_rad_s),
-    ] {
-        c.non_negative(&format!("measurement.{name}"), v);
-    }
-    if ms.noisy() && ms.sample_rate_hz <= 0.0 {
-        c.fail(
-            "measurement.sample_rate_hz",
-            ms.sample_rate_hz,
-            "must be > 0 when a noise is set (noise is drawn once per sample, held between samples)",
+    c.range("measurement.drive_rate_hz", ms.drive_rate_hz, 0.0, 1e5);
+    for (name, ch) in super::CHANNELS.iter().zip(ms.channels()) {
+        c.non_negative(&format!("measurement.{name}.noise"), ch.noise);
+        c.range(
+            &format!("measurement.{name}.sample_rate_hz"),
+            ch.sample_rate_hz,
+            0.0,
+            1e5,
         );
+        if ch.noise > 0.0 && ch.sample_rate_hz <= 0.0 && ms.drive_rate_hz <= 0.0 {
+            c.fail(
+                &format!("measurement.{name}.sample_rate_hz"),
+                ch.sample_rate_hz,
+                "must be > 0 when the channel has noise, unless measurement.drive_rate_hz > 0 (noise is drawn once per sample)",
+            );
+        }
     }
     c.non_negative("initial.ramp_s", s.initial.ramp_s);
     let sim = &s.simulation;

@@ -47,6 +47,7 @@ const EV_CONTACT: usize = 0;
 const EV_STICK: usize = 1;
 const EV_SWITCH: usize = 2;
 const EV_SAMPLE: usize = 3;
+const EV_CHANNEL: usize = 4;
 
 /// The model in motion: what the integrator advances.
 pub struct Simulation<'m> {
@@ -58,10 +59,15 @@ pub struct Simulation<'m> {
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
-    /// Sampled drive: the period, the next sample time and the held command.
-    sample_period: Option<f64>,
-    next_sample: f64,
-    held: f64,
+    /// Sampled drive: the period, the next update and the held command.
+    drive_period: Option<f64>,
+    next_update: f64,
+    held_command: f64,
+    /// Sampled channels: period, next sample time and held value of each (scenario::CHANNELS).
+    channel_period: [Option<f64>; 8],
+    channel_next: [f64; 8],
+    channel_held: [f64; 8],
+    channels_started: bool,
     noise: crate::controllers::Noise,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
@@ -69,6 +75,10 @@ pub struct Simulation<'m> {
     ws_rest: crate::bondgraph::Workspace,
     pub rows: Vec<[f64; NCOL]>,
     pub acc: MetricsAccumulator,
+}
+
+fn period(rate_hz: f64) -> Option<f64> {
+    (rate_hz > 0.0).then(|| 1.0 / rate_hz)
 }
 
 /// What the surface-torque measurement reads: the kelly spring's state, the node below it.
@@ -113,10 +123,17 @@ impl<'m> Simulation<'m> {
             top_inertia: model.top_inertia(),
             bit_inertia,
             inductance: model.scenario.motor.inductance_h,
-            sample_period: (model.scenario.measurement.sample_rate_hz > 0.0)
-                .then(|| 1.0 / model.scenario.measurement.sample_rate_hz),
-            next_sample: 0.0,
-            held: f64::NAN,
+            drive_period: period(model.scenario.measurement.drive_rate_hz),
+            next_update: 0.0,
+            held_command: f64::NAN,
+            channel_period: model
+                .scenario
+                .measurement
+                .channels()
+                .map(|c| period(c.sample_rate_hz)),
+            channel_next: [0.0; 8],
+            channel_held: [0.0; 8],
+            channels_started: false,
             noise: crate::controllers::Noise::new(model.scenario.measurement.seed),
             kelly: KellyProbe::new(model),
             rest: vec![0.0; model.n_states()],
@@ -160,13 +177,16 @@ impl<'m> Simulation<'m> {
     /// Evaluates the whole graph at (t, x) into the workspace.
     #[inline]
     fn evaluate(&mut self, t: f64, x: &[f64]) {
-        self.u[external::DRIVE] = match self.sample_period {
-            None => self.drive.command(&self.measure(t, x)),
+        self.u[external::DRIVE] = match self.drive_period {
+            None => {
+                let m = self.drive_view(t, x);
+                self.drive.command(&m)
+            }
             Some(_) => {
-                if self.held.is_nan() {
-                    self.sample(t, x);
+                if self.held_command.is_nan() {
+                    self.update_drive(t, x);
                 }
-                self.held
+                self.held_command
             }
         };
         self.u[external::STICK] = if self.stuck { 1.0 } else { 0.0 };
@@ -182,12 +202,50 @@ impl<'m> Simulation<'m> {
         k.stiffness * x[k.twist] + k.damping * rate
     }
 
-    /// A drive update of a sampled drive: measure (with noise), command, hold.
-    fn sample(&mut self, t: f64, x: &[f64]) {
+    /// What the drive sees: sampled channels at their held values.
+    #[inline]
+    fn drive_view(&mut self, t: f64, x: &[f64]) -> Measurements {
         let mut m = self.measure(t, x);
-        self.noise.corrupt(&mut m, &self.model.scenario.measurement);
-        self.held = self.drive.command(&m);
-        self.next_sample = t + self.sample_period.unwrap_or(f64::INFINITY);
+        if self.channel_period.iter().any(|p| p.is_some()) {
+            if !self.channels_started {
+                self.sample_channels(t, x, true);
+            }
+            for k in 0..8 {
+                if self.channel_period[k].is_some() {
+                    m.set_channel(k, self.channel_held[k]);
+                }
+            }
+        }
+        m
+    }
+
+    /// Samples the channels that are due (all of them at the start), with their noise.
+    fn sample_channels(&mut self, t: f64, x: &[f64], all: bool) {
+        let raw = self.measure(t, x);
+        let spec = self.model.scenario.measurement.channels();
+        for k in 0..8 {
+            if let Some(p) = self.channel_period[k] {
+                if all || self.channel_next[k] <= t * (1.0 + 1e-12) + 1e-12 {
+                    self.channel_held[k] = raw.channel(k) + self.noise.sample(spec[k].noise);
+                    self.channel_next[k] = t + p;
+                }
+            }
+        }
+        self.channels_started = true;
+    }
+
+    /// A drive update of a sampled drive: the view, noise on the continuous channels,
+    /// command, hold.
+    fn update_drive(&mut self, t: f64, x: &[f64]) {
+        let mut m = self.drive_view(t, x);
+        let spec = self.model.scenario.measurement.channels();
+        for k in 0..8 {
+            if self.channel_period[k].is_none() {
+                m.set_channel(k, m.channel(k) + self.noise.sample(spec[k].noise));
+            }
+        }
+        self.held_command = self.drive.command(&m);
+        self.next_update = t + self.drive_period.unwrap_or(f64::INFINITY);
     }
 
     fn bit_speed(&self, x: &[f64]) -> f64 {
@@ -211,7 +269,7 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn n_events(&self) -> usize {
-        4
+        5
     }
 
     fn crossing(&self, i: usize) -> Crossing {
@@ -236,8 +294,17 @@ impl HybridSystem for Simulation<'_> {
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         // The drive's switch-on time, located like any other event.
         g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
-        g[EV_SAMPLE] = if self.sample_period.is_some() {
-            self.next_sample - t
+        g[EV_SAMPLE] = if self.drive_period.is_some() {
+            self.next_update - t
+        } else {
+            1.0
+        };
+        // The next sample of any sampled channel (before the first, every channel is due).
+        g[EV_CHANNEL] = if self.channels_started {
+            (0..8)
+                .filter(|&k| self.channel_period[k].is_some())
+                .map(|k| self.channel_next[k] - t)
+                .fold(1.0, f64::min)
         } else {
             1.0
         };
@@ -272,7 +339,8 @@ impl HybridSystem for Simulation<'_> {
                 self.acc.contact_change(t, on);
             }
             EV_SWITCH => self.drive.switch_on(x[self.model.idx.table_angle]),
-            EV_SAMPLE => self.sample(t, x),
+            EV_SAMPLE => self.update_drive(t, x),
+            EV_CHANNEL => self.sample_channels(t, x, false),
             _ => {
                 self.stuck = !self.stuck;
                 if self.stuck {
