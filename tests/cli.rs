@@ -300,3 +300,58 @@ fn analysis_outputs_are_written() {
     }
     assert_png(&out.join("lqr_gains.png"));
 }
+
+#[test]
+fn scan_and_compare_commands() {
+    let o = drillsim()
+        .args([
+            "scan",
+            "drive.stiffness_n_m_rad",
+            "1000,1300,2000",
+            "--set",
+            "drive.kind=strs",
+            "--set",
+            "operation.rotary_speed_rad_s=24",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    let stable: Vec<bool> = v
+        .iter()
+        .map(|r| r["linearly_stable"].as_bool().unwrap())
+        .collect();
+    assert_eq!(stable, [false, true, false], "{v:?}");
+    let o = drillsim()
+        .args(["scan", "no.such.field", "1,2"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("unknown key 'no'"));
+    let out = scratch("compare");
+    let o = drillsim()
+        .args([
+            "compare",
+            "fig10",
+            "fig13",
+            "--set",
+            "simulation.duration_s=5",
+            "--set",
+            "simulation.metrics_window_s=2",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    assert_png(&out.join("compare.png"));
+    let o = drillsim()
+        .args(["compare", "no-such-scenario"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no-such-scenario"));
+}
