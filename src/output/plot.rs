@@ -18,6 +18,20 @@ fn register_font() {
     });
 }
 
+/// A white figure with its title; the rest of the area for the panels.
+fn canvas<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+) -> anyhow::Result<DrawingArea<DB, Shift>>
+where
+    DB::ErrorType: 'static,
+{
+    register_font();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    root.titled(title, ("sans-serif", 22)).map_err(err)
+}
+
 /// Axes, grid and their labels, the same in every figure.
 fn draw_mesh<DB: DrawingBackend>(
     chart: &mut ChartContext<
@@ -90,10 +104,8 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    register_font();
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let root = canvas(root, title)?;
     let areas = root.split_evenly((4, 1));
     let t0 = rows.first().map_or(0.0, |r| r[0]);
     let t1 = rows.last().map_or(1.0, |r| r[0]).max(t0 + 1e-9);
@@ -192,10 +204,8 @@ pub fn mode_shapes<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    register_font();
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let root = canvas(root, title)?;
     let count = shapes.len().min(8);
     let areas = root.split_evenly((2, 4));
     let dmax = depth.last().copied().unwrap_or(1.0).max(1e-9);
@@ -260,10 +270,8 @@ pub fn gains_vs_depth<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    register_font();
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let root = canvas(root, title)?;
     let areas = root.split_evenly((5, 1));
     let (d0, d1) = (
         depth.first().copied().unwrap_or(0.0),
@@ -332,15 +340,8 @@ pub fn compare_bit_speed<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    register_font();
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    root.fill(&WHITE).map_err(err)?;
-    let root = root
-        .titled(
-            "bit speed (red) and rotary table speed (blue)",
-            ("sans-serif", 22),
-        )
-        .map_err(err)?;
+    let root = canvas(root, "bit speed (red) and rotary table speed (blue)")?;
     let areas = root.split_evenly((runs.len().max(1), 1));
     let (cb, ct) = (column("bit_speed_rad_s"), column("table_speed_rad_s"));
     let lo = runs
