@@ -68,6 +68,7 @@ pub struct Simulation<'m> {
     channel_next: [f64; 8],
     channel_held: [f64; 8],
     channels_started: bool,
+    any_sampled_channel: bool,
     noise: crate::controllers::Noise,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
@@ -134,6 +135,12 @@ impl<'m> Simulation<'m> {
             channel_next: [0.0; 8],
             channel_held: [0.0; 8],
             channels_started: false,
+            any_sampled_channel: model
+                .scenario
+                .measurement
+                .channels()
+                .iter()
+                .any(|c| c.sample_rate_hz > 0.0),
             noise: crate::controllers::Noise::new(model.scenario.measurement.seed),
             kelly: KellyProbe::new(model),
             rest: vec![0.0; model.n_states()],
@@ -206,7 +213,7 @@ impl<'m> Simulation<'m> {
     #[inline]
     fn drive_view(&mut self, t: f64, x: &[f64]) -> Measurements {
         let mut m = self.measure(t, x);
-        if self.channel_period.iter().any(|p| p.is_some()) {
+        if self.any_sampled_channel {
             if !self.channels_started {
                 self.sample_channels(t, x, true);
             }
