@@ -67,6 +67,10 @@ fn validation_errors_name_field_value_and_range() {
         &["simulation.rtol", "[1e-12, 0.01]"],
     );
     rejects(
+        &["--set", "operation.rotary_speed_rad_s=0"],
+        &["operation.rotary_speed_rad_s", "(0, 200]"],
+    );
+    rejects(
         &["--preset", "paper-texts"],
         &["unknown preset", "paper-frequencies"],
     );

@@ -74,9 +74,9 @@ pub struct SteadyDrilling {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("the drillstring graph does not compile: {0}")]
+    #[error("the drillstring graph does not compile")]
     Graph(#[from] GraphError),
-    #[error("initial state: {0}")]
+    #[error("initial state")]
     Equilibrium(#[from] equilibrium::EquilibriumError),
 }
 

@@ -13,7 +13,7 @@ pub use validate::validate;
 /// Errors of scenario loading; each names the field and what is allowed.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario file '{path}': {source}")]
+    #[error("cannot read scenario file '{path}'")]
     Read {
         path: String,
         source: std::io::Error,

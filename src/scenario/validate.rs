@@ -179,12 +179,14 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.non_negative("motor.rotor_inertia_kg_m2", mo.rotor_inertia_kg_m2);
     c.positive("motor.table_inertia_kg_m2", mo.table_inertia_kg_m2);
     c.non_negative("motor.table_damping_n_m_s", mo.table_damping_n_m_s);
-    c.range(
-        "operation.rotary_speed_rad_s",
-        s.operation.rotary_speed_rad_s,
-        0.0,
-        200.0,
-    );
+    let w = s.operation.rotary_speed_rad_s;
+    if !(w.is_finite() && w > 0.0 && w <= 200.0) {
+        c.fail(
+            "operation.rotary_speed_rad_s",
+            w,
+            "must lie in (0, 200]: steady drilling needs a positive rotary speed",
+        );
+    }
     c.positive("operation.wob_n", s.operation.wob_n);
     match &s.drive {
         DriveSpec::Conventional => {}

@@ -437,7 +437,7 @@ pub struct RunResult {
 pub enum SimError {
     #[error(transparent)]
     Model(#[from] ModelError),
-    #[error("simulation failed: {0}")]
+    #[error("simulation failed")]
     Solve(#[from] SolveError),
     #[error("drive design: {0}")]
     Design(String),
