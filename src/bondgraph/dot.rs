@@ -24,17 +24,19 @@ pub fn to_dot<L: Law>(g: &Graph<L>, plan: &Plan<L>, title: &str) -> String {
     );
     let _ = writeln!(s, "  edge [fontname=\"DejaVu Sans\", fontsize=8];");
     for (e, el) in g.elements.iter().enumerate() {
-        let shape = match el.kind {
-            Kind::Zero | Kind::One => "circle",
-            Kind::Block(..) | Kind::Integrator(_) => "box",
-            _ => "plaintext",
+        let _ = match el.kind {
+            // Junctions as small circles holding 0 or 1, their names beside them.
+            Kind::Zero | Kind::One => writeln!(
+                s,
+                "  n{e} [label=\"{}\", xlabel=\"{}\", shape=circle, width=0.3, fixedsize=true, fontsize=12];",
+                el.kind.symbol(),
+                escape(&el.name)
+            ),
+            Kind::Block(..) | Kind::Integrator(_) => {
+                writeln!(s, "  n{e} [label=\"{}\\n{}\", shape=box];", el.kind.symbol(), escape(&el.name))
+            }
+            _ => writeln!(s, "  n{e} [label=\"{}\\n{}\", shape=plaintext];", el.kind.symbol(), escape(&el.name)),
         };
-        let _ = writeln!(
-            s,
-            "  n{e} [label=\"{}\\n{}\", shape={shape}];",
-            el.kind.symbol(),
-            escape(&el.name)
-        );
     }
     let effort_by = &plan.causality().effort_by;
     for (b, bond) in g.bonds.iter().enumerate() {
