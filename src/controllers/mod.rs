@@ -3,7 +3,9 @@
 //! variants of [`Drive`], dispatched by `match`, so the integration loop stays free of
 //! dynamic dispatch.
 
+pub mod channels;
 pub mod lqr;
+pub mod setup;
 
 /// Surface (and, where a scenario allows a downhole tool, bit) measurements.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -3,11 +3,12 @@
 
 pub mod metrics;
 
-use crate::controllers::{lqr, Drive, LqrLaw, Measurements};
+use crate::controllers::channels::{period, Channels};
+pub use crate::controllers::setup::{drive_for, soft_speed_gains};
+use crate::controllers::{Drive, Measurements};
 use crate::model::laws::external;
+use crate::model::SteadyDrilling;
 use crate::model::{Drillstring, ModelError};
-use crate::model::{InitialState, SteadyDrilling};
-use crate::scenario::{DriveSpec, InitialKind};
 use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
 use metrics::{Metrics, MetricsAccumulator};
 use serde::Serialize;
@@ -63,13 +64,7 @@ pub struct Simulation<'m> {
     drive_period: Option<f64>,
     next_update: f64,
     held_command: f64,
-    /// Sampled channels: period, next sample time and held value of each (scenario::CHANNELS).
-    channel_period: [Option<f64>; 8],
-    channel_next: [f64; 8],
-    channel_held: [f64; 8],
-    channels_started: bool,
-    any_sampled_channel: bool,
-    noise: crate::controllers::Noise,
+    channels: Channels,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
     rest: Vec<f64>,
@@ -78,9 +73,6 @@ pub struct Simulation<'m> {
     pub acc: MetricsAccumulator,
 }
 
-fn period(rate_hz: f64) -> Option<f64> {
-    (rate_hz > 0.0).then(|| 1.0 / rate_hz)
-}
 
 /// What the surface-torque measurement reads: the kelly spring's state, the node below it.
 #[derive(Clone, Copy, Debug)]
@@ -127,21 +119,7 @@ impl<'m> Simulation<'m> {
             drive_period: period(model.scenario.measurement.drive_rate_hz),
             next_update: 0.0,
             held_command: f64::NAN,
-            channel_period: model
-                .scenario
-                .measurement
-                .channels()
-                .map(|c| period(c.sample_rate_hz)),
-            channel_next: [0.0; 8],
-            channel_held: [0.0; 8],
-            channels_started: false,
-            any_sampled_channel: model
-                .scenario
-                .measurement
-                .channels()
-                .iter()
-                .any(|c| c.sample_rate_hz > 0.0),
-            noise: crate::controllers::Noise::new(model.scenario.measurement.seed),
+            channels: Channels::new(&model.scenario.measurement),
             kelly: KellyProbe::new(model),
             rest: vec![0.0; model.n_states()],
             ws_rest: model.plan.workspace(),
@@ -212,45 +190,15 @@ impl<'m> Simulation<'m> {
     /// What the drive sees: sampled channels at their held values.
     #[inline]
     fn drive_view(&mut self, t: f64, x: &[f64]) -> Measurements {
-        let mut m = self.measure(t, x);
-        if self.any_sampled_channel {
-            if !self.channels_started {
-                self.sample_channels(t, x, true);
-            }
-            for k in 0..8 {
-                if self.channel_period[k].is_some() {
-                    m.set_channel(k, self.channel_held[k]);
-                }
-            }
-        }
-        m
-    }
-
-    /// Samples the channels that are due (all of them at the start), with their noise.
-    fn sample_channels(&mut self, t: f64, x: &[f64], all: bool) {
         let raw = self.measure(t, x);
-        let spec = self.model.scenario.measurement.channels();
-        for k in 0..8 {
-            if let Some(p) = self.channel_period[k] {
-                if all || self.channel_next[k] <= t * (1.0 + 1e-12) + 1e-12 {
-                    self.channel_held[k] = raw.channel(k) + self.noise.sample(spec[k].noise);
-                    self.channel_next[k] = t + p;
-                }
-            }
-        }
-        self.channels_started = true;
+        self.channels.view(raw)
     }
 
     /// A drive update of a sampled drive: the view, noise on the continuous channels,
     /// command, hold.
     fn update_drive(&mut self, t: f64, x: &[f64]) {
         let mut m = self.drive_view(t, x);
-        let spec = self.model.scenario.measurement.channels();
-        for k in 0..8 {
-            if self.channel_period[k].is_none() {
-                m.set_channel(k, m.channel(k) + self.noise.sample(spec[k].noise));
-            }
-        }
+        self.channels.add_noise_to_continuous(&mut m);
         self.held_command = self.drive.command(&m);
         self.next_update = t + self.drive_period.unwrap_or(f64::INFINITY);
     }
@@ -306,15 +254,7 @@ impl HybridSystem for Simulation<'_> {
         } else {
             1.0
         };
-        // The next sample of any sampled channel (before the first, every channel is due).
-        g[EV_CHANNEL] = if self.channels_started {
-            (0..8)
-                .filter(|&k| self.channel_period[k].is_some())
-                .map(|k| self.channel_next[k] - t)
-                .fold(1.0, f64::min)
-        } else {
-            1.0
-        };
+        g[EV_CHANNEL] = self.channels.time_to_next(t);
         let w = self.bit_speed(x);
         let br = &self.model.bit_rock;
         g[EV_STICK] = if self.stuck {
@@ -347,7 +287,10 @@ impl HybridSystem for Simulation<'_> {
             }
             EV_SWITCH => self.drive.switch_on(x[self.model.idx.table_angle]),
             EV_SAMPLE => self.update_drive(t, x),
-            EV_CHANNEL => self.sample_channels(t, x, false),
+            EV_CHANNEL => {
+                let raw = self.measure(t, x);
+                self.channels.sample(&raw, false);
+            }
             _ => {
                 self.stuck = !self.stuck;
                 if self.stuck {
@@ -439,106 +382,8 @@ pub enum SimError {
     Model(#[from] ModelError),
     #[error("simulation failed")]
     Solve(#[from] SolveError),
-    #[error("drive design: {0}")]
-    Design(String),
-}
-
-/// Builds the drive a scenario asks for, referred to its steady drilling state.
-pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, SimError> {
-    let s = &model.scenario;
-    let ramp_s = if s.initial.state == InitialKind::Static {
-        s.initial.ramp_s
-    } else {
-        0.0
-    };
-    let sd = &init.steady;
-    Ok(match &s.drive {
-        DriveSpec::Conventional => Drive::Conventional {
-            v_ref: sd.voltage_v,
-            ramp_s,
-        },
-        DriveSpec::Strs { .. } => Drive::Strs {
-            omega_d: s.operation.rotary_speed_rad_s,
-            ramp_s,
-        },
-        DriveSpec::StrsMotor {
-            stiffness_n_m_rad,
-            damping_n_m_s_rad,
-            current_loop_rad_s,
-        } => motor_torque(
-            model,
-            init,
-            *stiffness_n_m_rad,
-            *damping_n_m_s_rad,
-            *current_loop_rad_s,
-            ramp_s,
-        ),
-        DriveSpec::SoftSpeed { current_loop_rad_s } => {
-            let (p, i) = soft_speed_gains(s);
-            motor_torque(model, init, i, p, *current_loop_rad_s, ramp_s)
-        }
-        DriveSpec::Lqr { switch_on_s, gains } => {
-            let gains: [f64; 5] = if gains.len() == 5 {
-                [gains[0], gains[1], gains[2], gains[3], gains[4]]
-            } else {
-                lqr::design(s, &lqr::Weights::default())
-                    .map_err(|e| SimError::Design(e.to_string()))?
-                    .gains
-            };
-            let p = lqr::reduced_params(s);
-            let omega = s.operation.rotary_speed_rad_s;
-            // T_ss: the bit torque at ω_d plus every mud torque (SPEC §5).
-            let mud: f64 = model.segments.iter().map(|g| g.mud_torque).sum::<f64>() * omega;
-            let law = LqrLaw {
-                gains,
-                v_ref: sd.voltage_v,
-                current: sd.current_a,
-                twist: (sd.tob_n_m + mud) / p.stiffness,
-                omega_d: omega,
-                switch_on_s: *switch_on_s,
-                angle_on: (*switch_on_s <= 0.0).then_some(init.x[model.idx.table_angle]),
-            };
-            Drive::Lqr { law, ramp_s }
-        }
-    })
-}
-
-/// SoftSpeed tuning (Kyllingstad & Nessjøen, SPE/IADC 119660, 2009): P = the drill pipe's
-/// torsional characteristic impedance J_p √(G ρ), I = ω_s² J_top with ω_s = √(K_t / J), the
-/// stick-slip frequency of the reduced model of Sec. III. Returns (P, I).
-pub fn soft_speed_gains(s: &crate::scenario::Scenario) -> (f64, f64) {
-    let p = &s.string.pipe;
-    let jp =
-        std::f64::consts::PI / 32.0 * (p.outer_diameter_m.powi(4) - p.inner_diameter_m.powi(4));
-    let impedance = jp * (s.material.shear_modulus_pa * s.material.density_kg_m3).sqrt();
-    let r = lqr::reduced_params(s);
-    let omega_s2 = r.stiffness / r.bottom_inertia;
-    (impedance, omega_s2 * r.top_inertia)
-}
-
-fn motor_torque(
-    model: &Drillstring,
-    init: &InitialState,
-    k: f64,
-    c: f64,
-    current_loop: f64,
-    ramp_s: f64,
-) -> Drive {
-    let s = &model.scenario;
-    let mo = &s.motor;
-    let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
-    Drive::MotorTorque(crate::controllers::MotorTorqueLaw {
-        stiffness: k,
-        damping: c,
-        omega_d: s.operation.rotary_speed_rad_s,
-        ramp_s,
-        wind_up: nk * init.steady.current_a / k,
-        angle_0: init.x[model.idx.table_angle],
-        current_loop,
-        torque_per_amp: nk,
-        resistance: mo.resistance_ohm,
-        inductance: mo.inductance_h,
-    })
+    #[error("drive design")]
+    Design(#[from] crate::linalg::care::CareError),
 }
 
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
