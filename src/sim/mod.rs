@@ -73,7 +73,6 @@ pub struct Simulation<'m> {
     pub acc: MetricsAccumulator,
 }
 
-
 /// What the surface-torque measurement reads: the kelly spring's state, the node below it.
 #[derive(Clone, Copy, Debug)]
 struct KellyProbe {

@@ -1,0 +1,286 @@
+//! The linear-analysis commands: modes, stability, lqr, scan.
+
+use super::ScenarioArgs;
+use drillsim::model::Drillstring;
+use drillsim::scenario::validate;
+use std::path::PathBuf;
+
+pub fn modes(
+    args: &ScenarioArgs,
+    json: bool,
+    out: Option<PathBuf>,
+    count: usize,
+) -> anyhow::Result<()> {
+    let s = args.resolve()?;
+    let started = std::time::Instant::now();
+    let r = drillsim::analysis::modes::modes(&s)?;
+    let wall = started.elapsed().as_secs_f64();
+    if json {
+        let v = serde_json::json!({
+            "axial_off_bottom": r.axial_off_bottom.omega_rad_s,
+            "torsional": r.torsional.omega_rad_s,
+            "axial_on_bottom": r.axial_on_bottom.omega_rad_s,
+        });
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!("scenario {}: natural frequencies, rad/s (Hz)", s.name);
+        println!(
+            "{:>4}  {:>18}  {:>18}  {:>18}",
+            "mode", "axial off bottom", "torsional", "axial on bottom"
+        );
+        let cell = |v: &Vec<f64>, k: usize| {
+            v.get(k).map_or(String::new(), |w| {
+                format!("{w:.3} ({:.4})", w / std::f64::consts::TAU)
+            })
+        };
+        for k in 0..count {
+            println!(
+                "{:>4}  {:>18}  {:>18}  {:>18}",
+                k + 1,
+                cell(&r.axial_off_bottom.omega_rad_s, k),
+                cell(&r.torsional.omega_rad_s, k),
+                cell(&r.axial_on_bottom.omega_rad_s, k)
+            );
+        }
+        println!(
+            "torsional rigid-body mode: {:.2e} rad/s (0 in exact arithmetic); {} nodes; {:.3} s",
+            r.torsional_rigid_body_rad_s,
+            r.node_depth_m.len(),
+            wall
+        );
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_modes(&dir, &s, &r)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parses `start:stop:step` or `a,b,c` into depths (m, > 0).
+pub fn parse_depths(text: &str) -> anyhow::Result<Vec<f64>> {
+    let depths = parse_values(text).map_err(|e| anyhow::anyhow!("--depths: {e}"))?;
+    if let Some(d) = depths.iter().find(|d| **d <= 0.0) {
+        anyhow::bail!("--depths: {d} must be a depth > 0 m");
+    }
+    Ok(depths)
+}
+
+pub fn lqr(
+    args: &ScenarioArgs,
+    depths: Option<&str>,
+    json: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let base = args.resolve()?;
+    let depths = match depths {
+        Some(t) => parse_depths(t)?,
+        None => vec![base.string.depth_m],
+    };
+    let weights = drillsim::controllers::lqr::Weights::default();
+    let mut designs = vec![];
+    for d in depths {
+        let mut s = base.clone();
+        s.string.depth_m = d;
+        validate(&s).map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?;
+        designs.push(
+            drillsim::controllers::lqr::design(&s, &weights)
+                .map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?,
+        );
+    }
+    if json {
+        let list: Vec<_> = designs
+            .iter()
+            .map(|d| serde_json::json!({"depth_m": d.depth_m, "gains": d.gains, "closed_loop_poles": d.closed_loop_poles}))
+            .collect();
+        println!("{}", serde_json::to_string(&list)?);
+    } else {
+        println!(
+            "LQR gains (Q = diag(1, 20000, 1, 80000, 950000), r = 950), V_c = V_ref − K (x − x_d)"
+        );
+        println!(
+            "{:>8} {:>10} {:>9} {:>9} {:>9} {:>9} {:>14}",
+            "depth m", "K1", "K2", "K3", "K4", "K5", "slowest pole"
+        );
+        for d in &designs {
+            let slow = d
+                .closed_loop_poles
+                .iter()
+                .map(|p| p[0])
+                .fold(f64::NEG_INFINITY, f64::max);
+            println!(
+                "{:>8.0} {:>10.5} {:>9.4} {:>9.4} {:>9.3} {:>9.3} {:>12.4}/s",
+                d.depth_m, d.gains[0], d.gains[1], d.gains[2], d.gains[3], d.gains[4], slow
+            );
+        }
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_lqr(&dir, &base, &designs)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn stability(
+    args: &ScenarioArgs,
+    omega: Option<f64>,
+    wob: Option<f64>,
+    json: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let mut s = args.resolve()?;
+    if let Some(w) = omega {
+        s.operation.rotary_speed_rad_s = w;
+    }
+    if let Some(f) = wob {
+        s.operation.wob_n = f;
+    }
+    validate(&s)?;
+    let r = drillsim::analysis::stability::stability(&s)?;
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "steady drilling at ω_d = {} rad/s, WOB = {} N ({} m, {} drive): linearly {}; largest growth rate {:.5} 1/s",
+            s.operation.rotary_speed_rad_s,
+            s.operation.wob_n,
+            s.string.depth_m,
+            s.drive.name(),
+            if r.stable { "STABLE" } else { "UNSTABLE" },
+            r.max_growth_rate
+        );
+        if s.rock.surface_amplitude_m > 0.0 {
+            println!("  (about the profile-averaged state: the rock profile's periodic forcing is not in the linearisation; docs/analysis.md)");
+        }
+        for u in &r.unstable {
+            let e = &u.eigenvalue;
+            println!(
+                "  unstable mode: λ = {:.5} ± {:.5}i 1/s (ζ = {:.4}, period {:.2} s)",
+                e.re,
+                e.im,
+                e.damping_ratio,
+                if e.im > 0.0 {
+                    std::f64::consts::TAU / e.im
+                } else {
+                    f64::INFINITY
+                }
+            );
+            let pick: Vec<String> = r
+                .node_depth_m
+                .iter()
+                .zip(&u.torsional_speed_shape)
+                .step_by((r.node_depth_m.len() / 8).max(1))
+                .map(|(d, v)| format!("{d:.0} m: {v:.2}"))
+                .collect();
+            println!(
+                "    torsional speed amplitude along the string: {}",
+                pick.join(", ")
+            );
+        }
+        println!("  lowest eigenvalues (re, im) 1/s, damping ratio:");
+        for e in r.eigenvalues.iter().filter(|e| e.im >= 0.0).take(10) {
+            println!(
+                "    {:>12.5} {:>12.5}  ζ = {:.4}",
+                e.re, e.im, e.damping_ratio
+            );
+        }
+        println!("  {} neutral eigenvalues (|λ| ≤ 1e-9 ‖J‖: the bit angle, table angle and drilled depth integrators, and round-off splits of their zeros)", r.neutral);
+    }
+    if let Some(dir) = out {
+        for f in drillsim::output::write_stability(&dir, &s, &r)? {
+            if !json {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn scan(
+    field: &str,
+    values: &str,
+    args: &ScenarioArgs,
+    simulate: bool,
+    json: bool,
+) -> anyhow::Result<()> {
+    let base = args.resolve()?;
+    let values = parse_values(values)?;
+    let mut rows = vec![];
+    for v in values {
+        let mut s = base.clone();
+        s.set(&format!("{field}={v}"))?;
+        validate(&s)?;
+        let st = drillsim::analysis::stability::stability(&s)?;
+        let sim = if simulate {
+            Some(drillsim::sim::run(&Drillstring::new(&s)?, |_| {})?.metrics)
+        } else {
+            None
+        };
+        rows.push(serde_json::json!({ "value": v, "linearly_stable": st.stable, "max_growth_rate": st.max_growth_rate, "simulated": sim }));
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{field:>28}  linear stability (growth rate 1/s){}",
+        if simulate {
+            "   simulated: stick-slip, SSI, bit-bounce"
+        } else {
+            ""
+        }
+    );
+    for r in &rows {
+        let stable = if r["linearly_stable"] == true {
+            "stable  "
+        } else {
+            "UNSTABLE"
+        };
+        let mut line = format!(
+            "{:>28}  {stable} {:+.5}",
+            r["value"],
+            r["max_growth_rate"].as_f64().unwrap_or(f64::NAN)
+        );
+        if let Some(m) = r["simulated"].as_object() {
+            line += &format!(
+                "             {:5} {:.3} {}",
+                m["stick_slip"],
+                m["ssi"].as_f64().unwrap_or(f64::NAN),
+                m["bit_bounce"]
+            );
+        }
+        println!("{line}");
+    }
+    Ok(())
+}
+
+/// start:stop:step or a comma-separated list of numbers.
+pub fn parse_values(text: &str) -> anyhow::Result<Vec<f64>> {
+    let num = |v: &str| -> anyhow::Result<f64> {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| anyhow::anyhow!("values: '{v}' is not a finite number"))
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    match parts.len() {
+        1 => text.split(',').map(num).collect(),
+        3 => {
+            let (a, b, st) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+            anyhow::ensure!(
+                st > 0.0 && b >= a,
+                "values {text}: need start <= stop and step > 0"
+            );
+            let n = ((b - a) / st + 1e-9).floor() as usize + 1;
+            anyhow::ensure!(n <= 10_000, "values {text}: {n} points; at most 10000");
+            Ok((0..n).map(|i| a + i as f64 * st).collect())
+        }
+        _ => anyhow::bail!("values '{text}': expected start:stop:step or a comma-separated list"),
+    }
+}
