@@ -359,3 +359,46 @@ fn scan_and_compare_commands() {
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no-such-scenario"));
 }
+
+#[test]
+fn threshold_command() {
+    let out = scratch("threshold");
+    let o = drillsim()
+        .args([
+            "threshold",
+            "--wob",
+            "100e3,175e3",
+            "--drives",
+            "conventional,lqr",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v.len(), 4);
+    assert_eq!(v[0]["drive"], "conventional");
+    assert!(v[1]["threshold"]["threshold_rad_s"].as_f64().unwrap() > 40.0);
+    assert!(v[3]["threshold"]["threshold_rad_s"].as_f64().unwrap() < 15.0);
+    for f in ["threshold.csv", "threshold.json", "threshold.svg"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert_png(&out.join("threshold.png"));
+    for bad in [
+        vec!["--omega", "5"],
+        vec!["--criterion", "fast"],
+        vec!["--drives", "pid"],
+        vec!["--wob", "x"],
+    ] {
+        let o = drillsim()
+            .arg("threshold")
+            .args(&bad)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{bad:?} should fail");
+    }
+}

@@ -3,3 +3,4 @@
 pub mod linear;
 pub mod modes;
 pub mod stability;
+pub mod threshold;

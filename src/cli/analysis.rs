@@ -284,3 +284,179 @@ pub fn parse_values(text: &str) -> anyhow::Result<Vec<f64>> {
         _ => anyhow::bail!("values '{text}': expected start:stop:step or a comma-separated list"),
     }
 }
+
+#[allow(clippy::too_many_arguments)]
+pub fn threshold(
+    args: &ScenarioArgs,
+    wob: &str,
+    drives: Option<&str>,
+    omega: &str,
+    criterion: &str,
+    tolerance: f64,
+    json: bool,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    use drillsim::analysis::threshold::{threshold, Criterion};
+    let base = args.resolve()?;
+    let wobs = parse_values(wob).map_err(|e| anyhow::anyhow!("--wob: {e}"))?;
+    let (lo, hi) = match omega
+        .split_once(':')
+        .map(|(a, b)| (a.trim().parse::<f64>(), b.trim().parse::<f64>()))
+    {
+        Some((Ok(a), Ok(b))) if a > 0.0 && b > a && b <= 200.0 => (a, b),
+        _ => anyhow::bail!("--omega '{omega}': expected LO:HI with 0 < LO < HI <= 200 (rad/s)"),
+    };
+    anyhow::ensure!(
+        tolerance > 0.0 && tolerance.is_finite(),
+        "--tolerance {tolerance}: must be > 0 rad/s"
+    );
+    let crit = match criterion {
+        "linear" => Criterion::Linear,
+        "simulated" => Criterion::Simulated,
+        _ => anyhow::bail!("--criterion '{criterion}': expected linear or simulated"),
+    };
+    let mut scenarios = vec![];
+    match drives {
+        None => scenarios.push((base.drive.name().to_string(), base.clone())),
+        Some(list) => {
+            for kind in list.split(',').map(str::trim) {
+                let mut s = base.clone();
+                s.drive = toml::from_str::<toml::Table>(&format!("kind = \"{kind}\""))
+                    .ok()
+                    .and_then(|t| toml::Value::Table(t).try_into().ok())
+                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr"))?;
+                scenarios.push((kind.to_string(), s));
+            }
+        }
+    }
+    // Every (drive, WOB) point is independent: spread them over the cores.
+    let mut jobs = vec![];
+    for (name, s) in &scenarios {
+        for &w in &wobs {
+            let mut s = s.clone();
+            s.operation.wob_n = w;
+            validate(&s).map_err(|e| anyhow::anyhow!("WOB {w} N, drive {name}: {e}"))?;
+            jobs.push((name.clone(), s));
+        }
+    }
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(jobs.len())
+        .max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<
+        std::sync::Mutex<Option<anyhow::Result<drillsim::analysis::threshold::Threshold>>>,
+    > = (0..jobs.len())
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
+    std::thread::scope(|sc| {
+        for _ in 0..threads {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if i >= jobs.len() {
+                    break;
+                }
+                let r =
+                    threshold(&jobs[i].1, lo, hi, 24, tolerance, crit).map_err(anyhow::Error::from);
+                *results[i].lock().expect("no poisoned lock") = Some(r);
+            });
+        }
+    });
+    let mut rows = vec![];
+    for ((name, s), r) in jobs.iter().zip(results) {
+        let t = r
+            .into_inner()
+            .expect("no poisoned lock")
+            .expect("every job ran")?;
+        rows.push((name.clone(), s.operation.wob_n, t));
+    }
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record([
+        "drive",
+        "wob_n",
+        "threshold_rad_s",
+        "below_range",
+        "criterion",
+    ])?;
+    for (name, wob, t) in &rows {
+        w.write_record([
+            name.clone(),
+            format!("{wob}"),
+            t.threshold_rad_s.map_or(String::new(), |v| format!("{v}")),
+            format!("{}", t.below_range),
+            criterion.to_string(),
+        ])?;
+    }
+    let json_rows: Vec<_> = rows
+        .iter()
+        .map(|(n, _, t)| serde_json::json!({"drive": n, "threshold": t}))
+        .collect();
+    if json {
+        println!("{}", serde_json::to_string(&json_rows)?);
+    } else {
+        println!(
+            "threshold rotary speed (rad/s; {criterion}, {:.0} m, searched {lo}–{hi}, ±{tolerance}); — = none in range",
+            base.string.depth_m
+        );
+        print!("{:>10}", "WOB (kN)");
+        for (name, _) in &scenarios {
+            print!(" {name:>14}");
+        }
+        println!();
+        for (i, &wv) in wobs.iter().enumerate() {
+            print!("{:>10.0}", wv * 1e-3);
+            for k in 0..scenarios.len() {
+                let t = &rows[k * wobs.len() + i].2;
+                let cell = match t.threshold_rad_s {
+                    Some(v) if t.below_range => format!("< {v:.1}"),
+                    Some(v) => format!("{v:.2}"),
+                    None => "—".into(),
+                };
+                print!(" {cell:>14}");
+            }
+            println!();
+        }
+    }
+    let series: Vec<(String, Vec<(f64, f64)>)> = scenarios
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _))| {
+            // Points below the searched range have no threshold to draw.
+            let pts = (0..wobs.len())
+                .filter_map(|i| {
+                    let t = &rows[k * wobs.len() + i].2;
+                    t.threshold_rad_s
+                        .filter(|_| !t.below_range)
+                        .map(|v| (wobs[i], v))
+                })
+                .collect();
+            (name.clone(), pts)
+        })
+        .collect();
+    let title = format!(
+        "{} — threshold rotary speed, {:.0} m ({criterion})",
+        base.name, base.string.depth_m
+    );
+    let (svg, png) = drillsim::output::plot::threshold_files(&title, &series)?;
+    let mut j = serde_json::to_vec_pretty(&json_rows)?;
+    j.push(b'\n');
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", out.display()))?;
+    for (name, bytes) in [
+        (
+            "threshold.csv",
+            w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+        ),
+        ("threshold.json", j),
+        ("threshold.svg", svg.into_bytes()),
+        ("threshold.png", png),
+    ] {
+        let p = out.join(name);
+        drillsim::output::write_atomic(&p, &bytes)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
+        if !json {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -151,6 +151,35 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Threshold rotary speed against WOB (SPEC §8, Figs. 14–16): the lowest ω_d without
+    /// stick-slip, per drive. Writes threshold.csv, threshold.json and threshold.png/svg.
+    Threshold {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Applied WOB values (N): start:stop:step or a list.
+        #[arg(long, value_name = "RANGE|LIST", default_value = "50e3:250e3:25e3")]
+        wob: String,
+        /// Drives to compare (their default settings), e.g. conventional,strs,lqr
+        /// [default: the scenario's drive as it is].
+        #[arg(long, value_name = "LIST")]
+        drives: Option<String>,
+        /// Speed range searched (rad/s), start:stop.
+        #[arg(long, value_name = "LO:HI", default_value = "1:80")]
+        omega: String,
+        /// `linear` (steady drilling linearly stable) or `simulated` (no stick-slip in a run
+        /// from the scenario's initial state; slower).
+        #[arg(long, default_value = "linear")]
+        criterion: String,
+        /// Bisection tolerance (rad/s).
+        #[arg(long, default_value_t = 0.1)]
+        tolerance: f64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/threshold")]
+        out: PathBuf,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -218,6 +247,25 @@ pub fn main() -> anyhow::Result<()> {
             simulate,
             json,
         } => analysis::scan(&field, &values, &scenario, simulate, json),
+        Command::Threshold {
+            scenario,
+            wob,
+            drives,
+            omega,
+            criterion,
+            tolerance,
+            json,
+            out,
+        } => analysis::threshold(
+            &scenario,
+            &wob,
+            drives.as_deref(),
+            &omega,
+            &criterion,
+            tolerance,
+            json,
+            &out,
+        ),
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())

@@ -388,3 +388,80 @@ pub fn compare_files(runs: &[(String, Vec<[f64; NCOL]>)]) -> anyhow::Result<(Str
         compare_bit_speed(root, runs)
     })
 }
+
+/// Threshold rotary speed against WOB, one line per drive (the paper's Figs. 15–16).
+pub fn threshold_map<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, title)?;
+    let pts = || series.iter().flat_map(|s| s.1.iter().copied());
+    let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let y1 = pts().map(|p| p.1).fold(1.0, f64::max);
+    let (x0, x1) = if x0.is_finite() && x1 > x0 {
+        (x0, x1)
+    } else {
+        (0.0, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0 * 1e-3..x1 * 1e-3, 0.0..y1 * 1.1)
+        .map_err(err)?;
+    draw_mesh(
+        &mut chart,
+        "applied WOB (kN)",
+        "threshold rotary speed (rad/s)",
+    )?;
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+    ];
+    for (k, (name, p)) in series.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(
+                p.iter().map(|(w, t)| (w * 1e-3, *t)),
+                c.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        chart
+            .draw_series(
+                p.iter()
+                    .map(|(w, t)| Circle::new((w * 1e-3, *t), 3, c.filled())),
+            )
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The threshold map as (SVG text, PNG bytes).
+pub fn threshold_files(
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1000, 700), |root| threshold_map(root, title, series))
+}

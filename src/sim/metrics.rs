@@ -8,7 +8,7 @@ use serde::Serialize;
 pub struct Metrics {
     pub window_start_s: f64,
     pub window_end_s: f64,
-    /// The bit entered the stick state at least once in the window.
+    /// The bit entered the stick state at least once in the window, or was stuck in it.
     pub stick_slip: bool,
     pub stick_entries: u64,
     /// Fraction of the window spent stuck.
@@ -147,7 +147,9 @@ impl MetricsAccumulator {
         Metrics {
             window_start_s: self.start,
             window_end_s: t_end,
-            stick_slip: self.stick_entries > 0,
+            // SPEC §8 counts stick entries; a bit stuck from before the window to its end
+            // has none, yet it is the worst of stick-slip, so time stuck counts too.
+            stick_slip: self.stick_entries > 0 || self.stuck_time > 0.0,
             stick_entries: self.stick_entries,
             stuck_fraction: self.stuck_time / span,
             ssi: range / (2.0 * mean.abs().max(1e-12)),
