@@ -210,8 +210,10 @@ pub fn scan(
 ) -> anyhow::Result<()> {
     let base = args.resolve()?;
     let values = parse_values(values)?;
+    let bar = super::progress(values.len(), field);
     let mut rows = vec![];
     for v in values {
+        bar.inc(1);
         let mut s = base.clone();
         s.set(&format!("{field}={v}"))?;
         validate(&s)?;
@@ -223,6 +225,7 @@ pub fn scan(
         };
         rows.push(serde_json::json!({ "value": v, "linearly_stable": st.stable, "max_growth_rate": st.max_growth_rate, "simulated": sim }));
     }
+    bar.finish_and_clear();
     if json {
         println!("{}", serde_json::to_string(&rows)?);
         return Ok(());
@@ -343,6 +346,7 @@ pub fn threshold(
         .map_or(1, |n| n.get())
         .min(jobs.len())
         .max(1);
+    let bar = super::progress(jobs.len(), "threshold points");
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<
         std::sync::Mutex<Option<anyhow::Result<drillsim::analysis::threshold::Threshold>>>,
@@ -359,9 +363,11 @@ pub fn threshold(
                 let r =
                     threshold(&jobs[i].1, lo, hi, 24, tolerance, crit).map_err(anyhow::Error::from);
                 *results[i].lock().expect("no poisoned lock") = Some(r);
+                bar.inc(1);
             });
         }
     });
+    bar.finish_and_clear();
     let mut rows = vec![];
     for ((name, s), r) in jobs.iter().zip(results) {
         let t = r

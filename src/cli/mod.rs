@@ -287,3 +287,19 @@ pub(crate) fn yes(b: bool) -> &'static str {
         "no"
     }
 }
+
+/// A progress bar over `len` items on a terminal; hidden when stderr is not one.
+pub(crate) fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(len as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg} {pos}/{len} [{bar:40}] eta {eta}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b
+}

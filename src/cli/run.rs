@@ -69,7 +69,9 @@ fn scenario_path(arg: &str) -> PathBuf {
 
 pub fn compare(names: &[String], sets: &[String], out: &std::path::Path) -> anyhow::Result<()> {
     let mut runs = vec![];
+    let bar = super::progress(names.len(), "scenarios");
     for name in names {
+        bar.inc(1);
         let args = ScenarioArgs {
             scenario: Some(scenario_path(name)),
             preset: None,
@@ -80,6 +82,7 @@ pub fn compare(names: &[String], sets: &[String], out: &std::path::Path) -> anyh
         let r = drillsim::sim::run(&m, |_| {})?;
         runs.push((s, r));
     }
+    bar.finish_and_clear();
     println!("| scenario | drive | ω_d (rad/s) | stick-slip | SSI | stuck fraction | bit-bounce | lift-offs | bit speed min / max / mean (rad/s) | mean ROP (m/h) | real-time factor |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (s, r) in &runs {
