@@ -3,7 +3,8 @@
 //!
 //! Data flow: [`scenario`] (TOML) → [`model`] (lumped segments built as a [`bondgraph`]
 //! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
-//! [`controllers`] drive) → [`output`] (CSV, JSON, plots).
+//! [`controllers`] drive) → [`output`] (CSV, JSON, plots). On the side: [`analysis`]
+//! (modes, stability, threshold speed) and [`linalg`] (the Riccati equation).
 
 pub mod analysis;
 pub mod bondgraph;

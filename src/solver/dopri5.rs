@@ -1,6 +1,6 @@
-//! Dormand–Prince 5(4) and Bogacki–Shampine 3(2) with dense output (Hairer, Nørsett & Wanner, *Solving ODEs I*,
-//! §II.5 and the DOPRI5 code), PI step control, and event location by the Illinois
-//! method on the dense output.
+//! Dormand–Prince 5(4) and Bogacki–Shampine 3(2) with dense output (Hairer, Nørsett &
+//! Wanner, *Solving ODEs I*, §II.4–II.6 and the DOPRI5 code), PI step control, and event
+//! location by the Illinois method on the dense output.
 
 use super::{Crossing, HybridSystem};
 

@@ -1,16 +1,17 @@
 //! Time integration of hybrid (switching) systems.
 //!
 //! The drillstring is a hybrid system: the stick state changes the vector field and
-//! resets the bit's momentum, and the rock contact switches on and off. The integrator is
-//! Dormand–Prince 5(4) with its 4th-order dense output, PI step-size control, and event
-//! location on the dense output, written here rather than taken from diffsol because the
-//! event handling must (a) stop exactly at each switch, (b) let the system change its
-//! mode and state there and restart, and (c) keep the step loop free of allocation and
-//! dynamic dispatch; diffsol's root finding stops but does not switch vector fields, and
-//! its 0.x API changes between minors. Why explicit: the measured stiffness of the
-//! model is moderate (|λ| ≈ 5e3 s⁻¹ from the bit on the rock spring) once the stick
-//! band removes the steep friction branch, so the stability-limited step of DOPRI5 is
-//! cheaper than implicit solves (see docs/solver.md).
+//! resets the bit's momentum, and the rock contact switches on and off. The integrators are
+//! explicit embedded Runge–Kutta pairs, Bogacki–Shampine 3(2) (the default) and
+//! Dormand–Prince 5(4), with dense output, PI step-size control, and event location on the
+//! dense output. They are written here rather than taken from diffsol because the event
+//! handling must (a) stop exactly at each switch, (b) let the system change its mode and
+//! state there and restart, and (c) keep the step loop free of allocation and dynamic
+//! dispatch; diffsol's root finding stops but does not switch vector fields, and its 0.x
+//! API changes between minors. Why explicit: once the stick band removes the steep friction
+//! branch the model is only moderately stiff (|λ| ≈ 4.6e3 s⁻¹, the bit on the rock spring),
+//! so a stability-limited explicit step is cheaper than implicit solves; and why BS3: its
+//! stability region per evaluation is the larger (docs/solver.md, measured).
 
 mod dopri5;
 
