@@ -16,17 +16,17 @@ pub mod external {
 
 #[derive(Clone, Debug)]
 pub enum DrillLaw {
-    /// Mud pump flow Q(t) = Q_m + Q_a sin(ω_Q t) (App. B); signals [t].
+    /// Mud pump flow Q(t) = Q_m + Q_a sin(ω_Q t) (App. B); signals (t).
     PumpFlow {
         mean: f64,
         amplitude: f64,
         omega: f64,
     },
     /// Rate of the rock surface under the bit, ṡ = s_0 b cos(b φ_b) φ̇_b (Eq. 2);
-    /// signals [φ_b, φ̇_b, profile gate].
+    /// signals (φ_b, φ̇_b, profile gate).
     SurfaceRate { s0: f64, b: f64 },
     /// Damper of the rock contact (Eq. 1): active only in contact, and never pulling the
-    /// total contact force below zero; input ḋ, signals [d].
+    /// total contact force below zero; input ḋ, signals (d).
     ContactDamper { damping: f64, stiffness: f64 },
     /// Torque on bit (Eqs. 3–10 with the stick state); input φ̇_b, signals
     /// [WOB, collar torque, bit mud torque, stick flag].
