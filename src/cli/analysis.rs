@@ -446,21 +446,20 @@ pub fn threshold(
     let (svg, png) = drillsim::output::plot::threshold_files(&title, &series)?;
     let mut j = serde_json::to_vec_pretty(&json_rows)?;
     j.push(b'\n');
-    std::fs::create_dir_all(out)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", out.display()))?;
-    for (name, bytes) in [
-        (
-            "threshold.csv",
-            w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
-        ),
-        ("threshold.json", j),
-        ("threshold.svg", svg.into_bytes()),
-        ("threshold.png", png),
-    ] {
-        let p = out.join(name);
-        drillsim::output::write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        if !json {
+    let files = drillsim::output::write_files(
+        out,
+        [
+            (
+                "threshold.csv",
+                w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+            ),
+            ("threshold.json", j),
+            ("threshold.svg", svg.into_bytes()),
+            ("threshold.png", png),
+        ],
+    )?;
+    if !json {
+        for p in files {
             println!("wrote {}", p.display());
         }
     }

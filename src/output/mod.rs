@@ -26,7 +26,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// Creates `dir` and writes each (name, bytes) into it atomically; returns the paths.
-fn write_files<N: AsRef<str>>(
+pub fn write_files<N: AsRef<str>>(
     dir: &Path,
     files: impl IntoIterator<Item = (N, Vec<u8>)>,
 ) -> anyhow::Result<Vec<PathBuf>> {
