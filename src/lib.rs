@@ -3,7 +3,8 @@
 //!
 //! Data flow: [`scenario`] (TOML) → [`model`] (lumped segments built as a [`bondgraph`]
 //! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
-//! [`controllers`] drive) → [`output`] (CSV, JSON, plots). On the side: [`analysis`]
+//! [`controllers`] drive and the set points of [`operations`]) → [`output`] (CSV, JSON,
+//! plots). On the side: [`analysis`]
 //! (modes, stability, threshold speed) and [`linalg`] (the Riccati equation).
 
 pub mod analysis;
@@ -11,6 +12,7 @@ pub mod bondgraph;
 pub mod controllers;
 pub mod linalg;
 pub mod model;
+pub mod operations;
 pub mod output;
 pub mod scenario;
 pub mod sim;

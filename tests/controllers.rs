@@ -247,7 +247,8 @@ fn surface_measurements_match_the_graph() {
     let c = column("surface_torque_n_m");
     assert!(out.rows.iter().all(|r| r[c].is_finite()));
     let mut sim =
-        drillsim::sim::Simulation::new(&m, drillsim::sim::drive_for(&m, &init).unwrap(), false);
+        drillsim::sim::Simulation::new(&m, drillsim::sim::drive_for(&m, &init).unwrap(), false)
+            .unwrap();
     let mut dx = vec![0.0; m.n_states()];
     let mut x = init.x.clone();
     x[m.idx.table_momentum] *= 1.01;

@@ -5,7 +5,7 @@
 use super::linear::jacobian_of;
 use crate::model::{Drillstring, ModelError};
 use crate::scenario::{InitialKind, Scenario};
-use crate::sim::{drive_for, Simulation};
+use crate::sim::{drive_for, start_state, Simulation};
 use crate::solver::HybridSystem;
 use serde::Serialize;
 
@@ -50,20 +50,18 @@ pub fn linearise(
     s.initial.state = InitialKind::Steady;
     let m = Drillstring::new(&s)?;
     let init = m.initial_state()?;
+    let drive = drive_for(&m, &init).map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
+    })?;
+    let x = start_state(&m, &init, &drive);
     let jac = {
-        let mut sim = Simulation::new(
-            &m,
-            drive_for(&m, &init).map_err(|e| {
-                ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
-            })?,
-            false,
-        );
+        let mut sim = Simulation::new(&m, drive, false)?;
         sim.set_profile(false);
-        jacobian_of(&init.x, &m.nominal_scales(), rel_step, |x, dx| {
+        jacobian_of(&x, &m.nominal_scales(), rel_step, |x, dx| {
             sim.rhs(0.0, x, dx)
         })
     };
-    Ok((jac, m, init.x))
+    Ok((jac, m, x))
 }
 
 pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {

@@ -15,13 +15,15 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         s.apply_preset(preset)?;
         let model = Drillstring::new(&s)?;
         let init = model.initial_state()?;
-        let mut sim = Simulation::new(&model, drive_for(&model, &init)?, init.stuck);
+        let drive = drive_for(&model, &init)?;
+        let x0 = drillsim::sim::start_state(&model, &init, &drive);
+        let mut sim = Simulation::new(&model, drive, init.stuck)?;
         let mut dx = vec![0.0; model.n_states()];
         let reps = if quick { 20_000 } else { 200_000 };
-        let mut x = init.x.clone();
+        let mut x = x0.clone();
         let t0 = Instant::now();
         for k in 0..reps {
-            x[0] = init.x[0] * (1.0 + 1e-12 * k as f64);
+            x[0] = x0[0] * (1.0 + 1e-12 * k as f64);
             sim.rhs(1.0, &x, &mut dx);
             std::hint::black_box(&dx);
         }

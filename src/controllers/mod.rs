@@ -100,6 +100,7 @@ impl Noise {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LqrLaw {
     pub gains: [f64; 5],
+    /// V_ref at the design speed `omega_d`; at another set point it scales with it.
     pub v_ref: f64,
     /// I_ss (A): the steady current at ω_d.
     pub current: f64,
@@ -107,37 +108,108 @@ pub struct LqrLaw {
     pub twist: f64,
     pub omega_d: f64,
     pub switch_on_s: f64,
-    /// Table angle at switch-on, once switched on.
-    pub angle_on: Option<f64>,
+    /// Whether the LQR is on (else the conventional law holds).
+    pub on: bool,
+}
+
+/// What a drive reads besides the measurements: the operation's speed set point and the
+/// drive's own reference angle (a state of the simulation, `model::StateIndex`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DriveInput {
+    pub omega_set: f64,
+    pub reference_angle: f64,
+}
+
+/// A drive's output: the command, the rate of its reference angle, and whether a limit
+/// cut the command.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DriveOutput {
+    /// Motor voltage (V), or for STRS the speed set point (rad/s).
+    pub command: f64,
+    /// ω_set, less the anti-windup correction while limited (rad/s).
+    pub reference_rate: f64,
+    pub limited: bool,
+}
+
+/// The top drive's current and voltage limits (SPEC §7; off by default).
+///
+/// The current limit acts as a current loop that takes over from the command: the voltage
+/// is capped at V_max⁺ = R_m I_max + n K_m φ̇_rt + L ω_l (I_max − I), which makes
+/// dI/dt = (R_m/L + ω_l)(I_max − I) whenever the command asks for more (and likewise
+/// below −I_max); then the voltage is clamped to ±V_max.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub current_a: Option<f64>,
+    pub voltage_v: Option<f64>,
+    pub resistance: f64,
+    pub torque_per_amp: f64,
+    /// L ω_l (V/A): the limiter loop's gain.
+    pub loop_gain: f64,
+}
+
+impl Limits {
+    pub fn none() -> Self {
+        Limits {
+            current_a: None,
+            voltage_v: None,
+            resistance: 0.0,
+            torque_per_amp: 1.0,
+            loop_gain: 0.0,
+        }
+    }
+
+    pub fn of(mo: &crate::scenario::Motor) -> Self {
+        Limits {
+            current_a: (mo.current_limit_a > 0.0).then_some(mo.current_limit_a),
+            voltage_v: (mo.voltage_limit_v > 0.0).then_some(mo.voltage_limit_v),
+            resistance: mo.resistance_ohm,
+            torque_per_amp: mo.gear_ratio * mo.torque_constant_n_m_a,
+            loop_gain: mo.inductance_h * mo.limit_loop_rad_s,
+        }
+    }
+
+    /// The voltage the limits let through for the command `v`.
+    #[inline]
+    pub fn apply(&self, v: f64, m: &Measurements) -> f64 {
+        let mut v = v;
+        if let Some(i_max) = self.current_a {
+            let emf = self.torque_per_amp * m.table_speed;
+            let hi = self.resistance * i_max + emf + self.loop_gain * (i_max - m.current);
+            let lo = -self.resistance * i_max + emf + self.loop_gain * (-i_max - m.current);
+            v = v.min(hi).max(lo);
+        }
+        if let Some(v_max) = self.voltage_v {
+            v = v.clamp(-v_max, v_max);
+        }
+        v
+    }
 }
 
 /// The drive of a simulation.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Drive {
-    /// Constant voltage V_ref for ω_d (SPEC §5), ramped from 0 over `ramp_s` from rest.
-    Conventional { v_ref: f64, ramp_s: f64 },
+    /// Constant voltage for the set point: V_ref at the design speed ω_d (SPEC §5), scaled
+    /// with ω_set/ω_d (the back-EMF of the new speed; the resistive part, 0.6 % of V_ref,
+    /// scales along and leaves a speed error below R_m ΔI/(n K_m) ≈ 0.05 rad/s).
+    Conventional { v_ref: f64, omega_d: f64 },
     /// STRS: the speed set point of the ideal source behind the virtual spring–damper.
-    Strs { omega_d: f64, ramp_s: f64 },
-    /// LQR; conventional (ramped) until switched on.
-    Lqr { law: LqrLaw, ramp_s: f64 },
+    Strs,
+    /// LQR; conventional until switched on.
+    Lqr { law: LqrLaw },
     /// A virtual spring–damper (STRS through the motor, or the SoftSpeed PI) realised by the
     /// DC motor with a current loop.
     MotorTorque(MotorTorqueLaw),
 }
 
-/// T_v = K (θ_set − φ_rt + θ₀) + C (ω_set − φ̇_rt), made by the motor: the current command
+/// T_v = K (θ_ref − φ_rt) + C (ω_set − φ̇_rt), made by the motor: the current command
 /// I_c = T_v / (n K_m), and V = R_m I_c + n K_m φ̇_rt + L ω_c (I_c − I), so that
-/// dI/dt = (R_m/L + ω_c)(I_c − I).
+/// dI/dt = (R_m/L + ω_c)(I_c − I). θ_ref integrates ω_set and starts ahead of the table by
+/// the wind-up θ₀ = n K_m I_ss / K that carries the steady load.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotorTorqueLaw {
     pub stiffness: f64,
     pub damping: f64,
-    pub omega_d: f64,
-    pub ramp_s: f64,
-    /// Wind-up that carries the steady load: θ₀ = n K_m I_ss / K.
     pub wind_up: f64,
-    /// Table angle at t = 0 (its reference starts there).
-    pub angle_0: f64,
     pub current_loop: f64,
     /// n K_m, R_m, L.
     pub torque_per_amp: f64,
@@ -146,86 +218,130 @@ pub struct MotorTorqueLaw {
 }
 
 impl MotorTorqueLaw {
-    /// Speed set point and its integral (the reference angle) at t, with the ramp.
-    fn set_point(&self, t: f64) -> (f64, f64) {
-        let w = self.omega_d;
-        if self.ramp_s > 0.0 && t < self.ramp_s {
-            (w * t / self.ramp_s, 0.5 * w * t * t / self.ramp_s)
-        } else if self.ramp_s > 0.0 {
-            (w, w * (t - 0.5 * self.ramp_s))
-        } else {
-            (w, w * t)
-        }
+    pub fn virtual_torque(&self, m: &Measurements, inp: &DriveInput) -> f64 {
+        self.stiffness * (inp.reference_angle - m.table_angle)
+            + self.damping * (inp.omega_set - m.table_speed)
     }
 
-    pub fn virtual_torque(&self, m: &Measurements) -> f64 {
-        let (w, theta) = self.set_point(m.t);
-        self.stiffness * (theta + self.angle_0 - m.table_angle + self.wind_up)
-            + self.damping * (w - m.table_speed)
-    }
-}
-
-fn ramp(value: f64, t: f64, ramp_s: f64) -> f64 {
-    if ramp_s > 0.0 && t < ramp_s {
-        value * t / ramp_s
-    } else {
-        value
+    /// dV/dI_c: the volts one ampere of current command costs.
+    fn volts_per_amp(&self) -> f64 {
+        self.resistance + self.inductance * self.current_loop
     }
 }
 
 impl Drive {
-    /// The command for the measurements `m`: motor voltage (V), or for STRS the speed set
-    /// point (rad/s).
+    /// The command for the measurements `m`, cut by the limits, with the rate of the
+    /// reference angle. Anti-windup by back-calculation (Åström & Hägglund): while limited
+    /// the reference angle slows by ω_aw × (what the limit cut) / (the angle gain), with
+    /// the tracking time 1/ω_aw equal to the law's integral time (its speed gain over its
+    /// angle gain), so the angle error stays at what the limit can carry.
     #[inline]
-    pub fn command(&self, m: &Measurements) -> f64 {
+    pub fn command(&self, m: &Measurements, inp: &DriveInput, limits: &Limits) -> DriveOutput {
         match self {
-            Drive::Conventional { v_ref, ramp_s } => ramp(*v_ref, m.t, *ramp_s),
-            Drive::Strs { omega_d, ramp_s } => ramp(*omega_d, m.t, *ramp_s),
-            Drive::MotorTorque(law) => {
-                let i_cmd = law.virtual_torque(m) / law.torque_per_amp;
-                law.resistance * i_cmd
-                    + law.torque_per_amp * m.table_speed
-                    + law.inductance * law.current_loop * (i_cmd - m.current)
+            Drive::Conventional { v_ref, omega_d } => {
+                limited_voltage(v_ref * inp.omega_set / omega_d, m, limits, m.table_speed)
             }
-            Drive::Lqr { law, ramp_s } => match law.angle_on {
-                None => ramp(law.v_ref, m.t, *ramp_s),
-                Some(angle_on) => {
-                    let k = &law.gains;
-                    let w = law.omega_d;
-                    let err = [
-                        m.current - law.current,
-                        m.table_angle - (angle_on + w * (m.t - law.switch_on_s)),
-                        m.table_speed - w,
-                        (m.table_angle - m.bit_angle) - law.twist,
-                        m.bit_speed - w,
-                    ];
-                    law.v_ref - (0..5).map(|i| k[i] * err[i]).sum::<f64>()
-                }
+            Drive::Strs => DriveOutput {
+                command: inp.omega_set,
+                reference_rate: inp.omega_set,
+                limited: false,
             },
+            Drive::MotorTorque(law) => {
+                let i_cmd = law.virtual_torque(m, inp) / law.torque_per_amp;
+                let v = law.resistance * i_cmd
+                    + law.torque_per_amp * m.table_speed
+                    + law.inductance * law.current_loop * (i_cmd - m.current);
+                let mut out = limited_voltage(v, m, limits, inp.omega_set);
+                if out.limited {
+                    let cut_torque = law.torque_per_amp * (v - out.command) / law.volts_per_amp();
+                    let omega_aw = if law.damping > 0.0 {
+                        law.stiffness / law.damping
+                    } else {
+                        1.0
+                    };
+                    out.reference_rate -= omega_aw * cut_torque / law.stiffness;
+                }
+                out
+            }
+            Drive::Lqr { law } => {
+                let v_ref = law.v_ref * inp.omega_set / law.omega_d;
+                if !law.on {
+                    return limited_voltage(v_ref, m, limits, m.table_speed);
+                }
+                let k = &law.gains;
+                let w = inp.omega_set;
+                let err = [
+                    m.current - law.current,
+                    m.table_angle - inp.reference_angle,
+                    m.table_speed - w,
+                    (m.table_angle - m.bit_angle) - law.twist,
+                    m.bit_speed - w,
+                ];
+                let v = v_ref - (0..5).map(|i| k[i] * err[i]).sum::<f64>();
+                let mut out = limited_voltage(v, m, limits, w);
+                if out.limited && k[1] > 0.0 {
+                    let omega_aw = if k[2] > 0.0 { k[1] / k[2] } else { 1.0 };
+                    out.reference_rate -= omega_aw * (v - out.command) / k[1];
+                }
+                out
+            }
+        }
+    }
+
+    /// The reference angle a drive starts from (or takes over with) at table angle `angle`,
+    /// so that it commands the torque `motor_torque` the motor gives now (bumpless).
+    pub fn initial_reference(&self, m: &Measurements, inp: &DriveInput, motor_torque: f64) -> f64 {
+        match self {
+            Drive::MotorTorque(law) => {
+                m.table_angle
+                    + (motor_torque - law.damping * (inp.omega_set - m.table_speed)) / law.stiffness
+            }
+            _ => m.table_angle,
+        }
+    }
+
+    /// The reference angle at the start of a run, at table angle `table_angle`: ahead of
+    /// the table by the wind-up that carries the steady load (motor-torque laws).
+    pub fn start_reference(&self, table_angle: f64) -> f64 {
+        match self {
+            Drive::MotorTorque(law) => table_angle + law.wind_up,
+            _ => table_angle,
         }
     }
 
     /// Time at which the drive changes its law (the LQR switch-on), if it is still ahead.
     pub fn switch_time(&self) -> Option<f64> {
         match self {
-            Drive::Lqr { law, .. } if law.angle_on.is_none() => Some(law.switch_on_s),
+            Drive::Lqr { law } if !law.on => Some(law.switch_on_s),
             _ => None,
         }
     }
 
-    /// Switches the law at its switch time; the angle reference starts at the table angle.
-    pub fn switch_on(&mut self, table_angle: f64) {
-        if let Drive::Lqr { law, .. } = self {
-            law.angle_on = Some(table_angle);
+    /// Switches the law at its switch time (the caller starts the angle reference at the
+    /// table angle).
+    pub fn switch_on(&mut self) {
+        if let Drive::Lqr { law } = self {
+            law.on = true;
         }
     }
 
     pub fn name(&self) -> &'static str {
         match self {
             Drive::Conventional { .. } => "conventional",
-            Drive::Strs { .. } => "strs",
+            Drive::Strs => "strs",
             Drive::Lqr { .. } => "lqr",
             Drive::MotorTorque(_) => "motor-torque",
         }
+    }
+}
+
+/// A voltage command through the limits; the reference angle moves at `rate`.
+#[inline]
+fn limited_voltage(v: f64, m: &Measurements, limits: &Limits, rate: f64) -> DriveOutput {
+    let applied = limits.apply(v, m);
+    DriveOutput {
+        command: applied,
+        reference_rate: rate,
+        limited: applied != v,
     }
 }

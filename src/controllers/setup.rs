@@ -3,42 +3,43 @@
 
 use super::{lqr, Drive, LqrLaw, MotorTorqueLaw};
 use crate::linalg::care::CareError;
-use crate::model::{Drillstring, InitialState};
-use crate::scenario::{DriveSpec, InitialKind};
+use crate::model::{Drillstring, InitialState, ModelError, SteadyDrilling};
+use crate::scenario::{DriveSpec, InitialKind, ScenarioError};
 
 /// Builds the drive a scenario asks for, referred to its steady drilling state.
 pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, CareError> {
+    drive_of(model, &model.scenario.drive, &init.steady)
+}
+
+/// Builds the drive `spec` for `model`, referred to the steady drilling state `sd` at the
+/// scenario's operating point (the design point of every drive).
+pub fn drive_of(
+    model: &Drillstring,
+    spec: &DriveSpec,
+    sd: &SteadyDrilling,
+) -> Result<Drive, CareError> {
     let s = &model.scenario;
-    let ramp_s = if s.initial.state == InitialKind::Static {
-        s.initial.ramp_s
-    } else {
-        0.0
-    };
-    let sd = &init.steady;
-    Ok(match &s.drive {
+    let omega = s.operation.rotary_speed_rad_s;
+    Ok(match spec {
         DriveSpec::Conventional => Drive::Conventional {
             v_ref: sd.voltage_v,
-            ramp_s,
+            omega_d: omega,
         },
-        DriveSpec::Strs { .. } => Drive::Strs {
-            omega_d: s.operation.rotary_speed_rad_s,
-            ramp_s,
-        },
+        DriveSpec::Strs { .. } => Drive::Strs,
         DriveSpec::StrsMotor {
             stiffness_n_m_rad,
             damping_n_m_s_rad,
             current_loop_rad_s,
         } => motor_torque(
             model,
-            init,
+            sd,
             *stiffness_n_m_rad,
             *damping_n_m_s_rad,
             *current_loop_rad_s,
-            ramp_s,
         ),
         DriveSpec::SoftSpeed { current_loop_rad_s } => {
             let (p, i) = soft_speed_gains(s);
-            motor_torque(model, init, i, p, *current_loop_rad_s, ramp_s)
+            motor_torque(model, sd, i, p, *current_loop_rad_s)
         }
         DriveSpec::Lqr { switch_on_s, gains } => {
             let gains: [f64; 5] = if gains.len() == 5 {
@@ -47,7 +48,6 @@ pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, Care
                 lqr::design(s, &lqr::Weights::default())?.gains
             };
             let p = lqr::reduced_params(s);
-            let omega = s.operation.rotary_speed_rad_s;
             // T_ss: the bit torque at ω_d plus every mud torque (SPEC §5).
             let mud: f64 = model.segments.iter().map(|g| g.mud_torque).sum::<f64>() * omega;
             let law = LqrLaw {
@@ -57,11 +57,78 @@ pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, Care
                 twist: (sd.tob_n_m + mud) / p.stiffness,
                 omega_d: omega,
                 switch_on_s: *switch_on_s,
-                angle_on: (*switch_on_s <= 0.0).then_some(init.x[model.idx.table_angle]),
+                on: *switch_on_s <= 0.0,
             };
-            Drive::Lqr { law, ramp_s }
+            Drive::Lqr { law }
         }
     })
+}
+
+/// Checks the drive limits against steady drilling at the scenario's operating point and
+/// at the set points each schedule entry brings in force: a limit the steady load needs more
+/// than is an error naming the entry (the drive could never hold that set point).
+pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
+    let s = &model.scenario;
+    let mo = &s.motor;
+    if !s.drive.uses_motor() || (mo.current_limit_a <= 0.0 && mo.voltage_limit_v <= 0.0) {
+        return Ok(());
+    }
+    let mut omega = s.operation.rotary_speed_rad_s;
+    let mut wob = if s.autodriller.enabled && s.autodriller.wob_n > 0.0 {
+        s.autodriller.wob_n
+    } else {
+        s.operation.wob_n
+    };
+    let mut points = vec![("operation".to_string(), omega, wob)];
+    for (k, e) in s.schedule.iter().enumerate() {
+        if e.rotary_speed_rad_s.is_none() && e.wob_n.is_none() {
+            continue;
+        }
+        omega = e.rotary_speed_rad_s.unwrap_or(omega);
+        wob = e.wob_n.unwrap_or(wob);
+        points.push((format!("schedule[{k}]"), omega, wob));
+    }
+    for (at, omega, wob) in points {
+        let mut p = s.clone();
+        p.schedule.clear();
+        p.rock.layer.clear();
+        p.autodriller.enabled = false;
+        p.initial.state = InitialKind::Steady;
+        p.operation.rotary_speed_rad_s = omega;
+        p.operation.wob_n = wob;
+        p.drive = DriveSpec::Conventional;
+        let sd = Drillstring::new(&p)?.initial_state()?.steady;
+        let invalid = |field: &str, value: f64, rule: String| {
+            ModelError::Scenario(ScenarioError::Invalid {
+                field: field.into(),
+                value: value.to_string(),
+                rule,
+            })
+        };
+        let point = format!(
+            "steady drilling at {at} (ω = {omega} rad/s, WOB = {} kN)",
+            wob * 1e-3
+        );
+        if mo.current_limit_a > 0.0 && mo.current_limit_a <= sd.current_a {
+            return Err(invalid(
+                "motor.current_limit_a",
+                mo.current_limit_a,
+                format!(
+                    "must exceed the current {:.1} A (table torque {:.2} kN m) of {point}",
+                    sd.current_a,
+                    sd.current_a * mo.gear_ratio * mo.torque_constant_n_m_a * 1e-3
+                ),
+            ));
+        }
+        if mo.voltage_limit_v > 0.0 && mo.voltage_limit_v <= sd.voltage_v {
+            return Err(invalid(
+                "motor.voltage_limit_v",
+                mo.voltage_limit_v,
+                format!("must exceed the voltage {:.1} V of {point}", sd.voltage_v),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// SoftSpeed tuning (Kyllingstad & Nessjøen, SPE/IADC 119660, 2009): P = the drill pipe's
@@ -79,22 +146,17 @@ pub fn soft_speed_gains(s: &crate::scenario::Scenario) -> (f64, f64) {
 
 fn motor_torque(
     model: &Drillstring,
-    init: &InitialState,
+    sd: &SteadyDrilling,
     k: f64,
     c: f64,
     current_loop: f64,
-    ramp_s: f64,
 ) -> Drive {
-    let s = &model.scenario;
-    let mo = &s.motor;
+    let mo = &model.scenario.motor;
     let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
     Drive::MotorTorque(MotorTorqueLaw {
         stiffness: k,
         damping: c,
-        omega_d: s.operation.rotary_speed_rad_s,
-        ramp_s,
-        wind_up: nk * init.steady.current_a / k,
-        angle_0: init.x[model.idx.table_angle],
+        wind_up: nk * sd.current_a / k,
         current_loop,
         torque_per_amp: nk,
         resistance: mo.resistance_ohm,

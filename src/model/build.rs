@@ -7,7 +7,8 @@
 //! a torsional spring's displacement is its twist (upper node ahead of the lower).
 
 use super::geometry::Segment;
-use super::laws::{external, DrillLaw};
+use super::laws::{external, DrillLaw, Layered};
+use super::Layer;
 use crate::bondgraph::{BondId, CLaw, ElemId, Graph, Kind, RLaw, Signal, Source};
 use crate::scenario::Scenario;
 
@@ -42,14 +43,20 @@ pub struct Handles {
     pub drilled_depth: ElemId,
     pub pump_flow: ElemId,
     pub rop: ElemId,
+    /// Bond into the hook's flow source (its flow is the hook velocity relative to the
+    /// hole bottom) and the integrator of that velocity: the hook position (m, down).
+    pub hook_bond: BondId,
+    pub hook_position: ElemId,
+    /// Integrators of the controllers: the drive's reference angle and the autodriller's
+    /// integral term (block-diagram states beside the bond graph, as in the paper's
+    /// 20-sim model).
+    pub reference_angle: ElemId,
+    pub autodriller_integral: ElemId,
 }
 
-/// Builds the graph of scenario `s` with lumped segments `segs`.
-pub fn build(
-    s: &Scenario,
-    segs: &[Segment],
-    br: super::bit_rock::BitRock,
-) -> (Graph<DrillLaw>, Handles) {
+/// Builds the graph of scenario `s` with lumped segments `segs` and the formation
+/// `layers` (the first is the scenario's `[rock]`).
+pub fn build(s: &Scenario, segs: &[Segment], layers: &[Layer]) -> (Graph<DrillLaw>, Handles) {
     let mut g: Graph<DrillLaw> = Graph::new();
     let mut h = Handles::default();
     let n = segs.len();
@@ -59,12 +66,20 @@ pub fn build(
     let pump = g.add(
         "mud pump flow Q(t)",
         Kind::Block(
-            DrillLaw::PumpFlow {
-                mean: mud.flow_mean_m3_s,
-                amplitude: mud.flow_amplitude_m3_s,
-                omega: mud.flow_frequency_rad_s,
+            if mud.flow_mean_m3_s > 0.0 {
+                DrillLaw::PumpFlow {
+                    ratio: mud.flow_amplitude_m3_s / mud.flow_mean_m3_s,
+                    amplitude: 0.0,
+                    omega: mud.flow_frequency_rad_s,
+                }
+            } else {
+                DrillLaw::PumpFlow {
+                    ratio: 0.0,
+                    amplitude: mud.flow_amplitude_m3_s,
+                    omega: mud.flow_frequency_rad_s,
+                }
             },
-            vec![Signal::Time],
+            vec![Signal::Time, Signal::External(external::FLOW)],
         ),
     );
     h.pump_flow = pump;
@@ -143,9 +158,15 @@ pub fn build(
         h.axial_spring.push(c);
         h.axial_force_bond.push(force);
     }
-    // Cable and derrick spring: the hook end is fixed in the frame moving with the hole bottom.
+    // Cable and derrick spring between the swivel node and the hook. The hook's velocity
+    // relative to the hole bottom is a flow source: zero while it is held (it advances
+    // with the hole bottom, the paper's quasi-steady drilling), a ramp while the WOB set
+    // point moves it, the block speed less the ROP while it is free.
+    let hook = g.zero("hook");
+    g.bond(ax_nodes[0], hook);
     h.derrick = g.spring("derrick spring", s.rig.derrick_stiffness_n_m);
-    g.bond(ax_nodes[0], h.derrick);
+    g.bond(hook, h.derrick);
+    let layer = Signal::External(external::LAYER);
 
     // ---- Torsional chain ----
     let mut tor_nodes = vec![];
@@ -261,14 +282,17 @@ pub fn build(
     let surface = g.sf(
         "rock surface rate",
         Source::Law(
-            DrillLaw::SurfaceRate {
-                s0: s.rock.surface_amplitude_m,
-                b: s.rock.bit_factor,
-            },
+            DrillLaw::SurfaceRate(Layered(
+                layers
+                    .iter()
+                    .map(|l| (l.rock.surface_amplitude_m, l.rock.bit_factor))
+                    .collect(),
+            )),
             vec![
                 Signal::State(h.bit_angle),
                 Signal::Flow(bit_omega_bond),
                 Signal::External(external::PROFILE),
+                layer,
             ],
         ),
     );
@@ -286,10 +310,15 @@ pub fn build(
         "rock damping",
         Kind::R(RLaw::Law(
             DrillLaw::ContactDamper {
-                damping: s.rock.contact_damping_n_s_m,
+                damping: Layered(
+                    layers
+                        .iter()
+                        .map(|l| l.rock.contact_damping_n_s_m)
+                        .collect(),
+                ),
                 stiffness: s.rock.contact_stiffness_n_m,
             },
-            vec![Signal::State(h.contact)],
+            vec![Signal::State(h.contact), layer],
         )),
     );
     g.bond(contact_1, cd);
@@ -297,24 +326,52 @@ pub fn build(
     let bit_mud = g.damper("mud torque [bit]", s.bit.mud_torque_n_m_s);
     h.bit_mud_bond = g.bond(bit_tnode, bit_mud);
     let wob = Signal::Effort(h.contact_bond);
+    let br = Layered(layers.iter().map(|l| l.bit_rock).collect());
     h.bit_rock = g.add(
         "bit-rock torque",
         Kind::R(RLaw::Law(
-            DrillLaw::BitTorque(br),
+            DrillLaw::BitTorque(br.clone()),
             vec![
                 wob,
                 Signal::Effort(*h.torque_bond.last().expect("at least one segment")),
                 Signal::Effort(h.bit_mud_bond),
                 Signal::External(external::STICK),
+                layer,
             ],
         )),
     );
     h.bit_rock_bond = g.bond(bit_tnode, h.bit_rock);
     h.rop = g.add(
         "rate of penetration",
-        Kind::Block(DrillLaw::Rop(br), vec![wob, Signal::Flow(bit_omega_bond)]),
+        Kind::Block(
+            DrillLaw::Rop(br),
+            vec![wob, Signal::Flow(bit_omega_bond), layer],
+        ),
     );
     h.drilled_depth = g.add("drilled depth", Kind::Integrator(Signal::Block(h.rop)));
+
+    // ---- The hook (after the ROP, which a free hook's relative velocity reads) ----
+    let hook_source = g.sf(
+        "hook velocity",
+        Source::Law(
+            DrillLaw::HookRate,
+            vec![
+                Signal::External(external::HOOK_RATE),
+                Signal::External(external::HOOK_FREE),
+                Signal::Block(h.rop),
+            ],
+        ),
+    );
+    h.hook_bond = g.bond(hook, hook_source);
+    h.hook_position = g.add("hook position", Kind::Integrator(Signal::Flow(h.hook_bond)));
+    h.reference_angle = g.add(
+        "drive reference angle",
+        Kind::Integrator(Signal::External(external::REFERENCE_RATE)),
+    );
+    h.autodriller_integral = g.add(
+        "autodriller integral",
+        Kind::Integrator(Signal::External(external::AUTODRILLER_RATE)),
+    );
     debug_assert_eq!(tor_nodes.len(), n + 1);
     (g, h)
 }

@@ -5,34 +5,69 @@ use crate::bondgraph::Law;
 
 /// Input slots set from outside the graph before each evaluation.
 pub mod external {
-    /// Drive command: motor voltage (V).
+    /// Drive command: motor voltage (V), or the STRS speed set point (rad/s).
     pub const DRIVE: usize = 0;
     /// 1 while the bit is in the stick state, else 0.
     pub const STICK: usize = 1;
     /// 1 in simulation; 0 holds the rock profile still (the profile-averaged equilibrium).
     pub const PROFILE: usize = 2;
-    pub const COUNT: usize = 3;
+    /// Index of the formation layer the bit is in (0 = the scenario's `[rock]`).
+    pub const LAYER: usize = 3;
+    /// Hook velocity (m/s, down positive): relative to the hole bottom while the hook is
+    /// held (`HOOK_FREE` = 0), in the ground frame while it is free (`HOOK_FREE` = 1).
+    pub const HOOK_RATE: usize = 4;
+    pub const HOOK_FREE: usize = 5;
+    /// Mean mud flow Q_m(t) (m³/s), a set point of the schedule.
+    pub const FLOW: usize = 6;
+    /// Rate of the drive's reference angle (rad/s): ω_set, less the anti-windup correction.
+    pub const REFERENCE_RATE: usize = 7;
+    /// Rate of the autodriller's integral term (m/s²).
+    pub const AUTODRILLER_RATE: usize = 8;
+    pub const COUNT: usize = 9;
+}
+
+/// Per-layer parameters of a law, chosen by the `LAYER` input. The layers are known when
+/// the graph is built, so a layer change is an input switch, not a recompilation.
+#[derive(Clone, Debug)]
+pub struct Layered<T>(pub Vec<T>);
+
+impl<T> Layered<T> {
+    #[inline]
+    pub fn at(&self, index: f64) -> &T {
+        // The index is a small whole number carried as f64; clamp so a bad input cannot
+        // read out of bounds.
+        let k = (index.max(0.0) as usize).min(self.0.len() - 1);
+        &self.0[k]
+    }
 }
 
 #[derive(Clone, Debug)]
 pub enum DrillLaw {
-    /// Mud pump flow Q(t) = Q_m + Q_a sin(ω_Q t) (App. B); signals (t).
+    /// Mud pump flow Q(t) = Q_m(t) (1 + r sin(ω_Q t)) + a sin(ω_Q t) (App. B): the
+    /// pulsation scales with the mean flow (r = Q_a/Q_m) unless the scenario's mean is 0
+    /// (then a = Q_a); signals (t, Q_m).
     PumpFlow {
-        mean: f64,
+        ratio: f64,
         amplitude: f64,
         omega: f64,
     },
     /// Rate of the rock surface under the bit, ṡ = s_0 b cos(b φ_b) φ̇_b (Eq. 2);
-    /// signals (φ_b, φ̇_b, profile gate).
-    SurfaceRate { s0: f64, b: f64 },
+    /// signals (φ_b, φ̇_b, profile gate, layer), parameters (s_0, b) per layer.
+    SurfaceRate(Layered<(f64, f64)>),
     /// Damper of the rock contact (Eq. 1): active only in contact, and never pulling the
-    /// total contact force below zero; input ḋ, signals (d).
-    ContactDamper { damping: f64, stiffness: f64 },
+    /// total contact force below zero; input ḋ, signals (d, layer); damping per layer.
+    ContactDamper {
+        damping: Layered<f64>,
+        stiffness: f64,
+    },
     /// Torque on bit (Eqs. 3–10 with the stick state); input φ̇_b, signals
-    /// [WOB, collar torque, bit mud torque, stick flag].
-    BitTorque(BitRock),
-    /// Rate of penetration (Eq. 10); signals [WOB, φ̇_b].
-    Rop(BitRock),
+    /// [WOB, collar torque, bit mud torque, stick flag, layer].
+    BitTorque(Layered<BitRock>),
+    /// Rate of penetration (Eq. 10); signals [WOB, φ̇_b, layer].
+    Rop(Layered<BitRock>),
+    /// Hook velocity relative to the hole bottom: the commanded rate, less the rate of
+    /// penetration while the hook is free; signals [rate, free, ROP].
+    HookRate,
 }
 
 impl Law for DrillLaw {
@@ -40,24 +75,31 @@ impl Law for DrillLaw {
     fn eval(&self, input: f64, s: &[f64]) -> f64 {
         match self {
             DrillLaw::PumpFlow {
-                mean,
+                ratio,
                 amplitude,
                 omega,
-            } => mean + amplitude * (omega * s[0]).sin(),
-            DrillLaw::SurfaceRate { s0, b } => s[2] * s0 * b * (b * s[0]).cos() * s[1],
+            } => {
+                let sin = (omega * s[0]).sin();
+                s[1] * (1.0 + ratio * sin) + amplitude * sin
+            }
+            DrillLaw::SurfaceRate(p) => {
+                let (s0, b) = *p.at(s[3]);
+                s[2] * s0 * b * (b * s[0]).cos() * s[1]
+            }
             DrillLaw::ContactDamper { damping, stiffness } => {
                 let d = s[0];
                 if d > 0.0 {
-                    (damping * input).max(-stiffness * d)
+                    (damping.at(s[1]) * input).max(-stiffness * d)
                 } else {
                     0.0
                 }
             }
             DrillLaw::BitTorque(br) => {
                 let t_str = s[1] - s[2];
-                br.torque(s[0], input, t_str, s[3] > 0.5).total
+                br.at(s[4]).torque(s[0], input, t_str, s[3] > 0.5).total
             }
-            DrillLaw::Rop(br) => br.rop(s[0], s[1]),
+            DrillLaw::Rop(br) => br.at(s[2]).rop(s[0], s[1]),
+            DrillLaw::HookRate => s[0] - s[1] * s[2],
         }
     }
 }

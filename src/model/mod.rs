@@ -8,7 +8,7 @@ pub mod geometry;
 pub mod laws;
 
 use crate::bondgraph::{Graph, GraphError, Plan, Probe, Signal, Workspace};
-use crate::scenario::{InitialKind, Scenario};
+use crate::scenario::{Bit, InitialKind, Rock, Scenario, ScenarioError};
 use bit_rock::BitRock;
 pub use build::Handles;
 use equilibrium::{Equation, Unknown};
@@ -31,6 +31,9 @@ pub struct StateIndex {
     pub bit_angle: usize,
     pub table_angle: usize,
     pub drilled_depth: usize,
+    pub hook_position: usize,
+    pub reference_angle: usize,
+    pub autodriller_integral: usize,
 }
 
 /// Read-outs of the model's named quantities (valid after an evaluation).
@@ -45,6 +48,8 @@ pub struct Probes {
     pub rop: Probe,
     pub voltage: Probe,
     pub drive_torque: Probe,
+    /// Hook velocity relative to the hole bottom (m/s, down).
+    pub hook_rate: Probe,
 }
 
 /// Initial state: the state vector, the external inputs and the stick flag, with the
@@ -70,6 +75,8 @@ pub struct SteadyDrilling {
     pub twist_rad: f64,
     /// Torque on bit (N m).
     pub tob_n_m: f64,
+    /// Rate of penetration (m/s).
+    pub rop_m_s: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -78,6 +85,58 @@ pub enum ModelError {
     Graph(#[from] GraphError),
     #[error("initial state")]
     Equilibrium(#[from] equilibrium::EquilibriumError),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+}
+
+/// Where a formation layer begins.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LayerStart {
+    /// The scenario's `[rock]`, in force from the start.
+    Start,
+    /// From a hole depth (m): the start depth plus the drilled depth.
+    Depth(f64),
+    /// From a time (s).
+    Time(f64),
+}
+
+/// One formation: its rock parameters and the bit–rock law they give.
+#[derive(Clone, Debug)]
+pub struct Layer {
+    pub name: String,
+    pub start: LayerStart,
+    pub rock: Rock,
+    pub bit_rock: BitRock,
+}
+
+/// The scenario's `[rock]` and its `[[rock.layer]]`s, resolved.
+pub fn layers_of(s: &Scenario) -> Result<Vec<Layer>, ScenarioError> {
+    let mut base = s.rock.clone();
+    base.layer.clear();
+    let mut layers = vec![Layer {
+        name: "rock".into(),
+        start: LayerStart::Start,
+        bit_rock: bit_rock_of(&base, &s.bit),
+        rock: base,
+    }];
+    for (k, l) in s.rock.layer.iter().enumerate() {
+        let rock = s.layer_rock(k)?;
+        layers.push(Layer {
+            name: if l.name.is_empty() {
+                format!("layer {}", k + 1)
+            } else {
+                l.name.clone()
+            },
+            start: match (l.top_m, l.at_s) {
+                (Some(d), _) => LayerStart::Depth(d),
+                (None, Some(t)) => LayerStart::Time(t),
+                (None, None) => LayerStart::Time(f64::INFINITY),
+            },
+            bit_rock: bit_rock_of(&rock, &s.bit),
+            rock,
+        });
+    }
+    Ok(layers)
 }
 
 /// A drillstring built from a scenario.
@@ -85,7 +144,9 @@ pub enum ModelError {
 pub struct Drillstring {
     pub scenario: Scenario,
     pub segments: Vec<Segment>,
+    /// The bit–rock law of the scenario's `[rock]` (the first layer).
     pub bit_rock: BitRock,
+    pub layers: Vec<Layer>,
     pub graph: Graph<DrillLaw>,
     pub plan: Plan<DrillLaw>,
     pub handles: Handles,
@@ -93,10 +154,9 @@ pub struct Drillstring {
     pub probes: Probes,
 }
 
-pub fn bit_rock_of(s: &Scenario) -> BitRock {
-    let r = &s.rock;
+pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
     BitRock {
-        radius: 0.5 * s.bit.diameter_m,
+        radius: 0.5 * bit.diameter_m,
         mu0: r.friction_mu0,
         alpha: r.friction_alpha,
         beta: r.friction_beta,
@@ -114,8 +174,9 @@ impl Drillstring {
     /// Builds and compiles the model of a validated scenario.
     pub fn new(s: &Scenario) -> Result<Self, ModelError> {
         let segments = geometry::segments(s);
-        let bit_rock = bit_rock_of(s);
-        let (graph, h) = build::build(s, &segments, bit_rock);
+        let layers = layers_of(s)?;
+        let bit_rock = layers[0].bit_rock;
+        let (graph, h) = build::build(s, &segments, &layers);
         let plan = Plan::compile(&graph)?;
         let st = |e| plan.state_index(e).expect("state element");
         let idx = StateIndex {
@@ -130,6 +191,9 @@ impl Drillstring {
             bit_angle: st(h.bit_angle),
             table_angle: st(h.table_angle),
             drilled_depth: st(h.drilled_depth),
+            hook_position: st(h.hook_position),
+            reference_angle: st(h.reference_angle),
+            autodriller_integral: st(h.autodriller_integral),
         };
         let probes = Probes {
             wob: plan.probe(Signal::Effort(h.contact_bond)),
@@ -141,11 +205,13 @@ impl Drillstring {
             rop: plan.probe(Signal::Block(h.rop)),
             voltage: plan.probe(Signal::External(external::DRIVE)),
             drive_torque: plan.probe(Signal::Effort(h.drive_bond)),
+            hook_rate: plan.probe(Signal::Flow(h.hook_bond)),
         };
         Ok(Drillstring {
             scenario: s.clone(),
             segments,
             bit_rock,
+            layers,
             graph,
             plan,
             handles: h,
@@ -190,7 +256,9 @@ impl Drillstring {
         let n = self.n_states();
         let mut x = vec![0.0; n];
         let mut u = vec![0.0; external::COUNT];
+        u[external::FLOW] = s.mud.flow_mean_m3_s;
         let steady = s.initial.state == InitialKind::Steady;
+        let on_bottom = s.initial.state != InitialKind::OffBottom;
         let omega = if steady {
             s.operation.rotary_speed_rad_s
         } else {
@@ -204,22 +272,16 @@ impl Drillstring {
         for &j in &h.torsional_inertia {
             x[st(j)] = self.inertia_of(st(j)) * omega;
         }
-        let wob = s.operation.wob_n;
-        x[self.idx.contact] = wob / s.rock.contact_stiffness_n_m;
-
         let mut unknowns = vec![];
         let mut equations = vec![];
         let mut scale = vec![];
-        // Axial: spring compressions, derrick stretch and contact penetration, with every
-        // node force-balanced and the contact force equal to the applied WOB.
-        for &c in h.axial_spring.iter().chain([&h.derrick, &h.contact]) {
-            unknowns.push(Unknown::State(st(c)));
-            scale.push(1e-3);
-        }
-        for &m in &h.axial_mass {
-            equations.push(Equation::Stationary(st(m)));
-        }
-        equations.push(Equation::Equals(self.probes.wob, wob));
+        self.axial_equilibrium_equations(
+            on_bottom,
+            &mut x,
+            &mut unknowns,
+            &mut equations,
+            &mut scale,
+        );
         if steady {
             // Torsional: twists carrying the steady load at ω_d, and the drive's state that
             // holds it: motor current and voltage, or the STRS spring's wind-up.
@@ -256,6 +318,7 @@ impl Drillstring {
                 strs_wind_up_rad: self.idx.strs_spring.map_or(0.0, |k| x[k]),
                 twist_rad: h.torsional_spring.iter().map(|&c| x[st(c)]).sum(),
                 tob_n_m: self.plan.read(self.probes.tob, &ws),
+                rop_m_s: self.plan.read(self.probes.rop, &ws),
             }
         } else {
             let mut sd = self.scenario.clone();
@@ -268,6 +331,7 @@ impl Drillstring {
         // The table angle starts ahead of the bit angle by the twist, so φ_rt − φ_b is the
         // physical twist (the LQR reads it).
         x[self.idx.table_angle] = h.torsional_spring.iter().map(|&c| x[st(c)]).sum();
+        x[self.idx.reference_angle] = x[self.idx.table_angle];
         u[external::PROFILE] = 1.0;
         let stuck = u[external::STICK] > 0.5;
         Ok(InitialState {
@@ -276,6 +340,78 @@ impl Drillstring {
             stuck,
             steady: steady_values,
         })
+    }
+
+    /// The axial part of an equilibrium: spring compressions and derrick stretch (and, on
+    /// bottom, the contact penetration) with every node force-balanced; on bottom the
+    /// contact force equals the applied WOB, off bottom the bit hangs
+    /// `initial.off_bottom_m` above the hole bottom.
+    fn axial_equilibrium_equations(
+        &self,
+        on_bottom: bool,
+        x: &mut [f64],
+        unknowns: &mut Vec<Unknown>,
+        equations: &mut Vec<Equation>,
+        scale: &mut Vec<f64>,
+    ) {
+        let s = &self.scenario;
+        let h = &self.handles;
+        let st = |e| self.plan.state_index(e).unwrap();
+        for &c in h.axial_spring.iter().chain([&h.derrick]) {
+            unknowns.push(Unknown::State(st(c)));
+            scale.push(1e-3);
+        }
+        for &m in &h.axial_mass {
+            equations.push(Equation::Stationary(st(m)));
+        }
+        if on_bottom {
+            let wob = s.operation.wob_n;
+            x[self.idx.contact] = wob / s.rock.contact_stiffness_n_m;
+            unknowns.push(Unknown::State(self.idx.contact));
+            scale.push(1e-3);
+            equations.push(Equation::Equals(self.probes.wob, wob));
+        } else {
+            x[self.idx.contact] = -s.initial.off_bottom_m;
+        }
+    }
+
+    /// Static hook load with the bit off bottom, at rest and the scenario's mean flow: the
+    /// weight a driller zeroes the weight indicator on.
+    pub fn off_bottom_hook_load(&self) -> Result<f64, ModelError> {
+        let mut x = vec![0.0; self.n_states()];
+        let mut u = vec![0.0; external::COUNT];
+        u[external::FLOW] = self.scenario.mud.flow_mean_m3_s;
+        u[external::STICK] = 1.0;
+        let (mut unknowns, mut equations, mut scale) = (vec![], vec![], vec![]);
+        self.axial_equilibrium_equations(false, &mut x, &mut unknowns, &mut equations, &mut scale);
+        equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
+        Ok(self.scenario.rig.derrick_stiffness_n_m * x[self.idx.derrick])
+    }
+
+    /// Static stiffness from the hook to the rock, k_s: derrick, every axial segment and the
+    /// contact in series. Lowering the hook by Δh on bottom raises the static WOB by k_s Δh
+    /// (weights and the drag of the mud at rest do not depend on position).
+    pub fn hook_stiffness(&self) -> f64 {
+        let s = &self.scenario;
+        let compliance: f64 = 1.0 / s.rig.derrick_stiffness_n_m
+            + self
+                .segments
+                .iter()
+                .map(|g| 1.0 / g.axial_stiffness_n_m)
+                .sum::<f64>()
+            + 1.0 / s.rock.contact_stiffness_n_m;
+        1.0 / compliance
+    }
+
+    /// Hook position (relative to the hole bottom, from its start) at which the static WOB
+    /// is zero: W_static(h) = k_s (h − h_0) on bottom.
+    pub fn hook_position_at_zero_wob(&self) -> f64 {
+        let s = &self.scenario;
+        if s.initial.state == InitialKind::OffBottom {
+            s.initial.off_bottom_m
+        } else {
+            -s.operation.wob_n / self.hook_stiffness()
+        }
     }
 
     /// Nominal magnitude of each state, for the integrator's absolute tolerance.
@@ -310,6 +446,8 @@ impl Drillstring {
                         force / k
                     }
                 }
+                _ if e == self.handles.hook_position => 0.1,
+                _ if e == self.handles.autodriller_integral => 0.01,
                 _ => 1.0,
             };
         }

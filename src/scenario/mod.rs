@@ -3,8 +3,10 @@
 //!
 //! Order of application: built-in defaults ← scenario file ← preset ← `--set`.
 
+mod operations;
 mod validate;
 
+pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -205,6 +207,9 @@ pub struct Rock {
     pub rop_c2: f64,
     /// ω_stick (rad/s): least half-width of the stick band (SPEC §4).
     pub stick_speed_rad_s: f64,
+    /// Formation layers below the start depth, each overriding some of the fields above.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub layer: Vec<RockLayer>,
 }
 
 impl Default for Rock {
@@ -224,6 +229,7 @@ impl Default for Rock {
             rop_c1: 1.35e-8,
             rop_c2: -1.9e-4,
             stick_speed_rad_s: 0.05,
+            layer: vec![],
         }
     }
 }
@@ -272,6 +278,13 @@ pub struct Motor {
     pub table_inertia_kg_m2: f64,
     /// C_rt (N m s/rad): viscous damping of the table to ground.
     pub table_damping_n_m_s: f64,
+    /// Armature current limit (A), both directions; 0 = none (SPEC §7: off by default).
+    /// The table torque at the limit is n K_m times it.
+    pub current_limit_a: f64,
+    /// Motor voltage limit (V), both directions; 0 = none.
+    pub voltage_limit_v: f64,
+    /// Bandwidth (rad/s) of the current limiter's loop.
+    pub limit_loop_rad_s: f64,
 }
 
 impl Default for Motor {
@@ -284,6 +297,9 @@ impl Default for Motor {
             rotor_inertia_kg_m2: 23.0,
             table_inertia_kg_m2: 930.0,
             table_damping_n_m_s: 425.0,
+            current_limit_a: 0.0,
+            voltage_limit_v: 0.0,
+            limit_loop_rad_s: 200.0,
         }
     }
 }
@@ -449,14 +465,19 @@ pub enum InitialKind {
     Steady,
     /// Axial equilibrium, string at rest and untwisted; the set point ramps up.
     Static,
+    /// At rest with the bit `off_bottom_m` above the hole bottom, the hook holding the
+    /// whole string; the set point ramps up.
+    OffBottom,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Initial {
     pub state: InitialKind,
-    /// Set-point ramp from rest (s), `static` only; 0 = a step.
+    /// Set-point ramp from rest (s), `static` and `off-bottom`; 0 = a step.
     pub ramp_s: f64,
+    /// Height of the bit above the hole bottom (m), `off-bottom` only.
+    pub off_bottom_m: f64,
 }
 
 impl Default for Initial {
@@ -464,7 +485,15 @@ impl Default for Initial {
         Initial {
             state: InitialKind::Steady,
             ramp_s: 5.0,
+            off_bottom_m: 0.5,
         }
+    }
+}
+
+impl InitialKind {
+    /// Whether the run starts from rest (the drive's set point ramps up from 0).
+    pub fn from_rest(self) -> bool {
+        self != InitialKind::Steady
     }
 }
 
@@ -519,6 +548,10 @@ pub struct Scenario {
     pub measurement: Measurement,
     pub initial: Initial,
     pub simulation: Simulation,
+    pub autodriller: Autodriller,
+    /// Set-point changes over time, in order of time.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<ScheduleEntry>,
 }
 
 impl Default for Scenario {
@@ -539,6 +572,8 @@ impl Default for Scenario {
             measurement: Measurement::default(),
             initial: Initial::default(),
             simulation: Simulation::default(),
+            autodriller: Autodriller::default(),
+            schedule: vec![],
         }
     }
 }
@@ -642,6 +677,62 @@ impl Scenario {
             .try_into()
             .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
         Ok(())
+    }
+
+    /// The `[rock]` of layer k (0-based in `rock.layer`): the scenario's `[rock]` with the
+    /// layer's fields put in. Every key must be a `[rock]` field, and the contact
+    /// stiffness stays: it is the contact model's penalty stiffness (SPEC §2), compiled into
+    /// the graph, not a formation property.
+    pub fn layer_rock(&self, k: usize) -> Result<Rock, ScenarioError> {
+        let layer = &self.rock.layer[k];
+        let field = |key: &str| format!("rock.layer[{k}].{key}");
+        let mut base = self.rock.clone();
+        base.layer.clear();
+        let toml::Value::Table(mut table) = toml::Value::try_from(&base).expect("rock serialises")
+        else {
+            unreachable!("a struct serialises to a table")
+        };
+        for (key, value) in &layer.overrides {
+            let Some(old) = table.get(key) else {
+                let mut known: Vec<&String> = table.keys().collect();
+                known.sort();
+                let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
+                return Err(ScenarioError::Invalid {
+                    field: field(key),
+                    value: value.to_string(),
+                    rule: format!(
+                        "unknown field; a layer takes name, top_m or at_s and any [rock] field: {}",
+                        known.join(", ")
+                    ),
+                });
+            };
+            if key == "contact_stiffness_n_m" {
+                return Err(ScenarioError::Invalid {
+                    field: field(key),
+                    value: value.to_string(),
+                    rule: "is the same for every layer: it is the contact model's penalty stiffness (SPEC §2), set it in [rock]".into(),
+                });
+            }
+            let value = match (old, value) {
+                (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
+                (toml::Value::Float(_), toml::Value::Float(_)) => value.clone(),
+                _ => {
+                    return Err(ScenarioError::Invalid {
+                        field: field(key),
+                        value: value.to_string(),
+                        rule: "must be a number".into(),
+                    })
+                }
+            };
+            table.insert(key.clone(), value);
+        }
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Invalid {
+                field: format!("rock.layer[{k}]"),
+                value: String::new(),
+                rule: e.message().to_string(),
+            })
     }
 
     /// The scenario as TOML text.

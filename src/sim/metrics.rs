@@ -77,6 +77,15 @@ impl MetricsAccumulator {
         }
     }
 
+    /// Whether the bit starts on bottom (it does unless the run starts off bottom).
+    pub fn set_contact(&mut self, on: bool) {
+        self.contact = on;
+    }
+
+    pub fn in_contact(&self) -> bool {
+        self.contact
+    }
+
     /// An accepted step ending at t with bit speed w.
     #[inline]
     pub fn step(&mut self, t: f64, w: f64, depth: f64, stuck: bool) {

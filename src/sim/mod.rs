@@ -4,11 +4,12 @@
 pub mod metrics;
 
 use crate::controllers::channels::{period, Channels};
-pub use crate::controllers::setup::{drive_for, soft_speed_gains};
-use crate::controllers::{Drive, Measurements};
+pub use crate::controllers::setup::{drive_for, drive_of, soft_speed_gains};
+use crate::controllers::{Drive, DriveInput, DriveOutput, Limits, Measurements};
 use crate::model::laws::external;
 use crate::model::SteadyDrilling;
 use crate::model::{Drillstring, ModelError};
+use crate::operations::{Hook, HookNow, Operation};
 use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
 use metrics::{Metrics, MetricsAccumulator};
 use serde::Serialize;
@@ -33,8 +34,16 @@ pub const COLUMNS: &[&str] = &[
     "bit_axial_velocity_m_s",
     "drilled_depth_m",
     "stuck",
+    "twist_rad",
+    "rotary_speed_set_rad_s",
+    "hook_speed_m_s",
+    "hook_position_m",
+    "indicated_wob_n",
+    "mud_flow_m3_s",
+    "drive_wind_up_rad",
+    "layer",
 ];
-pub const NCOL: usize = 18;
+pub const NCOL: usize = 26;
 
 /// Column index by name.
 pub fn column(name: &str) -> usize {
@@ -49,6 +58,22 @@ const EV_STICK: usize = 1;
 const EV_SWITCH: usize = 2;
 const EV_SAMPLE: usize = 3;
 const EV_CHANNEL: usize = 4;
+const EV_SCHEDULE: usize = 5;
+const EV_LAYER: usize = 6;
+const EV_STALL: usize = 7;
+const N_EVENTS: usize = 8;
+
+/// Table speed below which a torque-limited drive counts as stalled (rad/s, ≈ 1 rpm).
+pub const STALL_SPEED_RAD_S: f64 = 0.1;
+
+/// One entry of events.csv.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Event {
+    pub time_s: f64,
+    /// schedule, ramp-end, layer, drive, stick, slip, lift-off, touch-down, stall, restart.
+    pub kind: &'static str,
+    pub detail: String,
+}
 
 /// The model in motion: what the integrator advances.
 pub struct Simulation<'m> {
@@ -57,13 +82,19 @@ pub struct Simulation<'m> {
     u: [f64; external::COUNT],
     pub stuck: bool,
     pub drive: Drive,
+    limits: Limits,
+    /// The drive each schedule entry switches to, built before the run.
+    scheduled_drives: Vec<Option<Drive>>,
+    pub operation: Operation,
+    stalled: bool,
+    pub events: Vec<Event>,
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
     /// Sampled drive: the period, the next update and the held command.
     drive_period: Option<f64>,
     next_update: f64,
-    held_command: f64,
+    held: Option<DriveOutput>,
     channels: Channels,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
@@ -100,31 +131,54 @@ impl KellyProbe {
 }
 
 impl<'m> Simulation<'m> {
-    pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Self {
-        let bit_inertia = model.scenario.bit.inertia();
-        let window =
-            model.scenario.simulation.duration_s - model.scenario.simulation.metrics_window_s;
+    pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
+        let s = &model.scenario;
+        let bit_inertia = s.bit.inertia();
+        let window = s.simulation.duration_s - s.simulation.metrics_window_s;
         let mut u = [0.0; external::COUNT];
         u[external::PROFILE] = 1.0;
-        Simulation {
+        u[external::FLOW] = s.mud.flow_mean_m3_s;
+        let mut acc = MetricsAccumulator::new(window.max(0.0));
+        acc.set_contact(s.initial.state != crate::scenario::InitialKind::OffBottom);
+        Ok(Simulation {
             model,
             ws: model.plan.workspace(),
             u,
             stuck,
             drive,
+            limits: if s.drive.uses_motor() {
+                Limits::of(&s.motor)
+            } else {
+                Limits::none()
+            },
+            scheduled_drives: vec![None; s.schedule.len()],
+            operation: Operation::new(model)?,
+            stalled: false,
+            events: vec![],
             top_inertia: model.top_inertia(),
             bit_inertia,
-            inductance: model.scenario.motor.inductance_h,
-            drive_period: period(model.scenario.measurement.drive_rate_hz),
+            inductance: s.motor.inductance_h,
+            drive_period: period(s.measurement.drive_rate_hz),
             next_update: 0.0,
-            held_command: f64::NAN,
-            channels: Channels::new(&model.scenario.measurement),
+            held: None,
+            channels: Channels::new(&s.measurement),
             kelly: KellyProbe::new(model),
             rest: vec![0.0; model.n_states()],
             ws_rest: model.plan.workspace(),
             rows: vec![],
-            acc: MetricsAccumulator::new(window.max(0.0)),
+            acc,
+        })
+    }
+
+    /// Builds the drives the schedule switches to (the LQR's design may fail: before the
+    /// run, not in it).
+    pub fn prepare_schedule(&mut self, steady: &SteadyDrilling) -> Result<(), SimError> {
+        for (k, e) in self.model.scenario.schedule.iter().enumerate() {
+            if let Some(spec) = &e.drive {
+                self.scheduled_drives[k] = Some(drive_of(self.model, spec, steady)?);
+            }
         }
+        Ok(())
     }
 
     /// Switches the rock profile's motion on (simulation) or off (the profile-averaged
@@ -158,22 +212,56 @@ impl<'m> Simulation<'m> {
         }
     }
 
-    /// Evaluates the whole graph at (t, x) into the workspace.
+    #[inline]
+    fn drive_input(&self, t: f64, x: &[f64]) -> DriveInput {
+        DriveInput {
+            omega_set: self.operation.omega.value(t),
+            reference_angle: x[self.model.idx.reference_angle],
+        }
+    }
+
+    /// Evaluates the whole graph at (t, x) into the workspace: the drive's command, the
+    /// operation's set points and the hook first, then the graph.
     #[inline]
     fn evaluate(&mut self, t: f64, x: &[f64]) {
-        self.u[external::DRIVE] = match self.drive_period {
-            None => {
-                let m = self.drive_view(t, x);
-                self.drive.command(&m)
+        let autodriller = self.operation.hook == Hook::Autodriller;
+        let view = if self.drive_period.is_none() || autodriller {
+            Some(self.drive_view(t, x))
+        } else {
+            None
+        };
+        let out = match (self.drive_period, view) {
+            (None, Some(m)) => self
+                .drive
+                .command(&m, &self.drive_input(t, x), &self.limits),
+            _ => match self.held {
+                Some(out) => out,
+                None => self.update_drive(t, x),
+            },
+        };
+        self.u[external::DRIVE] = out.command;
+        self.u[external::REFERENCE_RATE] = out.reference_rate;
+        self.u[external::STICK] = if self.stuck { 1.0 } else { 0.0 };
+        self.u[external::FLOW] = self.operation.flow.value(t);
+        self.u[external::LAYER] = self.operation.layer as f64;
+        let (hook_rate, hook_free, integral_rate) = match view {
+            Some(m) if autodriller => {
+                let op = &self.operation;
+                let (v, rate) = op.autodriller.output(
+                    m.hook_load,
+                    x[self.model.idx.autodriller_integral],
+                    op.wob_set.value(t),
+                );
+                (v, 1.0, rate)
             }
-            Some(_) => {
-                if self.held_command.is_nan() {
-                    self.update_drive(t, x);
-                }
-                self.held_command
+            _ => {
+                let (v, free) = self.operation.hook_command(t);
+                (v, free, 0.0)
             }
         };
-        self.u[external::STICK] = if self.stuck { 1.0 } else { 0.0 };
+        self.u[external::HOOK_RATE] = hook_rate;
+        self.u[external::HOOK_FREE] = hook_free;
+        self.u[external::AUTODRILLER_RATE] = integral_rate;
         self.model.plan.evaluate(t, x, &self.u, &mut self.ws);
     }
 
@@ -195,11 +283,15 @@ impl<'m> Simulation<'m> {
 
     /// A drive update of a sampled drive: the view, noise on the continuous channels,
     /// command, hold.
-    fn update_drive(&mut self, t: f64, x: &[f64]) {
+    fn update_drive(&mut self, t: f64, x: &[f64]) -> DriveOutput {
         let mut m = self.drive_view(t, x);
         self.channels.add_noise_to_continuous(&mut m);
-        self.held_command = self.drive.command(&m);
+        let out = self
+            .drive
+            .command(&m, &self.drive_input(t, x), &self.limits);
+        self.held = Some(out);
         self.next_update = t + self.drive_period.unwrap_or(f64::INFINITY);
+        out
     }
 
     fn bit_speed(&self, x: &[f64]) -> f64 {
@@ -208,6 +300,50 @@ impl<'m> Simulation<'m> {
 
     fn wob(&self) -> f64 {
         self.model.plan.read(self.model.probes.wob, &self.ws)
+    }
+
+    fn bit_rock(&self) -> &crate::model::bit_rock::BitRock {
+        &self.model.layers[self.operation.layer].bit_rock
+    }
+
+    fn log(&mut self, t: f64, kind: &'static str, detail: String) {
+        self.events.push(Event {
+            time_s: t,
+            kind,
+            detail,
+        });
+    }
+
+    /// Applies the schedule entries due at t (at t = 0 before the run, later as events).
+    pub fn apply_schedule(&mut self, t: f64, x: &mut [f64]) {
+        self.evaluate(t, x);
+        let md = self.model;
+        let now = HookNow {
+            position: x[md.idx.hook_position],
+            ground_speed: md.plan.read(md.probes.hook_rate, &self.ws)
+                + md.plan.read(md.probes.rop, &self.ws),
+        };
+        let applied = self.operation.advance(t, x, &md.idx, now);
+        if applied.is_empty() {
+            self.log(t, "ramp-end", "set point reached".into());
+        }
+        for k in applied {
+            let detail = self.operation.entry(k).describe();
+            self.log(t, "schedule", detail);
+            if let Some(drive) = self.scheduled_drives[k].clone() {
+                let m = self.measure(t, x);
+                let inp = self.drive_input(t, x);
+                let torque = md.scenario.motor.gear_ratio
+                    * md.scenario.motor.torque_constant_n_m_a
+                    * m.current;
+                x[md.idx.reference_angle] = drive.initial_reference(&m, &inp, torque);
+                self.drive = drive;
+                self.drive.switch_on();
+                self.held = None;
+                let name = self.drive.name();
+                self.log(t, "drive", format!("{name} on"));
+            }
+        }
     }
 }
 
@@ -223,11 +359,11 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn n_events(&self) -> usize {
-        5
+        N_EVENTS
     }
 
     fn crossing(&self, i: usize) -> Crossing {
-        if i == EV_CONTACT {
+        if i == EV_CONTACT || i == EV_STALL {
             Crossing::Any
         } else {
             Crossing::Falling
@@ -238,13 +374,11 @@ impl HybridSystem for Simulation<'_> {
         if !fresh {
             self.evaluate(t, x);
         }
-        let r = &self.model.scenario.rock;
-        let q = x[self.model.idx.contact];
-        let ddot = self
-            .model
-            .plan
-            .read(self.model.probes.penetration_rate, &self.ws);
-        let kq = r.contact_stiffness_n_m * q;
+        let md = self.model;
+        let r = &md.layers[self.operation.layer].rock;
+        let q = x[md.idx.contact];
+        let ddot = md.plan.read(md.probes.penetration_rate, &self.ws);
+        let kq = md.scenario.rock.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         // The drive's switch-on time, located like any other event.
         g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
@@ -254,48 +388,90 @@ impl HybridSystem for Simulation<'_> {
             1.0
         };
         g[EV_CHANNEL] = self.channels.time_to_next(t);
+        g[EV_SCHEDULE] = self.operation.time_to_breakpoint(t);
+        g[EV_LAYER] = self.operation.time_to_layer(t, x[md.idx.drilled_depth]);
+        g[EV_STALL] = if self.limits.current_a.is_some() {
+            x[md.idx.table_momentum] / self.top_inertia - STALL_SPEED_RAD_S
+        } else {
+            1.0
+        };
         let w = self.bit_speed(x);
-        let br = &self.model.bit_rock;
+        let br = self.bit_rock();
         g[EV_STICK] = if self.stuck {
-            br.stick_switch(self.wob(), 0.0, self.model.string_torque(&self.ws), true)
+            br.stick_switch(self.wob(), 0.0, md.string_torque(&self.ws), true)
         } else if w.abs() > br.band(self.wob().max(0.0)) {
             br.stick_switch(self.wob(), w, 0.0, false)
         } else {
             // Inside the band, test sticking on the state the bit would have if stopped
             // now (its momentum reset, as at a stick event): the same evaluation the stuck
             // state then makes, so the switch is consistent to the last bit.
+            let br = *br;
             self.rest.copy_from_slice(x);
-            self.rest[self.model.idx.bit_momentum] = 0.0;
+            self.rest[md.idx.bit_momentum] = 0.0;
             let mut u = self.u;
             u[external::STICK] = 1.0;
-            self.model
-                .plan
-                .evaluate(t, &self.rest, &u, &mut self.ws_rest);
-            let wob = self.model.plan.read(self.model.probes.wob, &self.ws_rest);
-            let excess = br.stick_switch(wob, 0.0, self.model.string_torque(&self.ws_rest), true);
+            md.plan.evaluate(t, &self.rest, &u, &mut self.ws_rest);
+            let wob = md.plan.read(md.probes.wob, &self.ws_rest);
+            let excess = br.stick_switch(wob, 0.0, md.string_torque(&self.ws_rest), true);
             br.stick_switch(wob, w, 0.0, false).max(-excess)
         };
     }
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {
+        let idx = self.model.idx;
         match i {
             EV_CONTACT => {
                 self.evaluate(t, x);
                 let on = self.wob() > 0.0;
+                if on != self.acc.in_contact() {
+                    self.log(t, if on { "touch-down" } else { "lift-off" }, String::new());
+                }
                 self.acc.contact_change(t, on);
             }
-            EV_SWITCH => self.drive.switch_on(x[self.model.idx.table_angle]),
-            EV_SAMPLE => self.update_drive(t, x),
+            EV_SWITCH => {
+                self.drive.switch_on();
+                x[idx.reference_angle] = x[idx.table_angle];
+                let name = self.drive.name();
+                self.log(t, "drive", format!("{name} on"));
+            }
+            EV_SAMPLE => {
+                self.update_drive(t, x);
+            }
             EV_CHANNEL => {
                 let raw = self.measure(t, x);
                 self.channels.sample(&raw, false);
             }
+            EV_SCHEDULE => self.apply_schedule(t, x),
+            EV_LAYER => {
+                self.operation.layer += 1;
+                let layer = &self.model.layers[self.operation.layer];
+                let depth = self.model.scenario.string.depth_m + x[idx.drilled_depth];
+                let detail = format!("{} at hole depth {depth:.3} m", layer.name);
+                self.log(t, "layer", detail);
+            }
+            EV_STALL => {
+                let speed = x[idx.table_momentum] / self.top_inertia;
+                let current = idx.flux.map_or(0.0, |f| x[f] / self.inductance);
+                let limit = self.limits.current_a.unwrap_or(f64::INFINITY);
+                if speed < STALL_SPEED_RAD_S && !self.stalled && current.abs() >= 0.98 * limit {
+                    self.stalled = true;
+                    self.log(
+                        t,
+                        "stall",
+                        format!("table stopped at the current limit {limit} A"),
+                    );
+                } else if speed >= STALL_SPEED_RAD_S && self.stalled {
+                    self.stalled = false;
+                    self.log(t, "restart", String::new());
+                }
+            }
             _ => {
                 self.stuck = !self.stuck;
                 if self.stuck {
-                    x[self.model.idx.bit_momentum] = 0.0;
+                    x[idx.bit_momentum] = 0.0;
                 }
                 self.acc.stick_change(t, self.stuck);
+                self.log(t, if self.stuck { "stick" } else { "slip" }, String::new());
             }
         }
     }
@@ -315,8 +491,10 @@ impl HybridSystem for Simulation<'_> {
         let wob = read(p.wob).max(0.0);
         let w = self.bit_speed(x);
         let t_str = md.string_torque(&self.ws);
-        let tob = md.bit_rock.torque(wob, w, t_str, self.stuck);
+        let br = self.bit_rock();
+        let tob = br.torque(wob, w, t_str, self.stuck);
         let idx = &md.idx;
+        let hook_load = md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick];
         let row = [
             t,
             x[idx.table_momentum] / self.top_inertia,
@@ -330,16 +508,24 @@ impl HybridSystem for Simulation<'_> {
             },
             read(p.drive_torque),
             read(p.surface_torque),
-            md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick],
+            hook_load,
             wob,
             read(p.tob),
             tob.friction,
             tob.cutting,
             read(p.rop),
-            md.bit_rock.depth_of_cut(wob, w),
+            br.depth_of_cut(wob, w),
             x[idx.bit_axial_momentum] / md.scenario.bit.mass_kg,
             x[idx.drilled_depth],
             if self.stuck { 1.0 } else { 0.0 },
+            x[idx.table_angle] - x[idx.bit_angle],
+            self.operation.omega.value(t),
+            read(p.hook_rate) + read(p.rop),
+            x[idx.hook_position] + x[idx.drilled_depth],
+            self.operation.autodriller.indicated_wob(hook_load),
+            self.operation.flow.value(t),
+            x[idx.reference_angle] - x[idx.table_angle],
+            self.operation.layer as f64,
         ];
         self.acc.sample(&row);
         self.rows.push(row);
@@ -370,6 +556,10 @@ pub struct SolverReport {
 #[derive(Clone, Debug)]
 pub struct RunResult {
     pub rows: Vec<[f64; NCOL]>,
+    /// Schedule changes, layer changes, stick/slip, lift-offs, stalls, with their times.
+    pub events: Vec<Event>,
+    /// The autodriller's law as run (gains, indicator zero).
+    pub autodriller: crate::operations::AutodrillerLaw,
     pub metrics: Metrics,
     pub solver: SolverReport,
     pub steady: SteadyDrilling,
@@ -385,14 +575,36 @@ pub enum SimError {
     Design(#[from] crate::linalg::care::CareError),
 }
 
+/// The state a run starts from: the model's initial state with the controllers' states
+/// (the drive's reference angle, the autodriller's integral term) set for `drive`.
+pub fn start_state(
+    model: &Drillstring,
+    init: &crate::model::InitialState,
+    drive: &Drive,
+) -> Vec<f64> {
+    let s = &model.scenario;
+    let mut x = init.x.clone();
+    x[model.idx.reference_angle] = drive.start_reference(x[model.idx.table_angle]);
+    if s.autodriller.enabled && s.initial.state == crate::scenario::InitialKind::Steady {
+        // Bumpless from steady drilling: the integral term holds the feed rate.
+        x[model.idx.autodriller_integral] = init.steady.rop_m_s;
+    }
+    x
+}
+
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
     let start = std::time::Instant::now();
     let init = model.initial_state()?;
     let s = &model.scenario;
     let drive = drive_for(model, &init)?;
-    let mut sim = Simulation::new(model, drive, init.stuck);
-    let mut x = init.x.clone();
+    crate::controllers::setup::check_limits(model)?;
+    let mut x = start_state(model, &init, &drive);
+    let mut sim = Simulation::new(model, drive, init.stuck)?;
+    sim.prepare_schedule(&init.steady)?;
+    if sim.operation.due_at_start() {
+        sim.apply_schedule(0.0, &mut x);
+    }
     let opts = Options {
         method: s.simulation.method,
         rtol: s.simulation.rtol,
@@ -415,6 +627,8 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
     let metrics = sim.acc.finish(s.simulation.duration_s, &sim.rows);
     Ok(RunResult {
         rows: std::mem::take(&mut sim.rows),
+        events: std::mem::take(&mut sim.events),
+        autodriller: sim.operation.autodriller,
         metrics,
         solver: SolverReport {
             method: s.simulation.method.describe(),
