@@ -380,8 +380,8 @@ fn threshold_command() {
     let v: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v.len(), 4);
     assert_eq!(v[0]["drive"], "conventional");
-    assert!(v[1]["threshold"]["threshold_rad_s"].as_f64().unwrap() > 40.0);
-    assert!(v[3]["threshold"]["threshold_rad_s"].as_f64().unwrap() < 15.0);
+    assert!(v[1]["threshold"]["threshold"].as_f64().unwrap() > 40.0);
+    assert!(v[3]["threshold"]["threshold"].as_f64().unwrap() < 15.0);
     for f in ["threshold.csv", "threshold.json", "threshold.svg"] {
         assert!(out.join(f).exists(), "{f}");
     }

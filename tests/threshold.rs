@@ -1,7 +1,7 @@
 //! Threshold rotary speed (SPEC §8, Figs. 14–16): the search, its agreement with the
 //! stability boundary, and the paper's ordering of the drives.
 
-use drillsim::analysis::threshold::{threshold, Criterion};
+use drillsim::analysis::threshold::{threshold, Criterion, SPEED_FIELD};
 use drillsim::scenario::{DriveSpec, Scenario};
 
 fn with_drive(kind: &str, wob: f64) -> Scenario {
@@ -16,6 +16,7 @@ fn with_drive(kind: &str, wob: f64) -> Scenario {
 fn linear(kind: &str, wob: f64) -> f64 {
     threshold(
         &with_drive(kind, wob),
+        SPEED_FIELD,
         1.0,
         80.0,
         24,
@@ -23,15 +24,15 @@ fn linear(kind: &str, wob: f64) -> f64 {
         Criterion::Linear,
     )
     .unwrap()
-    .threshold_rad_s
+    .threshold
     .expect("a threshold in range")
 }
 
 #[test]
 fn the_threshold_is_the_stability_boundary() {
     let s = with_drive("conventional", 175e3);
-    let t = threshold(&s, 1.0, 80.0, 24, 0.05, Criterion::Linear).unwrap();
-    let w = t.threshold_rad_s.unwrap();
+    let t = threshold(&s, SPEED_FIELD, 1.0, 80.0, 24, 0.05, Criterion::Linear).unwrap();
+    let w = t.threshold.unwrap();
     assert!(!t.below_range && w > 44.0 && w < 45.0, "{t:?}");
     let at = |omega: f64| {
         let mut s = s.clone();

@@ -3,8 +3,10 @@
 //!
 //! Two criteria: `linear` (steady drilling is linearly stable, `stability`) and `simulated`
 //! (a run from the scenario's initial state shows no stick-slip in its metrics window). Both
-//! assume one crossing in the searched range: a coarse scan finds the first speed that
-//! passes, then bisection narrows the bracket to the tolerance.
+//! assume one crossing in the searched range: a coarse scan finds the first value whose
+//! verdict differs from the range's start, then bisection narrows the bracket to the
+//! tolerance. Any scenario field can be searched (`--vary`), e.g. the target of a schedule
+//! entry: the speed a ramp must reach to leave an established stick-slip cycle.
 
 use crate::model::{Drillstring, ModelError};
 use crate::scenario::Scenario;
@@ -18,15 +20,24 @@ pub enum Criterion {
     Simulated,
 }
 
-/// The threshold at one WOB, or none when every speed in the range fails (or passes).
+/// The field searched by default: the rotary speed set point ω_d.
+pub const SPEED_FIELD: &str = "operation.rotary_speed_rad_s";
+
+/// The threshold at one WOB, or none when every value in the range fails (or passes).
 #[derive(Clone, Debug, Serialize)]
 pub struct Threshold {
     pub wob_n: f64,
-    /// Lowest passing speed, to within `tolerance_rad_s`; None if no speed in range passes.
-    pub threshold_rad_s: Option<f64>,
-    /// True when even the lowest speed of the range passes (the threshold lies below it).
+    /// The field searched (`--vary`); by default the rotary speed.
+    pub field: String,
+    /// The passing end of the boundary (the lowest passing speed, for the rotary speed), to
+    /// within `tolerance`; None if no value in range passes.
+    pub threshold: Option<f64>,
+    /// True when even the first value of the range passes (the threshold lies beyond it).
     pub below_range: bool,
-    pub tolerance_rad_s: f64,
+    /// Whether the values above the threshold pass (true for the rotary speed; false for
+    /// a WOB: stick-slip ends below it).
+    pub passes_above: bool,
+    pub tolerance: f64,
     pub evaluations: usize,
 }
 
@@ -36,11 +47,16 @@ pub enum ThresholdError {
     Model(#[from] ModelError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    #[error("--criterion linear linearises steady drilling at the scenario's operating point; searching '{0}' needs --criterion simulated")]
+    NotLinearisable(String),
 }
 
-fn passes(s: &Scenario, omega: f64, c: Criterion) -> Result<bool, ThresholdError> {
+fn passes(s: &Scenario, field: &str, value: f64, c: Criterion) -> Result<bool, ThresholdError> {
     let mut s = s.clone();
-    s.operation.rotary_speed_rad_s = omega;
+    s.set(&format!("{field}={value}"))?;
+    crate::scenario::validate(&s)?;
     Ok(match c {
         Criterion::Linear => crate::analysis::stability::stability(&s)?.stable,
         Criterion::Simulated => {
@@ -51,19 +67,25 @@ fn passes(s: &Scenario, omega: f64, c: Criterion) -> Result<bool, ThresholdError
     })
 }
 
-/// Threshold speed at the scenario's WOB, searched over [lo, hi] with `coarse` scan points.
+/// Threshold of `field` at the scenario's WOB, searched over [lo, hi] with `coarse` scan
+/// points: the scan goes up from `lo` to the first value whose verdict differs from the one
+/// at `lo`, then bisection narrows that bracket to the tolerance.
 pub fn threshold(
     s: &Scenario,
+    field: &str,
     lo: f64,
     hi: f64,
     coarse: usize,
     tolerance: f64,
     c: Criterion,
 ) -> Result<Threshold, ThresholdError> {
+    if c == Criterion::Linear && !field.starts_with("operation.") {
+        return Err(ThresholdError::NotLinearisable(field.into()));
+    }
     let mut evaluations = 0;
     let mut check = |w: f64| {
         evaluations += 1;
-        passes(s, w, c)
+        passes(s, field, w, c)
     };
     let n = coarse.max(2);
     let grid: Vec<f64> = (0..n)
@@ -71,35 +93,35 @@ pub fn threshold(
         .collect();
     let mut result = Threshold {
         wob_n: s.operation.wob_n,
-        threshold_rad_s: None,
+        field: field.into(),
+        threshold: None,
         below_range: false,
-        tolerance_rad_s: tolerance,
+        passes_above: true,
+        tolerance,
         evaluations: 0,
     };
-    let mut last_fail = None;
-    for &w in &grid {
-        if check(w)? {
-            match last_fail {
-                None => {
-                    result.below_range = true;
-                    result.threshold_rad_s = Some(w);
-                }
-                Some(mut a) => {
-                    let mut b = w;
-                    while b - a > tolerance {
-                        let m = 0.5 * (a + b);
-                        if check(m)? {
-                            b = m;
-                        } else {
-                            a = m;
-                        }
-                    }
-                    result.threshold_rad_s = Some(b);
-                }
-            }
-            break;
+    let first = check(grid[0])?;
+    for pair in grid.windows(2) {
+        let (mut a, mut b) = (pair[0], pair[1]);
+        if check(b)? == first {
+            continue;
         }
-        last_fail = Some(w);
+        // The verdict changes in (a, b]: passing above if the first value failed.
+        while b - a > tolerance {
+            let m = 0.5 * (a + b);
+            if check(m)? == first {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        result.passes_above = !first;
+        result.threshold = Some(if first { a } else { b });
+        break;
+    }
+    if result.threshold.is_none() && first {
+        result.below_range = true;
+        result.threshold = Some(lo);
     }
     result.evaluations = evaluations;
     Ok(result)

@@ -293,6 +293,7 @@ pub fn threshold(
     args: &ScenarioArgs,
     wob: &str,
     drives: Option<&str>,
+    vary: &str,
     omega: &str,
     criterion: &str,
     tolerance: f64,
@@ -306,9 +307,18 @@ pub fn threshold(
         .split_once(':')
         .map(|(a, b)| (a.trim().parse::<f64>(), b.trim().parse::<f64>()))
     {
-        Some((Ok(a), Ok(b))) if a > 0.0 && b > a && b <= 200.0 => (a, b),
-        _ => anyhow::bail!("--omega '{omega}': expected LO:HI with 0 < LO < HI <= 200 (rad/s)"),
+        Some((Ok(a), Ok(b))) if a.is_finite() && b.is_finite() && b > a => (a, b),
+        _ => anyhow::bail!("--range '{omega}': expected LO:HI with LO < HI"),
     };
+    let speed = vary == drillsim::analysis::threshold::SPEED_FIELD;
+    anyhow::ensure!(
+        !speed || (lo > 0.0 && hi <= 200.0),
+        "--range '{omega}': the rotary speed is searched within (0, 200] rad/s"
+    );
+    // One trial value up front, so a bad --vary fails before anything runs.
+    base.clone()
+        .set(&format!("{vary}={lo}"))
+        .map_err(|e| anyhow::anyhow!("--vary: {e}"))?;
     anyhow::ensure!(
         tolerance > 0.0 && tolerance.is_finite(),
         "--tolerance {tolerance}: must be > 0 rad/s"
@@ -360,8 +370,8 @@ pub fn threshold(
                 if i >= jobs.len() {
                     break;
                 }
-                let r =
-                    threshold(&jobs[i].1, lo, hi, 24, tolerance, crit).map_err(anyhow::Error::from);
+                let r = threshold(&jobs[i].1, vary, lo, hi, 24, tolerance, crit)
+                    .map_err(anyhow::Error::from);
                 *results[i].lock().expect("no poisoned lock") = Some(r);
                 bar.inc(1);
             });
@@ -380,16 +390,20 @@ pub fn threshold(
     w.write_record([
         "drive",
         "wob_n",
-        "threshold_rad_s",
+        "field",
+        "threshold",
         "below_range",
+        "passes_above",
         "criterion",
     ])?;
     for (name, wob, t) in &rows {
         w.write_record([
             name.clone(),
             format!("{wob}"),
-            t.threshold_rad_s.map_or(String::new(), |v| format!("{v}")),
+            vary.to_string(),
+            t.threshold.map_or(String::new(), |v| format!("{v}")),
             format!("{}", t.below_range),
+            format!("{}", t.passes_above),
             criterion.to_string(),
         ])?;
     }
@@ -400,8 +414,13 @@ pub fn threshold(
     if json {
         println!("{}", serde_json::to_string(&json_rows)?);
     } else {
+        let what = if speed {
+            "threshold rotary speed (rad/s".to_string()
+        } else {
+            format!("threshold of {vary} (passing side")
+        };
         println!(
-            "threshold rotary speed (rad/s; {criterion}, {:.0} m, searched {lo}–{hi}, ±{tolerance}); — = none in range",
+            "{what}; {criterion}, {:.0} m, searched {lo}–{hi}, ±{tolerance}); — = none in range",
             base.string.depth_m
         );
         print!("{:>10}", "WOB (kN)");
@@ -413,8 +432,9 @@ pub fn threshold(
             print!("{:>10.0}", wv * 1e-3);
             for k in 0..scenarios.len() {
                 let t = &rows[k * wobs.len() + i].2;
-                let cell = match t.threshold_rad_s {
+                let cell = match t.threshold {
                     Some(v) if t.below_range => format!("< {v:.1}"),
+                    Some(v) if !t.passes_above => format!("≤ {v:.2}"),
                     Some(v) => format!("{v:.2}"),
                     None => "—".into(),
                 };
@@ -431,17 +451,17 @@ pub fn threshold(
             let pts = (0..wobs.len())
                 .filter_map(|i| {
                     let t = &rows[k * wobs.len() + i].2;
-                    t.threshold_rad_s
-                        .filter(|_| !t.below_range)
-                        .map(|v| (wobs[i], v))
+                    t.threshold.filter(|_| !t.below_range).map(|v| (wobs[i], v))
                 })
                 .collect();
             (name.clone(), pts)
         })
         .collect();
     let title = format!(
-        "{} — threshold rotary speed, {:.0} m ({criterion})",
-        base.name, base.string.depth_m
+        "{} — threshold {}, {:.0} m ({criterion})",
+        base.name,
+        if speed { "rotary speed" } else { vary },
+        base.string.depth_m
     );
     let (svg, png) = drillsim::output::plot::threshold_files(&title, &series)?;
     let mut j = serde_json::to_vec_pretty(&json_rows)?;

@@ -163,9 +163,18 @@ pub enum Command {
         /// [default: the scenario's drive as it is].
         #[arg(long, value_name = "LIST")]
         drives: Option<String>,
-        /// Speed range searched (rad/s), start:stop.
-        #[arg(long, value_name = "LO:HI", default_value = "1:80")]
-        omega: String,
+        /// The field searched: by default the rotary speed; any scenario field, e.g.
+        /// `schedule[0].rotary_speed_rad_s` (the speed a ramp must reach to leave stick-slip)
+        /// or `schedule[0].wob_n` (needs --criterion simulated).
+        #[arg(
+            long,
+            value_name = "FIELD",
+            default_value = "operation.rotary_speed_rad_s"
+        )]
+        vary: String,
+        /// Range searched, start:stop, in the varied field's unit (rad/s for the speed).
+        #[arg(long, alias = "omega", value_name = "LO:HI", default_value = "1:80")]
+        range: String,
         /// `linear` (steady drilling linearly stable) or `simulated` (no stick-slip in a run
         /// from the scenario's initial state; slower).
         #[arg(long, default_value = "linear")]
@@ -251,7 +260,8 @@ pub fn main() -> anyhow::Result<()> {
             scenario,
             wob,
             drives,
-            omega,
+            vary,
+            range,
             criterion,
             tolerance,
             json,
@@ -260,7 +270,8 @@ pub fn main() -> anyhow::Result<()> {
             &scenario,
             &wob,
             drives.as_deref(),
-            &omega,
+            &vary,
+            &range,
             &criterion,
             tolerance,
             json,

@@ -171,8 +171,12 @@ impl BitRock {
     /// max(speed part, −stuck value). The margin δ = 1e-9·capacity makes a hysteresis of
     /// 2δ: an event is located just past its zero, and without it round-off could leave
     /// the new state's function on the wrong side of zero, never to cross.
+    /// Off bottom (WOB ≤ 0) nothing holds the bit: stuck, the function is −1 (release);
+    /// slipping, the caller keeps it positive.
     pub fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
-        if stuck {
+        if stuck && wob <= 0.0 {
+            -1.0
+        } else if stuck {
             let cap = self.capacity(wob, t_str);
             cap - t_str.abs() + 1e-9 * cap.max(1.0)
         } else {

@@ -266,7 +266,12 @@ impl Drillstring {
         };
         // The rock profile is held still: the equilibrium of the profile-averaged motion.
         u[external::PROFILE] = 0.0;
-        u[external::STICK] = if steady && omega > 0.0 { 0.0 } else { 1.0 };
+        // From rest on bottom the bit starts stuck; off bottom nothing holds it.
+        u[external::STICK] = if s.initial.state == InitialKind::Static {
+            1.0
+        } else {
+            0.0
+        };
         let h = &self.handles;
         let st = |e| self.plan.state_index(e).unwrap();
         for &j in &h.torsional_inertia {

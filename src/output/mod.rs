@@ -56,13 +56,37 @@ pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
     w.into_inner().expect("in-memory write")
 }
 
+/// The events as CSV: time, kind, detail.
+pub fn events_csv(result: &RunResult) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record(["time_s", "kind", "detail"])
+        .expect("in-memory write");
+    for e in &result.events {
+        w.write_record([
+            format!("{}", e.time_s),
+            e.kind.to_string(),
+            e.detail.clone(),
+        ])
+        .expect("in-memory write");
+    }
+    w.into_inner().expect("in-memory write")
+}
+
 #[derive(Serialize)]
 struct Summary<'a> {
     drillsim_version: &'static str,
     scenario: &'a Scenario,
     derived: Derived,
     metrics: &'a crate::sim::metrics::Metrics,
+    operation: OperationSummary<'a>,
     solver: &'a crate::sim::SolverReport,
+}
+
+/// What the operation did: counts of events by kind, the autodriller's law as run.
+#[derive(Serialize)]
+struct OperationSummary<'a> {
+    events: std::collections::BTreeMap<&'static str, usize>,
+    autodriller: &'a crate::operations::AutodrillerLaw,
 }
 
 #[derive(Serialize)]
@@ -84,6 +108,13 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
             steady_drilling: result.steady,
         },
         metrics: &result.metrics,
+        operation: OperationSummary {
+            events: result.events.iter().fold(Default::default(), |mut m, e| {
+                *m.entry(e.kind).or_insert(0) += 1;
+                m
+            }),
+            autodriller: &result.autodriller,
+        },
         solver: &result.solver,
     };
     let mut v = serde_json::to_vec_pretty(&s).expect("summary serialises");
@@ -91,7 +122,7 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
     v
 }
 
-/// Writes timeseries.csv, summary.json, overview.png and overview.svg into `dir`.
+/// Writes timeseries.csv, events.csv, summary.json, overview.png and overview.svg into `dir`.
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
@@ -101,9 +132,22 @@ pub fn write_run(
     let csv = timeseries_csv(result);
     let json = summary_json(scenario, result);
     let title = format!("{} — {}", scenario.name, scenario.description);
-    let (svg, png) = plot::overview_files(&result.rows, &title)?;
+    let marks: Vec<plot::Mark> = result
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, "schedule" | "layer" | "drive" | "stall"))
+        .map(|e| plot::Mark {
+            time_s: e.time_s,
+            label: match e.kind {
+                "schedule" => e.detail.clone(),
+                _ => format!("{}: {}", e.kind, e.detail),
+            },
+        })
+        .collect();
+    let (svg, png) = plot::overview_files(&result.rows, &title, &marks)?;
     let files = [
         ("timeseries.csv", csv),
+        ("events.csv", events_csv(result)),
         ("summary.json", json),
         ("overview.svg", svg.into_bytes()),
         ("overview.png", png),

@@ -78,10 +78,19 @@ where
         .map_err(|e| anyhow::anyhow!("plot: {e:?}"))
 }
 
-/// One panel: a y-axis label and its curves (column, legend, scale, colour).
+/// One panel: a y-axis label and its curves (column, legend, scale, colour), and the
+/// curves drawn only where their column varies (the set points of an operation).
 struct Panel {
     ylabel: &'static str,
     curves: Vec<(&'static str, &'static str, f64, RGBColor)>,
+    optional: Vec<(&'static str, &'static str, f64, RGBColor)>,
+}
+
+/// A vertical line at a schedule change, a layer change or a drive switch.
+#[derive(Clone, Debug)]
+pub struct Mark {
+    pub time_s: f64,
+    pub label: String,
 }
 
 fn panels() -> Vec<Panel> {
@@ -97,6 +106,12 @@ fn panels() -> Vec<Panel> {
                 ),
                 ("bit_speed_rad_s", "bit", 1.0, RGBColor(214, 39, 40)),
             ],
+            optional: vec![(
+                "rotary_speed_set_rad_s",
+                "set point",
+                1.0,
+                RGBColor(90, 90, 90),
+            )],
         },
         Panel {
             ylabel: "surface torque (kN m)",
@@ -106,14 +121,22 @@ fn panels() -> Vec<Panel> {
                 1e-3,
                 RGBColor(44, 160, 44),
             )],
+            optional: vec![],
         },
         Panel {
             ylabel: "WOB (kN)",
             curves: vec![("wob_n", "weight on bit", 1e-3, RGBColor(148, 103, 189))],
+            optional: vec![(
+                "indicated_wob_n",
+                "indicated (hook load)",
+                1e-3,
+                RGBColor(90, 90, 90),
+            )],
         },
         Panel {
             ylabel: "TOB (kN m)",
             curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))],
+            optional: vec![],
         },
     ]
 }
@@ -122,6 +145,7 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     rows: &[[f64; NCOL]],
     title: &str,
+    marks: &[Mark],
 ) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
@@ -131,7 +155,18 @@ where
     let areas = root.split_evenly((4, 1));
     let t0 = rows.first().map_or(0.0, |r| r[0]);
     let t1 = rows.last().map_or(1.0, |r| r[0]).max(t0 + 1e-9);
-    for (area, panel) in areas.iter().zip(panels()) {
+    let varies = |col: &str| {
+        let c = column(col);
+        rows.iter().any(|r| r[c] != rows[0][c])
+    };
+    for (k, (area, mut panel)) in areas.iter().zip(panels()).enumerate() {
+        let optional: Vec<_> = panel
+            .optional
+            .iter()
+            .copied()
+            .filter(|&(col, ..)| varies(col))
+            .collect();
+        panel.curves.extend(optional);
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         for &(col, _, scale, _) in &panel.curves {
@@ -154,6 +189,28 @@ where
             .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
             .map_err(err)?;
         draw_mesh(&mut chart, "time (s)", panel.ylabel)?;
+        for (i, m) in marks.iter().enumerate() {
+            let (y0, y1) = (lo - pad, hi + pad);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(m.time_s, y0), (m.time_s, y1)],
+                    6,
+                    4,
+                    RGBColor(120, 120, 120).stroke_width(1),
+                ))
+                .map_err(err)?;
+            if k == 0 {
+                // Labels staggered so marks close in time stay readable.
+                let y = y1 - (0.08 + 0.09 * (i % 3) as f64) * (y1 - y0);
+                chart
+                    .draw_series([Text::new(
+                        format!(" {}", m.label),
+                        (m.time_s, y),
+                        ("sans-serif", 12).into_font().color(&RGBColor(60, 60, 60)),
+                    )])
+                    .map_err(err)?;
+            }
+        }
         for &(col, name, scale, color) in &panel.curves {
             let c = column(col);
             chart
@@ -194,8 +251,12 @@ macro_rules! svg_and_png {
 }
 
 /// The overview figure as (SVG text, PNG bytes).
-pub fn overview_files(rows: &[[f64; NCOL]], title: &str) -> anyhow::Result<(String, Vec<u8>)> {
-    svg_and_png!(SIZE, |root| draw(root, rows, title))
+pub fn overview_files(
+    rows: &[[f64; NCOL]],
+    title: &str,
+    marks: &[Mark],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!(SIZE, |root| draw(root, rows, title, marks))
 }
 
 /// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.

@@ -648,24 +648,52 @@ impl Scenario {
         let keys: Vec<&str> = path.split('.').collect();
         let mut node = &mut root;
         for (i, key) in keys.iter().enumerate() {
+            let at = if i == 0 {
+                "the scenario".to_string()
+            } else {
+                format!("'{}'", keys[..i].join("."))
+            };
+            // `name[k]`: entry k of an array of tables (schedule[0], rock.layer[1]).
+            let (name, index) = match key.split_once('[') {
+                Some((name, rest)) => {
+                    let k = rest
+                        .strip_suffix(']')
+                        .and_then(|k| k.trim().parse::<usize>().ok())
+                        .ok_or_else(|| err(format!("'{key}': expected name[index]")))?;
+                    (name, Some(k))
+                }
+                None => (*key, None),
+            };
+            let in_array_entry = i > 0 && keys[i - 1].ends_with(']');
             let table = node
                 .as_table_mut()
                 .ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
-            if !table.contains_key(*key) {
-                let mut known: Vec<&String> = table.keys().collect();
-                known.sort();
-                let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
-                let at = if i == 0 {
-                    "the scenario".to_string()
+            if !table.contains_key(name) {
+                // Optional fields of an array entry are absent until set.
+                if in_array_entry && index.is_none() && i + 1 == keys.len() {
+                    table.insert(name.to_string(), toml::Value::Float(0.0));
                 } else {
-                    format!("'{}'", keys[..i].join("."))
-                };
-                return Err(err(format!(
-                    "unknown key '{key}' in {at}; known keys: {}",
-                    known.join(", ")
-                )));
+                    let mut known: Vec<&String> = table.keys().collect();
+                    known.sort();
+                    let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
+                    return Err(err(format!(
+                        "unknown key '{name}' in {at}; known keys: {}",
+                        known.join(", ")
+                    )));
+                }
             }
-            node = table.get_mut(*key).unwrap();
+            node = table.get_mut(name).expect("key checked above");
+            if let Some(k) = index {
+                let array = node
+                    .as_array_mut()
+                    .ok_or_else(|| err(format!("'{name}' in {at} is not a list")))?;
+                let len = array.len();
+                node = array.get_mut(k).ok_or_else(|| {
+                    err(format!(
+                        "'{name}' in {at} has {len} entries; index {k} is past its end"
+                    ))
+                })?;
+            }
         }
         // Integers given for float fields and vice versa are converted.
         let value = match (&*node, value) {

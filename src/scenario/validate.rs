@@ -64,6 +64,260 @@ impl Checker {
     }
 }
 
+fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
+    c.positive(
+        &format!("{p}.contact_stiffness_n_m"),
+        r.contact_stiffness_n_m,
+    );
+    c.non_negative(
+        &format!("{p}.contact_damping_n_s_m"),
+        r.contact_damping_n_s_m,
+    );
+    c.non_negative(&format!("{p}.surface_amplitude_m"), r.surface_amplitude_m);
+    c.finite(&format!("{p}.bit_factor"), r.bit_factor);
+    c.non_negative(&format!("{p}.threshold_force_n"), r.threshold_force_n);
+    c.non_negative(&format!("{p}.friction_mu0"), r.friction_mu0);
+    c.finite(&format!("{p}.friction_alpha"), r.friction_alpha);
+    c.non_negative(&format!("{p}.friction_beta"), r.friction_beta);
+    c.positive(&format!("{p}.friction_gamma"), r.friction_gamma);
+    c.finite(&format!("{p}.friction_nu"), r.friction_nu);
+    c.non_negative(&format!("{p}.cutting_xi"), r.cutting_xi);
+    c.positive(&format!("{p}.rop_c1"), r.rop_c1);
+    if !(r.rop_c2.is_finite() && r.rop_c2 < 0.0) {
+        c.fail(
+            &format!("{p}.rop_c2"),
+            r.rop_c2,
+            "must be a finite number < 0 (the ROP threshold of Eq. 10)",
+        );
+    }
+    c.positive(&format!("{p}.stick_speed_rad_s"), r.stick_speed_rad_s);
+}
+
+fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
+    match drive {
+        DriveSpec::Conventional => {}
+        DriveSpec::Strs {
+            stiffness_n_m_rad,
+            damping_n_m_s_rad,
+        } => {
+            c.positive(&format!("{p}.stiffness_n_m_rad"), *stiffness_n_m_rad);
+            c.non_negative(&format!("{p}.damping_n_m_s_rad"), *damping_n_m_s_rad);
+        }
+        DriveSpec::StrsMotor {
+            stiffness_n_m_rad,
+            damping_n_m_s_rad,
+            current_loop_rad_s,
+        } => {
+            c.positive(&format!("{p}.stiffness_n_m_rad"), *stiffness_n_m_rad);
+            c.non_negative(&format!("{p}.damping_n_m_s_rad"), *damping_n_m_s_rad);
+            c.positive(&format!("{p}.current_loop_rad_s"), *current_loop_rad_s);
+        }
+        DriveSpec::SoftSpeed { current_loop_rad_s } => {
+            c.positive(&format!("{p}.current_loop_rad_s"), *current_loop_rad_s)
+        }
+        DriveSpec::Lqr { switch_on_s, gains } => {
+            c.non_negative(&format!("{p}.switch_on_s"), *switch_on_s);
+            if !(gains.is_empty() || gains.len() == 5) {
+                c.fail(
+                    &format!("{p}.gains"),
+                    format!("{gains:?}"),
+                    "must be empty (designed) or hold the five gains K1..K5",
+                );
+            }
+            for (k, g) in gains.iter().enumerate() {
+                c.finite(&format!("{p}.gains[{k}]"), *g);
+            }
+        }
+    }
+}
+
+/// The operation over time: drive limits, the autodriller, the schedule and the layers.
+fn check_operations(c: &mut Checker, s: &Scenario) {
+    let mo = &s.motor;
+    c.non_negative("motor.current_limit_a", mo.current_limit_a);
+    c.non_negative("motor.voltage_limit_v", mo.voltage_limit_v);
+    c.positive("motor.limit_loop_rad_s", mo.limit_loop_rad_s);
+    let ideal_strs = !s.drive.uses_motor();
+    for (field, v) in [
+        ("motor.current_limit_a", mo.current_limit_a),
+        ("motor.voltage_limit_v", mo.voltage_limit_v),
+    ] {
+        if ideal_strs && v > 0.0 {
+            c.fail(
+                field,
+                v,
+                "applies to drives through the DC motor; drive.kind = \"strs\" is an ideal speed source (use \"strs-motor\" for STRS with limits)",
+            );
+        }
+    }
+    let a = &s.autodriller;
+    c.non_negative("autodriller.wob_n", a.wob_n);
+    c.non_negative("autodriller.rop_m_h", a.rop_m_h);
+    c.range(
+        "autodriller.max_hook_speed_m_s",
+        a.max_hook_speed_m_s,
+        1e-6,
+        2.0,
+    );
+    c.range("autodriller.response_time_s", a.response_time_s, 0.1, 1e4);
+    c.range("autodriller.integral_time_s", a.integral_time_s, 0.0, 1e5);
+
+    // Schedule: in order of time, none in the past, each set point's ramps apart.
+    let duration = s.simulation.duration_s;
+    let mut last_at = 0.0;
+    // End of the last ramp of each set point: rotary speed, hook (WOB, hook speed, hook
+    // mode), mud flow.
+    let mut busy = [(0.0, usize::MAX); 3];
+    for (k, e) in s.schedule.iter().enumerate() {
+        let f = |name: &str| format!("schedule[{k}].{name}");
+        if !(e.at_s.is_finite() && e.at_s >= 0.0) {
+            c.fail(
+                &f("at_s"),
+                e.at_s,
+                "must be a finite time >= 0 (an entry cannot lie before the start)",
+            );
+            continue;
+        }
+        if e.at_s < last_at {
+            c.fail(
+                &f("at_s"),
+                e.at_s,
+                &format!(
+                    "entries must be in order of time: the entry before starts at {last_at} s"
+                ),
+            );
+        }
+        last_at = e.at_s;
+        if !(e.ramp_s.is_finite() && e.ramp_s >= 0.0 && e.ramp_s <= duration.max(1.0) * 10.0) {
+            c.fail(&f("ramp_s"), e.ramp_s, "must be a finite duration >= 0");
+        }
+        let touches = [
+            e.rotary_speed_rad_s.is_some(),
+            e.wob_n.is_some() || e.hook_speed_m_s.is_some() || e.hook.is_some(),
+            e.mud_flow_m3_s.is_some(),
+        ];
+        if !touches.iter().any(|&b| b) && e.drive.is_none() {
+            c.fail(
+                &format!("schedule[{k}]"),
+                e.at_s,
+                "changes nothing: give rotary_speed_rad_s, wob_n, hook_speed_m_s, hook, mud_flow_m3_s or drive",
+            );
+        }
+        let names = [
+            "rotary_speed_rad_s",
+            "wob_n / hook_speed_m_s / hook",
+            "mud_flow_m3_s",
+        ];
+        for (j, &t) in touches.iter().enumerate() {
+            if !t {
+                continue;
+            }
+            let (end, by) = busy[j];
+            if e.at_s < end - 1e-12 {
+                c.fail(
+                    &f("at_s"),
+                    e.at_s,
+                    &format!(
+                        "starts while the ramp of schedule[{by}] ({}) runs until {end} s",
+                        names[j]
+                    ),
+                );
+            }
+            busy[j] = (e.at_s + e.ramp_s, k);
+        }
+        if let Some(w) = e.rotary_speed_rad_s {
+            if !(w.is_finite() && w > 0.0 && w <= 200.0) {
+                c.fail(&f("rotary_speed_rad_s"), w, "must lie in (0, 200]");
+            }
+        }
+        if let Some(w) = e.wob_n {
+            if !(w.is_finite() && (0.0..=5e6).contains(&w)) {
+                c.fail(&f("wob_n"), w, "must lie in [0, 5e6]");
+            }
+        }
+        if let Some(v) = e.hook_speed_m_s {
+            if !(v.is_finite() && v.abs() <= 2.0) {
+                c.fail(
+                    &f("hook_speed_m_s"),
+                    v,
+                    "must lie in [-2, 2] (m/s, positive down)",
+                );
+            }
+            if e.wob_n.is_some() || e.hook.is_some() {
+                c.fail(
+                    &f("hook_speed_m_s"),
+                    v,
+                    "frees the hook and cannot be combined with wob_n or hook in the same entry",
+                );
+            }
+        }
+        if let Some(q) = e.mud_flow_m3_s {
+            if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
+                c.fail(&f("mud_flow_m3_s"), q, "must lie in [0, 1] (m³/s)");
+            }
+        }
+        if let Some(d) = &e.drive {
+            check_drive(c, &f("drive"), d);
+            if !d.uses_motor() || ideal_strs {
+                c.fail(
+                    &f("drive.kind"),
+                    d.name(),
+                    "a drive switch goes between drives through the DC motor (conventional, strs-motor, soft-speed, lqr); the ideal \"strs\" is another plant, use \"strs-motor\"",
+                );
+            }
+        }
+    }
+
+    // Layers: all by depth below the start, or all by time, in order.
+    let mut last = f64::NEG_INFINITY;
+    let by_depth = s.rock.layer.first().map(|l| l.top_m.is_some());
+    for (k, l) in s.rock.layer.iter().enumerate() {
+        let f = |name: &str| format!("rock.layer[{k}].{name}");
+        let (field, v) = match (l.top_m, l.at_s) {
+            (Some(_), Some(_)) | (None, None) => {
+                c.fail(
+                    &format!("rock.layer[{k}]"),
+                    "",
+                    "needs exactly one of top_m (a hole depth) and at_s (a time)",
+                );
+                continue;
+            }
+            (Some(d), None) => ("top_m", d),
+            (None, Some(t)) => ("at_s", t),
+        };
+        if by_depth != Some(field == "top_m") {
+            c.fail(
+                &f(field),
+                v,
+                "all layers start by depth (top_m) or all by time (at_s)",
+            );
+            continue;
+        }
+        if field == "top_m" && !(v.is_finite() && v > s.string.depth_m) {
+            c.fail(
+                &f("top_m"),
+                v,
+                &format!("must lie below the start depth string.depth_m = {} m (the hole bottom at the start)", s.string.depth_m),
+            );
+        }
+        if field == "at_s" && !(v.is_finite() && v >= 0.0) {
+            c.fail(&f("at_s"), v, "must be a finite time >= 0");
+        }
+        if v <= last {
+            c.fail(
+                &f(field),
+                v,
+                &format!("layers must be in order, each below the one before ({last})"),
+            );
+        }
+        last = v;
+        match s.layer_rock(k) {
+            Ok(rock) => check_rock(c, &format!("rock.layer[{k}]"), &rock),
+            Err(e) => c.0.push(e),
+        }
+    }
+}
+
 /// Checks every field of `s`; returns the first problem found.
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     let mut c = Checker(vec![]);
@@ -132,27 +386,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("bit.mass_kg", s.bit.mass_kg);
     c.non_negative("bit.polar_inertia_kg_m2", s.bit.polar_inertia_kg_m2);
     c.non_negative("bit.mud_torque_n_m_s", s.bit.mud_torque_n_m_s);
-    let r = &s.rock;
-    c.positive("rock.contact_stiffness_n_m", r.contact_stiffness_n_m);
-    c.non_negative("rock.contact_damping_n_s_m", r.contact_damping_n_s_m);
-    c.non_negative("rock.surface_amplitude_m", r.surface_amplitude_m);
-    c.finite("rock.bit_factor", r.bit_factor);
-    c.non_negative("rock.threshold_force_n", r.threshold_force_n);
-    c.non_negative("rock.friction_mu0", r.friction_mu0);
-    c.finite("rock.friction_alpha", r.friction_alpha);
-    c.non_negative("rock.friction_beta", r.friction_beta);
-    c.positive("rock.friction_gamma", r.friction_gamma);
-    c.finite("rock.friction_nu", r.friction_nu);
-    c.non_negative("rock.cutting_xi", r.cutting_xi);
-    c.positive("rock.rop_c1", r.rop_c1);
-    if !(r.rop_c2.is_finite() && r.rop_c2 < 0.0) {
-        c.fail(
-            "rock.rop_c2",
-            r.rop_c2,
-            "must be a finite number < 0 (the ROP threshold of Eq. 10)",
-        );
-    }
-    c.positive("rock.stick_speed_rad_s", r.stick_speed_rad_s);
+    check_rock(&mut c, "rock", &s.rock);
     let m = &s.mud;
     c.non_negative("mud.density_kg_m3", m.density_kg_m3);
     if m.density_kg_m3.is_finite()
@@ -188,41 +422,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         );
     }
     c.positive("operation.wob_n", s.operation.wob_n);
-    match &s.drive {
-        DriveSpec::Conventional => {}
-        DriveSpec::Strs {
-            stiffness_n_m_rad,
-            damping_n_m_s_rad,
-        } => {
-            c.positive("drive.stiffness_n_m_rad", *stiffness_n_m_rad);
-            c.non_negative("drive.damping_n_m_s_rad", *damping_n_m_s_rad);
-        }
-        DriveSpec::StrsMotor {
-            stiffness_n_m_rad,
-            damping_n_m_s_rad,
-            current_loop_rad_s,
-        } => {
-            c.positive("drive.stiffness_n_m_rad", *stiffness_n_m_rad);
-            c.non_negative("drive.damping_n_m_s_rad", *damping_n_m_s_rad);
-            c.positive("drive.current_loop_rad_s", *current_loop_rad_s);
-        }
-        DriveSpec::SoftSpeed { current_loop_rad_s } => {
-            c.positive("drive.current_loop_rad_s", *current_loop_rad_s)
-        }
-        DriveSpec::Lqr { switch_on_s, gains } => {
-            c.non_negative("drive.switch_on_s", *switch_on_s);
-            if !(gains.is_empty() || gains.len() == 5) {
-                c.fail(
-                    "drive.gains",
-                    format!("{gains:?}"),
-                    "must be empty (designed) or hold the five gains K1..K5",
-                );
-            }
-            for (k, g) in gains.iter().enumerate() {
-                c.finite(&format!("drive.gains[{k}]"), *g);
-            }
-        }
-    }
+    check_drive(&mut c, "drive", &s.drive);
     let ms = &s.measurement;
     c.range("measurement.drive_rate_hz", ms.drive_rate_hz, 0.0, 1e5);
     for (name, ch) in super::CHANNELS.iter().zip(ms.channels()) {
@@ -242,6 +442,10 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         }
     }
     c.non_negative("initial.ramp_s", s.initial.ramp_s);
+    if s.initial.state == super::InitialKind::OffBottom {
+        c.range("initial.off_bottom_m", s.initial.off_bottom_m, 1e-3, 100.0);
+    }
+    check_operations(&mut c, s);
     let sim = &s.simulation;
     c.positive("simulation.duration_s", sim.duration_s);
     c.positive("simulation.output_interval_s", sim.output_interval_s);

@@ -412,8 +412,12 @@ impl HybridSystem for Simulation<'_> {
             u[external::STICK] = 1.0;
             md.plan.evaluate(t, &self.rest, &u, &mut self.ws_rest);
             let wob = md.plan.read(md.probes.wob, &self.ws_rest);
-            let excess = br.stick_switch(wob, 0.0, md.string_torque(&self.ws_rest), true);
-            br.stick_switch(wob, w, 0.0, false).max(-excess)
+            if wob <= 0.0 {
+                1.0 // off bottom: nothing to stick to
+            } else {
+                let excess = br.stick_switch(wob, 0.0, md.string_torque(&self.ws_rest), true);
+                br.stick_switch(wob, w, 0.0, false).max(-excess)
+            }
         };
     }
 
