@@ -8,7 +8,11 @@
 use crate::model::{Drillstring, LayerStart, ModelError, StateIndex};
 use crate::scenario::{HookMode, ScheduleEntry};
 
-/// A set point moving linearly from `from` at `t0` to `to` at `t1`, constant outside.
+/// A set point moving linearly from `from` at `t0` to `to` at `t1`.
+///
+/// Past `t1` the ramp extrapolates until the schedule ends it ([`Operation::advance`], at
+/// the event the integrator locates at `t1`): the step that crosses `t1` then integrates a
+/// smooth vector field and the end state is interpolated exactly, not across a kink.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ramp {
     pub t0: f64,
@@ -20,41 +24,50 @@ pub struct Ramp {
 impl Ramp {
     pub fn constant(v: f64) -> Self {
         Ramp {
-            t0: f64::NEG_INFINITY,
-            t1: f64::NEG_INFINITY,
+            t0: f64::INFINITY,
+            t1: f64::INFINITY,
             from: v,
             to: v,
         }
     }
 
+    /// A ramp over `duration` from `t0`; a step when the duration is 0.
     pub fn new(t0: f64, duration: f64, from: f64, to: f64) -> Self {
-        Ramp {
-            t0,
-            t1: t0 + duration,
-            from,
-            to,
+        if duration > 0.0 {
+            Ramp {
+                t0,
+                t1: t0 + duration,
+                from,
+                to,
+            }
+        } else {
+            Ramp::constant(to)
         }
     }
 
     #[inline]
     pub fn value(&self, t: f64) -> f64 {
-        if t >= self.t1 {
-            self.to
-        } else if t <= self.t0 {
+        if t <= self.t0 {
             self.from
         } else {
-            self.from + (self.to - self.from) * (t - self.t0) / (self.t1 - self.t0)
+            self.from + self.rate(t) * (t - self.t0)
         }
     }
 
-    /// The slope on [t0, t1), 0 elsewhere (the ramp's own start and end are events, so
-    /// the vector field is smooth within each step).
+    /// The slope from `t0` on (0 before it, and for a constant).
     #[inline]
     pub fn rate(&self, t: f64) -> f64 {
-        if t >= self.t0 && t < self.t1 {
+        if t >= self.t0 {
             (self.to - self.from) / (self.t1 - self.t0)
         } else {
             0.0
+        }
+    }
+
+    /// Ends the ramp at its target once `t` has reached its end.
+    fn settle(&mut self, t: f64) {
+        if self.t1 <= t {
+            *self = Ramp::constant(self.to);
         }
     }
 }
@@ -293,6 +306,14 @@ impl Operation {
             && due(self.breakpoints[self.next_breakpoint])
         {
             self.next_breakpoint += 1;
+        }
+        // Ramps that end now take their target exactly (a ramp begun at t ends later).
+        let settle_at = t + 1e-9 * t.abs().max(1.0);
+        for r in [&mut self.omega, &mut self.flow, &mut self.wob_set] {
+            r.settle(settle_at);
+        }
+        if let Hook::Hold(r) | Hook::Free(r) = &mut self.hook {
+            r.settle(settle_at);
         }
         first..self.next_entry
     }

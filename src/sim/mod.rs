@@ -181,6 +181,13 @@ impl<'m> Simulation<'m> {
         Ok(())
     }
 
+    /// The power balance at (t, x) with the drive and the operation's set points in force:
+    /// every source's power (drive, hook, pump, weights, rock surface) and every R's.
+    pub fn power(&mut self, t: f64, x: &[f64]) -> crate::bondgraph::PowerReport {
+        self.evaluate(t, x);
+        self.model.plan.power_report(&self.ws)
+    }
+
     /// Switches the rock profile's motion on (simulation) or off (the profile-averaged
     /// steady state, for linearisation).
     pub fn set_profile(&mut self, on: bool) {
