@@ -402,3 +402,75 @@ fn threshold_command() {
         assert!(!o.status.success(), "{bad:?} should fail");
     }
 }
+
+#[test]
+fn an_operation_writes_its_events() {
+    let out = scratch("events");
+    let o = drillsim()
+        .args([
+            "run",
+            "scenarios/mitigate-rpm.toml",
+            "--set",
+            "simulation.duration_s=3",
+            "--set",
+            "simulation.metrics_window_s=1",
+            "--set",
+            "schedule[0].at_s=1",
+            "--set",
+            "schedule[0].ramp_s=1.5",
+            "-q",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let events = std::fs::read_to_string(out.join("events.csv")).unwrap();
+    let lines: Vec<&str> = events.lines().collect();
+    assert_eq!(lines[0], "time_s,kind,detail");
+    assert!(
+        lines.contains(&"1,schedule,rotary speed up: rotary speed → 90 rad/s over 1.5 s"),
+        "{events}"
+    );
+    assert!(
+        lines.contains(&"2.5,ramp-end,set point reached"),
+        "{events}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["operation"]["events"]["schedule"], 1);
+    // A --set on a list entry past its end names the list's length.
+    let o = drillsim()
+        .args([
+            "show",
+            "scenarios/mitigate-rpm.toml",
+            "--set",
+            "schedule[3].at_s=1",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("has 1 entries; index 3"), "{err}");
+}
+
+#[test]
+fn threshold_searches_a_schedule_field_only_in_simulation() {
+    let o = drillsim()
+        .args([
+            "threshold",
+            "scenarios/mitigate-rpm.toml",
+            "--vary",
+            "schedule[0].rotary_speed_rad_s",
+            "--wob",
+            "175e3",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--criterion simulated"), "{err}");
+}

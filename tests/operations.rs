@@ -296,12 +296,7 @@ fn a_torque_limit_stall_stops_and_restarts_the_table_without_wind_up() {
     // hard (ξ = 2): the stuck bit needs about 24 kN m to break free, more than the limit, and
     // the table stalls. At 40 s the driller picks up to 60 kN: the bit breaks free and the
     // table restarts.
-    let s = scenario(
-        "[drive]\nkind = \"soft-speed\"\n[motor]\ncurrent_limit_a = 400.0\n\
-         [simulation]\nduration_s = 60.0\n\
-         [[rock.layer]]\nat_s = 10.0\ncutting_xi = 2.0\n\
-         [[schedule]]\nat_s = 40.0\nramp_s = 5.0\nwob_n = 60e3\n",
-    );
+    let s = file("stall");
     let r = run(&s);
     let kinds: Vec<&str> = r
         .events
@@ -418,7 +413,7 @@ fn lowering_the_wob_through_the_hook_ends_stick_slip() {
     let m = Drillstring::new(&s).unwrap();
     let end = r.rows.last().unwrap();
     let rel = end[column("hook_position_m")] - end[column("drilled_depth_m")];
-    let want = -(175e3 - 40e3) / m.hook_stiffness();
+    let want = -(175e3 - 35e3) / m.hook_stiffness();
     assert!((rel - want).abs() < 1e-9 * want.abs(), "{rel} vs {want}");
     // Above the escape threshold (44 kN, docs/operations.md) stick-slip stays.
     let mut high = s.clone();

@@ -90,6 +90,8 @@ pub enum Hook {
 /// constant. The integral term is kept in m/s (at steady drilling it is the feed rate).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct AutodrillerLaw {
+    /// k_s (N/m): the static stiffness from hook to rock the gains are tuned on.
+    pub hook_stiffness_n_m: f64,
     /// k_p (m/s per N) and k_i (m/s² per N).
     pub kp: f64,
     pub ki: f64,
@@ -107,6 +109,7 @@ impl AutodrillerLaw {
         let a = &model.scenario.autodriller;
         let kp = 1.0 / (a.response_time_s * model.hook_stiffness());
         Ok(AutodrillerLaw {
+            hook_stiffness_n_m: model.hook_stiffness(),
             kp,
             ki: if a.integral_time_s > 0.0 {
                 kp / a.integral_time_s
