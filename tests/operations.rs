@@ -420,3 +420,127 @@ fn lowering_the_wob_through_the_hook_ends_stick_slip() {
     high.set("schedule[0].wob_n=60e3").unwrap();
     assert!(run(&high).metrics.stick_slip);
 }
+
+#[test]
+fn a_scheduled_drive_switch_is_the_lqr_switch_on() {
+    // Fig. 11 through the schedule: conventional, then the LQR from 40 s.
+    let by_schedule = scenario("[[schedule]]\nat_s = 40.0\ndrive = { kind = \"lqr\" }\n");
+    let r = run(&by_schedule);
+    let fig11 = run(&file("fig11"));
+    assert!(r
+        .events
+        .iter()
+        .any(|e| e.kind == "drive" && e.detail == "lqr on"));
+    assert!(
+        !r.metrics.stick_slip && !r.metrics.bit_bounce,
+        "{:?}",
+        r.metrics
+    );
+    assert!(
+        (r.metrics.ssi - fig11.metrics.ssi).abs() < 0.05,
+        "{} vs {}",
+        r.metrics.ssi,
+        fig11.metrics.ssi
+    );
+    // The switch acts as the LQR's own switch-on: the same voltage right after it.
+    let v = column("motor_voltage_v");
+    let (a, b) = (row_at(&r, 40.01)[v], row_at(&fig11, 40.01)[v]);
+    assert!((a - b).abs() < 0.01 * b.abs(), "{a} vs {b}");
+    // Bumpless into a motor-torque law: switching to soft-speed near steady drilling (10 s)
+    // leaves the voltage where it was.
+    let r = run(&scenario(
+        "[simulation]\nduration_s = 12.0\n[[schedule]]\nat_s = 10.0\ndrive = { kind = \"soft-speed\" }\n",
+    ));
+    let (a, b) = (row_at(&r, 9.99)[v], row_at(&r, 10.01)[v]);
+    assert!((a - b).abs() < 0.01 * a.abs(), "{a} → {b}");
+}
+
+#[test]
+fn every_integrating_drive_stops_its_reference_while_limited() {
+    use drillsim::controllers::{DriveInput, Limits, Measurements};
+    // At the steady point, a measured current at the limit: the drives that integrate slow
+    // their reference angle by back-calculation; without a limit it moves at ω_set.
+    for kind in ["strs-motor", "soft-speed", "lqr"] {
+        let s = scenario(&format!(
+            "[drive]\nkind = \"{kind}\"\n[motor]\ncurrent_limit_a = 300.0\n"
+        ));
+        let m = Drillstring::new(&s).unwrap();
+        let init = m.initial_state().unwrap();
+        let drive = drillsim::sim::drive_for(&m, &init).unwrap();
+        let meas = Measurements {
+            current: 300.0,
+            table_speed: 14.0,
+            table_angle: 0.0,
+            ..Default::default()
+        };
+        // A reference well ahead of the table asks for far more torque than the limit.
+        let inp = DriveInput {
+            omega_set: 15.0,
+            reference_angle: 20.0,
+        };
+        let limited = drive.command(&meas, &inp, &Limits::of(&s.motor));
+        let free = drive.command(&meas, &inp, &Limits::none());
+        assert!(limited.limited && !free.limited, "{kind}");
+        assert_eq!(free.reference_rate, 15.0, "{kind}");
+        assert!(limited.reference_rate < 15.0 - 1.0, "{kind}: {limited:?}");
+        assert!(limited.command < free.command, "{kind}");
+    }
+}
+
+#[test]
+fn a_free_hook_drills_off_the_weight() {
+    // Brake set (block speed 0) at 1 s: the hole deepens under a fixed hook, so the static
+    // WOB falls by k_s × the depth drilled since. Then the pumps stop.
+    let s = scenario(
+        "[operation]\nrotary_speed_rad_s = 50.0\n[simulation]\nduration_s = 21.0\n\
+         [[schedule]]\nat_s = 1.0\nhook_speed_m_s = 0.0\n\
+         [[schedule]]\nat_s = 15.0\nramp_s = 2.0\nmud_flow_m3_s = 0.0\n",
+    );
+    let r = run(&s);
+    let m = Drillstring::new(&s).unwrap();
+    let (d, ind) = (column("drilled_depth_m"), column("indicated_wob_n"));
+    let (a, b) = (row_at(&r, 1.0), row_at(&r, 14.0));
+    let want = m.hook_stiffness() * (b[d] - a[d]);
+    // The indicator reads the hook load, so average it over a second against the vibration.
+    let mean = |t0: f64| {
+        let v: Vec<f64> = r
+            .rows
+            .iter()
+            .filter(|x| x[0] >= t0 && x[0] < t0 + 1.0)
+            .map(|x| x[ind])
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let drop = mean(0.5) - mean(13.5);
+    assert!(
+        want > 5e3 && (drop / want - 1.0).abs() < 0.05,
+        "drop {drop} N vs k_s Δd {want} N"
+    );
+    let hook = column("hook_position_m");
+    assert!((b[hook] - a[hook]).abs() < 1e-9, "the hook stays put");
+    assert_eq!(row_at(&r, 18.0)[column("mud_flow_m3_s")], 0.0);
+}
+
+#[test]
+fn the_autodriller_in_rop_mode_feeds_at_its_rate() {
+    // Fig. 13 (STRS, 24 rad/s, drilling at 41 m/h at 175 kN) with the autodriller feeding at
+    // 30 m/h: the bit drills the weight off until it drills at the feed rate. Slowly: the WOB
+    // moves with time constant 1/(k_s ∂ROP/∂WOB) ≈ 130 s on this soft string.
+    let s = scenario(
+        "[drive]\nkind = \"strs\"\n[operation]\nrotary_speed_rad_s = 24.0\n\
+         [autodriller]\nenabled = true\nrop_m_h = 30.0\n\
+         [simulation]\nduration_s = 900.0\nmetrics_window_s = 100.0\noutput_interval_s = 0.1\n",
+    );
+    let r = run(&s);
+    let rop = r.metrics.mean_rop_m_h;
+    assert!((rop / 30.0 - 1.0).abs() < 0.02, "ROP {rop} m/h");
+    // It drills at a lower WOB than its 175 kN limit.
+    let wob: Vec<f64> = r
+        .rows
+        .iter()
+        .filter(|x| x[0] > 800.0)
+        .map(|x| x[column("indicated_wob_n")])
+        .collect();
+    let mean = wob.iter().sum::<f64>() / wob.len() as f64;
+    assert!(mean < 160e3, "WOB {mean}");
+}
