@@ -12,6 +12,7 @@ pub mod bondgraph;
 pub mod controllers;
 pub mod linalg;
 pub mod model;
+pub mod observer;
 pub mod operations;
 pub mod output;
 pub mod scenario;

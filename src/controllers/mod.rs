@@ -110,6 +110,8 @@ pub struct LqrLaw {
     pub switch_on_s: f64,
     /// Whether the LQR is on (else the conventional law holds).
     pub on: bool,
+    /// The bit states come from the observer, not a downhole channel.
+    pub observer_feedback: bool,
 }
 
 /// What a drive reads besides the measurements: the operation's speed set point and the
@@ -307,6 +309,11 @@ impl Drive {
             Drive::MotorTorque(law) => table_angle + law.wind_up,
             _ => table_angle,
         }
+    }
+
+    /// Whether the drive reads the observer's estimates of the bit states.
+    pub fn reads_observer(&self) -> bool {
+        matches!(self, Drive::Lqr { law } if law.observer_feedback)
     }
 
     /// Time at which the drive changes its law (the LQR switch-on), if it is still ahead.

@@ -41,7 +41,11 @@ pub fn drive_of(
             let (p, i) = soft_speed_gains(s);
             motor_torque(model, sd, i, p, *current_loop_rad_s)
         }
-        DriveSpec::Lqr { switch_on_s, gains } => {
+        DriveSpec::Lqr {
+            switch_on_s,
+            gains,
+            feedback,
+        } => {
             let gains: [f64; 5] = if gains.len() == 5 {
                 [gains[0], gains[1], gains[2], gains[3], gains[4]]
             } else {
@@ -58,6 +62,7 @@ pub fn drive_of(
                 omega_d: omega,
                 switch_on_s: *switch_on_s,
                 on: *switch_on_s <= 0.0,
+                observer_feedback: *feedback == crate::scenario::Feedback::Observer,
             };
             Drive::Lqr { law }
         }

@@ -1,4 +1,5 @@
 //! Dense linear-algebra tools that no crate provides: the continuous algebraic Riccati
-//! equation (on faer).
+//! equation and the matrix exponential (on faer).
 
 pub mod care;
+pub mod expm;

@@ -44,13 +44,19 @@ pub fn write_files<N: AsRef<str>>(
 
 /// The time series as CSV text, one header row with units in the names.
 pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
+    // The observer's columns only when it ran.
+    let ncol = if result.observer.is_some() {
+        COLUMNS.len()
+    } else {
+        crate::sim::NCOL_WITHOUT_OBSERVER
+    };
     let mut w = csv::Writer::from_writer(vec![]);
-    w.write_record(COLUMNS).expect("in-memory write");
-    let mut rec = Vec::with_capacity(COLUMNS.len());
+    w.write_record(&COLUMNS[..ncol]).expect("in-memory write");
+    let mut rec = Vec::with_capacity(ncol);
     for row in &result.rows {
         rec.clear();
         // Shortest text that reads back to the same number.
-        rec.extend(row.iter().map(|v| format!("{v}")));
+        rec.extend(row[..ncol].iter().map(|v| format!("{v}")));
         w.write_record(&rec).expect("in-memory write");
     }
     w.into_inner().expect("in-memory write")
@@ -79,6 +85,8 @@ struct Summary<'a> {
     derived: Derived,
     metrics: &'a crate::sim::metrics::Metrics,
     operation: OperationSummary<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    observer: Option<&'a crate::observer::score::ObserverScore>,
     solver: &'a crate::sim::SolverReport,
 }
 
@@ -115,6 +123,7 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
             }),
             autodriller: &result.autodriller,
         },
+        observer: result.observer.as_ref(),
         solver: &result.solver,
     };
     let mut v = serde_json::to_vec_pretty(&s).expect("summary serialises");
@@ -144,7 +153,7 @@ pub fn write_run(
             },
         })
         .collect();
-    let (svg, png) = plot::overview_files(&result.rows, &title, &marks)?;
+    let (svg, png) = plot::overview_files(&result.rows, &title, &marks, result.observer.is_some())?;
     let files = [
         ("timeseries.csv", csv),
         ("events.csv", events_csv(result)),

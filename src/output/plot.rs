@@ -93,8 +93,8 @@ pub struct Mark {
     pub label: String,
 }
 
-fn panels() -> Vec<Panel> {
-    vec![
+fn panels(observer: bool) -> Vec<Panel> {
+    let mut v = vec![
         Panel {
             ylabel: "speed (rad/s)",
             curves: vec![
@@ -138,7 +138,23 @@ fn panels() -> Vec<Panel> {
             curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))],
             optional: vec![],
         },
-    ]
+    ];
+    if observer {
+        v.push(Panel {
+            ylabel: "bit speed (rad/s): estimated vs true",
+            curves: vec![
+                ("bit_speed_rad_s", "true", 1.0, RGBColor(214, 39, 40)),
+                (
+                    "bit_speed_est_rad_s",
+                    "observer",
+                    1.0,
+                    RGBColor(31, 119, 180),
+                ),
+            ],
+            optional: vec![],
+        });
+    }
+    v
 }
 
 fn draw<DB: DrawingBackend>(
@@ -146,20 +162,22 @@ fn draw<DB: DrawingBackend>(
     rows: &[[f64; NCOL]],
     title: &str,
     marks: &[Mark],
+    observer: bool,
 ) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
     let root = canvas(root, title)?;
-    let areas = root.split_evenly((4, 1));
+    let panels = panels(observer);
+    let areas = root.split_evenly((panels.len(), 1));
     let t0 = rows.first().map_or(0.0, |r| r[0]);
     let t1 = rows.last().map_or(1.0, |r| r[0]).max(t0 + 1e-9);
     let varies = |col: &str| {
         let c = column(col);
         rows.iter().any(|r| r[c] != rows[0][c])
     };
-    for (k, (area, mut panel)) in areas.iter().zip(panels()).enumerate() {
+    for (k, (area, mut panel)) in areas.iter().zip(panels).enumerate() {
         let optional: Vec<_> = panel
             .optional
             .iter()
@@ -255,8 +273,14 @@ pub fn overview_files(
     rows: &[[f64; NCOL]],
     title: &str,
     marks: &[Mark],
+    observer: bool,
 ) -> anyhow::Result<(String, Vec<u8>)> {
-    svg_and_png!(SIZE, |root| draw(root, rows, title, marks))
+    let size = if observer {
+        (SIZE.0, SIZE.1 * 5 / 4)
+    } else {
+        SIZE
+    };
+    svg_and_png!(size, |root| draw(root, rows, title, marks, observer))
 }
 
 /// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.

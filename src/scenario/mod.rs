@@ -3,9 +3,11 @@
 //!
 //! Order of application: built-in defaults ← scenario file ← preset ← `--set`.
 
+mod observer;
 mod operations;
 mod validate;
 
+pub use observer::{ObserverSpec, SURFACE_CHANNELS};
 pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -358,7 +360,8 @@ pub enum DriveSpec {
         current_loop_rad_s: f64,
     },
     /// LQR of Sec. III on the DC motor: V_c = V_ref − K (x − x_d), conventional before
-    /// `switch_on_s`. It reads the bit angle and speed from a downhole measurement.
+    /// `switch_on_s`. It reads the bit angle and speed from a downhole measurement, or from
+    /// the observer's estimates (`feedback = "observer"`).
     Lqr {
         /// Switch-on time (s); 0 = from the start.
         #[serde(default)]
@@ -366,7 +369,20 @@ pub enum DriveSpec {
         /// K₁…K₅; empty = designed for the scenario's depth with the paper's weights.
         #[serde(default)]
         gains: Vec<f64>,
+        /// Where the bit angle and speed come from: "downhole" (a downhole channel) or
+        /// "observer" (the `[observer]`'s estimates from surface measurements).
+        #[serde(default)]
+        feedback: Feedback,
     },
+}
+
+/// The source of the LQR's bit states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feedback {
+    #[default]
+    Downhole,
+    Observer,
 }
 
 fn default_strs_stiffness() -> f64 {
@@ -402,6 +418,8 @@ impl DriveSpec {
 pub struct Channel {
     pub noise: f64,
     pub sample_rate_hz: f64,
+    /// Transport delay (s): a sample taken at t is seen from t + delay_s (sampled channels).
+    pub delay_s: f64,
 }
 
 /// What the drive measures (SPEC §5). A channel with a sample rate is sampled and held at
@@ -549,6 +567,7 @@ pub struct Scenario {
     pub initial: Initial,
     pub simulation: Simulation,
     pub autodriller: Autodriller,
+    pub observer: ObserverSpec,
     /// Set-point changes over time, in order of time.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub schedule: Vec<ScheduleEntry>,
@@ -573,6 +592,7 @@ impl Default for Scenario {
             initial: Initial::default(),
             simulation: Simulation::default(),
             autodriller: Autodriller::default(),
+            observer: ObserverSpec::default(),
             schedule: vec![],
         }
     }

@@ -115,7 +115,11 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
         DriveSpec::SoftSpeed { current_loop_rad_s } => {
             c.positive(&format!("{p}.current_loop_rad_s"), *current_loop_rad_s)
         }
-        DriveSpec::Lqr { switch_on_s, gains } => {
+        DriveSpec::Lqr {
+            switch_on_s,
+            gains,
+            feedback: _,
+        } => {
             c.non_negative(&format!("{p}.switch_on_s"), *switch_on_s);
             if !(gains.is_empty() || gains.len() == 5) {
                 c.fail(
@@ -129,6 +133,88 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
             }
         }
     }
+}
+
+/// The observer: surface channels only, and its tuning in range.
+fn check_observer(c: &mut Checker, s: &Scenario) {
+    let o = &s.observer;
+    let observer_fed = |d: &DriveSpec| matches!(d, DriveSpec::Lqr { feedback, .. } if *feedback == super::Feedback::Observer);
+    if !o.enabled {
+        if observer_fed(&s.drive)
+            || s.schedule
+                .iter()
+                .any(|e| e.drive.as_ref().is_some_and(observer_fed))
+        {
+            c.fail(
+                "drive.feedback",
+                "observer",
+                "needs the observer: set observer.enabled = true",
+            );
+        }
+        return;
+    }
+    if !s.drive.uses_motor() {
+        c.fail(
+            "observer.enabled",
+            true,
+            "the observer models the DC motor; drive.kind = \"strs\" has none (use \"strs-motor\")",
+        );
+    }
+    c.range("observer.rate_hz", o.rate_hz, 1.0, 1e4);
+    for (k, name) in o.inputs.iter().enumerate() {
+        if !super::SURFACE_CHANNELS.contains(&name.as_str()) {
+            let why = if name == "bit_speed" || name == "bit_angle" {
+                "is a downhole channel: the observer exists to do without them and reads surface channels only"
+            } else {
+                "is not a channel"
+            };
+            c.fail(
+                &format!("observer.inputs[{k}]"),
+                name,
+                &format!(
+                    "{why}; the surface channels are {}",
+                    super::SURFACE_CHANNELS.join(", ")
+                ),
+            );
+        }
+    }
+    for need in ["table_speed", "current"] {
+        if !o.inputs.iter().any(|i| i == need) {
+            c.fail(
+                "observer.inputs",
+                format!("{:?}", o.inputs),
+                &format!("must include \"{need}\": the torsional observer reads it"),
+            );
+        }
+    }
+    c.segments("observer.pipe_segments", o.pipe_segments);
+    c.segments("observer.collar_segments", o.collar_segments);
+    if o.pipe_segments > 100 || o.collar_segments > 100 {
+        c.fail(
+            "observer.pipe_segments",
+            o.pipe_segments.max(o.collar_segments),
+            "the observer's model takes at most 100 segments a section",
+        );
+    }
+    c.range("observer.inertia_scale", o.inertia_scale, 0.2, 5.0);
+    c.range("observer.stiffness_scale", o.stiffness_scale, 0.2, 5.0);
+    c.range("observer.tob_rate_n_m_s", o.tob_rate_n_m_s, 1e-3, 1e12);
+    c.range("observer.wob_rate_n_s", o.wob_rate_n_s, 1e-3, 1e14);
+    c.non_negative("observer.initial_friction_mu0", o.initial_friction_mu0);
+    c.non_negative("observer.initial_friction_alpha", o.initial_friction_alpha);
+    c.range("observer.memory_s", o.memory_s, 0.1, 1e5);
+    c.range(
+        "observer.stick_speed_rad_s",
+        o.stick_speed_rad_s,
+        1e-3,
+        100.0,
+    );
+    c.range(
+        "observer.bounce_wob_fraction",
+        o.bounce_wob_fraction,
+        0.0,
+        1.0,
+    );
 }
 
 /// The operation over time: drive limits, the autodriller, the schedule and the layers.
@@ -433,6 +519,19 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             0.0,
             1e5,
         );
+        c.range(
+            &format!("measurement.{name}.delay_s"),
+            ch.delay_s,
+            0.0,
+            10.0,
+        );
+        if ch.delay_s > 0.0 && ch.sample_rate_hz <= 0.0 {
+            c.fail(
+                &format!("measurement.{name}.sample_rate_hz"),
+                ch.sample_rate_hz,
+                "must be > 0 when the channel has a delay (a delay applies to samples)",
+            );
+        }
         if ch.noise > 0.0 && ch.sample_rate_hz <= 0.0 && ms.drive_rate_hz <= 0.0 {
             c.fail(
                 &format!("measurement.{name}.sample_rate_hz"),
@@ -446,6 +545,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.range("initial.off_bottom_m", s.initial.off_bottom_m, 1e-3, 100.0);
     }
     check_operations(&mut c, s);
+    check_observer(&mut c, s);
     let sim = &s.simulation;
     c.positive("simulation.duration_s", sim.duration_s);
     c.positive("simulation.output_interval_s", sim.output_interval_s);

@@ -9,6 +9,7 @@ use crate::controllers::{Drive, DriveInput, DriveOutput, Limits, Measurements};
 use crate::model::laws::external;
 use crate::model::SteadyDrilling;
 use crate::model::{Drillstring, ModelError};
+use crate::observer::Observer;
 use crate::operations::{Hook, HookNow, Operation};
 use crate::solver::{self, Crossing, HybridSystem, Options, SolveError, Stats};
 use metrics::{Metrics, MetricsAccumulator};
@@ -42,8 +43,19 @@ pub const COLUMNS: &[&str] = &[
     "mud_flow_m3_s",
     "drive_wind_up_rad",
     "layer",
+    "bit_speed_est_rad_s",
+    "twist_est_rad",
+    "tob_est_n_m",
+    "wob_est_n",
+    "bit_axial_velocity_est_m_s",
+    "friction_mu0_est",
+    "friction_alpha_est",
+    "stuck_est",
+    "bouncing_est",
 ];
-pub const NCOL: usize = 26;
+pub const NCOL: usize = 35;
+/// The columns before the observer's estimates (all a run without observer writes).
+pub const NCOL_WITHOUT_OBSERVER: usize = 26;
 
 /// Column index by name.
 pub fn column(name: &str) -> usize {
@@ -61,7 +73,8 @@ const EV_CHANNEL: usize = 4;
 const EV_SCHEDULE: usize = 5;
 const EV_LAYER: usize = 6;
 const EV_STALL: usize = 7;
-const N_EVENTS: usize = 8;
+const EV_OBSERVER: usize = 8;
+const N_EVENTS: usize = 9;
 
 /// Table speed below which a torque-limited drive counts as stalled (rad/s, ≈ 1 rpm).
 pub const STALL_SPEED_RAD_S: f64 = 0.1;
@@ -87,6 +100,7 @@ pub struct Simulation<'m> {
     scheduled_drives: Vec<Option<Drive>>,
     pub operation: Operation,
     stalled: bool,
+    pub observer: Option<Observer>,
     pub events: Vec<Event>,
     top_inertia: f64,
     bit_inertia: f64,
@@ -154,6 +168,7 @@ impl<'m> Simulation<'m> {
             scheduled_drives: vec![None; s.schedule.len()],
             operation: Operation::new(model)?,
             stalled: false,
+            observer: None,
             events: vec![],
             top_inertia: model.top_inertia(),
             bit_inertia,
@@ -238,9 +253,11 @@ impl<'m> Simulation<'m> {
             None
         };
         let out = match (self.drive_period, view) {
-            (None, Some(m)) => self
-                .drive
-                .command(&m, &self.drive_input(t, x), &self.limits),
+            (None, Some(mut m)) => {
+                self.observer_feedback(&mut m);
+                self.drive
+                    .command(&m, &self.drive_input(t, x), &self.limits)
+            }
             _ => match self.held {
                 Some(out) => out,
                 None => self.update_drive(t, x),
@@ -293,12 +310,75 @@ impl<'m> Simulation<'m> {
     fn update_drive(&mut self, t: f64, x: &[f64]) -> DriveOutput {
         let mut m = self.drive_view(t, x);
         self.channels.add_noise_to_continuous(&mut m);
+        self.observer_feedback(&mut m);
         let out = self
             .drive
             .command(&m, &self.drive_input(t, x), &self.limits);
         self.held = Some(out);
         self.next_update = t + self.drive_period.unwrap_or(f64::INFINITY);
         out
+    }
+
+    /// An observer-fed drive reads the bit states from the observer's last estimates, not
+    /// from the downhole channel.
+    #[inline]
+    fn observer_feedback(&self, m: &mut Measurements) {
+        if let (Some(o), true) = (&self.observer, self.drive.reads_observer()) {
+            m.bit_speed = o.estimates.bit_speed_rad_s;
+            m.bit_angle = m.table_angle - o.estimates.twist_rad;
+        }
+    }
+
+    /// Sets the drive's command at the start from the live measurements, before any channel
+    /// takes its first sample: so the voltage channel's first sample is the voltage applied,
+    /// not the zero the simulation starts from.
+    pub fn prime(&mut self, t: f64, x: &[f64]) {
+        let raw = self.measure(t, x);
+        let out = self
+            .drive
+            .command(&raw, &self.drive_input(t, x), &self.limits);
+        self.u[external::DRIVE] = out.command;
+    }
+
+    /// Starts the observer on the measurements at t (the run's start).
+    pub fn start_observer(&mut self, mut observer: Observer, t: f64, x: &[f64]) {
+        self.evaluate(t, x);
+        let m = self.drive_view(t, x);
+        let mo = &self.model.scenario.motor;
+        observer.start(
+            &m,
+            mo.gear_ratio * mo.torque_constant_n_m_a,
+            self.model.scenario.rig.derrick_stiffness_n_m,
+        );
+        self.observer = Some(observer);
+    }
+
+    fn update_observer(&mut self, t: f64, x: &[f64]) {
+        self.evaluate(t, x);
+        let md = self.model;
+        let block =
+            md.plan.read(md.probes.hook_rate, &self.ws) + md.plan.read(md.probes.rop, &self.ws);
+        let m = self.drive_view(t, x);
+        let Some(o) = &mut self.observer else { return };
+        let before = o.estimates;
+        o.update(&m, block);
+        let after = o.estimates;
+        if after.stuck != before.stuck {
+            let kind = if after.stuck {
+                "stick-detected"
+            } else {
+                "stick-cleared"
+            };
+            self.log(t, kind, String::new());
+        }
+        if after.bouncing != before.bouncing {
+            let kind = if after.bouncing {
+                "bounce-detected"
+            } else {
+                "bounce-cleared"
+            };
+            self.log(t, kind, String::new());
+        }
     }
 
     fn bit_speed(&self, x: &[f64]) -> f64 {
@@ -397,6 +477,7 @@ impl HybridSystem for Simulation<'_> {
         g[EV_CHANNEL] = self.channels.time_to_next(t);
         g[EV_SCHEDULE] = self.operation.time_to_breakpoint(t);
         g[EV_LAYER] = self.operation.time_to_layer(t, x[md.idx.drilled_depth]);
+        g[EV_OBSERVER] = self.observer.as_ref().map_or(1.0, |o| o.next_update - t);
         g[EV_STALL] = if self.limits.current_a.is_some() {
             x[md.idx.table_momentum] / self.top_inertia - STALL_SPEED_RAD_S
         } else {
@@ -453,6 +534,7 @@ impl HybridSystem for Simulation<'_> {
                 self.channels.sample(&raw, false);
             }
             EV_SCHEDULE => self.apply_schedule(t, x),
+            EV_OBSERVER => self.update_observer(t, x),
             EV_LAYER => {
                 self.operation.layer += 1;
                 let layer = &self.model.layers[self.operation.layer];
@@ -537,7 +619,31 @@ impl HybridSystem for Simulation<'_> {
             self.operation.flow.value(t),
             x[idx.reference_angle] - x[idx.table_angle],
             self.operation.layer as f64,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
         ];
+        let mut row = row;
+        if let Some(o) = &self.observer {
+            let e = &o.estimates;
+            row[NCOL_WITHOUT_OBSERVER..].copy_from_slice(&[
+                e.bit_speed_rad_s,
+                e.twist_rad,
+                e.tob_n_m,
+                e.wob_n,
+                e.bit_axial_velocity_m_s,
+                e.friction_mu0,
+                e.friction_alpha,
+                if e.stuck { 1.0 } else { 0.0 },
+                if e.bouncing { 1.0 } else { 0.0 },
+            ]);
+        }
         self.acc.sample(&row);
         self.rows.push(row);
     }
@@ -571,6 +677,8 @@ pub struct RunResult {
     pub events: Vec<Event>,
     /// The autodriller's law as run (gains, indicator zero).
     pub autodriller: crate::operations::AutodrillerLaw,
+    /// The observer's scores over the metrics window, when it ran.
+    pub observer: Option<crate::observer::score::ObserverScore>,
     pub metrics: Metrics,
     pub solver: SolverReport,
     pub steady: SteadyDrilling,
@@ -582,7 +690,7 @@ pub enum SimError {
     Model(#[from] ModelError),
     #[error("simulation failed")]
     Solve(#[from] SolveError),
-    #[error("drive design")]
+    #[error("drive or observer design")]
     Design(#[from] crate::linalg::care::CareError),
 }
 
@@ -612,9 +720,13 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
     crate::controllers::setup::check_limits(model)?;
     let mut x = start_state(model, &init, &drive);
     let mut sim = Simulation::new(model, drive, init.stuck)?;
+    sim.prime(0.0, &x);
     sim.prepare_schedule(&init.steady)?;
     if sim.operation.due_at_start() {
         sim.apply_schedule(0.0, &mut x);
+    }
+    if s.observer.enabled {
+        sim.start_observer(Observer::new(s)?, 0.0, &x);
     }
     let opts = Options {
         method: s.simulation.method,
@@ -636,10 +748,14 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
     )?;
     let wall = start.elapsed().as_secs_f64();
     let metrics = sim.acc.finish(s.simulation.duration_s, &sim.rows);
+    let observer = sim.observer.as_ref().map(|_| {
+        crate::observer::score::score(model, &sim.rows, &sim.events, metrics.window_start_s)
+    });
     Ok(RunResult {
         rows: std::mem::take(&mut sim.rows),
         events: std::mem::take(&mut sim.events),
         autodriller: sim.operation.autodriller,
+        observer,
         metrics,
         solver: SolverReport {
             method: s.simulation.method.describe(),

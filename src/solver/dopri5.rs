@@ -156,6 +156,7 @@ pub fn integrate<S: HybridSystem>(
     };
     let mut g_old = vec![0.0; ne];
     let mut g_new = vec![0.0; ne];
+    let mut te_of = vec![0.0; ne];
     let mut g_tmp = vec![0.0; ne];
     let mut hit = vec![false; ne];
     let atol: Vec<f64> = (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect();
@@ -317,6 +318,7 @@ pub fn integrate<S: HybridSystem>(
                 let te = locate(
                     sys, &dense, i, t, t_new, g_old[i], g_new[i], &mut tmp, &mut g_tmp,
                 );
+                te_of[i] = te;
                 if first.is_none_or(|(_, tf)| te < tf) {
                     first = Some((i, te));
                 }
@@ -337,6 +339,15 @@ pub fn integrate<S: HybridSystem>(
                     sys.accepted(t, &y);
                     sys.handle_event(i, t, &mut y);
                     st.events += 1;
+                    // Events due at the same time (two clocks ticking together): each is
+                    // handled now, else its function would restart at zero and never cross.
+                    let tol = 2e-12 * te.abs().max(1.0);
+                    for j in (0..ne).filter(|&j| hit[j] && j != i) {
+                        if te_of[j] <= te + tol {
+                            sys.handle_event(j, t, &mut y);
+                            st.events += 1;
+                        }
+                    }
                     sys.rhs(t, &y, &mut k1);
                     st.rhs_evals += 1;
                     sys.events(t, &y, &mut g_old, true);

@@ -1,0 +1,274 @@
+//! The observers' own linear models: the string as a lumped chain (SPEC §1's lumping, with
+//! the observer's segment count), torsional with the DC motor and axial with the derrick
+//! spring, each with its unknown bit load (torque on bit, WOB) as a random-walk state.
+//!
+//! Everything nonlinear in the string sits at the bit (SPEC §4) or in the mud drag; the
+//! chains are linear apart from the drag, which is linearised about the mean flow at rest.
+//! So the models need only what a driller knows (the pipe tally, the BHA, the mud), and the
+//! bit–rock law is left to the estimates.
+
+use crate::model::geometry::{segments, Segment};
+use crate::scenario::Scenario;
+use faer::Mat;
+
+/// The coarse chain's model error, as a torque noise on every node relative to 10 kN m.
+fn model_error() -> f64 {
+    std::env::var("DRILLSIM_OBS_MODEL_ERROR")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.05)
+}
+
+/// A linear model ż = A z + B u, y = C z, with the indices the observer reads.
+#[derive(Clone, Debug)]
+pub struct LinearModel {
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub c: Mat<f64>,
+    /// Nominal size of each state (the scaling of the observer's design).
+    pub scale: Vec<f64>,
+    /// Index of the bit speed (or velocity), of the unknown bit load, and the range of
+    /// the twists (or compressions).
+    pub bit_speed: usize,
+    pub load: usize,
+    pub twists: std::ops::Range<usize>,
+    /// Process-noise intensity of each state (its rate's standard deviation squared).
+    pub process: Vec<f64>,
+    /// The chain: node inertias (masses), spring stiffnesses, ground damping per node and
+    /// (axial) the constant force on each node; for the static starts.
+    pub inertia: Vec<f64>,
+    pub stiffness: Vec<f64>,
+    pub ground: Vec<f64>,
+    pub force: Vec<f64>,
+}
+
+impl LinearModel {
+    /// Torsional steady state: every node at `speed`, the motor current `current`, the bit
+    /// taking what the motor gives less the ground losses, each spring the torque of the
+    /// bit plus the losses below it.
+    pub fn torsional_steady(&self, speed: f64, current: f64, torque_per_amp: f64) -> Vec<f64> {
+        let n = self.inertia.len();
+        let mut z = vec![0.0; self.a.nrows()];
+        z[0] = current;
+        for i in 0..n {
+            z[1 + i] = speed;
+        }
+        let losses: f64 = self.ground.iter().sum::<f64>() * speed;
+        let tob = torque_per_amp * current - losses;
+        z[self.load] = tob;
+        for k in 0..n - 1 {
+            let below: f64 = self.ground[k + 1..].iter().sum::<f64>() * speed;
+            z[self.twists.start + k] = (tob + below) / self.stiffness[k];
+        }
+        z
+    }
+
+    /// Axial static state at the hook load `hook_load`: at rest, the WOB the model's
+    /// forces leave, each spring compressed by the WOB less the forces below it.
+    pub fn axial_static(&self, hook_load: f64, derrick_stiffness: f64) -> Vec<f64> {
+        let n = self.inertia.len();
+        let mut z = vec![0.0; self.a.nrows()];
+        let total: f64 = self.force.iter().sum();
+        let wob = (total - hook_load).max(0.0);
+        z[self.load] = wob;
+        z[self.twists.end] = hook_load / derrick_stiffness;
+        for k in 0..n - 1 {
+            let below: f64 = self.force[k + 1..].iter().sum();
+            z[self.twists.start + k] = (wob - below) / self.stiffness[k];
+        }
+        z
+    }
+}
+
+/// The observer's segments: the scenario's string with the observer's segment counts and
+/// its model scales.
+pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
+    let mut o = s.clone();
+    o.string.kelly.segments = 1;
+    o.string.pipe.segments = s.observer.pipe_segments;
+    o.string.collar.segments = s.observer.collar_segments;
+    let mut segs = segments(&o);
+    for g in &mut segs {
+        g.inertia_kg_m2 *= s.observer.inertia_scale;
+        g.mass_kg *= s.observer.inertia_scale;
+        g.torsional_stiffness_n_m_rad *= s.observer.stiffness_scale;
+        g.axial_stiffness_n_m *= s.observer.stiffness_scale;
+    }
+    segs
+}
+
+/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = [V];
+/// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
+pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
+    let segs = observer_segments(s);
+    let mo = &s.motor;
+    let n = segs.len() + 1;
+    let nz = 2 * n + 1;
+    let (iw, it, ib) = (1, 1 + n, 2 * n);
+    let mut inertia: Vec<f64> = segs.iter().map(|g| g.inertia_kg_m2).collect();
+    inertia[0] += (mo.table_inertia_kg_m2 + mo.gear_ratio.powi(2) * mo.rotor_inertia_kg_m2)
+        * s.observer.inertia_scale;
+    inertia.push(s.bit.inertia() * s.observer.inertia_scale);
+    let mut ground: Vec<f64> = segs.iter().map(|g| g.mud_torque).collect();
+    ground[0] += mo.table_damping_n_m_s;
+    ground.push(s.bit.mud_torque_n_m_s);
+    let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
+    let mut a = Mat::<f64>::zeros(nz, nz);
+    a[(0, 0)] = -mo.resistance_ohm / mo.inductance_h;
+    a[(0, iw)] = -nk / mo.inductance_h;
+    a[(iw, 0)] = nk / inertia[0];
+    for i in 0..n {
+        a[(iw + i, iw + i)] -= ground[i] / inertia[i];
+    }
+    for (k, g) in segs.iter().enumerate() {
+        // T_k = k θ_k + c (ω_k − ω_{k+1}) leaves node k and enters node k+1.
+        let (kt, ct) = (g.torsional_stiffness_n_m_rad, g.torsional_damping_n_m_s_rad);
+        for (node, sign) in [(k, -1.0), (k + 1, 1.0)] {
+            let j = inertia[node];
+            a[(iw + node, it + k)] += sign * kt / j;
+            a[(iw + node, iw + k)] += sign * ct / j;
+            a[(iw + node, iw + k + 1)] -= sign * ct / j;
+        }
+        a[(it + k, iw + k)] = 1.0;
+        a[(it + k, iw + k + 1)] = -1.0;
+    }
+    a[(iw + n - 1, ib)] = -1.0 / inertia[n - 1];
+    let b = Mat::<f64>::from_fn(
+        nz,
+        1,
+        |i, _| if i == 0 { 1.0 / mo.inductance_h } else { 0.0 },
+    );
+    let rows = if surface_torque { 3 } else { 2 };
+    let mut c = Mat::<f64>::zeros(rows, nz);
+    c[(0, iw)] = 1.0;
+    c[(1, 0)] = 1.0;
+    if surface_torque {
+        c[(2, it)] = segs[0].torsional_stiffness_n_m_rad;
+        c[(2, iw)] = segs[0].torsional_damping_n_m_s_rad;
+        c[(2, iw + 1)] = -segs[0].torsional_damping_n_m_s_rad;
+    }
+    let omega = s.operation.rotary_speed_rad_s.max(1.0);
+    let torque = 1e4;
+    let mut scale = vec![0.0; nz];
+    let mut process = vec![0.0; nz];
+    scale[0] = torque / nk;
+    process[0] = (10.0f64).powi(2);
+    for i in 0..n {
+        scale[iw + i] = omega;
+        // Model error of the coarse chain, as an angular acceleration noise.
+        process[iw + i] = (model_error() * torque / inertia[i]).powi(2);
+    }
+    for (k, g) in segs.iter().enumerate() {
+        scale[it + k] = torque / g.torsional_stiffness_n_m_rad;
+        process[it + k] = (1e-3 * omega).powi(2);
+    }
+    scale[ib] = torque;
+    process[ib] = s.observer.tob_rate_n_m_s.powi(2);
+    LinearModel {
+        a,
+        b,
+        c,
+        scale,
+        bit_speed: iw + n - 1,
+        load: ib,
+        twists: it..it + n - 1,
+        process,
+        stiffness: segs.iter().map(|g| g.torsional_stiffness_n_m_rad).collect(),
+        inertia,
+        ground,
+        force: vec![],
+    }
+}
+
+/// Axial chain with the derrick spring: z = [v_0 … v_{n−1}, e_0 … e_{n−2}, s_d, W];
+/// u = [1, δQ, v_block]; y = [hook load]. The constant input carries the buoyed weights and
+/// the mud drag at rest; δQ = Q − Q_m is the pump's pulsation (the rig knows its pumps); the
+/// block speed is measured at the drawworks.
+pub fn axial(s: &Scenario) -> LinearModel {
+    let segs = observer_segments(s);
+    let n = segs.len() + 1;
+    let nz = 2 * n + 1;
+    let (iv, ie, id, iw) = (0, n, 2 * n - 1, 2 * n);
+    let q = s.mud.flow_mean_m3_s;
+    let mut mass: Vec<f64> = segs.iter().map(|g| g.mass_kg).collect();
+    mass[0] += s.rig.swivel_mass_kg;
+    mass.push(s.bit.mass_kg * s.observer.inertia_scale);
+    let mut force = vec![0.0; n];
+    let mut damping = vec![0.0; n];
+    let mut pulse = vec![0.0; n];
+    for (i, g) in segs.iter().enumerate() {
+        force[i] = g.weight_n;
+        if g.annulus_drag > 0.0 {
+            // B2 about v = 0: −a |V_a + v| (V_a + v) ≈ −a V_a² − 2 a V_a (v + δQ/A_a).
+            let va = q / g.annulus_area_m2;
+            force[i] -= g.annulus_drag * va * va;
+            damping[i] += 2.0 * g.annulus_drag * va;
+            pulse[i] -= 2.0 * g.annulus_drag * va / g.annulus_area_m2;
+        }
+        if g.bore_drag > 0.0 && g.bore_area_m2 > 0.0 {
+            // B3: +b |V_p − v| (V_p − v) ≈ b V_p² + 2 b V_p (δQ/A_p − v).
+            let vp = q / g.bore_area_m2;
+            force[i] += g.bore_drag * vp * vp;
+            damping[i] += 2.0 * g.bore_drag * vp;
+            pulse[i] += 2.0 * g.bore_drag * vp / g.bore_area_m2;
+        }
+    }
+    force[0] += s.rig.swivel_mass_kg * s.well.gravity_m_s2;
+    let buoy = 1.0 - s.mud.density_kg_m3 / s.material.density_kg_m3;
+    force.push(s.bit.mass_kg * s.well.gravity_m_s2 * buoy);
+    let kd = s.rig.derrick_stiffness_n_m;
+    let mut a = Mat::<f64>::zeros(nz, nz);
+    let mut b = Mat::<f64>::zeros(nz, 3);
+    for i in 0..n {
+        a[(iv + i, iv + i)] -= damping[i] / mass[i];
+        b[(iv + i, 0)] = force[i] / mass[i];
+        b[(iv + i, 1)] = pulse[i] / mass[i];
+    }
+    for (k, g) in segs.iter().enumerate() {
+        // Compression force f_k = k e_k + c (v_k − v_{k+1}) pushes node k up, node k+1 down.
+        let (ka, ca) = (g.axial_stiffness_n_m, g.axial_damping_n_s_m);
+        for (node, sign) in [(k, -1.0), (k + 1, 1.0)] {
+            let m = mass[node];
+            a[(iv + node, ie + k)] += sign * ka / m;
+            a[(iv + node, iv + k)] += sign * ca / m;
+            a[(iv + node, iv + k + 1)] -= sign * ca / m;
+        }
+        a[(ie + k, iv + k)] = 1.0;
+        a[(ie + k, iv + k + 1)] = -1.0;
+    }
+    a[(iv, id)] = -kd / mass[0];
+    a[(id, iv)] = 1.0;
+    b[(id, 2)] = -1.0;
+    a[(iv + n - 1, iw)] = -1.0 / mass[n - 1];
+    let mut c = Mat::<f64>::zeros(1, nz);
+    c[(0, id)] = kd;
+    let wob = s.operation.wob_n.max(1e4);
+    let mut scale = vec![0.0; nz];
+    let mut process = vec![0.0; nz];
+    for i in 0..n {
+        scale[iv + i] = 0.1;
+        process[iv + i] = (0.02 * wob / mass[i]).powi(2);
+    }
+    for (k, g) in segs.iter().enumerate() {
+        scale[ie + k] = wob / g.axial_stiffness_n_m;
+        process[ie + k] = 1e-8;
+    }
+    scale[id] = 1e6 / kd;
+    process[id] = 1e-8;
+    scale[iw] = wob;
+    process[iw] = s.observer.wob_rate_n_s.powi(2);
+    LinearModel {
+        a,
+        b,
+        c,
+        scale,
+        bit_speed: iv + n - 1,
+        load: iw,
+        twists: ie..ie + n - 1,
+        process,
+        stiffness: segs.iter().map(|g| g.axial_stiffness_n_m).collect(),
+        inertia: mass,
+        ground: damping,
+        force,
+    }
+}

@@ -1,0 +1,345 @@
+//! The adaptive observer (SPEC §6, the paper's title; docs/observer.md): the downhole state
+//! from surface measurements only, the bit–rock law's friction parameters fitted to it,
+//! and stick-slip and bit-bounce detected from the estimates.
+//!
+//! Design (modular, as in the friction-observer literature: states first, then the law):
+//! 1. a torsional observer on a lumped chain model of the string and the DC motor
+//!    ([`chain::torsional`]) with the torque on bit as an unknown input (a random-walk
+//!    state), reading the table speed and the motor current (and optionally the surface
+//!    torque), driven by the motor voltage;
+//! 2. an axial observer on the axial chain with the derrick spring ([`chain::axial`]), the
+//!    WOB as its unknown input, reading the hook load, driven by the block speed and the
+//!    pump's pulsation;
+//! 3. a least-squares estimator of μ₀ and α (Eq. 8) on the estimated bit speed, torque and
+//!    WOB ([`estimator`]).
+//!
+//! Both linear observers have the stationary Kalman–Bucy gain (the dual CARE, solved by
+//! `linalg::care`) and are discretised exactly at their sample period (`linalg::expm`), so
+//! an update is two small dense matrix–vector products and no allocation.
+
+pub mod chain;
+pub mod estimator;
+pub mod score;
+
+use crate::controllers::Measurements;
+use crate::linalg::care::{self, CareError};
+use crate::scenario::Scenario;
+use chain::LinearModel;
+use estimator::FrictionEstimator;
+use faer::Mat;
+
+/// A linear observer discretised at its period: z ← Φ z + Γ [u; y], in scaled states.
+#[derive(Clone, Debug)]
+pub struct LinearObserver {
+    n: usize,
+    m: usize,
+    phi: Vec<f64>,
+    gamma: Vec<f64>,
+    z: Vec<f64>,
+    next: Vec<f64>,
+    scale: Vec<f64>,
+    /// Eigenvalues of the continuous error dynamics A − L C (1/s), for the docs and tests.
+    pub error_poles: Vec<[f64; 2]>,
+}
+
+impl LinearObserver {
+    /// The stationary Kalman–Bucy gain L = P Cᵀ V⁻¹ (P from the dual CARE) for the model's
+    /// process noise and the measurement noise `noise` (standard deviations), then the exact
+    /// zero-order-hold discretisation of ż = (A − L C) z + B u + L y over `period`.
+    pub fn design(model: &LinearModel, noise: &[f64], period: f64) -> Result<Self, CareError> {
+        let n = model.a.nrows();
+        let (nu, ny) = (model.b.ncols(), model.c.nrows());
+        let d = &model.scale;
+        // Scaled states z = D z̃: balanced entries for the Riccati solver.
+        let a = Mat::<f64>::from_fn(n, n, |i, j| model.a[(i, j)] * d[j] / d[i]);
+        let b = Mat::<f64>::from_fn(n, nu, |i, j| model.b[(i, j)] / d[i]);
+        let c = Mat::<f64>::from_fn(ny, n, |i, j| model.c[(i, j)] * d[j]);
+        let w = Mat::<f64>::from_fn(n, n, |i, j| {
+            if i == j {
+                model.process[i] / (d[i] * d[i])
+            } else {
+                0.0
+            }
+        });
+        let v = Mat::<f64>::from_fn(
+            ny,
+            ny,
+            |i, j| if i == j { noise[i] * noise[i] } else { 0.0 },
+        );
+        let sol = care::solve(&a.transpose().to_owned(), &c.transpose().to_owned(), &w, &v)?;
+        let v_inv = Mat::<f64>::from_fn(ny, ny, |i, j| {
+            if i == j {
+                1.0 / (noise[i] * noise[i])
+            } else {
+                0.0
+            }
+        });
+        let l = &sol.x * c.transpose() * &v_inv;
+        let a_cl = &a - &l * &c;
+        let poles = a_cl
+            .eigenvalues()
+            .map_err(|e| CareError::Check(format!("{e:?}")))?
+            .iter()
+            .map(|z| [z.re, z.im])
+            .collect();
+        let inputs =
+            Mat::<f64>::from_fn(
+                n,
+                nu + ny,
+                |i, j| if j < nu { b[(i, j)] } else { l[(i, j - nu)] },
+            );
+        let (phi, gamma) = crate::linalg::expm::zoh(&a_cl, &inputs, period);
+        Ok(LinearObserver {
+            n,
+            m: nu + ny,
+            phi: (0..n * n).map(|k| phi[(k / n, k % n)]).collect(),
+            gamma: (0..n * (nu + ny))
+                .map(|k| gamma[(k / (nu + ny), k % (nu + ny))])
+                .collect(),
+            z: vec![0.0; n],
+            next: vec![0.0; n],
+            scale: d.clone(),
+            error_poles: poles,
+        })
+    }
+
+    /// Takes the estimate of another observer of the same model (a mode switch).
+    pub fn take(&mut self, other: &LinearObserver) {
+        self.z.copy_from_slice(&other.z);
+    }
+
+    /// Sets the estimate (in the model's units).
+    pub fn set(&mut self, z: &[f64]) {
+        for i in 0..self.n {
+            self.z[i] = z[i] / self.scale[i];
+        }
+    }
+
+    /// One update with the inputs and measurements held over the last period.
+    #[inline]
+    pub fn update(&mut self, uy: &[f64]) {
+        debug_assert_eq!(uy.len(), self.m);
+        let (n, m) = (self.n, self.m);
+        for i in 0..n {
+            let row = &self.phi[i * n..(i + 1) * n];
+            let mut s: f64 = row.iter().zip(&self.z).map(|(p, z)| p * z).sum();
+            let g = &self.gamma[i * m..(i + 1) * m];
+            s += g.iter().zip(uy).map(|(p, v)| p * v).sum::<f64>();
+            self.next[i] = s;
+        }
+        std::mem::swap(&mut self.z, &mut self.next);
+    }
+
+    /// State i of the estimate, in the model's units.
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        self.z[i] * self.scale[i]
+    }
+}
+
+/// What the observer knows at its last update.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Estimates {
+    pub bit_speed_rad_s: f64,
+    /// Table angle − bit angle (rad).
+    pub twist_rad: f64,
+    pub tob_n_m: f64,
+    pub wob_n: f64,
+    pub bit_axial_velocity_m_s: f64,
+    pub friction_mu0: f64,
+    pub friction_alpha: f64,
+    pub stuck: bool,
+    pub bouncing: bool,
+}
+
+/// The observer of a run: both linear observers, the estimator, the detectors.
+#[derive(Clone, Debug)]
+pub struct Observer {
+    torsional: LinearObserver,
+    /// The same observer with the stuck bit's speed, 0, as one more measurement: the mode
+    /// while the estimates say the bit is stuck (the Karnopp stick state of SPEC §4, seen
+    /// from the surface).
+    torsional_stuck: LinearObserver,
+    stuck_mode: bool,
+    axial: LinearObserver,
+    torsional_model: LinearModel,
+    axial_model: LinearModel,
+    pub estimator: FrictionEstimator,
+    surface_torque: bool,
+    pub period: f64,
+    pub next_update: f64,
+    q_mean: f64,
+    q_amplitude: f64,
+    q_omega: f64,
+    stick_speed: f64,
+    bounce_wob: f64,
+    pub estimates: Estimates,
+    uy_t: [f64; 5],
+    uy_a: [f64; 4],
+}
+
+/// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s).
+const STUCK_SPEED_NOISE: f64 = 0.01;
+
+/// The measurement noise an observer assumes for a channel: its configured noise, or a
+/// floor that keeps the design well posed for noise-free channels.
+fn assumed_noise(sigma: f64, floor: f64) -> f64 {
+    sigma.max(floor)
+}
+
+impl Observer {
+    pub fn new(s: &Scenario) -> Result<Self, CareError> {
+        let o = &s.observer;
+        let period = 1.0 / o.rate_hz;
+        let surface_torque = o.inputs.iter().any(|i| i == "surface_torque");
+        let tm = chain::torsional(s, surface_torque);
+        let am = chain::axial(s);
+        let ms = &s.measurement;
+        let mut noise_t = vec![
+            assumed_noise(ms.table_speed.noise, 1e-3),
+            assumed_noise(ms.current.noise, 0.1),
+        ];
+        if surface_torque {
+            noise_t.push(assumed_noise(ms.surface_torque.noise, 10.0));
+        }
+        let noise_a = [assumed_noise(ms.hook_load.noise, 100.0)];
+        let torsional = LinearObserver::design(&tm, &noise_t, period)?;
+        let mut stuck_model = tm.clone();
+        let ny = tm.c.nrows();
+        stuck_model.c = Mat::from_fn(ny + 1, tm.a.nrows(), |i, j| {
+            if i < ny {
+                tm.c[(i, j)]
+            } else if j == tm.bit_speed {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let mut noise_stuck = noise_t.clone();
+        noise_stuck.push(STUCK_SPEED_NOISE);
+        let torsional_stuck = LinearObserver::design(&stuck_model, &noise_stuck, period)?;
+        let axial = LinearObserver::design(&am, &noise_a, period)?;
+        let mu0 = if o.initial_friction_mu0 > 0.0 {
+            o.initial_friction_mu0
+        } else {
+            s.rock.friction_mu0
+        };
+        let alpha = if o.initial_friction_alpha > 0.0 {
+            o.initial_friction_alpha
+        } else {
+            s.rock.friction_alpha
+        };
+        Ok(Observer {
+            torsional,
+            torsional_stuck,
+            stuck_mode: false,
+            axial,
+            torsional_model: tm,
+            axial_model: am,
+            estimator: FrictionEstimator::new(s, mu0, alpha, period),
+            surface_torque,
+            period,
+            next_update: 0.0,
+            q_mean: s.mud.flow_mean_m3_s,
+            q_amplitude: s.mud.flow_amplitude_m3_s,
+            q_omega: s.mud.flow_frequency_rad_s,
+            stick_speed: o.stick_speed_rad_s,
+            bounce_wob: o.bounce_wob_fraction * s.operation.wob_n,
+            estimates: Estimates {
+                friction_mu0: mu0,
+                friction_alpha: alpha,
+                ..Default::default()
+            },
+            uy_t: [0.0; 5],
+            uy_a: [0.0; 4],
+        })
+    }
+
+    /// Starts both observers at the states their models give for the first measurements:
+    /// the string turning steadily at the table's speed with the load the current carries,
+    /// and hanging at rest at the measured hook load.
+    pub fn start(&mut self, m: &Measurements, torque_per_amp: f64, derrick_stiffness: f64) {
+        let z = self
+            .torsional_model
+            .torsional_steady(m.table_speed, m.current, torque_per_amp);
+        self.torsional.set(&z);
+        let za = self
+            .axial_model
+            .axial_static(m.hook_load, derrick_stiffness);
+        self.axial.set(&za);
+        self.next_update = m.t + self.period;
+        self.read_out(m.table_angle);
+    }
+
+    /// One update at a sample time: the inputs and measurements `m` (through the channels:
+    /// sampled, noisy, delayed), the block speed, and the time for the pump's pulsation.
+    pub fn update(&mut self, m: &Measurements, block_speed: f64) {
+        let (nu_t, nu_a) = (1, 3);
+        self.uy_t[0] = m.voltage;
+        self.uy_t[nu_t] = m.table_speed;
+        self.uy_t[nu_t + 1] = m.current;
+        let ny_t = if self.surface_torque {
+            self.uy_t[nu_t + 2] = m.surface_torque;
+            3
+        } else {
+            2
+        };
+        if self.stuck_mode {
+            self.uy_t[nu_t + ny_t] = 0.0;
+            self.torsional_stuck.update(&self.uy_t[..nu_t + ny_t + 1]);
+        } else {
+            self.torsional.update(&self.uy_t[..nu_t + ny_t]);
+        }
+        let dq = self.q_amplitude
+            * (self.q_omega * m.t).sin()
+            * if self.q_mean > 0.0 { 1.0 } else { 0.0 };
+        self.uy_a[0] = 1.0;
+        self.uy_a[1] = dq;
+        self.uy_a[2] = block_speed;
+        self.uy_a[nu_a] = m.hook_load;
+        self.axial.update(&self.uy_a);
+        self.next_update = m.t + self.period;
+        self.read_out(m.table_angle);
+        let e = self.estimates;
+        // Mode: stuck once the bit speed estimate falls into the band; slipping again when the
+        // torque the stuck bit takes exceeds what the rock can hold (the law's capacity at
+        // the estimated WOB and parameters).
+        if !self.stuck_mode && e.bit_speed_rad_s.abs() < self.stick_speed {
+            self.stuck_mode = true;
+            self.torsional_stuck.take(&self.torsional);
+        } else if self.stuck_mode
+            && e.tob_n_m.abs() > self.estimator.capacity(e.wob_n.max(0.0), e.tob_n_m)
+        {
+            self.stuck_mode = false;
+            self.torsional.take(&self.torsional_stuck);
+        }
+        self.estimates.stuck = self.stuck_mode;
+        self.estimator.update(e.bit_speed_rad_s, e.tob_n_m, e.wob_n);
+        self.estimates.friction_mu0 = self.estimator.mu0();
+        self.estimates.friction_alpha = self.estimator.alpha();
+    }
+
+    fn read_out(&mut self, _table_angle: f64) {
+        let tm = &self.torsional_model;
+        let am = &self.axial_model;
+        let t = if self.stuck_mode {
+            &self.torsional_stuck
+        } else {
+            &self.torsional
+        };
+        let e = &mut self.estimates;
+        e.bit_speed_rad_s = t.get(tm.bit_speed);
+        e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
+        e.tob_n_m = t.get(tm.load);
+        e.wob_n = self.axial.get(am.load);
+        e.bit_axial_velocity_m_s = self.axial.get(am.bit_speed);
+        e.bouncing = e.wob_n < self.bounce_wob;
+    }
+
+    pub fn torsional_poles(&self) -> &[[f64; 2]] {
+        &self.torsional.error_poles
+    }
+    pub fn axial_poles(&self) -> &[[f64; 2]] {
+        &self.axial.error_poles
+    }
+}

@@ -1,0 +1,200 @@
+//! Scores of an observer against the simulator's truth, over the metrics window: RMS
+//! errors of the estimates, the parameter estimates against the layer's true values, and
+//! the detections: stuck sample-wise (precision, recall, F1, mean delay after a true stick
+//! entry), bit-bounce episode-wise (an episode is a slip phase in which the true bit leaves
+//! the rock).
+
+use crate::model::Drillstring;
+use crate::sim::{column, Event, NCOL};
+use serde::Serialize;
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Rms {
+    pub bit_speed_rad_s: f64,
+    /// The bit speed's RMS error over the rotary speed set point.
+    pub bit_speed_over_omega_d: f64,
+    pub twist_rad: f64,
+    pub tob_n_m: f64,
+    pub wob_n: f64,
+    pub bit_axial_velocity_m_s: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Parameter {
+    pub estimate: f64,
+    pub truth: f64,
+    /// (estimate − truth) / truth.
+    pub error: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Detection {
+    pub precision: Option<f64>,
+    pub recall: Option<f64>,
+    pub f1: Option<f64>,
+    /// Stick: mean time from a true stick entry to its detection (s); None without one.
+    pub mean_delay_s: Option<f64>,
+    /// Stick: samples; bounce: episodes.
+    pub true_count: usize,
+    pub detected_count: usize,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct ObserverScore {
+    pub window_start_s: f64,
+    pub rms: Rms,
+    pub friction_mu0: Parameter,
+    pub friction_alpha: Parameter,
+    /// From this time on both parameters stay within ±10 % of the truth (None: never).
+    pub parameters_within_10_percent_from_s: Option<f64>,
+    pub stick: Detection,
+    pub bounce: Detection,
+}
+
+fn ratio(a: usize, b: usize) -> Option<f64> {
+    (b > 0).then(|| a as f64 / b as f64)
+}
+
+fn scored(tp: usize, predicted: usize, actual: usize) -> (Option<f64>, Option<f64>, Option<f64>) {
+    let p = ratio(tp, predicted);
+    let r = ratio(tp, actual);
+    let f1 = match (p, r) {
+        (Some(p), Some(r)) if p + r > 0.0 => Some(2.0 * p * r / (p + r)),
+        (Some(_), Some(_)) => Some(0.0),
+        _ => None,
+    };
+    (p, r, f1)
+}
+
+/// Scores the rows from `window_start` on.
+pub fn score(
+    model: &Drillstring,
+    rows: &[[f64; NCOL]],
+    events: &[Event],
+    window_start: f64,
+) -> ObserverScore {
+    let c = |name| column(name);
+    let win: Vec<&[f64; NCOL]> = rows.iter().filter(|r| r[0] >= window_start).collect();
+    let n = win.len().max(1) as f64;
+    let rms = |truth: usize, est: usize| {
+        (win.iter().map(|r| (r[est] - r[truth]).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let bit = rms(c("bit_speed_rad_s"), c("bit_speed_est_rad_s"));
+    let omega = win
+        .iter()
+        .map(|r| r[c("rotary_speed_set_rad_s")])
+        .sum::<f64>()
+        / n;
+    let truth_of = |r: &[f64; NCOL]| {
+        let rock = &model.layers[r[c("layer")] as usize].rock;
+        (rock.friction_mu0, rock.friction_alpha)
+    };
+    let last = rows.last().copied().unwrap_or([0.0; NCOL]);
+    let (mu_true, alpha_true) = truth_of(&last);
+    let param = |est: f64, truth: f64| Parameter {
+        estimate: est,
+        truth,
+        error: (est - truth) / truth,
+    };
+    let within = |r: &[f64; NCOL]| {
+        let (m, a) = truth_of(r);
+        ((r[c("friction_mu0_est")] - m) / m).abs() <= 0.1
+            && ((r[c("friction_alpha_est")] - a) / a).abs() <= 0.1
+    };
+    let converged = match rows.iter().rposition(|r| !within(r)) {
+        None => rows.first().map(|r| r[0]),
+        Some(k) if k + 1 < rows.len() => Some(rows[k + 1][0]),
+        Some(_) => None,
+    };
+
+    // Stuck, sample-wise.
+    let (st, se) = (c("stuck"), c("stuck_est"));
+    let actual = win.iter().filter(|r| r[st] > 0.5).count();
+    let predicted = win.iter().filter(|r| r[se] > 0.5).count();
+    let tp = win.iter().filter(|r| r[st] > 0.5 && r[se] > 0.5).count();
+    let (precision, recall, f1) = scored(tp, predicted, actual);
+    let mut delays = vec![];
+    for k in 1..win.len() {
+        if win[k][st] > 0.5 && win[k - 1][st] < 0.5 {
+            let start = win[k][0];
+            let found = win[k..]
+                .iter()
+                .take_while(|r| r[st] > 0.5)
+                .find(|r| r[se] > 0.5);
+            if let Some(r) = found {
+                delays.push(r[0] - start);
+            }
+        }
+    }
+    let stick = Detection {
+        precision,
+        recall,
+        f1,
+        mean_delay_s: (!delays.is_empty())
+            .then(|| delays.iter().sum::<f64>() / delays.len() as f64),
+        true_count: actual,
+        detected_count: predicted,
+    };
+
+    // Bounce, episode-wise over the slip phases of the window.
+    let mut phases: Vec<(f64, f64)> = vec![];
+    let mut open: Option<f64> = None;
+    for r in &win {
+        match (r[st] > 0.5, open) {
+            (false, None) => open = Some(r[0]),
+            (true, Some(t0)) => {
+                phases.push((t0, r[0]));
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(t0) = open {
+        phases.push((t0, win.last().map_or(t0, |r| r[0])));
+    }
+    let lift_offs: Vec<f64> = events
+        .iter()
+        .filter(|e| e.kind == "lift-off")
+        .map(|e| e.time_s)
+        .collect();
+    let (be, wb) = (c("bouncing_est"), c("wob_n"));
+    let mut truth_eps = 0;
+    let mut predicted_eps = 0;
+    let mut hits = 0;
+    for &(a, b) in &phases {
+        let inside = |t: f64| t >= a && t <= b;
+        let truly = lift_offs.iter().any(|&t| inside(t))
+            || win.iter().any(|r| inside(r[0]) && r[wb] <= 0.0);
+        let said = win.iter().any(|r| inside(r[0]) && r[be] > 0.5);
+        truth_eps += truly as usize;
+        predicted_eps += said as usize;
+        hits += (truly && said) as usize;
+    }
+    let (precision, recall, f1) = scored(hits, predicted_eps, truth_eps);
+    ObserverScore {
+        window_start_s: window_start,
+        rms: Rms {
+            bit_speed_rad_s: bit,
+            bit_speed_over_omega_d: bit / omega.max(1e-9),
+            twist_rad: rms(c("twist_rad"), c("twist_est_rad")),
+            tob_n_m: rms(c("tob_n_m"), c("tob_est_n_m")),
+            wob_n: rms(c("wob_n"), c("wob_est_n")),
+            bit_axial_velocity_m_s: rms(
+                c("bit_axial_velocity_m_s"),
+                c("bit_axial_velocity_est_m_s"),
+            ),
+        },
+        friction_mu0: param(last[c("friction_mu0_est")], mu_true),
+        friction_alpha: param(last[c("friction_alpha_est")], alpha_true),
+        parameters_within_10_percent_from_s: converged,
+        stick,
+        bounce: Detection {
+            precision,
+            recall,
+            f1,
+            mean_delay_s: None,
+            true_count: truth_eps,
+            detected_count: predicted_eps,
+        },
+    }
+}

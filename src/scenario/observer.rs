@@ -1,0 +1,69 @@
+//! The scenario's `[observer]`: estimating the downhole state from surface measurements
+//! (SPEC §6, docs/observer.md).
+
+use serde::{Deserialize, Serialize};
+
+/// The surface channels an observer may read; the downhole ones (bit angle and speed) are
+/// what it exists to do without.
+pub const SURFACE_CHANNELS: [&str; 6] = [
+    "current",
+    "voltage",
+    "table_angle",
+    "table_speed",
+    "surface_torque",
+    "hook_load",
+];
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverSpec {
+    pub enabled: bool,
+    /// Update rate (Hz): the observer runs at the sample times of its channels.
+    pub rate_hz: f64,
+    /// Channels read for the torsional observer: "table_speed" and "current" (the motor
+    /// voltage is its input), optionally "surface_torque"; the axial observer reads
+    /// "hook_load".
+    pub inputs: Vec<String>,
+    /// Segments of the observer's own lumped model of pipe and collars (the kelly is one).
+    pub pipe_segments: u32,
+    pub collar_segments: u32,
+    /// The model's inertias and stiffnesses are the string's times these (robustness studies).
+    pub inertia_scale: f64,
+    pub stiffness_scale: f64,
+    /// Tuning: how fast the unknown bit torque and WOB may change, as the standard deviation
+    /// of their rate (N m/s, N/s) in the observers' random-walk models.
+    pub tob_rate_n_m_s: f64,
+    pub wob_rate_n_s: f64,
+    /// The parameter estimator: on/off, its start values (0 = the [rock] value) and its
+    /// memory (s).
+    pub estimate_parameters: bool,
+    pub initial_friction_mu0: f64,
+    pub initial_friction_alpha: f64,
+    pub memory_s: f64,
+    /// Detection thresholds: stuck while the estimated bit speed is below this (rad/s);
+    /// bouncing while the estimated WOB is below this fraction of the applied WOB.
+    pub stick_speed_rad_s: f64,
+    pub bounce_wob_fraction: f64,
+}
+
+impl Default for ObserverSpec {
+    fn default() -> Self {
+        ObserverSpec {
+            enabled: false,
+            rate_hz: 100.0,
+            inputs: vec!["table_speed".into(), "current".into(), "hook_load".into()],
+            pipe_segments: 5,
+            collar_segments: 5,
+            inertia_scale: 1.0,
+            stiffness_scale: 1.0,
+            tob_rate_n_m_s: 2e5,
+            wob_rate_n_s: 2e7,
+            estimate_parameters: true,
+            initial_friction_mu0: 0.0,
+            initial_friction_alpha: 0.0,
+            memory_s: 20.0,
+            stick_speed_rad_s: 1.0,
+            bounce_wob_fraction: 0.05,
+        }
+    }
+}
