@@ -121,7 +121,10 @@ fn short_run_writes_readable_outputs() {
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
     assert!(header.starts_with("time_s,table_speed_rad_s,bit_speed_rad_s"));
-    assert_eq!(header.split(',').count(), drillsim::sim::NCOL_WITHOUT_OBSERVER);
+    assert_eq!(
+        header.split(',').count(),
+        drillsim::sim::NCOL_WITHOUT_OBSERVER
+    );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 301, "3 s at 0.01 s, both ends included");
     for r in &rows {

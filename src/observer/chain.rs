@@ -11,13 +11,8 @@ use crate::model::geometry::{segments, Segment};
 use crate::scenario::Scenario;
 use faer::Mat;
 
-/// The coarse chain's model error, as a torque noise on every node relative to 10 kN m.
-fn model_error() -> f64 {
-    std::env::var("DRILLSIM_OBS_MODEL_ERROR")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0.05)
-}
+/// The coarse chain's model error, as a torque noise on every node: 5 % of 10 kN m.
+const MODEL_ERROR: f64 = 0.05;
 
 /// A linear model ż = A z + B u, y = C z, with the indices the observer reads.
 #[derive(Clone, Debug)]
@@ -27,10 +22,11 @@ pub struct LinearModel {
     pub c: Mat<f64>,
     /// Nominal size of each state (the scaling of the observer's design).
     pub scale: Vec<f64>,
-    /// Index of the bit speed (or velocity), of the unknown bit load, and the range of
-    /// the twists (or compressions).
+    /// Index of the bit speed (or velocity), the bit load as a combination of states
+    /// (torque on bit; WOB = k_c d + c_c (v_b − ṡ)), and the range of the twists (or
+    /// compressions).
     pub bit_speed: usize,
-    pub load: usize,
+    pub load: Vec<(usize, f64)>,
     pub twists: std::ops::Range<usize>,
     /// Process-noise intensity of each state (its rate's standard deviation squared).
     pub process: Vec<f64>,
@@ -55,7 +51,7 @@ impl LinearModel {
         }
         let losses: f64 = self.ground.iter().sum::<f64>() * speed;
         let tob = torque_per_amp * current - losses;
-        z[self.load] = tob;
+        z[self.load[0].0] = tob;
         for k in 0..n - 1 {
             let below: f64 = self.ground[k + 1..].iter().sum::<f64>() * speed;
             z[self.twists.start + k] = (tob + below) / self.stiffness[k];
@@ -70,7 +66,9 @@ impl LinearModel {
         let mut z = vec![0.0; self.a.nrows()];
         let total: f64 = self.force.iter().sum();
         let wob = (total - hook_load).max(0.0);
-        z[self.load] = wob;
+        // The contact's compression carries the WOB (the first load term is k_c d).
+        let (d, kc) = self.load[0];
+        z[d] = wob / kc;
         z[self.twists.end] = hook_load / derrick_stiffness;
         for k in 0..n - 1 {
             let below: f64 = self.force[k + 1..].iter().sum();
@@ -97,7 +95,9 @@ pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
     segs
 }
 
-/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = [V];
+/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, ΔT]; u = [V, T_law]
+/// (the motor voltage, and the bit–rock law's torque at the estimates, a known input while
+/// the bit slips; ΔT is what the law misses, or the whole torque while it is stuck);
 /// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
 pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     let segs = observer_segments(s);
@@ -133,11 +133,9 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
         a[(it + k, iw + k + 1)] = -1.0;
     }
     a[(iw + n - 1, ib)] = -1.0 / inertia[n - 1];
-    let b = Mat::<f64>::from_fn(
-        nz,
-        1,
-        |i, _| if i == 0 { 1.0 / mo.inductance_h } else { 0.0 },
-    );
+    let mut b = Mat::<f64>::zeros(nz, 2);
+    b[(0, 0)] = 1.0 / mo.inductance_h;
+    b[(iw + n - 1, 1)] = -1.0 / inertia[n - 1];
     let rows = if surface_torque { 3 } else { 2 };
     let mut c = Mat::<f64>::zeros(rows, nz);
     c[(0, iw)] = 1.0;
@@ -156,7 +154,7 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     for i in 0..n {
         scale[iw + i] = omega;
         // Model error of the coarse chain, as an angular acceleration noise.
-        process[iw + i] = (model_error() * torque / inertia[i]).powi(2);
+        process[iw + i] = (MODEL_ERROR * torque / inertia[i]).powi(2);
     }
     for (k, g) in segs.iter().enumerate() {
         scale[it + k] = torque / g.torsional_stiffness_n_m_rad;
@@ -170,7 +168,7 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
         c,
         scale,
         bit_speed: iw + n - 1,
-        load: ib,
+        load: vec![(ib, 1.0)],
         twists: it..it + n - 1,
         process,
         stiffness: segs.iter().map(|g| g.torsional_stiffness_n_m_rad).collect(),
@@ -180,15 +178,19 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     }
 }
 
-/// Axial chain with the derrick spring: z = [v_0 … v_{n−1}, e_0 … e_{n−2}, s_d, W];
-/// u = [1, δQ, v_block]; y = [hook load]. The constant input carries the buoyed weights and
-/// the mud drag at rest; δQ = Q − Q_m is the pump's pulsation (the rig knows its pumps); the
-/// block speed is measured at the drawworks.
+/// Axial chain with the derrick spring and the bit on the rock:
+/// z = [v_0 … v_{n−1}, e_0 … e_{n−2}, s_d, d, ṡ]; u = [1, δQ, v_block]; y = [hook load].
+/// The bit sits on the contact spring and damper of Eq. 1 (compression d, WOB =
+/// k_c d + c_c (v_b − ṡ)); the rock surface's speed ṡ (the ROP plus the bit's profile, Eq. 2)
+/// is the unknown input, a random walk. The constant input carries the buoyed weights and the
+/// mud drag at rest; δQ = Q − Q_m is the pump's pulsation (the rig knows its pumps); the
+/// block speed is measured at the drawworks. A bit off bottom is outside the model: its WOB
+/// estimate goes below zero, which is what the bounce detection looks for.
 pub fn axial(s: &Scenario) -> LinearModel {
     let segs = observer_segments(s);
     let n = segs.len() + 1;
-    let nz = 2 * n + 1;
-    let (iv, ie, id, iw) = (0, n, 2 * n - 1, 2 * n);
+    let nz = 2 * n + 2;
+    let (iv, ie, id, ic, ir) = (0, n, 2 * n - 1, 2 * n, 2 * n + 1);
     let q = s.mud.flow_mean_m3_s;
     let mut mass: Vec<f64> = segs.iter().map(|g| g.mass_kg).collect();
     mass[0] += s.rig.swivel_mass_kg;
@@ -215,7 +217,7 @@ pub fn axial(s: &Scenario) -> LinearModel {
     }
     force[0] += s.rig.swivel_mass_kg * s.well.gravity_m_s2;
     let buoy = 1.0 - s.mud.density_kg_m3 / s.material.density_kg_m3;
-    force.push(s.bit.mass_kg * s.well.gravity_m_s2 * buoy);
+    force[n - 1] = s.bit.mass_kg * s.well.gravity_m_s2 * buoy;
     let kd = s.rig.derrick_stiffness_n_m;
     let mut a = Mat::<f64>::zeros(nz, nz);
     let mut b = Mat::<f64>::zeros(nz, 3);
@@ -239,7 +241,14 @@ pub fn axial(s: &Scenario) -> LinearModel {
     a[(iv, id)] = -kd / mass[0];
     a[(id, iv)] = 1.0;
     b[(id, 2)] = -1.0;
-    a[(iv + n - 1, iw)] = -1.0 / mass[n - 1];
+    // The contact on the bit node: −k_c d − c_c (v_b − ṡ); ḋ = v_b − ṡ.
+    let (kc, cc) = (s.rock.contact_stiffness_n_m, s.rock.contact_damping_n_s_m);
+    let mb = mass[n - 1];
+    a[(iv + n - 1, ic)] -= kc / mb;
+    a[(iv + n - 1, iv + n - 1)] -= cc / mb;
+    a[(iv + n - 1, ir)] += cc / mb;
+    a[(ic, iv + n - 1)] = 1.0;
+    a[(ic, ir)] = -1.0;
     let mut c = Mat::<f64>::zeros(1, nz);
     c[(0, id)] = kd;
     let wob = s.operation.wob_n.max(1e4);
@@ -255,15 +264,17 @@ pub fn axial(s: &Scenario) -> LinearModel {
     }
     scale[id] = 1e6 / kd;
     process[id] = 1e-8;
-    scale[iw] = wob;
-    process[iw] = s.observer.wob_rate_n_s.powi(2);
+    scale[ic] = wob / kc;
+    process[ic] = 1e-12;
+    scale[ir] = 0.01;
+    process[ir] = s.observer.surface_acceleration_m_s2.powi(2);
     LinearModel {
         a,
         b,
         c,
         scale,
         bit_speed: iv + n - 1,
-        load: iw,
+        load: vec![(ic, kc), (iv + n - 1, cc), (ir, -cc)],
         twists: ie..ie + n - 1,
         process,
         stiffness: segs.iter().map(|g| g.axial_stiffness_n_m).collect(),

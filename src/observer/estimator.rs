@@ -21,6 +21,9 @@ use crate::scenario::Scenario;
 #[derive(Clone, Debug)]
 pub struct FrictionEstimator {
     law: BitRock,
+    /// The law with the start parameters: what the torsional observer is fed (the fitted
+    /// parameters are reported beside it, not fed back: docs/observer.md, measured).
+    prior: BitRock,
     enabled: bool,
     forget: f64,
     r: [[f64; 2]; 2],
@@ -28,6 +31,7 @@ pub struct FrictionEstimator {
     theta: [f64; 2],
     /// Least bit speed (rad/s) at which a sample is used: above the stick band.
     min_speed: f64,
+    max_speed: f64,
     samples: u64,
 }
 
@@ -38,12 +42,14 @@ impl FrictionEstimator {
         law.alpha = alpha;
         FrictionEstimator {
             law,
+            prior: law,
             enabled: s.observer.estimate_parameters,
             forget: (-period / s.observer.memory_s).exp(),
             r: [[0.0; 2]; 2],
             f: [0.0; 2],
             theta: [mu0, mu0 * alpha],
             min_speed: 2.0 * s.observer.stick_speed_rad_s,
+            max_speed: 3.0 * s.operation.rotary_speed_rad_s,
             samples: 0,
         }
     }
@@ -62,7 +68,11 @@ impl FrictionEstimator {
 
     /// One sample: the estimated bit speed, torque on bit and WOB.
     pub fn update(&mut self, w: f64, tob: f64, wob: f64) {
-        if !self.enabled || !(w > self.min_speed && wob > self.law.threshold_force) {
+        // Forward slip only, above the stick band's neighbourhood and below the speeds a
+        // release overshoot reaches (where the estimates lag most).
+        if !self.enabled
+            || !(w > self.min_speed && w < self.max_speed && wob > self.law.threshold_force)
+        {
             return;
         }
         let cutting = self.law.sliding(wob, w).cutting;
@@ -101,13 +111,20 @@ impl FrictionEstimator {
         }
     }
 
-    /// The torque the rock holds a stuck bit against (SPEC §4's capacity) with the
-    /// estimated parameters.
+    /// The torque the rock holds a stuck bit against (SPEC §4's capacity) with the start
+    /// parameters.
     pub fn capacity(&self, wob: f64, t_str: f64) -> f64 {
-        let mut law = self.law;
-        law.mu0 = self.mu0();
-        law.alpha = self.alpha();
-        law.capacity(wob, t_str)
+        self.prior.capacity(wob, t_str)
+    }
+
+    /// The sliding law's torque (Eqs. 3, 5–7) with the start parameters.
+    pub fn sliding_torque(&self, wob: f64, w: f64) -> f64 {
+        self.prior.sliding(wob, w).total
+    }
+
+    /// The ROP of Eq. 10 (known coefficients).
+    pub fn rop(&self, wob: f64, w: f64) -> f64 {
+        self.law.rop(wob, w)
     }
 
     pub fn mu0(&self) -> f64 {

@@ -108,6 +108,11 @@ impl LinearObserver {
         self.z.copy_from_slice(&other.z);
     }
 
+    /// Sets state i of the estimate (in the model's units).
+    pub fn set_state(&mut self, i: usize, value: f64) {
+        self.z[i] = value / self.scale[i];
+    }
+
     /// Sets the estimate (in the model's units).
     pub fn set(&mut self, z: &[f64]) {
         for i in 0..self.n {
@@ -174,9 +179,14 @@ pub struct Observer {
     stick_speed: f64,
     bounce_wob: f64,
     pub estimates: Estimates,
-    uy_t: [f64; 5],
+    uy_t: [f64; 6],
+    /// The law's torque fed to the torsional observer at the last update.
+    law_torque: f64,
     uy_a: [f64; 4],
 }
+
+/// The least bit speed (rad/s) at which the law is fed to the torsional observer.
+const LAW_MIN_SPEED: f64 = 1.0;
 
 /// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s).
 const STUCK_SPEED_NOISE: f64 = 0.01;
@@ -250,7 +260,8 @@ impl Observer {
                 friction_alpha: alpha,
                 ..Default::default()
             },
-            uy_t: [0.0; 5],
+            uy_t: [0.0; 6],
+            law_torque: 0.0,
             uy_a: [0.0; 4],
         })
     }
@@ -274,8 +285,20 @@ impl Observer {
     /// One update at a sample time: the inputs and measurements `m` (through the channels:
     /// sampled, noisy, delayed), the block speed, and the time for the pump's pulsation.
     pub fn update(&mut self, m: &Measurements, block_speed: f64) {
-        let (nu_t, nu_a) = (1, 3);
+        let (nu_t, nu_a) = (2, 3);
         self.uy_t[0] = m.voltage;
+        // While slipping, the law at the estimates is a known input (certainty equivalence),
+        // evaluated no slower than LAW_MIN_SPEED: below it the law's slope (the cutting
+        // torque's peak) is too steep for an observer fed from the surface.
+        self.law_torque = if self.stuck_mode {
+            0.0
+        } else {
+            let e = &self.estimates;
+            let w = e.bit_speed_rad_s;
+            let w = w.signum() * w.abs().max(LAW_MIN_SPEED);
+            self.estimator.sliding_torque(e.wob_n.max(0.0), w)
+        };
+        self.uy_t[1] = self.law_torque;
         self.uy_t[nu_t] = m.table_speed;
         self.uy_t[nu_t + 1] = m.current;
         let ny_t = if self.surface_torque {
@@ -304,14 +327,20 @@ impl Observer {
         // Mode: stuck once the bit speed estimate falls into the band; slipping again when the
         // torque the stuck bit takes exceeds what the rock can hold (the law's capacity at
         // the estimated WOB and parameters).
+        let load = self.torsional_model.load[0].0;
         if !self.stuck_mode && e.bit_speed_rad_s.abs() < self.stick_speed {
+            // Stuck: the residual state takes the whole torque.
             self.stuck_mode = true;
             self.torsional_stuck.take(&self.torsional);
+            self.torsional_stuck.set_state(load, e.tob_n_m);
+            self.law_torque = 0.0;
         } else if self.stuck_mode
             && e.tob_n_m.abs() > self.estimator.capacity(e.wob_n.max(0.0), e.tob_n_m)
         {
+            // Free: the law carries the torque again, the residual starts at zero.
             self.stuck_mode = false;
             self.torsional.take(&self.torsional_stuck);
+            self.torsional.set_state(load, 0.0);
         }
         self.estimates.stuck = self.stuck_mode;
         self.estimator.update(e.bit_speed_rad_s, e.tob_n_m, e.wob_n);
@@ -330,9 +359,12 @@ impl Observer {
         let e = &mut self.estimates;
         e.bit_speed_rad_s = t.get(tm.bit_speed);
         e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
-        e.tob_n_m = t.get(tm.load);
-        e.wob_n = self.axial.get(am.load);
-        e.bit_axial_velocity_m_s = self.axial.get(am.bit_speed);
+        e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>() + self.law_torque;
+        e.wob_n = am.load.iter().map(|&(i, k)| k * self.axial.get(i)).sum();
+        // In the frame of the hole bottom, as the simulator reports it: less the ROP the law
+        // gives at the estimates.
+        e.bit_axial_velocity_m_s =
+            self.axial.get(am.bit_speed) - self.estimator.rop(e.wob_n.max(0.0), e.bit_speed_rad_s);
         e.bouncing = e.wob_n < self.bounce_wob;
     }
 

@@ -30,10 +30,11 @@ pub struct ObserverSpec {
     /// The model's inertias and stiffnesses are the string's times these (robustness studies).
     pub inertia_scale: f64,
     pub stiffness_scale: f64,
-    /// Tuning: how fast the unknown bit torque and WOB may change, as the standard deviation
-    /// of their rate (N m/s, N/s) in the observers' random-walk models.
+    /// Tuning of the unknown inputs' random walks: how fast the torque on bit may depart
+    /// from the law (N m/s), and how fast the rock surface's speed under the bit may change
+    /// (m/s²; the profile of Eq. 2 gives s_0 b² ω² ≈ 0.23 m/s² at 15 rad/s).
     pub tob_rate_n_m_s: f64,
-    pub wob_rate_n_s: f64,
+    pub surface_acceleration_m_s2: f64,
     /// The parameter estimator: on/off, its start values (0 = the [rock] value) and its
     /// memory (s).
     pub estimate_parameters: bool,
@@ -56,8 +57,8 @@ impl Default for ObserverSpec {
             collar_segments: 5,
             inertia_scale: 1.0,
             stiffness_scale: 1.0,
-            tob_rate_n_m_s: 2e5,
-            wob_rate_n_s: 2e7,
+            tob_rate_n_m_s: 1e4,
+            surface_acceleration_m_s2: 0.25,
             estimate_parameters: true,
             initial_friction_mu0: 0.0,
             initial_friction_alpha: 0.0,

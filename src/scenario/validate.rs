@@ -199,7 +199,12 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
     c.range("observer.inertia_scale", o.inertia_scale, 0.2, 5.0);
     c.range("observer.stiffness_scale", o.stiffness_scale, 0.2, 5.0);
     c.range("observer.tob_rate_n_m_s", o.tob_rate_n_m_s, 1e-3, 1e12);
-    c.range("observer.wob_rate_n_s", o.wob_rate_n_s, 1e-3, 1e14);
+    c.range(
+        "observer.surface_acceleration_m_s2",
+        o.surface_acceleration_m_s2,
+        1e-6,
+        1e3,
+    );
     c.non_negative("observer.initial_friction_mu0", o.initial_friction_mu0);
     c.non_negative("observer.initial_friction_alpha", o.initial_friction_alpha);
     c.range("observer.memory_s", o.memory_s, 0.1, 1e5);
