@@ -51,12 +51,10 @@ fn the_torsional_observer_converges_on_its_own_model_from_a_wrong_start() {
     let steps = (8.0 / slowest.abs() / h) as usize; // eight time constants
     for _ in 0..steps {
         let y = [x[1], x[0]];
-        obs.update(&[u[0], u[1], y[0], y[1]]);
+        obs.update(&[u[0], y[0], y[1]]);
         let mut next = vec![0.0; n];
         for i in 0..n {
-            next[i] = (0..n).map(|j| phi[(i, j)] * x[j]).sum::<f64>()
-                + gam[(i, 0)] * u[0]
-                + gam[(i, 1)] * u[1];
+            next[i] = (0..n).map(|j| phi[(i, j)] * x[j]).sum::<f64>() + gam[(i, 0)] * u[0];
         }
         x = next;
     }

@@ -95,9 +95,7 @@ pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
     segs
 }
 
-/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, ΔT]; u = [V, T_law]
-/// (the motor voltage, and the bit–rock law's torque at the estimates, a known input while
-/// the bit slips; ΔT is what the law misses, or the whole torque while it is stuck);
+/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = [V];
 /// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
 pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     let segs = observer_segments(s);
@@ -133,9 +131,8 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
         a[(it + k, iw + k + 1)] = -1.0;
     }
     a[(iw + n - 1, ib)] = -1.0 / inertia[n - 1];
-    let mut b = Mat::<f64>::zeros(nz, 2);
+    let mut b = Mat::<f64>::zeros(nz, 1);
     b[(0, 0)] = 1.0 / mo.inductance_h;
-    b[(iw + n - 1, 1)] = -1.0 / inertia[n - 1];
     let rows = if surface_torque { 3 } else { 2 };
     let mut c = Mat::<f64>::zeros(rows, nz);
     c[(0, iw)] = 1.0;

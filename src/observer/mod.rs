@@ -177,19 +177,18 @@ pub struct Observer {
     q_amplitude: f64,
     q_omega: f64,
     stick_speed: f64,
+    restart_speed: f64,
     bounce_wob: f64,
     pub estimates: Estimates,
     uy_t: [f64; 6],
-    /// The law's torque fed to the torsional observer at the last update.
-    law_torque: f64,
+
     uy_a: [f64; 4],
 }
 
-/// The least bit speed (rad/s) at which the law is fed to the torsional observer.
-const LAW_MIN_SPEED: f64 = 1.0;
-
-/// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s).
-const STUCK_SPEED_NOISE: f64 = 0.01;
+/// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s). Loose enough
+/// that the surface data can pull a falsely stuck estimate free (it is released once its
+/// speed passes twice the detection threshold, or its torque the rock's capacity).
+const STUCK_SPEED_NOISE: f64 = 0.3;
 
 /// The measurement noise an observer assumes for a channel: its configured noise, or a
 /// floor that keeps the design well posed for noise-free channels.
@@ -254,6 +253,7 @@ impl Observer {
             q_amplitude: s.mud.flow_amplitude_m3_s,
             q_omega: s.mud.flow_frequency_rad_s,
             stick_speed: o.stick_speed_rad_s,
+            restart_speed: s.operation.rotary_speed_rad_s,
             bounce_wob: o.bounce_wob_fraction * s.operation.wob_n,
             estimates: Estimates {
                 friction_mu0: mu0,
@@ -261,7 +261,7 @@ impl Observer {
                 ..Default::default()
             },
             uy_t: [0.0; 6],
-            law_torque: 0.0,
+
             uy_a: [0.0; 4],
         })
     }
@@ -285,20 +285,8 @@ impl Observer {
     /// One update at a sample time: the inputs and measurements `m` (through the channels:
     /// sampled, noisy, delayed), the block speed, and the time for the pump's pulsation.
     pub fn update(&mut self, m: &Measurements, block_speed: f64) {
-        let (nu_t, nu_a) = (2, 3);
+        let (nu_t, nu_a) = (1, 3);
         self.uy_t[0] = m.voltage;
-        // While slipping, the law at the estimates is a known input (certainty equivalence),
-        // evaluated no slower than LAW_MIN_SPEED: below it the law's slope (the cutting
-        // torque's peak) is too steep for an observer fed from the surface.
-        self.law_torque = if self.stuck_mode {
-            0.0
-        } else {
-            let e = &self.estimates;
-            let w = e.bit_speed_rad_s;
-            let w = w.signum() * w.abs().max(LAW_MIN_SPEED);
-            self.estimator.sliding_torque(e.wob_n.max(0.0), w)
-        };
-        self.uy_t[1] = self.law_torque;
         self.uy_t[nu_t] = m.table_speed;
         self.uy_t[nu_t + 1] = m.current;
         let ny_t = if self.surface_torque {
@@ -329,18 +317,24 @@ impl Observer {
         // the estimated WOB and parameters).
         let load = self.torsional_model.load[0].0;
         if !self.stuck_mode && e.bit_speed_rad_s.abs() < self.stick_speed {
-            // Stuck: the residual state takes the whole torque.
+            // Stuck: the bit's speed joins the measurements.
             self.stuck_mode = true;
             self.torsional_stuck.take(&self.torsional);
             self.torsional_stuck.set_state(load, e.tob_n_m);
-            self.law_torque = 0.0;
         } else if self.stuck_mode
-            && e.tob_n_m.abs() > self.estimator.capacity(e.wob_n.max(0.0), e.tob_n_m)
+            && (e.tob_n_m.abs() > self.estimator.capacity(e.wob_n.max(0.0), e.tob_n_m)
+                || e.bit_speed_rad_s.abs() > 2.0 * self.stick_speed)
         {
-            // Free: the law carries the torque again, the residual starts at zero.
+            // Free: at release the torque on bit falls from the capacity to the sliding law,
+            // lower the faster the bit turns (SPEC §4). The restart value is the sliding law
+            // at the start parameters and the set speed (restarting at the band's edge, at the
+            // peak, makes the estimate lag the release: docs/observer.md, measured).
             self.stuck_mode = false;
             self.torsional.take(&self.torsional_stuck);
-            self.torsional.set_state(load, 0.0);
+            let restart = self
+                .estimator
+                .sliding_torque(e.wob_n.max(0.0), self.restart_speed);
+            self.torsional.set_state(load, restart);
         }
         self.estimates.stuck = self.stuck_mode;
         self.estimator.update(e.bit_speed_rad_s, e.tob_n_m, e.wob_n);
@@ -359,7 +353,7 @@ impl Observer {
         let e = &mut self.estimates;
         e.bit_speed_rad_s = t.get(tm.bit_speed);
         e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
-        e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>() + self.law_torque;
+        e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>();
         e.wob_n = am.load.iter().map(|&(i, k)| k * self.axial.get(i)).sum();
         // In the frame of the hole bottom, as the simulator reports it: less the ROP the law
         // gives at the estimates.

@@ -30,8 +30,8 @@ pub struct ObserverSpec {
     /// The model's inertias and stiffnesses are the string's times these (robustness studies).
     pub inertia_scale: f64,
     pub stiffness_scale: f64,
-    /// Tuning of the unknown inputs' random walks: how fast the torque on bit may depart
-    /// from the law (N m/s), and how fast the rock surface's speed under the bit may change
+    /// Tuning of the unknown inputs' random walks: how fast the torque on bit may change
+    /// (N m/s), and how fast the rock surface's speed under the bit may change
     /// (m/s²; the profile of Eq. 2 gives s_0 b² ω² ≈ 0.23 m/s² at 15 rad/s).
     pub tob_rate_n_m_s: f64,
     pub surface_acceleration_m_s2: f64,
@@ -57,7 +57,7 @@ impl Default for ObserverSpec {
             collar_segments: 5,
             inertia_scale: 1.0,
             stiffness_scale: 1.0,
-            tob_rate_n_m_s: 1e4,
+            tob_rate_n_m_s: 3e4,
             surface_acceleration_m_s2: 0.25,
             estimate_parameters: true,
             initial_friction_mu0: 0.0,
