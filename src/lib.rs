@@ -3,8 +3,8 @@
 //!
 //! Data flow: [`scenario`] (TOML) → [`model`] (lumped segments built as a [`bondgraph`]
 //! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
-//! [`controllers`] drive and the set points of [`operations`]) → [`output`] (CSV, JSON,
-//! plots). On the side: [`analysis`]
+//! [`controllers`] drive and the set points of [`operations`], watched by an [`observer`])
+//! → [`output`] (CSV, JSON, plots). On the side: [`analysis`]
 //! (modes, stability, threshold speed) and [`linalg`] (the Riccati equation).
 
 pub mod analysis;
