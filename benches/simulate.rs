@@ -21,10 +21,12 @@ fn rhs(c: &mut Criterion) {
     for preset in ["paper-text", "paper-frequencies"] {
         let m = model(preset, 100.0);
         let init = m.initial_state().unwrap();
-        let mut sim = Simulation::new(&m, drive_for(&m, &init).unwrap(), init.stuck);
+        let drive = drive_for(&m, &init).unwrap();
+        let x = drillsim::sim::start_state(&m, &init, &drive);
+        let mut sim = Simulation::new(&m, drive, init.stuck).unwrap();
         let mut dx = vec![0.0; m.n_states()];
         c.bench_function(&format!("rhs/{preset}"), |b| {
-            b.iter(|| sim.rhs(black_box(1.0), black_box(&init.x), &mut dx))
+            b.iter(|| sim.rhs(black_box(1.0), black_box(&x), &mut dx))
         });
     }
 }

@@ -9,7 +9,6 @@ use drillsim::observer::estimator::FrictionEstimator;
 use drillsim::observer::LinearObserver;
 use drillsim::scenario::{validate, Scenario};
 use drillsim::sim::{column, NCOL};
-use faer::Mat;
 
 fn fig10_observer() -> Scenario {
     let path = format!(

@@ -245,7 +245,7 @@ fn energy_balance_holds_across_set_point_changes() {
     let steps = 40_000; // 0.8 s
     let e0 = m.plan.stored_energy(&x);
     let mut work = 0.0;
-    let mut f = |sim: &mut drillsim::sim::Simulation, t: f64, x: &[f64], dx: &mut [f64]| {
+    let f = |sim: &mut drillsim::sim::Simulation, t: f64, x: &[f64], dx: &mut [f64]| {
         sim.rhs(t, x, dx);
         sim.power(t, x).net()
     };

@@ -78,6 +78,23 @@ impl LinearModel {
     }
 }
 
+/// The chain's springs in A: spring k (stiffness, damping) between nodes k and k+1 carries
+/// F_k = k q_k + c (v_k − v_{k+1}) out of node k into node k+1 (a twist's torque, or a
+/// compression's force), and q̇_k = v_k − v_{k+1}. Speeds start at row `speed`, the spring
+/// states at `spring`.
+fn couple(a: &mut Mat<f64>, speed: usize, spring: usize, springs: &[(f64, f64)], inertia: &[f64]) {
+    for (k, &(stiffness, damping)) in springs.iter().enumerate() {
+        for (node, sign) in [(k, -1.0), (k + 1, 1.0)] {
+            let j = inertia[node];
+            a[(speed + node, spring + k)] += sign * stiffness / j;
+            a[(speed + node, speed + k)] += sign * damping / j;
+            a[(speed + node, speed + k + 1)] -= sign * damping / j;
+        }
+        a[(spring + k, speed + k)] = 1.0;
+        a[(spring + k, speed + k + 1)] = -1.0;
+    }
+}
+
 /// The observer's segments: the scenario's string with the observer's segment counts and
 /// its model scales.
 pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
@@ -118,18 +135,11 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     for i in 0..n {
         a[(iw + i, iw + i)] -= ground[i] / inertia[i];
     }
-    for (k, g) in segs.iter().enumerate() {
-        // T_k = k θ_k + c (ω_k − ω_{k+1}) leaves node k and enters node k+1.
-        let (kt, ct) = (g.torsional_stiffness_n_m_rad, g.torsional_damping_n_m_s_rad);
-        for (node, sign) in [(k, -1.0), (k + 1, 1.0)] {
-            let j = inertia[node];
-            a[(iw + node, it + k)] += sign * kt / j;
-            a[(iw + node, iw + k)] += sign * ct / j;
-            a[(iw + node, iw + k + 1)] -= sign * ct / j;
-        }
-        a[(it + k, iw + k)] = 1.0;
-        a[(it + k, iw + k + 1)] = -1.0;
-    }
+    let springs: Vec<(f64, f64)> = segs
+        .iter()
+        .map(|g| (g.torsional_stiffness_n_m_rad, g.torsional_damping_n_m_s_rad))
+        .collect();
+    couple(&mut a, iw, it, &springs, &inertia);
     a[(iw + n - 1, ib)] = -1.0 / inertia[n - 1];
     let mut b = Mat::<f64>::zeros(nz, 1);
     b[(0, 0)] = 1.0 / mo.inductance_h;
@@ -223,18 +233,11 @@ pub fn axial(s: &Scenario) -> LinearModel {
         b[(iv + i, 0)] = force[i] / mass[i];
         b[(iv + i, 1)] = pulse[i] / mass[i];
     }
-    for (k, g) in segs.iter().enumerate() {
-        // Compression force f_k = k e_k + c (v_k − v_{k+1}) pushes node k up, node k+1 down.
-        let (ka, ca) = (g.axial_stiffness_n_m, g.axial_damping_n_s_m);
-        for (node, sign) in [(k, -1.0), (k + 1, 1.0)] {
-            let m = mass[node];
-            a[(iv + node, ie + k)] += sign * ka / m;
-            a[(iv + node, iv + k)] += sign * ca / m;
-            a[(iv + node, iv + k + 1)] -= sign * ca / m;
-        }
-        a[(ie + k, iv + k)] = 1.0;
-        a[(ie + k, iv + k + 1)] = -1.0;
-    }
+    let springs: Vec<(f64, f64)> = segs
+        .iter()
+        .map(|g| (g.axial_stiffness_n_m, g.axial_damping_n_s_m))
+        .collect();
+    couple(&mut a, iv, ie, &springs, &mass);
     a[(iv, id)] = -kd / mass[0];
     a[(id, iv)] = 1.0;
     b[(id, 2)] = -1.0;

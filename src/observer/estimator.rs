@@ -70,9 +70,8 @@ impl FrictionEstimator {
     pub fn update(&mut self, w: f64, tob: f64, wob: f64) {
         // Forward slip only, above the stick band's neighbourhood and below the speeds a
         // release overshoot reaches (where the estimates lag most).
-        if !self.enabled
-            || !(w > self.min_speed && w < self.max_speed && wob > self.law.threshold_force)
-        {
+        let usable = w > self.min_speed && w < self.max_speed && wob > self.law.threshold_force;
+        if !self.enabled || !usable {
             return;
         }
         let cutting = self.law.sliding(wob, w).cutting;

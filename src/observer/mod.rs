@@ -279,7 +279,7 @@ impl Observer {
             .axial_static(m.hook_load, derrick_stiffness);
         self.axial.set(&za);
         self.next_update = m.t + self.period;
-        self.read_out(m.table_angle);
+        self.read_out();
     }
 
     /// One update at a sample time: the inputs and measurements `m` (through the channels:
@@ -310,7 +310,7 @@ impl Observer {
         self.uy_a[nu_a] = m.hook_load;
         self.axial.update(&self.uy_a);
         self.next_update = m.t + self.period;
-        self.read_out(m.table_angle);
+        self.read_out();
         let e = self.estimates;
         // Mode: stuck once the bit speed estimate falls into the band; slipping again when the
         // torque the stuck bit takes exceeds what the rock can hold (the law's capacity at
@@ -342,7 +342,7 @@ impl Observer {
         self.estimates.friction_alpha = self.estimator.alpha();
     }
 
-    fn read_out(&mut self, _table_angle: f64) {
+    fn read_out(&mut self) {
         let tm = &self.torsional_model;
         let am = &self.axial_model;
         let t = if self.stuck_mode {

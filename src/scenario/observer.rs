@@ -3,16 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The surface channels an observer may read; the downhole ones (bit angle and speed) are
-/// what it exists to do without.
-pub const SURFACE_CHANNELS: [&str; 6] = [
-    "current",
-    "voltage",
-    "table_angle",
-    "table_speed",
-    "surface_torque",
-    "hook_load",
-];
+/// The surface channels an observer may read: the first six of `CHANNELS`; the downhole
+/// ones after them (bit angle and speed) are what it exists to do without.
+pub const SURFACE_CHANNELS: &[&str] = super::CHANNELS.split_at(6).0;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
