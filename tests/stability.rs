@@ -99,3 +99,20 @@ fn prediction_matches_simulation_on_both_sides_of_the_boundary() {
         }
     }
 }
+
+#[test]
+fn stability_takes_the_law_in_force_after_switch_on() {
+    // Fig. 11 switches the LQR on at 40 s: steady drilling under it is the LQR's closed
+    // loop (stable at 15 rad/s), not the conventional drive's (unstable, Fig. 10).
+    let path = format!("{}/scenarios/fig11.toml", env!("CARGO_MANIFEST_DIR"));
+    let fig11 = drillsim::scenario::Scenario::from_file(std::path::Path::new(&path)).unwrap();
+    let later = drillsim::analysis::stability::stability(&fig11).unwrap();
+    let mut from_start = fig11.clone();
+    from_start.set("drive.switch_on_s=0").unwrap();
+    let now = drillsim::analysis::stability::stability(&from_start).unwrap();
+    assert!(later.stable, "{}", later.max_growth_rate);
+    assert!((later.max_growth_rate - now.max_growth_rate).abs() < 1e-9);
+    let fig10 =
+        drillsim::analysis::stability::stability(&drillsim::scenario::Scenario::default()).unwrap();
+    assert!(!fig10.stable);
+}

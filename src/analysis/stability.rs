@@ -50,9 +50,12 @@ pub fn linearise(
     s.initial.state = InitialKind::Steady;
     let m = Drillstring::new(&s)?;
     let init = m.initial_state()?;
-    let drive = drive_for(&m, &init).map_err(|e| {
+    let mut drive = drive_for(&m, &init).map_err(|e| {
         ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
     })?;
+    // The law in force after a switch-on (the LQR of Fig. 11 from 40 s), not the
+    // conventional drive before it; its angle reference starts at the table angle.
+    drive.switch_on();
     let x = start_state(&m, &init, &drive);
     let jac = {
         let mut sim = Simulation::new(&m, drive, false)?;
