@@ -241,3 +241,17 @@ fn the_fig10_observer_run_detects_stick_slip_from_the_surface() {
     assert!(o.rms.bit_speed_over_omega_d < 1.0, "{:?}", o.rms);
     assert!(r.events.iter().any(|e| e.kind == "stick-detected"));
 }
+
+#[test]
+fn the_suite_covers_the_grid_and_every_case_is_valid() {
+    use drillsim::observer::suite;
+    let all = suite::cases(false);
+    assert_eq!(all.len(), 3 * 3 * 4 * 3 * 2);
+    assert_eq!(suite::cases(true).len(), 2 * 2 * 2 * 3 * 2);
+    for c in &all {
+        let s = suite::scenario(c);
+        validate(&s).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+        assert!(s.observer.enabled);
+        assert_eq!(s.observer.measurement.table_speed.noise > 0.0, c.noise);
+    }
+}

@@ -3,6 +3,7 @@
 
 mod analysis;
 pub mod bench;
+mod observe;
 mod run;
 
 use clap::{Args, Parser, Subcommand};
@@ -196,6 +197,18 @@ pub enum Command {
     },
     /// List the presets.
     Presets,
+    /// The observer's suite: 216 runs (depths 2200/3200/4200 m × WOB 100/175/250 kN ×
+    /// 10/15/24/40 rad/s × drives conventional/strs-motor/lqr × noise off/on), in parallel,
+    /// scored against the truth. Writes observe.csv, .json, .md (a Markdown table) and
+    /// observe.png/svg.
+    Observe {
+        /// The 48 corner cases only (2 depths × 2 WOB × 2 speeds).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/observe")]
+        out: PathBuf,
+    },
     /// Measure the right-hand side and whole runs (Fig. 10 at 1/10/10 and 1/20/20).
     Bench {
         /// Fewer repetitions.
@@ -288,6 +301,7 @@ pub fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench { quick } => bench::run(quick),
+        Command::Observe { quick, out } => observe::observe(quick, &out),
     }
 }
 

@@ -20,6 +20,7 @@
 pub mod chain;
 pub mod estimator;
 pub mod score;
+pub mod suite;
 
 use crate::controllers::Measurements;
 use crate::linalg::care::{self, CareError};
@@ -180,8 +181,9 @@ pub struct Observer {
     restart_speed: f64,
     bounce_wob: f64,
     pub estimates: Estimates,
+    /// The observer's view of the measurements (`[observer.measurement]`).
+    pub channels: crate::controllers::channels::Channels,
     uy_t: [f64; 6],
-
     uy_a: [f64; 4],
 }
 
@@ -203,7 +205,7 @@ impl Observer {
         let surface_torque = o.inputs.iter().any(|i| i == "surface_torque");
         let tm = chain::torsional(s, surface_torque);
         let am = chain::axial(s);
-        let ms = &s.measurement;
+        let ms = &o.measurement;
         let mut noise_t = vec![
             assumed_noise(ms.table_speed.noise, 1e-3),
             assumed_noise(ms.current.noise, 0.1),
@@ -260,6 +262,7 @@ impl Observer {
                 friction_alpha: alpha,
                 ..Default::default()
             },
+            channels: crate::controllers::channels::Channels::new(&o.measurement),
             uy_t: [0.0; 6],
 
             uy_a: [0.0; 4],

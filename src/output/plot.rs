@@ -558,3 +558,58 @@ pub fn threshold_files(
 ) -> anyhow::Result<(String, Vec<u8>)> {
     svg_and_png!((1000, 700), |root| threshold_map(root, title, series))
 }
+
+/// The observer suite (`drillsim observe`): per case, the bit-speed estimate's RMS error
+/// over ω_d against the stick detection's F1, one colour per drive.
+pub fn observe_scatter<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, title)?;
+    let x1 = series
+        .iter()
+        .flat_map(|s| s.1.iter().map(|p| p.0))
+        .fold(0.2, f64::max)
+        * 1.05;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..x1, 0.0..1.05)
+        .map_err(err)?;
+    draw_mesh(
+        &mut chart,
+        "bit-speed estimate: RMS error / rotary speed",
+        "stick detection F1",
+    )?;
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+    ];
+    for (k, (name, p)) in series.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(p.iter().map(|&(x, y)| Circle::new((x, y), 4, c.filled())))
+            .map_err(err)?
+            .label(name.clone())
+            .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+    }
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The observer suite's picture as (SVG text, PNG bytes).
+pub fn observe_files(
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1000, 700), |root| observe_scatter(root, title, series))
+}

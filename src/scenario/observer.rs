@@ -38,6 +38,10 @@ pub struct ObserverSpec {
     /// bouncing while the estimated WOB is below this fraction of the applied WOB.
     pub stick_speed_rad_s: f64,
     pub bounce_wob_fraction: f64,
+    /// The observer's own view of the channels (noise, sample rate, delay per channel),
+    /// separate from the drive's `[measurement]`: a drive's inner loops read fast local
+    /// sensors, an observer the rig's logged or transmitted data.
+    pub measurement: super::Measurement,
 }
 
 impl Default for ObserverSpec {
@@ -58,6 +62,7 @@ impl Default for ObserverSpec {
             memory_s: 20.0,
             stick_speed_rad_s: 1.0,
             bounce_wob_fraction: 0.05,
+            measurement: super::Measurement::default(),
         }
     }
 }

@@ -135,6 +135,35 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
     }
 }
 
+/// One measurement table: each channel's noise, rate and delay.
+fn check_measurement(c: &mut Checker, p: &str, ms: &super::Measurement) {
+    c.range(&format!("{p}.drive_rate_hz"), ms.drive_rate_hz, 0.0, 1e5);
+    for (name, ch) in super::CHANNELS.iter().zip(ms.channels()) {
+        c.non_negative(&format!("{p}.{name}.noise"), ch.noise);
+        c.range(
+            &format!("{p}.{name}.sample_rate_hz"),
+            ch.sample_rate_hz,
+            0.0,
+            1e5,
+        );
+        c.range(&format!("{p}.{name}.delay_s"), ch.delay_s, 0.0, 10.0);
+        if ch.delay_s > 0.0 && ch.sample_rate_hz <= 0.0 {
+            c.fail(
+                &format!("{p}.{name}.sample_rate_hz"),
+                ch.sample_rate_hz,
+                "must be > 0 when the channel has a delay (a delay applies to samples)",
+            );
+        }
+        if ch.noise > 0.0 && ch.sample_rate_hz <= 0.0 && ms.drive_rate_hz <= 0.0 {
+            c.fail(
+                &format!("{p}.{name}.sample_rate_hz"),
+                ch.sample_rate_hz,
+                &format!("must be > 0 when the channel has noise, unless {p}.drive_rate_hz > 0 (noise is drawn once per sample)"),
+            );
+        }
+    }
+}
+
 /// The observer: surface channels only, and its tuning in range.
 fn check_observer(c: &mut Checker, s: &Scenario) {
     let o = &s.observer;
@@ -161,6 +190,7 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
         );
     }
     c.range("observer.rate_hz", o.rate_hz, 1.0, 1e4);
+    check_measurement(c, "observer.measurement", &o.measurement);
     for (k, name) in o.inputs.iter().enumerate() {
         if !super::SURFACE_CHANNELS.contains(&name.as_str()) {
             let why = if name == "bit_speed" || name == "bit_angle" {
@@ -514,37 +544,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     }
     c.positive("operation.wob_n", s.operation.wob_n);
     check_drive(&mut c, "drive", &s.drive);
-    let ms = &s.measurement;
-    c.range("measurement.drive_rate_hz", ms.drive_rate_hz, 0.0, 1e5);
-    for (name, ch) in super::CHANNELS.iter().zip(ms.channels()) {
-        c.non_negative(&format!("measurement.{name}.noise"), ch.noise);
-        c.range(
-            &format!("measurement.{name}.sample_rate_hz"),
-            ch.sample_rate_hz,
-            0.0,
-            1e5,
-        );
-        c.range(
-            &format!("measurement.{name}.delay_s"),
-            ch.delay_s,
-            0.0,
-            10.0,
-        );
-        if ch.delay_s > 0.0 && ch.sample_rate_hz <= 0.0 {
-            c.fail(
-                &format!("measurement.{name}.sample_rate_hz"),
-                ch.sample_rate_hz,
-                "must be > 0 when the channel has a delay (a delay applies to samples)",
-            );
-        }
-        if ch.noise > 0.0 && ch.sample_rate_hz <= 0.0 && ms.drive_rate_hz <= 0.0 {
-            c.fail(
-                &format!("measurement.{name}.sample_rate_hz"),
-                ch.sample_rate_hz,
-                "must be > 0 when the channel has noise, unless measurement.drive_rate_hz > 0 (noise is drawn once per sample)",
-            );
-        }
-    }
+    check_measurement(&mut c, "measurement", &s.measurement);
     c.non_negative("initial.ramp_s", s.initial.ramp_s);
     if s.initial.state == super::InitialKind::OffBottom {
         c.range("initial.off_bottom_m", s.initial.off_bottom_m, 1e-3, 100.0);

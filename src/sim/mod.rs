@@ -343,7 +343,7 @@ impl<'m> Simulation<'m> {
     /// Starts the observer on the measurements at t (the run's start).
     pub fn start_observer(&mut self, mut observer: Observer, t: f64, x: &[f64]) {
         self.evaluate(t, x);
-        let m = self.drive_view(t, x);
+        let m = observer.channels.view(self.measure(t, x));
         let mo = &self.model.scenario.motor;
         observer.start(
             &m,
@@ -358,8 +358,9 @@ impl<'m> Simulation<'m> {
         let md = self.model;
         let block =
             md.plan.read(md.probes.hook_rate, &self.ws) + md.plan.read(md.probes.rop, &self.ws);
-        let m = self.drive_view(t, x);
+        let raw = self.measure(t, x);
         let Some(o) = &mut self.observer else { return };
+        let m = o.channels.view(raw);
         let before = o.estimates;
         o.update(&m, block);
         let after = o.estimates;
@@ -474,7 +475,11 @@ impl HybridSystem for Simulation<'_> {
         } else {
             1.0
         };
-        g[EV_CHANNEL] = self.channels.time_to_next(t);
+        g[EV_CHANNEL] = self.channels.time_to_next(t).min(
+            self.observer
+                .as_ref()
+                .map_or(1.0, |o| o.channels.time_to_next(t)),
+        );
         g[EV_SCHEDULE] = self.operation.time_to_breakpoint(t);
         g[EV_LAYER] = self.operation.time_to_layer(t, x[md.idx.drilled_depth]);
         g[EV_OBSERVER] = self.observer.as_ref().map_or(1.0, |o| o.next_update - t);
@@ -532,6 +537,9 @@ impl HybridSystem for Simulation<'_> {
             EV_CHANNEL => {
                 let raw = self.measure(t, x);
                 self.channels.sample(&raw, false);
+                if let Some(o) = &mut self.observer {
+                    o.channels.sample(&raw, false);
+                }
             }
             EV_SCHEDULE => self.apply_schedule(t, x),
             EV_OBSERVER => self.update_observer(t, x),

@@ -1,0 +1,149 @@
+//! `drillsim observe`: the observer's built-in suite, run in parallel, scored and tabled.
+
+use drillsim::observer::suite::{self, CaseResult};
+
+pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
+    let cases = suite::cases(quick);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(cases.len())
+        .max(1);
+    let bar = super::progress(cases.len(), "observer cases");
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<anyhow::Result<CaseResult>>>> = (0..cases.len())
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
+    std::thread::scope(|sc| {
+        for _ in 0..threads {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if i >= cases.len() {
+                    break;
+                }
+                let r = suite::run(&cases[i]).map_err(anyhow::Error::from);
+                *results[i].lock().expect("no poisoned lock") = Some(r);
+                bar.inc(1);
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let mut rows = vec![];
+    for (c, r) in cases.iter().zip(results) {
+        match r
+            .into_inner()
+            .expect("no poisoned lock")
+            .expect("every case ran")
+        {
+            Ok(r) => rows.push(r),
+            Err(e) => anyhow::bail!("case {c:?}: {e:#}"),
+        }
+    }
+    let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    let md = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.2}"));
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record([
+        "depth_m",
+        "wob_n",
+        "rotary_speed_rad_s",
+        "drive",
+        "noise",
+        "stick_slip",
+        "bit_bounce",
+        "bit_speed_rms_rad_s",
+        "bit_speed_rms_over_omega_d",
+        "twist_rms_rad",
+        "tob_rms_n_m",
+        "wob_rms_n",
+        "stick_precision",
+        "stick_recall",
+        "stick_f1",
+        "stick_delay_s",
+        "bounce_precision",
+        "bounce_recall",
+        "friction_mu0_error",
+        "friction_alpha_error",
+    ])?;
+    let mut table = String::from(
+        "| depth (m) | WOB (kN) | ω_d (rad/s) | drive | noise | stick-slip | bounce | bit speed RMS / ω_d | stick F1 | stick delay (s) | bounce recall | μ₀ error |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        let (c, s) = (&r.case, &r.score);
+        w.write_record([
+            format!("{}", c.depth_m),
+            format!("{}", c.wob_n),
+            format!("{}", c.rotary_speed_rad_s),
+            c.drive.to_string(),
+            format!("{}", c.noise),
+            format!("{}", r.stick_slip),
+            format!("{}", r.bit_bounce),
+            format!("{}", s.rms.bit_speed_rad_s),
+            format!("{}", s.rms.bit_speed_over_omega_d),
+            format!("{}", s.rms.twist_rad),
+            format!("{}", s.rms.tob_n_m),
+            format!("{}", s.rms.wob_n),
+            f(s.stick.precision),
+            f(s.stick.recall),
+            f(s.stick.f1),
+            f(s.stick.mean_delay_s),
+            f(s.bounce.precision),
+            f(s.bounce.recall),
+            format!("{}", s.friction_mu0.error),
+            format!("{}", s.friction_alpha.error),
+        ])?;
+        table.push_str(&format!(
+            "| {} | {:.0} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {:+.2} |\n",
+            c.depth_m,
+            c.wob_n * 1e-3,
+            c.rotary_speed_rad_s,
+            c.drive,
+            if c.noise { "on" } else { "off" },
+            super::yes(r.stick_slip),
+            super::yes(r.bit_bounce),
+            s.rms.bit_speed_over_omega_d,
+            md(s.stick.f1),
+            md(s.stick.mean_delay_s),
+            md(s.bounce.recall),
+            s.friction_mu0.error
+        ));
+    }
+    print!("{table}");
+    let series: Vec<(String, Vec<(f64, f64)>)> = ["conventional", "strs-motor", "lqr"]
+        .iter()
+        .map(|d| {
+            let pts = rows
+                .iter()
+                .filter(|r| r.case.drive == *d && r.stick_slip)
+                .filter_map(|r| {
+                    r.score
+                        .stick
+                        .f1
+                        .map(|f1| (r.score.rms.bit_speed_over_omega_d, f1))
+                })
+                .collect();
+            (d.to_string(), pts)
+        })
+        .collect();
+    let (svg, png) = drillsim::output::plot::observe_files(
+        "observer suite: cases with stick-slip (bit-speed error vs stick detection)",
+        &series,
+    )?;
+    let mut j = serde_json::to_vec_pretty(&rows)?;
+    j.push(b'\n');
+    let files = drillsim::output::write_files(
+        out,
+        [
+            (
+                "observe.csv",
+                w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+            ),
+            ("observe.json", j),
+            ("observe.md", table.into_bytes()),
+            ("observe.svg", svg.into_bytes()),
+            ("observe.png", png),
+        ],
+    )?;
+    for p in files {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
