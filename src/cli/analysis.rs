@@ -352,39 +352,12 @@ pub fn threshold(
             jobs.push((name.clone(), s));
         }
     }
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(jobs.len())
-        .max(1);
-    let bar = super::progress(jobs.len(), "threshold points");
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<
-        std::sync::Mutex<Option<anyhow::Result<drillsim::analysis::threshold::Threshold>>>,
-    > = (0..jobs.len())
-        .map(|_| std::sync::Mutex::new(None))
-        .collect();
-    std::thread::scope(|sc| {
-        for _ in 0..threads {
-            sc.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if i >= jobs.len() {
-                    break;
-                }
-                let r = threshold(&jobs[i].1, vary, lo, hi, 24, tolerance, crit)
-                    .map_err(anyhow::Error::from);
-                *results[i].lock().expect("no poisoned lock") = Some(r);
-                bar.inc(1);
-            });
-        }
+    let results = super::parallel(&jobs, "threshold points", |(_, s)| {
+        threshold(s, vary, lo, hi, 24, tolerance, crit).map_err(anyhow::Error::from)
     });
-    bar.finish_and_clear();
     let mut rows = vec![];
     for ((name, s), r) in jobs.iter().zip(results) {
-        let t = r
-            .into_inner()
-            .expect("no poisoned lock")
-            .expect("every job ran")?;
-        rows.push((name.clone(), s.operation.wob_n, t));
+        rows.push((name.clone(), s.operation.wob_n, r?));
     }
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record([

@@ -4,39 +4,12 @@ use drillsim::observer::suite::{self, CaseResult};
 
 pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
     let cases = suite::cases(quick);
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(cases.len())
-        .max(1);
-    let bar = super::progress(cases.len(), "observer cases");
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<anyhow::Result<CaseResult>>>> = (0..cases.len())
-        .map(|_| std::sync::Mutex::new(None))
-        .collect();
-    std::thread::scope(|sc| {
-        for _ in 0..threads {
-            sc.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if i >= cases.len() {
-                    break;
-                }
-                let r = suite::run(&cases[i]).map_err(anyhow::Error::from);
-                *results[i].lock().expect("no poisoned lock") = Some(r);
-                bar.inc(1);
-            });
-        }
+    let results = super::parallel(&cases, "observer cases", |c| {
+        suite::run(c).map_err(anyhow::Error::from)
     });
-    bar.finish_and_clear();
-    let mut rows = vec![];
+    let mut rows: Vec<CaseResult> = vec![];
     for (c, r) in cases.iter().zip(results) {
-        match r
-            .into_inner()
-            .expect("no poisoned lock")
-            .expect("every case ran")
-        {
-            Ok(r) => rows.push(r),
-            Err(e) => anyhow::bail!("case {c:?}: {e:#}"),
-        }
+        rows.push(r.map_err(|e| anyhow::anyhow!("case {c:?}: {e:#}"))?);
     }
     let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
     let md = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.2}"));
