@@ -32,7 +32,6 @@ pub struct FrictionEstimator {
     /// Least bit speed (rad/s) at which a sample is used: above the stick band.
     min_speed: f64,
     max_speed: f64,
-    samples: u64,
 }
 
 impl FrictionEstimator {
@@ -50,7 +49,6 @@ impl FrictionEstimator {
             theta: [mu0, mu0 * alpha],
             min_speed: 2.0 * s.observer.stick_speed_rad_s,
             max_speed: 3.0 * s.operation.rotary_speed_rad_s,
-            samples: 0,
         }
     }
 
@@ -84,7 +82,6 @@ impl FrictionEstimator {
             }
             self.f[i] = lam * self.f[i] + phi[i] * y;
         }
-        self.samples += 1;
         // (R + ρ I) θ = f + ρ θ_last, ρ a small fraction of R's scale.
         let rho = 1e-3 * (self.r[0][0] + self.r[1][1]) + 1e-30;
         let (a, b, c, d) = (
@@ -131,8 +128,5 @@ impl FrictionEstimator {
     }
     pub fn alpha(&self) -> f64 {
         self.theta[1] / self.theta[0]
-    }
-    pub fn samples(&self) -> u64 {
-        self.samples
     }
 }
