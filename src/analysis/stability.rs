@@ -4,6 +4,7 @@
 
 use super::linear::jacobian_of;
 use crate::model::{Drillstring, ModelError};
+use crate::observer::Observer;
 use crate::scenario::{InitialKind, Scenario};
 use crate::sim::{drive_for, start_state, Simulation};
 use crate::solver::HybridSystem;
@@ -31,6 +32,11 @@ pub struct StabilityReport {
     pub rotary_speed_rad_s: f64,
     pub wob_n: f64,
     pub stable: bool,
+    /// States of the observer in the closed loop (0 unless the drive reads the observer:
+    /// then the eigenvalues are those of plant + observer + drive).
+    pub observer_states: usize,
+    /// With the observer: the loop as it runs, sampled and delayed ([`sampled_loop`]).
+    pub sampled: Option<SampledLoop>,
     /// Largest real part among the non-neutral eigenvalues (1/s).
     pub max_growth_rate: f64,
     /// Eigenvalues with |λ| below 1e-9 ‖J‖: the angle and depth integrators.
@@ -42,6 +48,11 @@ pub struct StabilityReport {
 }
 
 /// The closed-loop Jacobian at steady drilling, and the model and state it was taken at.
+///
+/// With an observer-fed drive (`feedback = "observer"`) the closed loop is plant, observer
+/// and drive together: the state is the plant's followed by the torsional observer's (scaled) estimate,
+/// in the observer's sliding mode, with continuous, undelayed, noise-free channels — the
+/// interconnection's own stability, before sampling and delay (docs/observer.md).
 pub fn linearise(
     s: &Scenario,
     rel_step: f64,
@@ -57,23 +68,54 @@ pub fn linearise(
     // conventional drive before it; its angle reference starts at the table angle.
     drive.switch_on();
     let x = start_state(&m, &init, &drive);
-    let jac = {
-        let mut sim = Simulation::new(&m, drive, false)?;
-        sim.set_profile(false);
-        jacobian_of(&x, &m.nominal_scales(), rel_step, |x, dx| {
+    let reads_observer = drive.reads_observer();
+    let mut sim = Simulation::new(&m, drive, false)?;
+    sim.set_profile(false);
+    if !reads_observer {
+        let jac = jacobian_of(&x, &m.nominal_scales(), rel_step, |x, dx| {
             sim.rhs(0.0, x, dx)
-        })
-    };
-    Ok((jac, m, x))
+        });
+        return Ok((jac, m, x));
+    }
+    let observer = Observer::new(&s).map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
+            "observer design: {e}"
+        )))
+    })?;
+    sim.start_observer(observer, 0.0, &x);
+    let n = x.len();
+    let z0 = sim
+        .observer
+        .as_ref()
+        .map(|o| o.torsional_scaled().to_vec())
+        .unwrap_or_default();
+    let mut xz = x.clone();
+    xz.extend_from_slice(&z0);
+    let mut scales = m.nominal_scales();
+    scales.extend(std::iter::repeat_n(1.0, z0.len()));
+    let jac = jacobian_of(&xz, &scales, rel_step, |xz, dxz| {
+        let (xp, zp) = xz.split_at(n);
+        let (dx, dz) = dxz.split_at_mut(n);
+        if let Some(o) = sim.observer.as_mut() {
+            o.set_torsional_scaled(zp);
+        }
+        sim.rhs(0.0, xp, dx);
+        let meas = sim.measurements(0.0, xp);
+        if let Some(o) = sim.observer.as_ref() {
+            o.torsional_derivative(&meas, dz);
+        }
+    });
+    Ok((jac, m, xz))
 }
 
 pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     let (jac, m, _) = linearise(s, 1e-6)?;
-    let n = m.n_states();
+    let n = jac.nrows();
     // Similarity-scale by the states' nominal sizes, D⁻¹ J D: same eigenvalues, balanced
     // entries (momenta of 20 t nodes beside millimetre spring deflections otherwise span
-    // fifteen decades).
-    let d = m.nominal_scales();
+    // fifteen decades). The observer's states (after the plant's) are scaled already.
+    let mut d = m.nominal_scales();
+    d.resize(n, 1.0);
     let jac = faer::Mat::<f64>::from_fn(n, n, |i, j| jac[(i, j)] * d[j] / d[i]);
     let norm = (0..n)
         .map(|j| (0..n).map(|i| jac[(i, j)].abs()).sum::<f64>())
@@ -115,7 +157,7 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
                         // Back to momentum, then to speed.
                         (c.re * c.re + c.im * c.im).sqrt()
                             * d[st(e)]
-                            * m.speed(&unit(n, st(e)), st(e))
+                            * m.speed(&unit(m.n_states(), st(e)), st(e))
                     })
                     .collect();
                 let big = v.iter().copied().fold(0.0, f64::max).max(1e-300);
@@ -137,12 +179,182 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
         rotary_speed_rad_s: s.operation.rotary_speed_rad_s,
         wob_n: s.operation.wob_n,
         stable: growth < 0.0,
+        observer_states: n - m.n_states(),
+        sampled: if n > m.n_states() {
+            sampled_loop(s)?
+        } else {
+            None
+        },
         max_growth_rate: growth,
         neutral,
         eigenvalues,
         unstable,
         node_depth_m: depth,
     })
+}
+
+/// The observer-fed loop as it runs: the observer sampled at its rate, its channels'
+/// delays, the estimates held between updates.
+#[derive(Clone, Debug, Serialize)]
+pub struct SampledLoop {
+    pub period_s: f64,
+    /// Each channel's delay in whole observer periods: voltage, table speed, current
+    /// (, surface torque).
+    pub delay_periods: Vec<usize>,
+    /// Largest growth rate ln|μ| / period among the non-neutral multipliers μ (1/s).
+    pub max_growth_rate: f64,
+    /// The multiplier of largest modulus, as the equivalent continuous eigenvalue
+    /// ln μ / period (1/s).
+    pub dominant: Eigenvalue,
+    pub stable: bool,
+}
+
+/// Runge–Kutta substep of the plant's flow in the one-period map (s): a tenth of the
+/// stability limit set by the bit's contact (|λ| ≈ 4600 1/s at 1/10/10).
+const FLOW_SUBSTEP: f64 = 5e-5;
+
+/// The multipliers of the sampled loop plant + observer + LQR at steady drilling: the
+/// Jacobian of the map over one observer period — the update at t_k (inputs and
+/// measurements through each channel's delay line, the estimate held from then), then
+/// the plant's flow over the period with the drive reading the held estimate (classical
+/// RK4 in substeps) — by central differences. The continuous linearisation (`stability`)
+/// is its limit for a fast observer; at the rig's rates the hold and the delays are what
+/// decide (docs/observer.md). None unless the drive reads the observer.
+pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
+    let (_, m, xz) = linearise(s, 1e-6)?;
+    let n = m.n_states();
+    if xz.len() == n {
+        return Ok(None);
+    }
+    let mut sc = s.clone();
+    sc.initial.state = InitialKind::Steady;
+    let init = m.initial_state()?;
+    let mut drive = drive_for(&m, &init).map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
+    })?;
+    drive.switch_on();
+    let mut sim = Simulation::new(&m, drive, false)?;
+    sim.set_profile(false);
+    let observer = Observer::new(&sc).map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
+            "observer design: {e}"
+        )))
+    })?;
+    let period = observer.period;
+    let nc = observer.torsional_channels();
+    let ms = &sc.observer.measurement;
+    let delays: Vec<usize> = [
+        &ms.voltage,
+        &ms.table_speed,
+        &ms.current,
+        &ms.surface_torque,
+    ][..nc]
+        .iter()
+        .map(|c| (c.delay_s / period).round() as usize)
+        .collect();
+    let x0 = &xz[..n];
+    sim.start_observer(observer, 0.0, x0);
+    let nz = xz.len() - n;
+    // The delay lines: for channel c, its last delays[c] samples, newest first; scaled by
+    // the channel's steady value.
+    let mut state = xz.clone();
+    let mut scales = m.nominal_scales();
+    scales.extend(std::iter::repeat_n(1.0, nz));
+    let now = channels_now(&sim.measurements(0.0, x0));
+    for (c, &d) in delays.iter().enumerate() {
+        state.extend(std::iter::repeat_n(now[c], d));
+        scales.extend(std::iter::repeat_n(now[c].abs().max(1.0), d));
+    }
+    let total = state.len();
+    let substeps = (period / FLOW_SUBSTEP).ceil() as usize;
+    let h = period / substeps as f64;
+    let mut k = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let mut tmp = vec![0.0; n];
+    let jac = jacobian_of(&state, &scales, 1e-6, |v, out| {
+        let (x, rest) = v.split_at(n);
+        let (z, lines) = rest.split_at(nz);
+        let o = sim.observer.as_mut().expect("started above");
+        o.set_torsional_scaled(z);
+        // The update at t_k: the command with the estimate before it, the live channels,
+        // each through its delay line.
+        sim.rhs(0.0, x, &mut tmp);
+        let now = channels_now(&sim.measurements(0.0, x));
+        let mut uy = [0.0; 4];
+        let mut at = 0;
+        let (out_x, out_rest) = out.split_at_mut(n);
+        let (out_z, out_lines) = out_rest.split_at_mut(nz);
+        for (c, &d) in delays.iter().enumerate() {
+            let line = &lines[at..at + d];
+            uy[c] = if d == 0 { now[c] } else { line[d - 1] };
+            if d > 0 {
+                out_lines[at] = now[c];
+                out_lines[at + 1..at + d].copy_from_slice(&line[..d - 1]);
+            }
+            at += d;
+        }
+        let o = sim.observer.as_mut().expect("started above");
+        o.torsional_step(&uy[..nc]);
+        out_z.copy_from_slice(o.torsional_scaled());
+        // The flow over the period with the estimate held.
+        out_x.copy_from_slice(x);
+        for _ in 0..substeps {
+            sim.rhs(0.0, out_x, &mut k[0]);
+            for i in 0..n {
+                tmp[i] = out_x[i] + 0.5 * h * k[0][i];
+            }
+            sim.rhs(0.0, &tmp, &mut k[1]);
+            for i in 0..n {
+                tmp[i] = out_x[i] + 0.5 * h * k[1][i];
+            }
+            sim.rhs(0.0, &tmp, &mut k[2]);
+            for i in 0..n {
+                tmp[i] = out_x[i] + h * k[2][i];
+            }
+            sim.rhs(0.0, &tmp, &mut k[3]);
+            for i in 0..n {
+                out_x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+            }
+        }
+    });
+    // Scaled like the continuous Jacobian, D⁻¹ J D.
+    let jac = faer::Mat::<f64>::from_fn(total, total, |i, j| jac[(i, j)] * scales[j] / scales[i]);
+    let eig = jac.eigenvalues().map_err(|e| {
+        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
+            "eigen solver: {e:?}"
+        )))
+    })?;
+    let mut best: Option<Eigenvalue> = None;
+    let mut growth = f64::NEG_INFINITY;
+    for mu in eig.iter() {
+        let modulus = (mu.re * mu.re + mu.im * mu.im).sqrt();
+        // The angle and depth integrators: multipliers at 1.
+        if ((mu.re - 1.0).powi(2) + mu.im * mu.im).sqrt() < 1e-8 || modulus == 0.0 {
+            continue;
+        }
+        let re = modulus.ln() / period;
+        if re > growth {
+            growth = re;
+            let im = mu.im.atan2(mu.re).abs() / period;
+            let mag = (re * re + im * im).sqrt();
+            best = Some(Eigenvalue {
+                re,
+                im,
+                damping_ratio: -re / mag,
+            });
+        }
+    }
+    Ok(best.map(|dominant| SampledLoop {
+        period_s: period,
+        delay_periods: delays,
+        max_growth_rate: growth,
+        dominant,
+        stable: growth < 0.0,
+    }))
+}
+
+/// The torsional observer's inputs and measurements in its order.
+fn channels_now(m: &crate::controllers::Measurements) -> [f64; 4] {
+    [m.voltage, m.table_speed, m.current, m.surface_torque]
 }
 
 fn unit(n: usize, i: usize) -> Vec<f64> {

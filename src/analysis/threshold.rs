@@ -58,7 +58,11 @@ fn passes(s: &Scenario, field: &str, value: f64, c: Criterion) -> Result<bool, T
     s.set(&format!("{field}={value}"))?;
     crate::scenario::validate(&s)?;
     Ok(match c {
-        Criterion::Linear => crate::analysis::stability::stability(&s)?.stable,
+        Criterion::Linear => {
+            // An observer-fed drive must also be stable as it runs, sampled and delayed.
+            let r = crate::analysis::stability::stability(&s)?;
+            r.stable && r.sampled.as_ref().is_none_or(|l| l.stable)
+        }
         Criterion::Simulated => {
             !crate::sim::run(&Drillstring::new(&s)?, |_| {})?
                 .metrics

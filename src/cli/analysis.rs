@@ -150,10 +150,23 @@ pub fn stability(
             s.operation.rotary_speed_rad_s,
             s.operation.wob_n,
             s.string.depth_m,
-            s.drive.name(),
+            s.drive.label(),
             if r.stable { "STABLE" } else { "UNSTABLE" },
             r.max_growth_rate
         );
+        if r.observer_states > 0 {
+            println!("  (plant + observer + LQR: the plant's states and the torsional observer's {}, continuous and undelayed channels; docs/observer.md)", r.observer_states);
+            if let Some(l) = &r.sampled {
+                println!(
+                    "  sampled as it runs ({:.0} Hz, channel delays {:?} periods): {}; largest growth rate {:.5} 1/s, at {:.3} Hz",
+                    1.0 / l.period_s,
+                    l.delay_periods,
+                    if l.stable { "STABLE" } else { "UNSTABLE" },
+                    l.max_growth_rate,
+                    l.dominant.im / std::f64::consts::TAU
+                );
+            }
+        }
         if s.rock.surface_amplitude_m > 0.0 {
             println!("  (about the profile-averaged state: the rock profile's periodic forcing is not in the linearisation; docs/analysis.md)");
         }
@@ -330,14 +343,21 @@ pub fn threshold(
     };
     let mut scenarios = vec![];
     match drives {
-        None => scenarios.push((base.drive.name().to_string(), base.clone())),
+        None => scenarios.push((base.drive.label().to_string(), base.clone())),
         Some(list) => {
             for kind in list.split(',').map(str::trim) {
                 let mut s = base.clone();
-                s.drive = toml::from_str::<toml::Table>(&format!("kind = \"{kind}\""))
+                // `lqr-observer`: the LQR fed by the observer, with the scenario's
+                // [observer] settings, switched on.
+                let (table, observer) = match kind {
+                    "lqr-observer" => ("kind = \"lqr\"\nfeedback = \"observer\"".to_string(), true),
+                    _ => (format!("kind = \"{kind}\""), false),
+                };
+                s.drive = toml::from_str::<toml::Table>(&table)
                     .ok()
                     .and_then(|t| toml::Value::Table(t).try_into().ok())
-                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr"))?;
+                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr, lqr-observer"))?;
+                s.observer.enabled |= observer;
                 scenarios.push((kind.to_string(), s));
             }
         }

@@ -160,7 +160,8 @@ pub enum Command {
         /// Applied WOB values (N): start:stop:step or a list.
         #[arg(long, value_name = "RANGE|LIST", default_value = "50e3:250e3:25e3")]
         wob: String,
-        /// Drives to compare (their default settings), e.g. conventional,strs,lqr
+        /// Drives to compare (their default settings), e.g. conventional,strs,lqr; `lqr-observer`
+        /// is the LQR fed by the observer (with the scenario's [observer] settings)
         /// [default: the scenario's drive as it is].
         #[arg(long, value_name = "LIST")]
         drives: Option<String>,

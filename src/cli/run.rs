@@ -89,7 +89,7 @@ pub fn compare(names: &[String], sets: &[String], out: &std::path::Path) -> anyh
         let m = &r.metrics;
         println!(
             "| {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {:.0}× |",
-            s.name, s.drive.name(), s.operation.rotary_speed_rad_s, yes(m.stick_slip), m.ssi, m.stuck_fraction, yes(m.bit_bounce), m.lift_offs,
+            s.name, s.drive.label(), s.operation.rotary_speed_rad_s, yes(m.stick_slip), m.ssi, m.stuck_fraction, yes(m.bit_bounce), m.lift_offs,
             m.bit_speed_min_rad_s, m.bit_speed_max_rad_s, m.bit_speed_mean_rad_s, m.mean_rop_m_h, r.solver.real_time_factor
         );
     }

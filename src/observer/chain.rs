@@ -168,7 +168,7 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
         process[it + k] = (1e-3 * omega).powi(2);
     }
     scale[ib] = torque;
-    process[ib] = s.observer.tob_rate_n_m_s.powi(2);
+    process[ib] = s.observer.tob_rate(s.observer_feeds_drive()).powi(2);
     LinearModel {
         a,
         b,

@@ -39,6 +39,10 @@ pub struct LinearObserver {
     z: Vec<f64>,
     next: Vec<f64>,
     scale: Vec<f64>,
+    /// The continuous observer ż = (A − L C) z + [B L] [u; y], row-major, for the
+    /// linearisation of plant + observer + drive (`analysis::stability`).
+    a_cl: Vec<f64>,
+    inputs: Vec<f64>,
     /// Eigenvalues of the continuous error dynamics A − L C (1/s), for the docs and tests.
     pub error_poles: Vec<[f64; 2]>,
 }
@@ -90,13 +94,14 @@ impl LinearObserver {
                 |i, j| if j < nu { b[(i, j)] } else { l[(i, j - nu)] },
             );
         let (phi, gamma) = crate::linalg::expm::zoh(&a_cl, &inputs, period);
+        let m = nu + ny;
         Ok(LinearObserver {
             n,
-            m: nu + ny,
+            m,
+            a_cl: (0..n * n).map(|k| a_cl[(k / n, k % n)]).collect(),
+            inputs: (0..n * m).map(|k| inputs[(k / m, k % m)]).collect(),
             phi: (0..n * n).map(|k| phi[(k / n, k % n)]).collect(),
-            gamma: (0..n * (nu + ny))
-                .map(|k| gamma[(k / (nu + ny), k % (nu + ny))])
-                .collect(),
+            gamma: (0..n * m).map(|k| gamma[(k / m, k % m)]).collect(),
             z: vec![0.0; n],
             next: vec![0.0; n],
             scale: d.clone(),
@@ -140,6 +145,28 @@ impl LinearObserver {
     #[inline]
     pub fn get(&self, i: usize) -> f64 {
         self.z[i] * self.scale[i]
+    }
+
+    /// The estimate in scaled states (each of order one).
+    pub fn scaled(&self) -> &[f64] {
+        &self.z
+    }
+
+    /// Sets the estimate in scaled states.
+    pub fn set_scaled(&mut self, z: &[f64]) {
+        self.z.copy_from_slice(z);
+    }
+
+    /// The continuous observer's rate ż = (A − L C) z + [B L] uy at the current estimate,
+    /// in scaled states.
+    pub fn derivative(&self, uy: &[f64], dz: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
+        for (i, d) in dz.iter_mut().enumerate().take(n) {
+            let row = &self.a_cl[i * n..(i + 1) * n];
+            let g = &self.inputs[i * m..(i + 1) * m];
+            *d = row.iter().zip(&self.z).map(|(p, z)| p * z).sum::<f64>()
+                + g.iter().zip(uy).map(|(p, v)| p * v).sum::<f64>();
+        }
     }
 }
 
@@ -363,6 +390,48 @@ impl Observer {
         e.bit_axial_velocity_m_s =
             self.axial.get(am.bit_speed) - self.estimator.rop(e.wob_n.max(0.0), e.bit_speed_rad_s);
         e.bouncing = e.wob_n < self.bounce_wob;
+    }
+
+    /// The torsional observer's estimate in scaled states (sliding mode: the one a
+    /// linearisation about steady drilling sees).
+    pub fn torsional_scaled(&self) -> &[f64] {
+        self.torsional.scaled()
+    }
+
+    /// Sets the sliding-mode torsional estimate (scaled states) and the estimates read from it.
+    pub fn set_torsional_scaled(&mut self, z: &[f64]) {
+        self.torsional.set_scaled(z);
+        self.read_out();
+    }
+
+    /// One sampled update of the sliding-mode torsional observer with the inputs and
+    /// measurements `uy` = [voltage, table speed, current(, surface torque)], and the
+    /// estimates read from it (the sampled loop's map, `analysis::stability`).
+    pub fn torsional_step(&mut self, uy: &[f64]) {
+        self.torsional.update(uy);
+        self.read_out();
+    }
+
+    /// The number of torsional inputs and measurements: voltage, table speed, current, and
+    /// the surface torque when read.
+    pub fn torsional_channels(&self) -> usize {
+        if self.surface_torque {
+            4
+        } else {
+            3
+        }
+    }
+
+    /// The sliding-mode torsional observer's continuous rate at the measurements `m`
+    /// (motor voltage, table speed, current, surface torque: the undelayed, noise-free
+    /// channels of a linearisation).
+    pub fn torsional_derivative(&self, m: &Measurements, dz: &mut [f64]) {
+        let mut uy = [m.voltage, m.table_speed, m.current, m.surface_torque];
+        let len = if self.surface_torque { 4 } else { 3 };
+        if !self.surface_torque {
+            uy[3] = 0.0;
+        }
+        self.torsional.derivative(&uy[..len], dz);
     }
 
     pub fn torsional_poles(&self) -> &[[f64; 2]] {

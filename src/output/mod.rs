@@ -349,7 +349,7 @@ pub fn write_compare(dir: &Path, runs: &[(Scenario, RunResult)]) -> anyhow::Resu
         let m = &r.metrics;
         w.write_record([
             s.name.clone(),
-            s.drive.name().into(),
+            s.drive.label().into(),
             format!("{}", s.operation.rotary_speed_rad_s),
             format!("{}", m.stick_slip),
             format!("{}", m.ssi),
@@ -362,7 +362,7 @@ pub fn write_compare(dir: &Path, runs: &[(Scenario, RunResult)]) -> anyhow::Resu
             format!("{}", m.mean_rop_m_h),
             format!("{}", r.solver.real_time_factor),
         ])?;
-        json.push(serde_json::json!({ "scenario": s.name, "drive": s.drive.name(), "metrics": m, "solver": r.solver }));
+        json.push(serde_json::json!({ "scenario": s.name, "drive": s.drive.label(), "metrics": m, "solver": r.solver }));
     }
     let plots: Vec<(String, Vec<[f64; crate::sim::NCOL]>)> = runs
         .iter()

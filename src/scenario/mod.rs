@@ -405,6 +405,17 @@ impl DriveSpec {
             DriveSpec::Lqr { .. } => "lqr",
         }
     }
+    /// The drive's name as tables and titles show it: `lqr-observer` for the LQR fed by
+    /// the observer (the name `drillsim threshold --drives` takes for it).
+    pub fn label(&self) -> &'static str {
+        match self {
+            DriveSpec::Lqr {
+                feedback: Feedback::Observer,
+                ..
+            } => "lqr-observer",
+            d => d.name(),
+        }
+    }
     /// Whether the drive acts through the DC motor (else through the STRS speed source).
     pub fn uses_motor(&self) -> bool {
         !matches!(self, DriveSpec::Strs { .. })
@@ -725,6 +736,17 @@ impl Scenario {
             .try_into()
             .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
         Ok(())
+    }
+
+    /// Whether a drive of the run (the initial one or a scheduled one) reads the observer's
+    /// estimates (`feedback = "observer"`).
+    pub fn observer_feeds_drive(&self) -> bool {
+        let fed = |d: &DriveSpec| matches!(d, DriveSpec::Lqr { feedback, .. } if *feedback == Feedback::Observer);
+        fed(&self.drive)
+            || self
+                .schedule
+                .iter()
+                .any(|e| e.drive.as_ref().is_some_and(fed))
     }
 
     /// The `[rock]` of layer k (0-based in `rock.layer`): the scenario's `[rock]` with the

@@ -24,7 +24,7 @@ pub struct ObserverSpec {
     pub inertia_scale: f64,
     pub stiffness_scale: f64,
     /// Tuning of the unknown inputs' random walks: how fast the torque on bit may change
-    /// (N m/s), and how fast the rock surface's speed under the bit may change
+    /// (N m/s; 0 = automatic, [`ObserverSpec::tob_rate`]), and how fast the rock surface's speed under the bit may change
     /// (m/s²; the profile of Eq. 2 gives s_0 b² ω² ≈ 0.23 m/s² at 15 rad/s).
     pub tob_rate_n_m_s: f64,
     pub surface_acceleration_m_s2: f64,
@@ -54,7 +54,7 @@ impl Default for ObserverSpec {
             collar_segments: 5,
             inertia_scale: 1.0,
             stiffness_scale: 1.0,
-            tob_rate_n_m_s: 3e4,
+            tob_rate_n_m_s: 0.0,
             surface_acceleration_m_s2: 0.25,
             estimate_parameters: true,
             initial_friction_mu0: 0.0,
@@ -63,6 +63,30 @@ impl Default for ObserverSpec {
             stick_speed_rad_s: 1.0,
             bounce_wob_fraction: 0.05,
             measurement: super::Measurement::default(),
+        }
+    }
+}
+
+/// The torque on bit's random-walk rate of a watching observer: fast, so that the estimate
+/// follows the releases and the stick detection is quick (docs/observer.md).
+pub const TOB_RATE_WATCHING: f64 = 3e4;
+/// ... and of an observer that feeds the LQR: ten times slower. The closed loop plant +
+/// observer + LQR of the Fig. 11 case is linearly stable up to between 2e4 and 3e4 N m/s
+/// (`drillsim stability scenarios/fig11-observer.toml --set observer.tob_rate_n_m_s=…`);
+/// the faster walk makes the estimates follow the controller's own action.
+pub const TOB_RATE_FEEDING: f64 = 3e3;
+
+impl ObserverSpec {
+    /// The torque on bit's random-walk rate (N m/s): the configured one, or when 0 the
+    /// automatic choice, [`TOB_RATE_FEEDING`] if the observer feeds the drive, else
+    /// [`TOB_RATE_WATCHING`].
+    pub fn tob_rate(&self, feeds_drive: bool) -> f64 {
+        if self.tob_rate_n_m_s > 0.0 {
+            self.tob_rate_n_m_s
+        } else if feeds_drive {
+            TOB_RATE_FEEDING
+        } else {
+            TOB_RATE_WATCHING
         }
     }
 }

@@ -228,7 +228,9 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
     }
     c.range("observer.inertia_scale", o.inertia_scale, 0.2, 5.0);
     c.range("observer.stiffness_scale", o.stiffness_scale, 0.2, 5.0);
-    c.range("observer.tob_rate_n_m_s", o.tob_rate_n_m_s, 1e-3, 1e12);
+    if o.tob_rate_n_m_s != 0.0 {
+        c.range("observer.tob_rate_n_m_s", o.tob_rate_n_m_s, 1e-3, 1e12);
+    }
     c.range(
         "observer.surface_acceleration_m_s2",
         o.surface_acceleration_m_s2,

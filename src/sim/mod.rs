@@ -54,6 +54,10 @@ pub const COLUMNS: &[&str] = &[
     "bouncing_est",
 ];
 pub const NCOL: usize = 35;
+/// A table or bit speed beyond this (rad/s, ≈ 9500 rpm) is no drilling: the run has run
+/// away, and stops with an error rather than crawl on at ever smaller steps.
+const RUNAWAY_SPEED: f64 = 1000.0;
+
 /// The columns before the observer's estimates (all a run without observer writes).
 pub const NCOL_WITHOUT_OBSERVER: usize = 26;
 
@@ -582,6 +586,28 @@ impl HybridSystem for Simulation<'_> {
         let w = self.bit_speed(x);
         self.acc
             .step(t, w, x[self.model.idx.drilled_depth], self.stuck);
+    }
+
+    fn runaway(&self, _t: f64, x: &[f64]) -> Option<String> {
+        let i = &self.model.idx;
+        let speeds = [
+            (
+                "table speed",
+                i.table_momentum,
+                x[i.table_momentum] / self.top_inertia,
+            ),
+            (
+                "bit speed",
+                i.bit_momentum,
+                x[i.bit_momentum] / self.bit_inertia,
+            ),
+        ];
+        speeds.iter().find(|s| s.2.abs() > RUNAWAY_SPEED).map(|(name, k, w)| {
+            format!(
+                "the {name} (state '{}') is {w:.0} rad/s, beyond ±{RUNAWAY_SPEED} rad/s: an unstable closed loop (drillsim stability shows its modes)",
+                self.model.plan.state_name(*k)
+            )
+        })
     }
 
     fn output(&mut self, t: f64, x: &[f64]) {

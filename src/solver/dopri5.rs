@@ -90,6 +90,8 @@ pub struct Stats {
 pub enum SolveError {
     #[error("the solution became non-finite at t = {t:.6} s in state '{state}' (step {h:.3e} s); the model blew up there")]
     NonFinite { t: f64, h: f64, state: String },
+    #[error("the simulation ran away at t = {t:.6} s: {what}")]
+    Runaway { t: f64, what: String },
     #[error("the step size collapsed to {h:.3e} s at t = {t:.6} s; state '{state}' limits it")]
     StepCollapse { t: f64, h: f64, state: String },
     #[error(
@@ -337,6 +339,9 @@ pub fn integrate<S: HybridSystem>(
                     dense.eval(te, &mut y);
                     t = te;
                     sys.accepted(t, &y);
+                    if let Some(what) = sys.runaway(t, &y) {
+                        return Err(SolveError::Runaway { t, what });
+                    }
                     sys.handle_event(i, t, &mut y);
                     st.events += 1;
                     // Events due at the same time (two clocks ticking together): each is
@@ -358,6 +363,9 @@ pub fn integrate<S: HybridSystem>(
                     std::mem::swap(&mut k1, &mut k7);
                     std::mem::swap(&mut g_old, &mut g_new);
                     sys.accepted(t, &y);
+                    if let Some(what) = sys.runaway(t, &y) {
+                        return Err(SolveError::Runaway { t, what });
+                    }
                 }
             }
             // PI step control.
