@@ -245,13 +245,96 @@ fn the_fig10_observer_run_detects_stick_slip_from_the_surface() {
 #[test]
 fn the_suite_covers_the_grid_and_every_case_is_valid() {
     use drillsim::observer::suite;
-    let all = suite::cases(false);
+    let all = suite::cases(false, &[drillsim::scenario::ObserverDesign::Adaptive]);
     assert_eq!(all.len(), 3 * 3 * 4 * 3 * 2);
-    assert_eq!(suite::cases(true).len(), 2 * 2 * 2 * 3 * 2);
+    assert_eq!(
+        suite::cases(
+            true,
+            &[
+                drillsim::scenario::ObserverDesign::Adaptive,
+                drillsim::scenario::ObserverDesign::Kalman
+            ]
+        )
+        .len(),
+        2 * 2 * 2 * 3 * 2 * 2
+    );
     for c in &all {
         let s = suite::scenario(c);
         validate(&s).unwrap_or_else(|e| panic!("{c:?}: {e}"));
         assert!(s.observer.enabled);
         assert_eq!(s.observer.measurement.table_speed.noise > 0.0, c.noise);
+    }
+}
+
+#[test]
+fn the_kalman_baseline_tracks_its_own_model_under_excitation() {
+    // Plant = the filter's own model (the chain, the law at the true parameters), driven by a
+    // voltage that sweeps the bit speed through stick-slip, noise-free. With the true
+    // parameters and the chain states 30 % off, the filter tracks the bit.
+    let s = fig10_observer();
+    let tm = chain::torsional(&s, false);
+    let law = drillsim::model::bit_rock_of(&s.rock, &s.bit);
+    let known = kalman_on_own_model(&tm, law, law);
+    assert!(known.stuck > 0, "the excitation makes the plant stick");
+    assert!(
+        known.rms_error < 0.05 * known.rms_speed,
+        "bit speed error {} rad/s of {}",
+        known.rms_error,
+        known.rms_speed
+    );
+    let mut start_law = law;
+    start_law.mu0 *= 1.5;
+    start_law.alpha *= 1.5;
+    // From 50 % off, μ₀ ends within 25 % (measured +17 %): its error at least halves; the
+    // ±10 % target is not met (docs/observer.md).
+    let off = kalman_on_own_model(&tm, law, start_law);
+    assert!(
+        (off.mu0 / law.mu0 - 1.0).abs() < 0.25,
+        "μ₀ {} vs {}",
+        off.mu0,
+        law.mu0
+    );
+}
+
+struct OwnModelRun {
+    rms_error: f64,
+    rms_speed: f64,
+    stuck: usize,
+    mu0: f64,
+}
+
+fn kalman_on_own_model(
+    tm: &chain::LinearModel,
+    law: drillsim::model::bit_rock::BitRock,
+    start_law: drillsim::model::bit_rock::BitRock,
+) -> OwnModelRun {
+    use drillsim::observer::kalman::KalmanFilter;
+    let h = 0.01;
+    let (w0, wob) = (30.0, 175e3);
+    let z = tm.torsional_steady(w0, 160.0, 43.2);
+    let mut truth = KalmanFilter::new(tm, &[0.15, 7.75], law, 1.0, h);
+    truth.start(&z);
+    let mut filter = KalmanFilter::new(tm, &[0.15, 7.75], start_law, 1.0, h);
+    filter.start(&z.iter().map(|v| 1.3 * v).collect::<Vec<_>>());
+    let mut y = [0.0; 2];
+    let (mut err2, mut speed2, mut stuck, mut samples) = (0.0, 0.0, 0, 0);
+    for k in 0..20_000 {
+        let t = k as f64 * h;
+        let u = 1300.0 * (1.0 + 0.3 * (0.4 * t).sin());
+        truth.outputs(&mut y);
+        filter.update(u, &y, wob);
+        truth.model_step(u, wob);
+        if t > 150.0 {
+            err2 += (filter.bit_speed() - truth.bit_speed()).powi(2);
+            speed2 += truth.bit_speed().powi(2);
+            stuck += truth.stuck as usize;
+            samples += 1;
+        }
+    }
+    OwnModelRun {
+        rms_error: (err2 / samples as f64).sqrt(),
+        rms_speed: (speed2 / samples as f64).sqrt(),
+        stuck,
+        mu0: filter.mu0(),
     }
 }

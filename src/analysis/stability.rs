@@ -77,6 +77,13 @@ pub fn linearise(
         });
         return Ok((jac, m, x));
     }
+    if s.observer.design == crate::scenario::ObserverDesign::Kalman {
+        return Err(ModelError::Equilibrium(
+            crate::model::equilibrium::EquilibriumError(
+                "observer.design = \"kalman\": the Kalman baseline's gain changes with its covariance, so plant + observer + LQR has no fixed linearisation; linearise the adaptive design".into(),
+            ),
+        ));
+    }
     let observer = Observer::new(&s).map_err(|e| {
         ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
             "observer design: {e}"

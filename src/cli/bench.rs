@@ -97,34 +97,46 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         "| lqr, 17 depths (1000:5000:250) | — | 5 | {:.1} |",
         t0.elapsed().as_secs_f64() * 1e3
     );
-    // The observer: its design once, then one update (both linear observers, the mode
-    // test and the estimator) per sample.
-    let mut s = Scenario::default();
-    s.observer.enabled = true;
-    let t0 = Instant::now();
-    let mut obs = drillsim::observer::Observer::new(&s)?;
-    let design_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let m0 = drillsim::controllers::Measurements {
-        current: 258.0,
-        voltage: 650.0,
-        table_speed: 15.0,
-        hook_load: 960e3,
-        ..Default::default()
-    };
-    obs.start(&m0, 43.2, s.rig.derrick_stiffness_n_m);
-    let reps = if quick { 20_000 } else { 200_000 };
-    let t0 = Instant::now();
-    for k in 0..reps {
-        let mut m = m0;
-        m.t = k as f64 * 0.01;
-        m.table_speed = 15.0 + 0.1 * (0.3 * m.t).sin();
-        obs.update(&m, 0.0);
-        std::hint::black_box(&obs.estimates);
-    }
-    let update_us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
+    // The observers: the design once, then one update per sample (adaptive: both linear
+    // observers, the mode test and the estimator; kalman: the filter and the axial observer).
     println!();
     println!("| observer (1/5/5 model) | design (ms) | one update (µs) |");
     println!("|---|---|---|");
-    println!("| torsional + axial + estimator | {design_ms:.1} | {update_us:.2} |");
+    for (design, label) in [
+        (
+            drillsim::scenario::ObserverDesign::Adaptive,
+            "adaptive: torsional + axial + estimator",
+        ),
+        (
+            drillsim::scenario::ObserverDesign::Kalman,
+            "kalman: EKF (26 states) + axial",
+        ),
+    ] {
+        let mut s = Scenario::default();
+        s.observer.enabled = true;
+        s.observer.design = design;
+        let t0 = Instant::now();
+        let mut obs = drillsim::observer::Observer::new(&s)?;
+        let design_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let m0 = drillsim::controllers::Measurements {
+            current: 258.0,
+            voltage: 650.0,
+            table_speed: 15.0,
+            hook_load: 960e3,
+            ..Default::default()
+        };
+        obs.start(&m0, 43.2, s.rig.derrick_stiffness_n_m);
+        let reps = if quick { 20_000 } else { 200_000 };
+        let t0 = Instant::now();
+        for k in 0..reps {
+            let mut m = m0;
+            m.t = k as f64 * 0.01;
+            m.table_speed = 15.0 + 0.1 * (0.3 * m.t).sin();
+            obs.update(&m, 0.0);
+            std::hint::black_box(&obs.estimates);
+        }
+        let update_us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        println!("| {label} | {design_ms:.1} | {update_us:.2} |");
+    }
     Ok(())
 }

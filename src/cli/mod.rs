@@ -198,14 +198,17 @@ pub enum Command {
     },
     /// List the presets.
     Presets,
-    /// The observer's suite: 216 runs (depths 2200/3200/4200 m × WOB 100/175/250 kN ×
-    /// 10/15/24/40 rad/s × drives conventional/strs-motor/lqr × noise off/on), in parallel,
-    /// scored against the truth. Writes observe.csv, .json, .md (a Markdown table) and
-    /// observe.png/svg.
+    /// The observer's suite: 216 runs per design (depths 2200/3200/4200 m × WOB 100/175/250
+    /// kN × 10/15/24/40 rad/s × drives conventional/strs-motor/lqr × noise off/on), in
+    /// parallel, scored against the truth. Writes observe.csv, .json, .md (a Markdown table)
+    /// and observe.png/svg.
     Observe {
-        /// The 48 corner cases only (2 depths × 2 WOB × 2 speeds).
+        /// The 48 corner cases per design only (2 depths × 2 WOB × 2 speeds).
         #[arg(long)]
         quick: bool,
+        /// Observer designs, side by side: adaptive, kalman, or both (adaptive,kalman).
+        #[arg(long, value_name = "LIST", default_value = "adaptive,kalman")]
+        design: String,
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/observe")]
         out: PathBuf,
@@ -302,7 +305,7 @@ pub fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench { quick } => bench::run(quick),
-        Command::Observe { quick, out } => observe::observe(quick, &out),
+        Command::Observe { quick, design, out } => observe::observe(quick, &design, &out),
     }
 }
 

@@ -2,8 +2,18 @@
 
 use drillsim::observer::suite::{self, CaseResult};
 
-pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
-    let cases = suite::cases(quick);
+pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Result<()> {
+    let mut designs = vec![];
+    for d in design.split(',').map(str::trim) {
+        designs.push(match d {
+            "adaptive" => drillsim::scenario::ObserverDesign::Adaptive,
+            "kalman" => drillsim::scenario::ObserverDesign::Kalman,
+            _ => anyhow::bail!(
+                "--design '{d}': expected adaptive, kalman or both as adaptive,kalman"
+            ),
+        });
+    }
+    let cases = suite::cases(quick, &designs);
     let results = super::parallel(&cases, "observer cases", |c| {
         suite::run(c).map_err(anyhow::Error::from)
     });
@@ -20,6 +30,7 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
         "rotary_speed_rad_s",
         "drive",
         "noise",
+        "design",
         "stick_slip",
         "bit_bounce",
         "bit_speed_rms_rad_s",
@@ -37,7 +48,7 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
         "friction_alpha_error",
     ])?;
     let mut table = String::from(
-        "| depth (m) | WOB (kN) | ω_d (rad/s) | drive | noise | stick-slip | bounce | bit speed RMS / ω_d | stick F1 | stick delay (s) | bounce recall | μ₀ error |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| depth (m) | WOB (kN) | ω_d (rad/s) | drive | noise | design | stick-slip | bounce | bit speed RMS / ω_d | stick F1 | stick delay (s) | bounce recall | μ₀ error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         let (c, s) = (&r.case, &r.score);
@@ -47,6 +58,7 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
             format!("{}", c.rotary_speed_rad_s),
             c.drive.to_string(),
             format!("{}", c.noise),
+            c.design.name().to_string(),
             format!("{}", r.stick_slip),
             format!("{}", r.bit_bounce),
             format!("{}", s.rms.bit_speed_rad_s),
@@ -64,12 +76,13 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
             format!("{}", s.friction_alpha.error),
         ])?;
         table.push_str(&format!(
-            "| {} | {:.0} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {:+.2} |\n",
+            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {:+.2} |\n",
             c.depth_m,
             c.wob_n * 1e-3,
             c.rotary_speed_rad_s,
             c.drive,
             if c.noise { "on" } else { "off" },
+            c.design.name(),
             super::yes(r.stick_slip),
             super::yes(r.bit_bounce),
             s.rms.bit_speed_over_omega_d,
@@ -80,12 +93,12 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
         ));
     }
     print!("{table}");
-    let series: Vec<(String, Vec<(f64, f64)>)> = ["conventional", "strs-motor", "lqr"]
-        .iter()
-        .map(|d| {
+    let mut series: Vec<(String, Vec<(f64, f64)>)> = vec![];
+    for design in &designs {
+        for d in ["conventional", "strs-motor", "lqr"] {
             let pts = rows
                 .iter()
-                .filter(|r| r.case.drive == *d && r.stick_slip)
+                .filter(|r| r.case.drive == d && r.case.design == *design && r.stick_slip)
                 .filter_map(|r| {
                     r.score
                         .stick
@@ -93,9 +106,9 @@ pub fn observe(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
                         .map(|f1| (r.score.rms.bit_speed_over_omega_d, f1))
                 })
                 .collect();
-            (d.to_string(), pts)
-        })
-        .collect();
+            series.push((format!("{d} ({})", design.name()), pts));
+        }
+    }
     let (svg, png) = drillsim::output::plot::observe_files(
         "observer suite: cases with stick-slip (bit-speed error vs stick detection)",
         &series,

@@ -18,6 +18,18 @@
 use crate::model::bit_rock::BitRock;
 use crate::scenario::Scenario;
 
+/// The friction torque's regressors φ at WOB `wob` and bit speed `w` (TOB_f = φᵀ θ,
+/// θ = (μ₀, μ₀ α)); `law` gives β, γ, ν and the radius.
+pub fn regressors(law: &BitRock, wob: f64, w: f64) -> [f64; 2] {
+    let p = if law.gamma == 1.0 {
+        w * w
+    } else {
+        w.abs().powf(2.0 * law.gamma)
+    };
+    let k = wob * law.radius;
+    [k * (w.tanh() + law.nu * w), k * w / (1.0 + law.beta * p)]
+}
+
 #[derive(Clone, Debug)]
 pub struct FrictionEstimator {
     law: BitRock,
@@ -54,14 +66,7 @@ impl FrictionEstimator {
 
     /// The two regressors at WOB `wob` and bit speed `w`.
     pub fn regressors(&self, wob: f64, w: f64) -> [f64; 2] {
-        let l = &self.law;
-        let p = if l.gamma == 1.0 {
-            w * w
-        } else {
-            w.abs().powf(2.0 * l.gamma)
-        };
-        let k = wob * l.radius;
-        [k * (w.tanh() + l.nu * w), k * w / (1.0 + l.beta * p)]
+        regressors(&self.law, wob, w)
     }
 
     /// One sample: the estimated bit speed, torque on bit and WOB.

@@ -19,6 +19,7 @@
 
 pub mod chain;
 pub mod estimator;
+pub mod kalman;
 pub mod score;
 pub mod suite;
 
@@ -212,6 +213,9 @@ pub struct Observer {
     pub channels: crate::controllers::channels::Channels,
     uy_t: [f64; 6],
     uy_a: [f64; 4],
+    /// The Kalman baseline, when `observer.design = "kalman"`: it replaces the torsional
+    /// observers and the parameter fit (the axial observer is shared).
+    kalman: Option<kalman::KalmanFilter>,
 }
 
 /// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s). Loose enough
@@ -257,16 +261,23 @@ impl Observer {
         noise_stuck.push(STUCK_SPEED_NOISE);
         let torsional_stuck = LinearObserver::design(&stuck_model, &noise_stuck, period)?;
         let axial = LinearObserver::design(&am, &noise_a, period)?;
-        let mu0 = if o.initial_friction_mu0 > 0.0 {
+        let mu0_start = if o.initial_friction_mu0 > 0.0 {
             o.initial_friction_mu0
         } else {
             s.rock.friction_mu0
         };
-        let alpha = if o.initial_friction_alpha > 0.0 {
+        let alpha_start = if o.initial_friction_alpha > 0.0 {
             o.initial_friction_alpha
         } else {
             s.rock.friction_alpha
         };
+        let kalman = (o.design == crate::scenario::ObserverDesign::Kalman).then(|| {
+            let mut law = crate::model::bit_rock_of(&s.rock, &s.bit);
+            law.mu0 = mu0_start;
+            law.alpha = alpha_start;
+            kalman::KalmanFilter::new(&tm, &noise_t, law, o.stick_speed_rad_s, period)
+        });
+        let (mu0, alpha) = (mu0_start, alpha_start);
         Ok(Observer {
             torsional,
             torsional_stuck,
@@ -293,6 +304,7 @@ impl Observer {
             uy_t: [0.0; 6],
 
             uy_a: [0.0; 4],
+            kalman,
         })
     }
 
@@ -304,6 +316,9 @@ impl Observer {
             .torsional_model
             .torsional_steady(m.table_speed, m.current, torque_per_amp);
         self.torsional.set(&z);
+        if let Some(k) = &mut self.kalman {
+            k.start(&z);
+        }
         let za = self
             .axial_model
             .axial_static(m.hook_load, derrick_stiffness);
@@ -325,7 +340,10 @@ impl Observer {
         } else {
             2
         };
-        if self.stuck_mode {
+        if let Some(k) = &mut self.kalman {
+            let wob = self.estimates.wob_n;
+            k.update(m.voltage, &self.uy_t[nu_t..nu_t + ny_t], wob);
+        } else if self.stuck_mode {
             self.uy_t[nu_t + ny_t] = 0.0;
             self.torsional_stuck.update(&self.uy_t[..nu_t + ny_t + 1]);
         } else {
@@ -341,6 +359,12 @@ impl Observer {
         self.axial.update(&self.uy_a);
         self.next_update = m.t + self.period;
         self.read_out();
+        if let Some(k) = &self.kalman {
+            self.estimates.stuck = k.stuck;
+            self.estimates.friction_mu0 = k.mu0();
+            self.estimates.friction_alpha = k.alpha();
+            return;
+        }
         let e = self.estimates;
         // Mode: stuck once the bit speed estimate falls into the band; slipping again when the
         // torque the stuck bit takes exceeds what the rock can hold (the law's capacity at
@@ -381,9 +405,15 @@ impl Observer {
             &self.torsional
         };
         let e = &mut self.estimates;
-        e.bit_speed_rad_s = t.get(tm.bit_speed);
-        e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
-        e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>();
+        if let Some(k) = &self.kalman {
+            e.bit_speed_rad_s = k.bit_speed();
+            e.twist_rad = k.twist();
+            e.tob_n_m = k.tob;
+        } else {
+            e.bit_speed_rad_s = t.get(tm.bit_speed);
+            e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
+            e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>();
+        }
         e.wob_n = am.load.iter().map(|&(i, k)| k * self.axial.get(i)).sum();
         // In the frame of the hole bottom, as the simulator reports it: less the ROP the law
         // gives at the estimates.

@@ -3,7 +3,7 @@
 
 use crate::model::Drillstring;
 use crate::observer::score::ObserverScore;
-use crate::scenario::{DriveSpec, Scenario};
+use crate::scenario::{DriveSpec, ObserverDesign, Scenario};
 use crate::sim::SimError;
 use serde::Serialize;
 
@@ -16,11 +16,13 @@ pub struct Case {
     /// The plant's drive (the observer only watches): conventional, strs-motor, lqr.
     pub drive: &'static str,
     pub noise: bool,
+    pub design: ObserverDesign,
 }
 
-/// The full grid: 3 depths × 3 WOB × 4 speeds × 3 drives × noise off/on = 216 cases; `quick`
-/// keeps the corners (2 depths × 2 WOB × 2 speeds × 3 drives × 2 = 48).
-pub fn cases(quick: bool) -> Vec<Case> {
+/// The full grid: 3 depths × 3 WOB × 4 speeds × 3 drives × noise off/on = 216 cases per
+/// observer design in `designs`; `quick` keeps the corners (2 depths × 2 WOB × 2 speeds ×
+/// 3 drives × 2 = 48 per design).
+pub fn cases(quick: bool, designs: &[ObserverDesign]) -> Vec<Case> {
     let (depths, wobs, speeds): (&[f64], &[f64], &[f64]) = if quick {
         (&[2200.0, 4200.0], &[100e3, 250e3], &[10.0, 40.0])
     } else {
@@ -36,13 +38,16 @@ pub fn cases(quick: bool) -> Vec<Case> {
             for &rotary_speed_rad_s in speeds {
                 for drive in ["conventional", "strs-motor", "lqr"] {
                     for noise in [false, true] {
-                        out.push(Case {
-                            depth_m,
-                            wob_n,
-                            rotary_speed_rad_s,
-                            drive,
-                            noise,
-                        });
+                        for &design in designs {
+                            out.push(Case {
+                                depth_m,
+                                wob_n,
+                                rotary_speed_rad_s,
+                                drive,
+                                noise,
+                                design,
+                            });
+                        }
                     }
                 }
             }
@@ -102,6 +107,7 @@ pub fn scenario(c: &Case) -> Scenario {
         m.hook_load.noise = 2270.0 * c.depth_m / 4200.0;
     }
     s.observer.enabled = true;
+    s.observer.design = c.design;
     s.observer.initial_friction_mu0 = 1.5 * s.rock.friction_mu0;
     s.observer.initial_friction_alpha = 1.5 * s.rock.friction_alpha;
     s

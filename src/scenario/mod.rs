@@ -7,7 +7,7 @@ mod observer;
 mod operations;
 mod validate;
 
-pub use observer::{ObserverSpec, SURFACE_CHANNELS};
+pub use observer::{ObserverDesign, ObserverSpec, SURFACE_CHANNELS};
 pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -7,10 +7,31 @@ use serde::{Deserialize, Serialize};
 /// ones after them (bit angle and speed) are what it exists to do without.
 pub const SURFACE_CHANNELS: &[&str] = super::CHANNELS.split_at(6).0;
 
+/// The two observer designs, scored the same way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObserverDesign {
+    Adaptive,
+    Kalman,
+}
+
+impl ObserverDesign {
+    pub fn name(self) -> &'static str {
+        match self {
+            ObserverDesign::Adaptive => "adaptive",
+            ObserverDesign::Kalman => "kalman",
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObserverSpec {
     pub enabled: bool,
+    /// "adaptive" (the paper's title: linear observers with an unknown torque on bit, and
+    /// a separate parameter fit) or "kalman" (the baseline: an extended Kalman filter with
+    /// the bit–rock law inside and its friction parameters as states). docs/observer.md.
+    pub design: ObserverDesign,
     /// Update rate (Hz): the observer runs at the sample times of its channels.
     pub rate_hz: f64,
     /// Channels read for the torsional observer: "table_speed" and "current" (the motor
@@ -48,6 +69,7 @@ impl Default for ObserverSpec {
     fn default() -> Self {
         ObserverSpec {
             enabled: false,
+            design: ObserverDesign::Adaptive,
             rate_hz: 100.0,
             inputs: vec!["table_speed".into(), "current".into(), "hook_load".into()],
             pipe_segments: 5,
