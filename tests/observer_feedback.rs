@@ -122,3 +122,46 @@ fn the_observer_fed_lqr_ends_stick_slip_in_the_fig11_case() {
     let stick = fed.observer.as_ref().unwrap();
     assert_eq!(stick.stick.true_count, 0, "no stick in the window");
 }
+
+#[test]
+fn the_two_mode_lqr_damps_the_second_mode_and_settles_the_fig11_case() {
+    // The one-mode LQR leaves the full string's second torsional mode (≈ 2.7 rad/s) with
+    // ζ < 0.01; the two-mode design damps it, and Fig. 11 settles within its window, fed by
+    // an along-string channel or by the observer.
+    let second_mode_damping = |s: &Scenario| {
+        stability(s)
+            .unwrap()
+            .eigenvalues
+            .iter()
+            .filter(|e| e.im > 2.0 && e.im < 3.5)
+            .map(|e| e.damping_ratio)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let one = file("fig11");
+    let mut two = one.clone();
+    two.set("drive.model=two-mode").unwrap();
+    validate(&two).unwrap();
+    assert!(second_mode_damping(&one) < 0.01);
+    assert!(
+        second_mode_damping(&two) > 0.1,
+        "{}",
+        second_mode_damping(&two)
+    );
+    let run = |s: &Scenario| drillsim::sim::run(&Drillstring::new(s).unwrap(), |_| {}).unwrap();
+    let (m1, m2) = (run(&one).metrics, run(&two).metrics);
+    assert!(
+        !m2.stick_slip && !m2.bit_bounce && m2.ssi < 0.1 && m2.ssi < 0.5 * m1.ssi,
+        "{m2:?}"
+    );
+    let mut fed = file("fig11-observer");
+    fed.set("drive.model=two-mode").unwrap();
+    let r = stability(&fed).unwrap();
+    assert!(r.stable && r.sampled.unwrap().stable);
+    let m = run(&fed).metrics;
+    assert!(!m.stick_slip && !m.bit_bounce && m.ssi < 0.1, "{m:?}");
+    // Five gains for the two-mode model is an error that says seven.
+    let mut bad = two.clone();
+    bad.set("drive.gains=[1,2,3,4,5]").unwrap();
+    let e = validate(&bad).unwrap_err().to_string();
+    assert!(e.contains("seven gains"), "{e}");
+}

@@ -351,12 +351,17 @@ pub fn threshold(
                 // [observer] settings, switched on.
                 let (table, observer) = match kind {
                     "lqr-observer" => ("kind = \"lqr\"\nfeedback = \"observer\"".to_string(), true),
+                    "lqr-two-mode" => ("kind = \"lqr\"\nmodel = \"two-mode\"".to_string(), false),
+                    "lqr-two-mode-observer" => (
+                        "kind = \"lqr\"\nmodel = \"two-mode\"\nfeedback = \"observer\"".to_string(),
+                        true,
+                    ),
                     _ => (format!("kind = \"{kind}\""), false),
                 };
                 s.drive = toml::from_str::<toml::Table>(&table)
                     .ok()
                     .and_then(|t| toml::Value::Table(t).try_into().ok())
-                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr, lqr-observer"))?;
+                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr, lqr-observer, lqr-two-mode, lqr-two-mode-observer"))?;
                 s.observer.enabled |= observer;
                 scenarios.push((kind.to_string(), s));
             }

@@ -161,7 +161,8 @@ pub enum Command {
         #[arg(long, value_name = "RANGE|LIST", default_value = "50e3:250e3:25e3")]
         wob: String,
         /// Drives to compare (their default settings), e.g. conventional,strs,lqr; `lqr-observer`
-        /// is the LQR fed by the observer (with the scenario's [observer] settings)
+        /// is the LQR fed by the observer (with the scenario's [observer] settings),
+        /// `lqr-two-mode` and `lqr-two-mode-observer` the LQR on the two-mode model
         /// [default: the scenario's drive as it is].
         #[arg(long, value_name = "LIST")]
         drives: Option<String>,

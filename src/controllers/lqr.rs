@@ -136,3 +136,112 @@ pub fn design(s: &Scenario, w: &Weights) -> Result<Design, CareError> {
         care_relative_residual: sol.relative_residual,
     })
 }
+
+/// The two-mode reduced model (beyond the paper; docs/controllers.md): the pipe's middle
+/// as a third inertia between the top and the bottom, so that the design sees the string's
+/// second torsional mode, which the one-mode LQR leaves with ζ ≈ 0.004 on the full string.
+/// Lumping: the pipe in two halves, each half's inertia split between its ends — the
+/// middle node takes J_p / 2, the bottom J_p / 4 (the top's J_p / 4 is left out, as the
+/// paper's one-mode model leaves the pipe out of the top); the springs are the kelly and
+/// the upper half of the pipe in series (k₁), and the lower half and the collars (k₂); the
+/// mud damping of the upper half on the middle node, the rest on the bottom.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct TwoModeParams {
+    pub top_inertia: f64,
+    pub middle_inertia: f64,
+    pub bottom_inertia: f64,
+    pub upper_stiffness: f64,
+    pub lower_stiffness: f64,
+    pub middle_damping: f64,
+    pub bottom_damping: f64,
+}
+
+pub fn two_mode_params(s: &Scenario) -> TwoModeParams {
+    let one = reduced_params(s);
+    let segs = segments(s);
+    let sum = |kind: SectionKind, f: &dyn Fn(&crate::model::geometry::Segment) -> f64| -> f64 {
+        segs.iter().filter(|g| g.section == kind).map(f).sum()
+    };
+    let flex = |g: &crate::model::geometry::Segment| 1.0 / g.torsional_stiffness_n_m_rad;
+    let pipe_flex = sum(SectionKind::Pipe, &flex);
+    let pipe_inertia = sum(SectionKind::Pipe, &|g| g.inertia_kg_m2);
+    let pipe_mud = sum(SectionKind::Pipe, &|g| g.mud_torque);
+    let collar = sum(SectionKind::Collar, &|g| g.inertia_kg_m2);
+    TwoModeParams {
+        top_inertia: one.top_inertia,
+        middle_inertia: pipe_inertia / 2.0,
+        bottom_inertia: collar + s.bit.inertia() + pipe_inertia / 4.0,
+        upper_stiffness: 1.0 / (sum(SectionKind::Kelly, &flex) + pipe_flex / 2.0),
+        lower_stiffness: 1.0 / (pipe_flex / 2.0 + sum(SectionKind::Collar, &flex)),
+        middle_damping: pipe_mud / 2.0,
+        bottom_damping: one.mud_damping - pipe_mud / 2.0,
+    }
+}
+
+/// A and B of the two-mode model: X = [I, φ_rt, φ̇_rt, φ_rt − φ_m, φ̇_m, φ_m − φ_b, φ̇_b],
+/// input V_c (Eq. 12's motor, the chain extended by the middle node).
+pub fn two_mode_state_space(s: &Scenario, p: &TwoModeParams) -> (Mat<f64>, Mat<f64>) {
+    let m = &s.motor;
+    let (l, r, nk) = (
+        m.inductance_h,
+        m.resistance_ohm,
+        m.gear_ratio * m.torque_constant_n_m_a,
+    );
+    let (jt, jm, jb) = (p.top_inertia, p.middle_inertia, p.bottom_inertia);
+    let (k1, k2) = (p.upper_stiffness, p.lower_stiffness);
+    let rows = [
+        [-r / l, 0.0, -nk / l, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [
+            nk / jt,
+            0.0,
+            -m.table_damping_n_m_s / jt,
+            -k1 / jt,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [0.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0],
+        [
+            0.0,
+            0.0,
+            0.0,
+            k1 / jm,
+            -p.middle_damping / jm,
+            -k2 / jm,
+            0.0,
+        ],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, k2 / jb, -p.bottom_damping / jb],
+    ];
+    let a = Mat::<f64>::from_fn(7, 7, |i, j| rows[i][j]);
+    let b = Mat::<f64>::from_fn(7, 1, |i, _| if i == 0 { 1.0 / l } else { 0.0 });
+    (a, b)
+}
+
+/// The two-mode weights: the paper's on the motor and table, its twist and bit-speed weights
+/// on each of the two twists and on both the middle and the bit speed.
+pub const TWO_MODE_WEIGHTS: ([f64; 7], f64) = (
+    [1.0, 20000.0, 1.0, 80000.0, 950000.0, 80000.0, 950000.0],
+    950.0,
+);
+
+/// LQR gains K₁…K₇ on the two-mode model and the closed-loop poles.
+pub fn two_mode_design(s: &Scenario) -> Result<(Vec<f64>, Vec<[f64; 2]>), CareError> {
+    let p = two_mode_params(s);
+    let (a, b) = two_mode_state_space(s, &p);
+    let (q, r) = TWO_MODE_WEIGHTS;
+    let q = Mat::<f64>::from_fn(7, 7, |i, j| if i == j { q[i] } else { 0.0 });
+    let r = Mat::<f64>::from_fn(1, 1, |_, _| r);
+    let sol = care::solve(&a, &b, &q, &r)?;
+    let k = care::lqr_gain(&b, &r, &sol.x)?;
+    let closed = &a - &b * &k;
+    let mut poles: Vec<[f64; 2]> = closed
+        .eigenvalues()
+        .map_err(|e| CareError::Check(format!("{e:?}")))?
+        .iter()
+        .map(|c| [c.re, c.im])
+        .collect();
+    poles.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
+    Ok(((0..7).map(|i| k[(0, i)]).collect(), poles))
+}

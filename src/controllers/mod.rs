@@ -23,6 +23,10 @@ pub struct Measurements {
     /// Downhole channel: bit angle (rad) and speed (rad/s), for drives that need them.
     pub bit_angle: f64,
     pub bit_speed: f64,
+    /// The pipe's middle: angle (rad) and speed (rad/s), for the two-mode LQR (an
+    /// along-string sensor, or the observer's estimate); 0 for other drives.
+    pub middle_angle: f64,
+    pub middle_speed: f64,
 }
 
 impl Measurements {
@@ -112,6 +116,19 @@ pub struct LqrLaw {
     pub on: bool,
     /// The bit states come from the observer, not a downhole channel.
     pub observer_feedback: bool,
+    /// The two-mode model: gains K₁…K₇ on [I, φ_rt, φ̇_rt, φ_rt − φ_m, φ̇_m, φ_m − φ_b,
+    /// φ̇_b] (`gains` then holds K₁, K₂, K₃, K₆, K₇ in its slots 0–4: the one-mode law's
+    /// table terms and, on the lower twist and the bit speed, its twist and bit terms).
+    pub two_mode: Option<TwoModeTerms>,
+}
+
+/// The two-mode law's middle-node terms: K₄ on φ_rt − φ_m and K₅ on φ̇_m, and the
+/// steady twists of the upper and (in `LqrLaw::twist`) the lower spring.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoModeTerms {
+    pub upper_twist_gain: f64,
+    pub middle_speed_gain: f64,
+    pub upper_twist: f64,
 }
 
 /// What a drive reads besides the measurements: the operation's speed set point and the
@@ -272,14 +289,24 @@ impl Drive {
                 }
                 let k = &law.gains;
                 let w = inp.omega_set;
+                let mut v = v_ref;
+                let lower_twist = match &law.two_mode {
+                    None => m.table_angle - m.bit_angle,
+                    Some(t) => {
+                        v -= t.upper_twist_gain
+                            * ((m.table_angle - m.middle_angle) - t.upper_twist)
+                            + t.middle_speed_gain * (m.middle_speed - w);
+                        m.middle_angle - m.bit_angle
+                    }
+                };
                 let err = [
                     m.current - law.current,
                     m.table_angle - inp.reference_angle,
                     m.table_speed - w,
-                    (m.table_angle - m.bit_angle) - law.twist,
+                    lower_twist - law.twist,
                     m.bit_speed - w,
                 ];
-                let v = v_ref - (0..5).map(|i| k[i] * err[i]).sum::<f64>();
+                v -= (0..5).map(|i| k[i] * err[i]).sum::<f64>();
                 let mut out = limited_voltage(v, m, limits, w);
                 if out.limited && k[1] > 0.0 {
                     let omega_aw = if k[2] > 0.0 { k[1] / k[2] } else { 1.0 };
@@ -314,6 +341,11 @@ impl Drive {
     /// Whether the drive reads the observer's estimates of the bit states.
     pub fn reads_observer(&self) -> bool {
         matches!(self, Drive::Lqr { law } if law.observer_feedback)
+    }
+
+    /// Whether the drive reads the pipe's middle (the two-mode LQR).
+    pub fn reads_middle(&self) -> bool {
+        matches!(self, Drive::Lqr { law } if law.two_mode.is_some())
     }
 
     /// Time at which the drive changes its law (the LQR switch-on), if it is still ahead.

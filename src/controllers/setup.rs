@@ -45,24 +45,48 @@ pub fn drive_of(
             switch_on_s,
             gains,
             feedback,
+            model: reduced,
         } => {
-            let gains: [f64; 5] = if gains.len() == 5 {
-                [gains[0], gains[1], gains[2], gains[3], gains[4]]
-            } else {
-                lqr::design(s, &lqr::Weights::default())?.gains
-            };
-            let p = lqr::reduced_params(s);
             // T_ss: the bit torque at ω_d plus every mud torque (SPEC §5).
             let mud: f64 = model.segments.iter().map(|g| g.mud_torque).sum::<f64>() * omega;
+            let (gains, twist, two_mode) = match reduced {
+                crate::scenario::LqrModel::OneMode => {
+                    let gains: [f64; 5] = if gains.len() == 5 {
+                        [gains[0], gains[1], gains[2], gains[3], gains[4]]
+                    } else {
+                        lqr::design(s, &lqr::Weights::default())?.gains
+                    };
+                    let p = lqr::reduced_params(s);
+                    (gains, (sd.tob_n_m + mud) / p.stiffness, None)
+                }
+                crate::scenario::LqrModel::TwoMode => {
+                    let k = if gains.len() == 7 {
+                        gains.clone()
+                    } else {
+                        lqr::two_mode_design(s)?.0
+                    };
+                    let p = lqr::two_mode_params(s);
+                    // The lower spring carries the bit's torque and the bottom's mud torque;
+                    // the upper one all of it.
+                    let lower = (sd.tob_n_m + p.bottom_damping * omega) / p.lower_stiffness;
+                    let terms = crate::controllers::TwoModeTerms {
+                        upper_twist_gain: k[3],
+                        middle_speed_gain: k[4],
+                        upper_twist: (sd.tob_n_m + mud) / p.upper_stiffness,
+                    };
+                    ([k[0], k[1], k[2], k[5], k[6]], lower, Some(terms))
+                }
+            };
             let law = LqrLaw {
                 gains,
                 v_ref: sd.voltage_v,
                 current: sd.current_a,
-                twist: (sd.tob_n_m + mud) / p.stiffness,
+                twist,
                 omega_d: omega,
                 switch_on_s: *switch_on_s,
                 on: *switch_on_s <= 0.0,
                 observer_feedback: *feedback == crate::scenario::Feedback::Observer,
+                two_mode,
             };
             Drive::Lqr { law }
         }

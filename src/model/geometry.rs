@@ -156,3 +156,25 @@ pub fn segments(s: &Scenario) -> Vec<Segment> {
     }
     out
 }
+
+/// Where the middle of the drill pipe lies on a chain of `segs` (node k is the top of
+/// segment k): the node k above it and the fraction f of segment k's length below that
+/// node. The two-mode LQR's middle node (`controllers::lqr::two_mode_params`).
+pub fn middle_of_pipe(segs: &[Segment]) -> (usize, f64) {
+    let pipe: Vec<(usize, &Segment)> = segs
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| g.section == SectionKind::Pipe)
+        .collect();
+    let Some(&(first, top)) = pipe.first() else {
+        return (0, 0.0);
+    };
+    let length: f64 = pipe.iter().map(|(_, g)| g.length_m).sum();
+    let mid = top.top_m + length / 2.0;
+    for &(k, g) in &pipe {
+        if mid <= g.top_m + g.length_m {
+            return (k, ((mid - g.top_m) / g.length_m).clamp(0.0, 1.0));
+        }
+    }
+    (first, 0.5)
+}

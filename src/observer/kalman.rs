@@ -151,6 +151,10 @@ impl KalmanFilter {
     pub fn alpha(&self) -> f64 {
         self.x[self.n + 1] * self.theta0[1] / self.mu0()
     }
+    /// Chain state i in the model's units (the torsional model's layout).
+    pub fn state(&self, i: usize) -> f64 {
+        self.x[i] * self.scale[i]
+    }
     pub fn bit_speed(&self) -> f64 {
         self.x[self.bit_speed] * self.scale[self.bit_speed]
     }

@@ -184,6 +184,10 @@ pub struct Estimates {
     pub friction_alpha: f64,
     pub stuck: bool,
     pub bouncing: bool,
+    /// The pipe's middle (for the two-mode LQR): its speed, and the twist from the table
+    /// to it (rad).
+    pub middle_speed_rad_s: f64,
+    pub middle_twist_rad: f64,
 }
 
 /// The observer of a run: both linear observers, the estimator, the detectors.
@@ -213,6 +217,8 @@ pub struct Observer {
     pub channels: crate::controllers::channels::Channels,
     uy_t: [f64; 6],
     uy_a: [f64; 4],
+    /// The pipe's middle on the observer's chain: node k and the fraction below it.
+    middle: (usize, f64),
     /// The Kalman baseline, when `observer.design = "kalman"`: it replaces the torsional
     /// observers and the parameter fit (the axial observer is shared).
     kalman: Option<kalman::KalmanFilter>,
@@ -304,6 +310,7 @@ impl Observer {
             uy_t: [0.0; 6],
 
             uy_a: [0.0; 4],
+            middle: crate::model::geometry::middle_of_pipe(&chain::observer_segments(s)),
             kalman,
         })
     }
@@ -405,6 +412,16 @@ impl Observer {
             &self.torsional
         };
         let e = &mut self.estimates;
+        // The chain's layout (both designs): current, node speeds from 1, twists from
+        // `twists.start`.
+        let (k, f) = self.middle;
+        let (iw, it) = (1, tm.twists.start);
+        let get = |i: usize| match &self.kalman {
+            Some(kf) => kf.state(i),
+            None => t.get(i),
+        };
+        e.middle_speed_rad_s = (1.0 - f) * get(iw + k) + f * get(iw + k + 1);
+        e.middle_twist_rad = (0..k).map(|j| get(it + j)).sum::<f64>() + f * get(it + k);
         if let Some(k) = &self.kalman {
             e.bit_speed_rad_s = k.bit_speed();
             e.twist_rad = k.twist();

@@ -85,6 +85,7 @@ pub fn scenario(c: &Case) -> Scenario {
             switch_on_s: 0.0,
             gains: vec![],
             feedback: Default::default(),
+            model: Default::default(),
         },
         _ => DriveSpec::Conventional,
     };

@@ -373,7 +373,22 @@ pub enum DriveSpec {
         /// "observer" (the `[observer]`'s estimates from surface measurements).
         #[serde(default)]
         feedback: Feedback,
+        /// The reduced model the gains are designed on: "one-mode" (the paper's, Eqs.
+        /// 11–20; five gains) or "two-mode" (the pipe's middle as a third inertia; seven
+        /// gains, and the middle's angle and speed fed back: from an along-string sensor
+        /// with "downhole", from the observer with "observer").
+        #[serde(default)]
+        model: LqrModel,
     },
+}
+
+/// The LQR's reduced model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LqrModel {
+    #[default]
+    OneMode,
+    TwoMode,
 }
 
 /// The source of the LQR's bit states.
@@ -405,14 +420,19 @@ impl DriveSpec {
             DriveSpec::Lqr { .. } => "lqr",
         }
     }
-    /// The drive's name as tables and titles show it: `lqr-observer` for the LQR fed by
-    /// the observer (the name `drillsim threshold --drives` takes for it).
+    /// The drive's name as tables and titles show it: for the LQR, `lqr`, `lqr-observer`
+    /// (fed by the observer), `lqr-two-mode`, `lqr-two-mode-observer` (the names
+    /// `drillsim threshold --drives` takes).
     pub fn label(&self) -> &'static str {
         match self {
             DriveSpec::Lqr {
-                feedback: Feedback::Observer,
-                ..
-            } => "lqr-observer",
+                feedback, model, ..
+            } => match (feedback, model) {
+                (Feedback::Downhole, LqrModel::OneMode) => "lqr",
+                (Feedback::Observer, LqrModel::OneMode) => "lqr-observer",
+                (Feedback::Downhole, LqrModel::TwoMode) => "lqr-two-mode",
+                (Feedback::Observer, LqrModel::TwoMode) => "lqr-two-mode-observer",
+            },
             d => d.name(),
         }
     }

@@ -119,13 +119,18 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
             switch_on_s,
             gains,
             feedback: _,
+            model,
         } => {
             c.non_negative(&format!("{p}.switch_on_s"), *switch_on_s);
-            if !(gains.is_empty() || gains.len() == 5) {
+            let (n, what) = match model {
+                super::LqrModel::OneMode => (5, "the five gains K1..K5 of the one-mode model"),
+                super::LqrModel::TwoMode => (7, "the seven gains K1..K7 of the two-mode model"),
+            };
+            if !(gains.is_empty() || gains.len() == n) {
                 c.fail(
                     &format!("{p}.gains"),
                     format!("{gains:?}"),
-                    "must be empty (designed) or hold the five gains K1..K5",
+                    &format!("must be empty (designed) or hold {what}"),
                 );
             }
             for (k, g) in gains.iter().enumerate() {

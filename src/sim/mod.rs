@@ -109,6 +109,7 @@ pub struct Simulation<'m> {
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
+    middle: Option<MiddleProbe>,
     /// Sampled drive: the period, the next update and the held command.
     drive_period: Option<f64>,
     next_update: f64,
@@ -148,6 +149,48 @@ impl KellyProbe {
     }
 }
 
+/// The pipe's middle on the plant's chain, for the two-mode LQR's along-string channel:
+/// between node k and k + 1 at fraction f (`model::geometry::middle_of_pipe`).
+#[derive(Clone, Debug)]
+struct MiddleProbe {
+    twists_above: Vec<usize>,
+    twist_k: usize,
+    fraction: f64,
+    momenta: [usize; 2],
+    inertias: [f64; 2],
+}
+
+impl MiddleProbe {
+    fn new(m: &Drillstring) -> Self {
+        let st = |e| m.plan.state_index(e).expect("state");
+        let (k, fraction) = crate::model::geometry::middle_of_pipe(&m.segments);
+        let h = &m.handles;
+        let inertia = |i: usize| {
+            let mut unit = vec![0.0; m.n_states()];
+            unit[i] = 1.0;
+            1.0 / m.speed(&unit, i)
+        };
+        let momenta = [st(h.torsional_inertia[k]), st(h.torsional_inertia[k + 1])];
+        MiddleProbe {
+            twists_above: h.torsional_spring[..k].iter().map(|&e| st(e)).collect(),
+            twist_k: st(h.torsional_spring[k]),
+            fraction,
+            momenta,
+            inertias: [inertia(momenta[0]), inertia(momenta[1])],
+        }
+    }
+
+    /// (angle, speed) of the pipe's middle, the angle from the table angle down the twists.
+    #[inline]
+    fn read(&self, x: &[f64], table_angle: f64) -> (f64, f64) {
+        let f = self.fraction;
+        let above: f64 = self.twists_above.iter().map(|&i| x[i]).sum::<f64>() + f * x[self.twist_k];
+        let speed = (1.0 - f) * x[self.momenta[0]] / self.inertias[0]
+            + f * x[self.momenta[1]] / self.inertias[1];
+        (table_angle - above, speed)
+    }
+}
+
 impl<'m> Simulation<'m> {
     pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
         let s = &model.scenario;
@@ -156,6 +199,7 @@ impl<'m> Simulation<'m> {
         let mut u = [0.0; external::COUNT];
         u[external::PROFILE] = 1.0;
         u[external::FLOW] = s.mud.flow_mean_m3_s;
+        let reads_middle = drive.reads_middle();
         let mut acc = MetricsAccumulator::new(window.max(0.0));
         acc.set_contact(s.initial.state != crate::scenario::InitialKind::OffBottom);
         Ok(Simulation {
@@ -182,6 +226,19 @@ impl<'m> Simulation<'m> {
             held: None,
             channels: Channels::new(&s.measurement),
             kelly: KellyProbe::new(model),
+            middle: (reads_middle
+                || s.schedule.iter().any(|e| {
+                    e.drive.as_ref().is_some_and(|d| {
+                        matches!(
+                            d,
+                            crate::scenario::DriveSpec::Lqr {
+                                model: crate::scenario::LqrModel::TwoMode,
+                                ..
+                            }
+                        )
+                    })
+                }))
+            .then(|| MiddleProbe::new(model)),
             rest: vec![0.0; model.n_states()],
             ws_rest: model.plan.workspace(),
             rows: vec![],
@@ -221,6 +278,10 @@ impl<'m> Simulation<'m> {
     #[inline]
     fn measure(&self, t: f64, x: &[f64]) -> Measurements {
         let i = &self.model.idx;
+        let (middle_angle, middle_speed) = self
+            .middle
+            .as_ref()
+            .map_or((0.0, 0.0), |p| p.read(x, x[i.table_angle]));
         Measurements {
             t,
             current: i.flux.map_or(0.0, |f| x[f] / self.inductance),
@@ -235,6 +296,8 @@ impl<'m> Simulation<'m> {
             hook_load: self.model.scenario.rig.derrick_stiffness_n_m * x[i.derrick],
             bit_angle: x[i.bit_angle],
             bit_speed: x[i.bit_momentum] / self.bit_inertia,
+            middle_angle,
+            middle_speed,
         }
     }
 
@@ -330,6 +393,8 @@ impl<'m> Simulation<'m> {
         if let (Some(o), true) = (&self.observer, self.drive.reads_observer()) {
             m.bit_speed = o.estimates.bit_speed_rad_s;
             m.bit_angle = m.table_angle - o.estimates.twist_rad;
+            m.middle_speed = o.estimates.middle_speed_rad_s;
+            m.middle_angle = m.table_angle - o.estimates.middle_twist_rad;
         }
     }
 
