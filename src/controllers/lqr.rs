@@ -116,11 +116,30 @@ pub fn state_space(s: &Scenario, p: &ReducedParams) -> (Mat<f64>, Mat<f64>) {
 pub fn design(s: &Scenario, w: &Weights) -> Result<Design, CareError> {
     let p = reduced_params(s);
     let (a, b) = state_space(s, &p);
-    let q = Mat::<f64>::from_fn(5, 5, |i, j| if i == j { w.q[i] } else { 0.0 });
-    let r = Mat::<f64>::from_fn(1, 1, |_, _| w.r);
-    let sol = care::solve(&a, &b, &q, &r)?;
-    let k = care::lqr_gain(&b, &r, &sol.x)?;
-    let closed = &a - &b * &k;
+    let (k, poles, residual) = solve(&a, &b, &w.q, w.r)?;
+    Ok(Design {
+        depth_m: s.string.depth_m,
+        gains: [k[0], k[1], k[2], k[3], k[4]],
+        closed_loop_poles: poles,
+        params: p,
+        care_relative_residual: residual,
+    })
+}
+
+/// The LQR of (a, b) with Q = diag(q), R = r: the gains, the closed-loop poles sorted by real
+/// part, and the CARE's relative residual.
+fn solve(
+    a: &Mat<f64>,
+    b: &Mat<f64>,
+    q: &[f64],
+    r: f64,
+) -> Result<(Vec<f64>, Vec<[f64; 2]>, f64), CareError> {
+    let n = q.len();
+    let q = Mat::<f64>::from_fn(n, n, |i, j| if i == j { q[i] } else { 0.0 });
+    let r = Mat::<f64>::from_fn(1, 1, |_, _| r);
+    let sol = care::solve(a, b, &q, &r)?;
+    let k = care::lqr_gain(b, &r, &sol.x)?;
+    let closed = a - b * &k;
     let mut poles: Vec<[f64; 2]> = closed
         .eigenvalues()
         .map_err(|e| CareError::Check(format!("{e:?}")))?
@@ -128,13 +147,7 @@ pub fn design(s: &Scenario, w: &Weights) -> Result<Design, CareError> {
         .map(|c| [c.re, c.im])
         .collect();
     poles.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
-    Ok(Design {
-        depth_m: s.string.depth_m,
-        gains: [k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(0, 3)], k[(0, 4)]],
-        closed_loop_poles: poles,
-        params: p,
-        care_relative_residual: sol.relative_residual,
-    })
+    Ok(((0..n).map(|i| k[(0, i)]).collect(), poles, sol.relative_residual))
 }
 
 /// The two-mode reduced model (beyond the paper; docs/controllers.md): the pipe's middle
@@ -231,17 +244,6 @@ pub fn two_mode_design(s: &Scenario) -> Result<(Vec<f64>, Vec<[f64; 2]>), CareEr
     let p = two_mode_params(s);
     let (a, b) = two_mode_state_space(s, &p);
     let (q, r) = TWO_MODE_WEIGHTS;
-    let q = Mat::<f64>::from_fn(7, 7, |i, j| if i == j { q[i] } else { 0.0 });
-    let r = Mat::<f64>::from_fn(1, 1, |_, _| r);
-    let sol = care::solve(&a, &b, &q, &r)?;
-    let k = care::lqr_gain(&b, &r, &sol.x)?;
-    let closed = &a - &b * &k;
-    let mut poles: Vec<[f64; 2]> = closed
-        .eigenvalues()
-        .map_err(|e| CareError::Check(format!("{e:?}")))?
-        .iter()
-        .map(|c| [c.re, c.im])
-        .collect();
-    poles.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
-    Ok(((0..7).map(|i| k[(0, i)]).collect(), poles))
+    let (k, poles, _) = solve(&a, &b, &q, r)?;
+    Ok((k, poles))
 }
