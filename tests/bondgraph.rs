@@ -294,3 +294,46 @@ fn dot_output_has_every_element_and_bond() {
     // Every bond has exactly one causal stroke ("tee").
     assert_eq!(dot.matches("tee").count(), g.bonds.len());
 }
+
+#[test]
+fn a_workspace_or_probe_of_another_plan_is_refused() {
+    // Two plans of different sizes: reading the small plan's workspace with the large plan's
+    // rows would index past its atoms (the rows' reads are unchecked). Every entry checks the
+    // plan's identity and panics with a message that names the mix-up, instead.
+    let (small, _) = chain(1, 0.1);
+    let (large, _) = chain(6, 0.1);
+    let (small, large) = (
+        Plan::compile(&small).unwrap(),
+        Plan::compile(&large).unwrap(),
+    );
+    let mut ws_small = small.workspace();
+    let probe_large = large.probe(Signal::Time);
+    let message = |f: Box<dyn FnOnce() + std::panic::UnwindSafe>| -> String {
+        let e = std::panic::catch_unwind(f).expect_err("a mismatch must panic");
+        e.downcast_ref::<String>().cloned().unwrap_or_default()
+    };
+    let x = vec![0.0; large.n_states()];
+    let mut dx = vec![0.0; large.n_states()];
+    let ws = ws_small.clone();
+    let l = large.clone();
+    let m = message(Box::new(move || l.derivatives(&ws, &mut dx)));
+    assert!(m.contains("workspace of plan"), "{m}");
+    let ws = ws_small.clone();
+    let l = large.clone();
+    let m = message(Box::new(move || {
+        let mut ws = ws;
+        l.evaluate(0.0, &x, &[], &mut ws)
+    }));
+    assert!(m.contains("workspace of plan"), "{m}");
+    let s = small.clone();
+    small.evaluate(0.0, &vec![0.0; small.n_states()], &[], &mut ws_small);
+    let m = message(Box::new(move || {
+        s.read(probe_large, &ws_small);
+    }));
+    assert!(m.contains("probe of plan"), "{m}");
+    // A clone is the same plan: its workspace fits.
+    let copy = large.clone();
+    let mut ws = copy.workspace();
+    large.evaluate(0.0, &vec![0.0; large.n_states()], &[], &mut ws);
+    assert_eq!(large.read(probe_large, &ws), 0.0);
+}

@@ -111,9 +111,19 @@ enum Store {
     C { state: usize, law: CLaw },
 }
 
+/// Source of the plans' identities: each compiled plan takes the next number, so that a
+/// workspace or a probe can say which plan made it.
+static NEXT_PLAN: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
 /// A compiled bond graph. Build with [`Plan::compile`].
+///
+/// Safety of the unchecked reads: a [`Workspace`] and a [`Probe`] carry the identity of the
+/// plan that made them, and every entry that reads through one checks it (a mismatch
+/// panics, naming it) — so the rows of this plan only ever index an atom vector of this
+/// plan's length. A clone keeps the identity: it has the same rows.
 #[derive(Clone, Debug)]
 pub struct Plan<L> {
+    id: u64,
     n_states: usize,
     n_external: usize,
     state_elements: Vec<ElemId>,
@@ -134,9 +144,11 @@ pub struct Plan<L> {
     causality: Causality,
 }
 
-/// Scratch memory for evaluations; one per thread.
+/// Scratch memory for evaluations; one per thread. Made by [`Plan::workspace`], usable
+/// with that plan (and its clones) only.
 #[derive(Clone, Debug)]
 pub struct Workspace {
+    plan: u64,
     z: Vec<f64>,
 }
 
@@ -147,9 +159,16 @@ impl Workspace {
     }
 }
 
-/// A precompiled read-out of one signal, for outputs and measurements.
+/// A precompiled read-out of one signal, for outputs and measurements. Made by
+/// [`Plan::probe`], usable with that plan (and its clones) only.
 #[derive(Clone, Copy, Debug)]
-pub enum Probe {
+pub struct Probe {
+    plan: u64,
+    at: ProbeAt,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum ProbeAt {
     Row(usize),
     Atom(usize),
 }
@@ -531,6 +550,7 @@ impl<L: Law> Plan<L> {
         let block_nl = cp.block_nl.clone();
         let nl = cp.nl;
         Ok(Plan {
+            id: NEXT_PLAN.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             n_states: n,
             n_external,
             state_names: state_elements
@@ -592,19 +612,27 @@ impl<L: Law> Plan<L> {
 
     pub fn workspace(&self) -> Workspace {
         Workspace {
+            plan: self.id,
             z: vec![0.0; self.n_states + self.nl.len() + self.n_external + 2],
         }
+    }
+
+    /// Panics unless `ws` was made by this plan: the guard of the unchecked reads.
+    #[inline(always)]
+    fn check(&self, ws: &Workspace) {
+        assert!(
+            ws.plan == self.id,
+            "a workspace of plan {} used with plan {}: make one with this plan's workspace()",
+            ws.plan,
+            self.id
+        );
     }
 
     /// Evaluates every atom at (t, x, u) into the workspace.
     #[inline]
     pub fn evaluate(&self, t: f64, x: &[f64], u: &[f64], ws: &mut Workspace) {
         let (n, m) = (self.n_states, self.nl.len());
-        assert_eq!(
-            ws.z.len(),
-            n + m + self.n_external + 2,
-            "workspace of another plan"
-        );
+        self.check(ws);
         let z = &mut ws.z;
         z[..n].copy_from_slice(&x[..n]);
         z[n + m..n + m + self.n_external].copy_from_slice(&u[..self.n_external]);
@@ -631,6 +659,7 @@ impl<L: Law> Plan<L> {
     /// State derivatives from the atoms of the last [`evaluate`](Self::evaluate).
     #[inline]
     pub fn derivatives(&self, ws: &Workspace, dx: &mut [f64]) {
+        self.check(ws);
         for (i, &r) in self.deriv_rows.iter().enumerate() {
             dx[i] = self.rows.dot(r, &ws.z);
         }
@@ -645,30 +674,47 @@ impl<L: Law> Plan<L> {
 
     /// A read-out of `s`, valid after `evaluate`.
     pub fn probe(&self, s: Signal) -> Probe {
-        match s {
-            Signal::Effort(b) => Probe::Row(self.effort_rows[b]),
-            Signal::Flow(b) => Probe::Row(self.flow_rows[b]),
-            Signal::State(e) => Probe::Atom(self.element_state[e].expect("state element")),
+        let at = match s {
+            Signal::Effort(b) => ProbeAt::Row(self.effort_rows[b]),
+            Signal::Flow(b) => ProbeAt::Row(self.flow_rows[b]),
+            Signal::State(e) => ProbeAt::Atom(self.element_state[e].expect("state element")),
             Signal::Block(e) => {
-                Probe::Atom(self.n_states + self.block_nl[e].expect("block element"))
+                ProbeAt::Atom(self.n_states + self.block_nl[e].expect("block element"))
             }
-            Signal::External(j) => Probe::Atom(self.n_states + self.nl.len() + j),
-            Signal::Time => Probe::Atom(self.n_states + self.nl.len() + self.n_external + 1),
-        }
+            Signal::External(j) => {
+                assert!(
+                    j < self.n_external,
+                    "external input {j} of {}",
+                    self.n_external
+                );
+                ProbeAt::Atom(self.n_states + self.nl.len() + j)
+            }
+            Signal::Time => ProbeAt::Atom(self.n_states + self.nl.len() + self.n_external + 1),
+        };
+        Probe { plan: self.id, at }
     }
 
     #[inline]
     pub fn read(&self, p: Probe, ws: &Workspace) -> f64 {
-        match p {
-            Probe::Row(r) => self.rows.dot(r, &ws.z),
-            Probe::Atom(i) => ws.z[i],
+        self.check(ws);
+        assert!(
+            p.plan == self.id,
+            "a probe of plan {} read with plan {}: make it with this plan's probe()",
+            p.plan,
+            self.id
+        );
+        match p.at {
+            ProbeAt::Row(r) => self.rows.dot(r, &ws.z),
+            ProbeAt::Atom(i) => ws.z[i],
         }
     }
 
     pub fn effort(&self, b: BondId, ws: &Workspace) -> f64 {
+        self.check(ws);
         self.rows.dot(self.effort_rows[b], &ws.z)
     }
     pub fn flow(&self, b: BondId, ws: &Workspace) -> f64 {
+        self.check(ws);
         self.rows.dot(self.flow_rows[b], &ws.z)
     }
 

@@ -147,7 +147,11 @@ fn solve(
         .map(|c| [c.re, c.im])
         .collect();
     poles.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
-    Ok(((0..n).map(|i| k[(0, i)]).collect(), poles, sol.relative_residual))
+    Ok((
+        (0..n).map(|i| k[(0, i)]).collect(),
+        poles,
+        sol.relative_residual,
+    ))
 }
 
 /// The two-mode reduced model (beyond the paper; docs/controllers.md): the pipe's middle
