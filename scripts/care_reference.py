@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Reference CARE solutions from SciPy (an independent solver) for tests/lqr.rs.
+"""Reference CARE solutions from SciPy (an independent solver) for crates/drillsim/tests/lqr.rs.
 
-Writes tests/data/care_reference.json: random stabilisable systems, and the paper's reduced
+Writes crates/drillsim/tests/data/care_reference.json: random stabilisable systems, and the paper's reduced
 LQR model (Eqs. 11-20) at 2200 m and 4200 m with its parameters derived here from the
 Table C1 data a second time, independently of the Rust code.
 
@@ -67,7 +67,7 @@ def main():
         R = D @ D.T + 0.5 * np.eye(m)
         cases.append(case(f"random {i}: n = {n}, m = {m}", A, B, Q, R))
     out = {"generator": f"scripts/care_reference.py, scipy {scipy.__version__}", "cases": cases}
-    path = pathlib.Path(__file__).resolve().parent.parent / "tests" / "data" / "care_reference.json"
+    path = pathlib.Path(__file__).resolve().parent.parent / "crates" / "drillsim" / "tests" / "data" / "care_reference.json"
     path.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {path}")
 

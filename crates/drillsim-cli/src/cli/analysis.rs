@@ -50,7 +50,7 @@ pub fn modes(
         );
     }
     if let Some(dir) = out {
-        for f in drillsim::output::write_modes(&dir, &s, &r)? {
+        for f in crate::output::write_modes(&dir, &s, &r)? {
             if !json {
                 println!("wrote {}", f.display());
             }
@@ -117,7 +117,7 @@ pub fn lqr(
         }
     }
     if let Some(dir) = out {
-        for f in drillsim::output::write_lqr(&dir, &base, &designs)? {
+        for f in crate::output::write_lqr(&dir, &base, &designs)? {
             if !json {
                 println!("wrote {}", f.display());
             }
@@ -205,7 +205,7 @@ pub fn stability(
         println!("  {} neutral eigenvalues (|λ| ≤ 1e-9 ‖J‖: the bit angle, table angle and drilled depth integrators, and round-off splits of their zeros)", r.neutral);
     }
     if let Some(dir) = out {
-        for f in drillsim::output::write_stability(&dir, &s, &r)? {
+        for f in crate::output::write_stability(&dir, &s, &r)? {
             if !json {
                 println!("wrote {}", f.display());
             }
@@ -461,10 +461,10 @@ pub fn threshold(
         if speed { "rotary speed" } else { vary },
         base.string.depth_m
     );
-    let (svg, png) = drillsim::output::plot::threshold_files(&title, &series)?;
+    let (svg, png) = crate::output::plot::threshold_files(&title, &series)?;
     let mut j = serde_json::to_vec_pretty(&json_rows)?;
     j.push(b'\n');
-    let files = drillsim::output::write_files(
+    let files = crate::output::write_files(
         out,
         [
             (

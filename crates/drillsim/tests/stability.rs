@@ -104,7 +104,10 @@ fn prediction_matches_simulation_on_both_sides_of_the_boundary() {
 fn stability_takes_the_law_in_force_after_switch_on() {
     // Fig. 11 switches the LQR on at 40 s: steady drilling under it is the LQR's closed
     // loop (stable at 15 rad/s), not the conventional drive's (unstable, Fig. 10).
-    let path = format!("{}/scenarios/fig11.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/scenarios/fig11.toml",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../..")
+    );
     let fig11 = drillsim::scenario::Scenario::from_file(std::path::Path::new(&path)).unwrap();
     let later = drillsim::analysis::stability::stability(&fig11).unwrap();
     let mut from_start = fig11.clone();

@@ -4,7 +4,8 @@
 //! Data flow: [`scenario`] (TOML) → [`model`] (lumped segments built as a [`bondgraph`]
 //! and compiled) → [`sim`] (the hybrid system advanced by [`solver`], driven by a
 //! [`controllers`] drive and the set points of [`operations`], watched by an [`observer`])
-//! → [`output`] (CSV, JSON, plots). On the side: [`analysis`]
+//! → results (the `drillsim` binary's crate writes them as CSV, JSON and plots). On the
+//! side: [`analysis`]
 //! (modes, stability, threshold speed) and [`linalg`] (the Riccati equation).
 
 pub mod analysis;
@@ -14,7 +15,6 @@ pub mod linalg;
 pub mod model;
 pub mod observer;
 pub mod operations;
-pub mod output;
 pub mod scenario;
 pub mod sim;
 pub mod solver;

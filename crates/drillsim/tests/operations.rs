@@ -12,10 +12,24 @@ fn scenario(text: &str) -> Scenario {
 }
 
 fn file(name: &str) -> Scenario {
-    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/scenarios/{name}.toml",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../..")
+    );
     let s = Scenario::from_file(std::path::Path::new(&path)).unwrap();
     validate(&s).unwrap();
     s
+}
+
+/// An error and its sources, as the CLI prints them.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text += &format!(": {s}");
+        source = s.source();
+    }
+    text
 }
 
 fn run(s: &Scenario) -> RunResult {
@@ -207,14 +221,14 @@ fn a_limit_below_the_steady_load_is_an_error_naming_the_set_point() {
          [[schedule]]\nat_s = 10.0\nwob_n = 250e3\n",
     );
     let err = drillsim::sim::run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap_err();
-    let text = format!("{:#}", anyhow::Error::from(err));
+    let text = error_chain(&err);
     assert!(
         text.contains("motor.current_limit_a") && text.contains("schedule[0]"),
         "{text}"
     );
     let s = scenario("[motor]\ncurrent_limit_a = 200.0\n");
     let err = drillsim::sim::run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap_err();
-    let text = format!("{:#}", anyhow::Error::from(err));
+    let text = error_chain(&err);
     assert!(
         text.contains("operation") && text.contains("258."),
         "{text}"

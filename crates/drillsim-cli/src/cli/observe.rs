@@ -109,13 +109,13 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
             series.push((format!("{d} ({})", design.name()), pts));
         }
     }
-    let (svg, png) = drillsim::output::plot::observe_files(
+    let (svg, png) = crate::output::plot::observe_files(
         "observer suite: cases with stick-slip (bit-speed error vs stick detection)",
         &series,
     )?;
     let mut j = serde_json::to_vec_pretty(&rows)?;
     j.push(b'\n');
-    let files = drillsim::output::write_files(
+    let files = crate::output::write_files(
         out,
         [
             (

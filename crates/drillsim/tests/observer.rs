@@ -13,7 +13,7 @@ use drillsim::sim::{column, NCOL};
 fn fig10_observer() -> Scenario {
     let path = format!(
         "{}/scenarios/fig10-observer.toml",
-        env!("CARGO_MANIFEST_DIR")
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../..")
     );
     let s = Scenario::from_file(std::path::Path::new(&path)).unwrap();
     validate(&s).unwrap();

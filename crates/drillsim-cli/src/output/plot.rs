@@ -2,7 +2,7 @@
 //! torque, WOB and TOB against time. Text is drawn with the DejaVu Sans font shipped in
 //! `assets/`, so no system font library is needed.
 
-use crate::sim::{column, NCOL};
+use drillsim::sim::{column, NCOL};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::sync::Once;

@@ -12,7 +12,8 @@ use std::path::Path;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::from_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")),
+        &Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .join(format!("scenarios/{name}.toml")),
     )
     .unwrap()
 }

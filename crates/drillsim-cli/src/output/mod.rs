@@ -4,8 +4,8 @@
 
 pub mod plot;
 
-use crate::scenario::Scenario;
-use crate::sim::{RunResult, COLUMNS};
+use drillsim::scenario::Scenario;
+use drillsim::sim::{RunResult, COLUMNS};
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -48,7 +48,7 @@ pub fn timeseries_csv(result: &RunResult) -> Vec<u8> {
     let ncol = if result.observer.is_some() {
         COLUMNS.len()
     } else {
-        crate::sim::NCOL_WITHOUT_OBSERVER
+        drillsim::sim::NCOL_WITHOUT_OBSERVER
     };
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record(&COLUMNS[..ncol]).expect("in-memory write");
@@ -83,25 +83,25 @@ struct Summary<'a> {
     drillsim_version: &'static str,
     scenario: &'a Scenario,
     derived: Derived,
-    metrics: &'a crate::sim::metrics::Metrics,
+    metrics: &'a drillsim::sim::metrics::Metrics,
     operation: OperationSummary<'a>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    observer: Option<&'a crate::observer::score::ObserverScore>,
-    solver: &'a crate::sim::SolverReport,
+    observer: Option<&'a drillsim::observer::score::ObserverScore>,
+    solver: &'a drillsim::sim::SolverReport,
 }
 
 /// What the operation did: counts of events by kind, the autodriller's law as run.
 #[derive(Serialize)]
 struct OperationSummary<'a> {
     events: std::collections::BTreeMap<&'static str, usize>,
-    autodriller: &'a crate::operations::AutodrillerLaw,
+    autodriller: &'a drillsim::operations::AutodrillerLaw,
 }
 
 #[derive(Serialize)]
 struct Derived {
     pipe_length_m: f64,
     segments: usize,
-    steady_drilling: crate::model::SteadyDrilling,
+    steady_drilling: drillsim::model::SteadyDrilling,
 }
 
 pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
@@ -168,7 +168,7 @@ pub fn write_run(
 pub fn write_modes(
     dir: &Path,
     scenario: &Scenario,
-    r: &crate::analysis::modes::ModeReport,
+    r: &drillsim::analysis::modes::ModeReport,
 ) -> anyhow::Result<Vec<PathBuf>> {
     let chains = [
         (
@@ -232,7 +232,7 @@ pub fn write_modes(
 pub fn write_lqr(
     dir: &Path,
     scenario: &Scenario,
-    designs: &[crate::controllers::lqr::Design],
+    designs: &[drillsim::controllers::lqr::Design],
 ) -> anyhow::Result<Vec<PathBuf>> {
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record([
@@ -280,7 +280,7 @@ pub fn write_lqr(
 pub fn write_stability(
     dir: &Path,
     scenario: &Scenario,
-    r: &crate::analysis::stability::StabilityReport,
+    r: &drillsim::analysis::stability::StabilityReport,
 ) -> anyhow::Result<Vec<PathBuf>> {
     let mut w = csv::Writer::from_writer(vec![]);
     w.write_record(["re_1_s", "im_rad_s", "damping_ratio"])?;
@@ -364,7 +364,7 @@ pub fn write_compare(dir: &Path, runs: &[(Scenario, RunResult)]) -> anyhow::Resu
         ])?;
         json.push(serde_json::json!({ "scenario": s.name, "drive": s.drive.label(), "metrics": m, "solver": r.solver }));
     }
-    let plots: Vec<(String, Vec<[f64; crate::sim::NCOL]>)> = runs
+    let plots: Vec<(String, Vec<[f64; drillsim::sim::NCOL]>)> = runs
         .iter()
         .map(|(s, r)| (format!("{} — {}", s.name, s.description), r.rows.clone()))
         .collect();

@@ -1,4 +1,7 @@
+//! The `drillsim` command-line tool: a thin front end on the `drillsim` library.
+
 mod cli;
+mod output;
 
 fn main() {
     // Output piped into `head` and closed early ends the program quietly, as for any Unix tool.

@@ -36,7 +36,7 @@ pub fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Re
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let files = drillsim::output::write_run(&dir, &s, &result)?;
+    let files = crate::output::write_run(&dir, &s, &result)?;
     if !quiet {
         let m = &result.metrics;
         let sv = &result.solver;
@@ -93,7 +93,7 @@ pub fn compare(names: &[String], sets: &[String], out: &std::path::Path) -> anyh
             m.bit_speed_min_rad_s, m.bit_speed_max_rad_s, m.bit_speed_mean_rad_s, m.mean_rop_m_h, r.solver.real_time_factor
         );
     }
-    for f in drillsim::output::write_compare(out, &runs)? {
+    for f in crate::output::write_compare(out, &runs)? {
         println!("wrote {}", f.display());
     }
     Ok(())

@@ -122,7 +122,8 @@ const PAPER: [(&str, [f64; 8]); 3] = [
 
 fn table_c1(preset: &str) -> [Vec<f64>; 3] {
     let mut s = Scenario::from_file(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/table-c1.toml"),
+        &std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .join("scenarios/table-c1.toml"),
     )
     .unwrap();
     s.apply_preset(preset).unwrap();

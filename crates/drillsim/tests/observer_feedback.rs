@@ -9,7 +9,10 @@ use drillsim::sim::{column, SimError};
 use drillsim::solver::SolveError;
 
 fn file(name: &str) -> Scenario {
-    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/scenarios/{name}.toml",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../..")
+    );
     let s = Scenario::from_file(std::path::Path::new(&path)).unwrap();
     validate(&s).unwrap();
     s

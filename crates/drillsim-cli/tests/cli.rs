@@ -113,7 +113,7 @@ fn short_run_writes_readable_outputs() {
             "--out",
         ])
         .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -208,7 +208,7 @@ fn graph_prints_dot_and_help_explains_flags() {
 #[test]
 fn scenario_file_is_the_default() {
     let file = drillsim::scenario::Scenario::from_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/fig10.toml"),
+        &Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("scenarios/fig10.toml"),
     )
     .unwrap();
     assert_eq!(file, drillsim::scenario::Scenario::default());
@@ -218,7 +218,7 @@ fn scenario_file_is_the_default() {
 fn analysis_commands_print_json_in_the_documented_shape() {
     let o = drillsim()
         .args(["modes", "scenarios/table-c1.toml", "--json"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -348,7 +348,7 @@ fn scan_and_compare_commands() {
             "--out",
         ])
         .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -357,7 +357,7 @@ fn scan_and_compare_commands() {
     assert_png(&out.join("compare.png"));
     let o = drillsim()
         .args(["compare", "no-such-scenario"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no-such-scenario"));
@@ -425,7 +425,7 @@ fn an_operation_writes_its_events() {
             "--out",
         ])
         .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -451,7 +451,7 @@ fn an_operation_writes_its_events() {
             "--set",
             "schedule[3].at_s=1",
         ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(!o.status.success());
@@ -470,7 +470,7 @@ fn threshold_searches_a_schedule_field_only_in_simulation() {
             "--wob",
             "175e3",
         ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .output()
         .unwrap();
     assert!(!o.status.success());

@@ -1,0 +1,1 @@
+//! Criterion benchmarks of drillsim live in `benches/`; this crate has no library code.
