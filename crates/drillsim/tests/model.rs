@@ -295,3 +295,26 @@ fn stick_state_holds_below_capacity_and_releases_above() {
     assert_eq!(br.torque(175e3, 0.0, 1234.0, true).total, 1234.0);
     assert_eq!(br.capacity(0.0, 1.0), 0.0);
 }
+
+#[test]
+fn no_model_is_built_from_invalid_input_and_every_problem_is_reported() {
+    // A string without collars and a negative WOB: the model refuses to build, and the
+    // error names both fields (validate reports every problem, not the first).
+    let mut s = drillsim::scenario::Scenario::default();
+    s.string.collar.segments = 0;
+    s.operation.wob_n = -1.0;
+    let err = drillsim::model::Drillstring::new(&s)
+        .err()
+        .expect("must not build");
+    let text = err.to_string();
+    assert!(text.contains("2 problems"), "{text}");
+    assert!(
+        text.contains("string.collar.segments") && text.contains("operation.wob_n"),
+        "{text}"
+    );
+    // One problem stays one message.
+    let mut s = drillsim::scenario::Scenario::default();
+    s.string.collar.segments = 0;
+    let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
+    assert!(text.starts_with("string.collar.segments = 0:"), "{text}");
+}

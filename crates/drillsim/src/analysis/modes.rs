@@ -128,11 +128,7 @@ fn chain(
         .iter()
         .map(|&i| 1.0 / m.speed(&one_at(m.n_states(), i), i))
         .collect();
-    chain_modes(jac, &p, &inertia, &q, rigid).map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
-            "eigen solver: {e:?}"
-        )))
-    })
+    chain_modes(jac, &p, &inertia, &q, rigid).map_err(|e| ModelError::Eigen(format!("{e:?}")))
 }
 
 fn one_at(n: usize, i: usize) -> Vec<f64> {

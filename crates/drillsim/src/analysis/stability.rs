@@ -61,9 +61,7 @@ pub fn linearise(
     s.initial.state = InitialKind::Steady;
     let m = Drillstring::new(&s)?;
     let init = m.initial_state()?;
-    let mut drive = drive_for(&m, &init).map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
-    })?;
+    let mut drive = drive_for(&m, &init)?;
     // The law in force after a switch-on (the LQR of Fig. 11 from 40 s), not the
     // conventional drive before it; its angle reference starts at the table angle.
     drive.switch_on();
@@ -78,17 +76,11 @@ pub fn linearise(
         return Ok((jac, m, x));
     }
     if s.observer.design == crate::scenario::ObserverDesign::Kalman {
-        return Err(ModelError::Equilibrium(
-            crate::model::equilibrium::EquilibriumError(
-                "observer.design = \"kalman\": the Kalman baseline's gain changes with its covariance, so plant + observer + LQR has no fixed linearisation; linearise the adaptive design".into(),
-            ),
+        return Err(ModelError::Unsupported(
+            "observer.design = \"kalman\": the Kalman baseline's gain changes with its covariance, so plant + observer + LQR has no fixed linearisation; linearise the adaptive design".into(),
         ));
     }
-    let observer = Observer::new(&s).map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
-            "observer design: {e}"
-        )))
-    })?;
+    let observer = Observer::new(&s)?;
     sim.start_observer(observer, 0.0, &x);
     let n = x.len();
     let z0 = sim
@@ -127,11 +119,7 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     let norm = (0..n)
         .map(|j| (0..n).map(|i| jac[(i, j)].abs()).sum::<f64>())
         .fold(0.0, f64::max);
-    let err = |e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
-            "eigen solver: {e:?}"
-        )))
-    };
+    let err = |e| ModelError::Eigen(format!("{e:?}"));
     let eig = jac.eigen().map_err(err)?;
     let (vals, vecs) = (eig.S(), eig.U());
     let mut eigenvalues = vec![];
@@ -236,17 +224,11 @@ pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
     let mut sc = s.clone();
     sc.initial.state = InitialKind::Steady;
     let init = m.initial_state()?;
-    let mut drive = drive_for(&m, &init).map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(e.to_string()))
-    })?;
+    let mut drive = drive_for(&m, &init)?;
     drive.switch_on();
     let mut sim = Simulation::new(&m, drive, false)?;
     sim.set_profile(false);
-    let observer = Observer::new(&sc).map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
-            "observer design: {e}"
-        )))
-    })?;
+    let observer = Observer::new(&sc)?;
     let period = observer.period;
     let nc = observer.torsional_channels();
     let ms = &sc.observer.measurement;
@@ -325,11 +307,9 @@ pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
     });
     // Scaled like the continuous Jacobian, D⁻¹ J D.
     let jac = faer::Mat::<f64>::from_fn(total, total, |i, j| jac[(i, j)] * scales[j] / scales[i]);
-    let eig = jac.eigenvalues().map_err(|e| {
-        ModelError::Equilibrium(crate::model::equilibrium::EquilibriumError(format!(
-            "eigen solver: {e:?}"
-        )))
-    })?;
+    let eig = jac
+        .eigenvalues()
+        .map_err(|e| ModelError::Eigen(format!("{e:?}")))?;
     let mut best: Option<Eigenvalue> = None;
     let mut growth = f64::NEG_INFINITY;
     for mu in eig.iter() {

@@ -87,6 +87,15 @@ pub enum ModelError {
     Equilibrium(#[from] equilibrium::EquilibriumError),
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// A drive's or an observer's design failed (the Riccati equation).
+    #[error("drive or observer design")]
+    Design(#[from] crate::linalg::care::CareError),
+    /// The eigenvalue solver of a linear analysis failed.
+    #[error("eigenvalue solver: {0}")]
+    Eigen(String),
+    /// An analysis that the scenario's configuration does not admit.
+    #[error("{0}")]
+    Unsupported(String),
 }
 
 /// Where a formation layer begins.
@@ -172,7 +181,10 @@ pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
 
 impl Drillstring {
     /// Builds and compiles the model of a validated scenario.
+    /// The model of a scenario, which is validated first: no model is built from input
+    /// that `scenario::validate` rejects.
     pub fn new(s: &Scenario) -> Result<Self, ModelError> {
+        crate::scenario::validate(s)?;
         let segments = geometry::segments(s);
         let layers = layers_of(s)?;
         let bit_rock = layers[0].bit_rock;

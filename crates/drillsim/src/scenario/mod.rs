@@ -34,6 +34,9 @@ pub enum ScenarioError {
         value: String,
         rule: String,
     },
+    /// Every problem `validate` found, when there is more than one.
+    #[error("{} problems in the scenario:{}", .0.len(), .0.iter().map(|e| format!("\n  - {e}")).collect::<String>())]
+    Problems(Vec<ScenarioError>),
 }
 
 /// One section of the string (kelly or collar): length, diameters and segment count.

@@ -575,8 +575,10 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "gives more than 2e7 output rows; use a longer interval",
         );
     }
-    match c.0.into_iter().next() {
-        Some(e) => Err(e),
-        None => Ok(()),
+    let mut problems = c.0;
+    match problems.len() {
+        0 => Ok(()),
+        1 => Err(problems.remove(0)),
+        _ => Err(ScenarioError::Problems(problems)),
     }
 }
