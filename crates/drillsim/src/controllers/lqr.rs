@@ -55,8 +55,7 @@ pub fn reduced_params(s: &Scenario) -> ReducedParams {
         .filter(|g| g.section == SectionKind::Kelly)
         .map(|g| g.inertia_kg_m2)
         .sum::<f64>()
-        + m.table_inertia_kg_m2
-        + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kg_m2;
+        + m.drive_inertia();
     let flex: f64 = segs
         .iter()
         .map(|g| 1.0 / g.torsional_stiffness_n_m_rad)

@@ -175,8 +175,7 @@ pub fn build(s: &Scenario, segs: &[Segment], layers: &[Layer]) -> (Graph<DrillLa
         let node = g.one(format!("torsional node [{label}]"));
         let mut inertia = seg.inertia_kg_m2;
         if i == 0 {
-            inertia +=
-                mo.table_inertia_kg_m2 + mo.gear_ratio * mo.gear_ratio * mo.rotor_inertia_kg_m2;
+            inertia += mo.drive_inertia();
         }
         let j = g.inertia(format!("inertia [{label}]"), inertia);
         g.bond(node, j);

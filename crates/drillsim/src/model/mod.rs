@@ -239,9 +239,7 @@ impl Drillstring {
     /// Polar inertia of the top node: kelly + rotary table + n² motor rotor.
     pub fn top_inertia(&self) -> f64 {
         let m = &self.scenario.motor;
-        self.segments[0].inertia_kg_m2
-            + m.table_inertia_kg_m2
-            + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kg_m2
+        self.segments[0].inertia_kg_m2 + m.drive_inertia()
     }
 
     fn inertia_of(&self, state: usize) -> f64 {

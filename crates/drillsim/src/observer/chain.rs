@@ -121,8 +121,7 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     let nz = 2 * n + 1;
     let (iw, it, ib) = (1, 1 + n, 2 * n);
     let mut inertia: Vec<f64> = segs.iter().map(|g| g.inertia_kg_m2).collect();
-    inertia[0] += (mo.table_inertia_kg_m2 + mo.gear_ratio.powi(2) * mo.rotor_inertia_kg_m2)
-        * s.observer.inertia_scale;
+    inertia[0] += mo.drive_inertia() * s.observer.inertia_scale;
     inertia.push(s.bit.inertia() * s.observer.inertia_scale);
     let mut ground: Vec<f64> = segs.iter().map(|g| g.mud_torque).collect();
     ground[0] += mo.table_damping_n_m_s;

@@ -292,6 +292,14 @@ pub struct Motor {
     pub limit_loop_rad_s: f64,
 }
 
+impl Motor {
+    /// The polar inertia the drive adds to the table node: the rotary table and the motor's
+    /// rotor through the gear, J_rt + n² J_m (kg m²).
+    pub fn drive_inertia(&self) -> f64 {
+        self.table_inertia_kg_m2 + self.gear_ratio * self.gear_ratio * self.rotor_inertia_kg_m2
+    }
+}
+
 impl Default for Motor {
     fn default() -> Self {
         Motor {
