@@ -376,11 +376,26 @@ impl Drive {
 
 /// A voltage command through the limits; the reference angle moves at `rate`.
 #[inline]
-fn limited_voltage(v: f64, m: &Measurements, limits: &Limits, rate: f64) -> DriveOutput {
+pub(crate) fn limited_voltage(v: f64, m: &Measurements, limits: &Limits, rate: f64) -> DriveOutput {
     let applied = limits.apply(v, m);
     DriveOutput {
         command: applied,
         reference_rate: rate,
         limited: applied != v,
     }
+}
+
+/// A drive of your own: it reads the sampled measurements at its update rate and returns the
+/// motor voltage, held until its next update (a zero-order hold, like the built-in sampled
+/// drives). It may keep state. Install it with [`crate::sim::Stepper::set_controller`] on a
+/// scenario whose drive acts through the DC motor; the motor's current and voltage limits
+/// (`[motor]`) still apply to what it returns. The simulation calls it through a trait
+/// object once per update, never in the integrator's inner loop.
+pub trait Controller: Send {
+    /// Update period (s), > 0.
+    fn period_s(&self) -> f64;
+    /// The motor voltage (V) for the measurements `m` (through the drive's channels:
+    /// sampled, noisy, as `[measurement]` says) and the operation's speed set point
+    /// `omega_set` (rad/s) at the time `m.t`.
+    fn command(&mut self, m: &Measurements, omega_set: f64) -> f64;
 }

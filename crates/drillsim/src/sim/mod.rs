@@ -114,6 +114,8 @@ pub struct Simulation<'m> {
     drive_period: Option<f64>,
     next_update: f64,
     held: Option<DriveOutput>,
+    /// A controller of the user's (`Stepper::set_controller`): it replaces the drive's law.
+    custom: Option<Box<dyn crate::controllers::Controller>>,
     channels: Channels,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
@@ -224,6 +226,7 @@ impl<'m> Simulation<'m> {
             drive_period: period(s.measurement.drive_rate_hz),
             next_update: 0.0,
             held: None,
+            custom: None,
             channels: Channels::new(&s.measurement),
             kelly: KellyProbe::new(model),
             middle: (reads_middle
@@ -378,9 +381,14 @@ impl<'m> Simulation<'m> {
         let mut m = self.drive_view(t, x);
         self.channels.add_noise_to_continuous(&mut m);
         self.observer_feedback(&mut m);
-        let out = self
-            .drive
-            .command(&m, &self.drive_input(t, x), &self.limits);
+        let inp = self.drive_input(t, x);
+        let out = match &mut self.custom {
+            Some(c) => {
+                let v = c.command(&m, inp.omega_set);
+                crate::controllers::limited_voltage(v, &m, &self.limits, inp.omega_set)
+            }
+            None => self.drive.command(&m, &inp, &self.limits),
+        };
         self.held = Some(out);
         self.next_update = t + self.drive_period.unwrap_or(f64::INFINITY);
         out
@@ -676,6 +684,11 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn output(&mut self, t: f64, x: &[f64]) {
+        // A continued run (`Stepper::advance_to`) starts its output at its start time,
+        // which the last piece wrote already.
+        if self.rows.last().is_some_and(|r| t <= r[0]) {
+            return;
+        }
         self.evaluate(t, x);
         let md = self.model;
         let p = &md.probes;
@@ -791,6 +804,8 @@ pub enum SimError {
     Solve(#[from] SolveError),
     #[error("drive or observer design")]
     Design(#[from] crate::linalg::care::CareError),
+    #[error("controller: {0}")]
+    Controller(String),
 }
 
 /// The state a run starts from: the model's initial state with the controllers' states
@@ -812,63 +827,165 @@ pub fn start_state(
 
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
-    let start = std::time::Instant::now();
-    let init = model.initial_state()?;
-    let s = &model.scenario;
-    let drive = drive_for(model, &init)?;
-    crate::controllers::setup::check_limits(model)?;
-    let mut x = start_state(model, &init, &drive);
-    let mut sim = Simulation::new(model, drive, init.stuck)?;
-    sim.prime(0.0, &x);
-    sim.prepare_schedule(&init.steady)?;
-    if sim.operation.due_at_start() {
-        sim.apply_schedule(0.0, &mut x);
-    }
-    if s.observer.enabled {
-        sim.start_observer(Observer::new(s)?, 0.0, &x);
-    }
-    let opts = Options {
-        method: s.simulation.method,
-        rtol: s.simulation.rtol,
-        atol: s.simulation.atol,
-        abs_scale: model.nominal_scales(),
-        h0: 1e-5,
-        h_max: s.simulation.max_step_s,
-        max_steps: 200_000_000,
-        output_interval: s.simulation.output_interval_s,
-    };
-    let stats: Stats = solver::integrate(
-        &mut sim,
-        0.0,
-        &mut x,
-        s.simulation.duration_s,
-        &opts,
-        progress,
-    )?;
-    let wall = start.elapsed().as_secs_f64();
-    let metrics = sim.acc.finish(s.simulation.duration_s, &sim.rows);
-    let observer = sim.observer.as_ref().map(|_| {
-        crate::observer::score::score(model, &sim.rows, &sim.events, metrics.window_start_s)
-    });
-    Ok(RunResult {
-        rows: std::mem::take(&mut sim.rows),
-        events: std::mem::take(&mut sim.events),
-        autodriller: sim.operation.autodriller,
-        observer,
-        metrics,
-        solver: SolverReport {
-            method: s.simulation.method.describe(),
+    let mut stepper = Stepper::new(model)?;
+    stepper.advance_to(model.scenario.simulation.duration_s, progress)?;
+    Ok(stepper.finish())
+}
+
+/// A run in steps, for co-simulation: advance to a time, read the state and the
+/// measurements, change the speed set point or the drive's law, continue; then
+/// [`finish`](Self::finish) for the same [`RunResult`] as [`run`]. Each advance restarts
+/// the integrator at the current state (the step sequence, not the model, differs from one
+/// [`run`]).
+pub struct Stepper<'m> {
+    sim: Simulation<'m>,
+    x: Vec<f64>,
+    t: f64,
+    opts: Options,
+    stats: Stats,
+    wall: std::time::Duration,
+    steady: SteadyDrilling,
+}
+
+impl<'m> Stepper<'m> {
+    /// The run at its start: the initial state, the drive, the schedule, the observer.
+    pub fn new(model: &'m Drillstring) -> Result<Self, SimError> {
+        let start = std::time::Instant::now();
+        let init = model.initial_state()?;
+        let s = &model.scenario;
+        let drive = drive_for(model, &init)?;
+        crate::controllers::setup::check_limits(model)?;
+        let mut x = start_state(model, &init, &drive);
+        let mut sim = Simulation::new(model, drive, init.stuck)?;
+        sim.prime(0.0, &x);
+        sim.prepare_schedule(&init.steady)?;
+        if sim.operation.due_at_start() {
+            sim.apply_schedule(0.0, &mut x);
+        }
+        if s.observer.enabled {
+            sim.start_observer(Observer::new(s)?, 0.0, &x);
+        }
+        let opts = Options {
+            method: s.simulation.method,
             rtol: s.simulation.rtol,
             atol: s.simulation.atol,
-            states: model.n_states(),
-            steps: stats.steps,
-            rejected_steps: stats.rejected,
-            rhs_evals: stats.rhs_evals,
-            events: stats.events,
-            wall_s: wall,
-            simulated_s: s.simulation.duration_s,
-            real_time_factor: s.simulation.duration_s / wall.max(1e-9),
-        },
-        steady: init.steady,
-    })
+            abs_scale: model.nominal_scales(),
+            h0: 1e-5,
+            h_max: s.simulation.max_step_s,
+            max_steps: 200_000_000,
+            output_interval: s.simulation.output_interval_s,
+        };
+        Ok(Stepper {
+            sim,
+            x,
+            t: 0.0,
+            opts,
+            stats: Stats::default(),
+            wall: start.elapsed(),
+            steady: init.steady,
+        })
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The state vector (names: `model.plan.state_name(i)`).
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The live measurements at the current state (noise-free, unsampled).
+    pub fn measurements(&self) -> Measurements {
+        self.sim.measurements(self.t, &self.x)
+    }
+
+    /// Advances to `t` (≥ the current time); `progress` receives the simulated time.
+    pub fn advance_to(&mut self, t: f64, progress: impl FnMut(f64)) -> Result<(), SimError> {
+        if t <= self.t {
+            return Ok(());
+        }
+        let start = std::time::Instant::now();
+        let st = solver::integrate(&mut self.sim, self.t, &mut self.x, t, &self.opts, progress)?;
+        self.wall += start.elapsed();
+        self.stats.steps += st.steps;
+        self.stats.rejected += st.rejected;
+        self.stats.rhs_evals += st.rhs_evals;
+        self.stats.events += st.events;
+        self.t = t;
+        Ok(())
+    }
+
+    /// Holds the rotary-speed set point at `omega` (rad/s) from now on: a step, as an
+    /// operator's new set point (a `[[schedule]]` entry ramps instead).
+    pub fn set_rotary_speed(&mut self, omega: f64) {
+        self.sim.operation.omega = crate::operations::Ramp::constant(omega);
+        self.sim.held = None;
+    }
+
+    /// Replaces the drive's law by `controller` from now on (the scenario's drive must act
+    /// through the DC motor). The first update is at the current time.
+    pub fn set_controller(
+        &mut self,
+        controller: Box<dyn crate::controllers::Controller>,
+    ) -> Result<(), SimError> {
+        let period = controller.period_s();
+        if !(period.is_finite() && period > 0.0) {
+            return Err(SimError::Controller(format!(
+                "period_s() = {period}: must be a finite number > 0"
+            )));
+        }
+        if !self.sim.model.scenario.drive.uses_motor() {
+            return Err(SimError::Controller(format!(
+                "drive.kind = {}: a controller commands the motor voltage; use a motor drive (conventional, strs-motor, soft-speed, lqr)",
+                self.sim.model.scenario.drive.name()
+            )));
+        }
+        self.sim.custom = Some(controller);
+        self.sim.drive_period = Some(period);
+        self.sim.held = None;
+        self.sim.next_update = self.t;
+        let x = self.x.clone();
+        self.sim.update_drive(self.t, &x);
+        Ok(())
+    }
+
+    /// The run's result: rows, events, metrics over the scenario's window, the observer's
+    /// scores, the solver's figures.
+    pub fn finish(mut self) -> RunResult {
+        let model = self.sim.model;
+        let s = &model.scenario;
+        let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
+        let observer = self.sim.observer.as_ref().map(|_| {
+            crate::observer::score::score(
+                model,
+                &self.sim.rows,
+                &self.sim.events,
+                metrics.window_start_s,
+            )
+        });
+        let wall = self.wall.as_secs_f64();
+        RunResult {
+            rows: std::mem::take(&mut self.sim.rows),
+            events: std::mem::take(&mut self.sim.events),
+            autodriller: self.sim.operation.autodriller,
+            observer,
+            metrics,
+            solver: SolverReport {
+                method: s.simulation.method.describe(),
+                rtol: s.simulation.rtol,
+                atol: s.simulation.atol,
+                states: model.n_states(),
+                steps: self.stats.steps,
+                rejected_steps: self.stats.rejected,
+                rhs_evals: self.stats.rhs_evals,
+                events: self.stats.events,
+                wall_s: wall,
+                simulated_s: self.t,
+                real_time_factor: self.t / wall.max(1e-9),
+            },
+            steady: self.steady,
+        }
+    }
 }

@@ -1,0 +1,131 @@
+//! The library's co-simulation surface: the step API and a controller of one's own.
+
+use drillsim::controllers::{Controller, Measurements};
+use drillsim::model::Drillstring;
+use drillsim::scenario::Scenario;
+use drillsim::sim::{column, Stepper};
+
+fn scenario(text: &str) -> Scenario {
+    let s = Scenario::from_toml(text, "test").unwrap();
+    drillsim::scenario::validate(&s).unwrap();
+    s
+}
+
+/// The conventional law as a user's controller: the constant V_ref.
+struct ConstantVoltage {
+    volts: f64,
+    period: f64,
+    calls: usize,
+}
+
+impl Controller for ConstantVoltage {
+    fn period_s(&self) -> f64 {
+        self.period
+    }
+    fn command(&mut self, _m: &Measurements, _omega_set: f64) -> f64 {
+        self.calls += 1;
+        self.volts
+    }
+}
+
+#[test]
+fn a_custom_controller_reproduces_the_built_in_drive_it_copies() {
+    // The built-in conventional drive sampled at 100 Hz against a user's controller that
+    // returns the same V_ref at 100 Hz: the same trajectory, to the last bit.
+    let text = "[measurement]\ndrive_rate_hz = 100.0\n[simulation]\nduration_s = 30.0\nmetrics_window_s = 10.0\n";
+    let s = scenario(text);
+    let m = Drillstring::new(&s).unwrap();
+    let builtin = drillsim::sim::run(&m, |_| {}).unwrap();
+    let v_ref = m.initial_state().unwrap().steady.voltage_v;
+    let mut stepper = Stepper::new(&m).unwrap();
+    stepper
+        .set_controller(Box::new(ConstantVoltage {
+            volts: v_ref,
+            period: 0.01,
+            calls: 0,
+        }))
+        .unwrap();
+    stepper.advance_to(30.0, |_| {}).unwrap();
+    let custom = stepper.finish();
+    let w = column("bit_speed_rad_s");
+    assert_eq!(builtin.rows.len(), custom.rows.len());
+    let worst = builtin
+        .rows
+        .iter()
+        .zip(&custom.rows)
+        .map(|(a, b)| (a[w] - b[w]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-9, "bit speed differs by {worst} rad/s");
+    assert_eq!(builtin.metrics.stick_slip, custom.metrics.stick_slip);
+    // And the controller is what drives: 5 % more voltage turns the table faster.
+    let mut stepper = Stepper::new(&m).unwrap();
+    stepper
+        .set_controller(Box::new(ConstantVoltage {
+            volts: 1.05 * v_ref,
+            period: 0.01,
+            calls: 0,
+        }))
+        .unwrap();
+    stepper.advance_to(5.0, |_| {}).unwrap();
+    assert!(stepper.measurements().table_speed > 15.3);
+}
+
+#[test]
+fn stepping_continues_the_run_and_set_points_take_effect() {
+    // STRS at 24 rad/s (Fig. 13: smooth drilling): two steps give the one run's metrics to
+    // the solver's tolerance; a new set point moves the bit to it.
+    let text = "[drive]\nkind = \"strs\"\n[operation]\nrotary_speed_rad_s = 24.0\n[simulation]\nduration_s = 40.0\nmetrics_window_s = 10.0\n";
+    let s = scenario(text);
+    let m = Drillstring::new(&s).unwrap();
+    let one = drillsim::sim::run(&m, |_| {}).unwrap();
+    let mut stepper = Stepper::new(&m).unwrap();
+    stepper.advance_to(17.3, |_| {}).unwrap();
+    assert_eq!(stepper.time(), 17.3);
+    assert!((stepper.measurements().table_speed - 24.0).abs() < 1.0);
+    stepper.advance_to(40.0, |_| {}).unwrap();
+    let two = stepper.finish();
+    assert_eq!(
+        one.rows.len(),
+        two.rows.len(),
+        "no duplicated output row at the restart"
+    );
+    let rel = (one.metrics.bit_speed_mean_rad_s - two.metrics.bit_speed_mean_rad_s).abs() / 24.0;
+    assert!(rel < 1e-5, "mean bit speed differs by {rel} relative");
+    // A step of the set point to 30 rad/s at 10 s: the bit follows.
+    let mut stepper = Stepper::new(&m).unwrap();
+    stepper.advance_to(10.0, |_| {}).unwrap();
+    stepper.set_rotary_speed(30.0);
+    stepper.advance_to(40.0, |_| {}).unwrap();
+    let r = stepper.finish();
+    assert!(
+        (r.metrics.bit_speed_mean_rad_s - 30.0).abs() < 0.5,
+        "{:?}",
+        r.metrics
+    );
+}
+
+#[test]
+fn a_controller_is_refused_on_a_drive_without_a_motor_and_with_a_bad_period() {
+    let m = Drillstring::new(&scenario("[drive]\nkind = \"strs\"\n")).unwrap();
+    let mut stepper = Stepper::new(&m).unwrap();
+    let e = stepper
+        .set_controller(Box::new(ConstantVoltage {
+            volts: 600.0,
+            period: 0.01,
+            calls: 0,
+        }))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("drive.kind = strs"), "{e}");
+    let m = Drillstring::new(&Scenario::default()).unwrap();
+    let mut stepper = Stepper::new(&m).unwrap();
+    let e = stepper
+        .set_controller(Box::new(ConstantVoltage {
+            volts: 600.0,
+            period: 0.0,
+            calls: 0,
+        }))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("period_s() = 0"), "{e}");
+}
