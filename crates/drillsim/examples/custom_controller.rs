@@ -20,10 +20,10 @@ impl Controller for SpeedPi {
     fn period_s(&self) -> f64 {
         self.period
     }
-    fn command(&mut self, m: &Measurements, omega_set: f64) -> f64 {
+    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
         let e = omega_set - m.table_speed;
         self.integral += e * self.period;
-        self.v_ref + self.p * e + self.i * self.integral
+        Ok(self.v_ref + self.p * e + self.i * self.integral)
     }
 }
 

@@ -22,9 +22,9 @@ impl Controller for ConstantVoltage {
     fn period_s(&self) -> f64 {
         self.period
     }
-    fn command(&mut self, _m: &Measurements, _omega_set: f64) -> f64 {
+    fn command(&mut self, _m: &Measurements, _omega_set: f64) -> Result<f64, String> {
         self.calls += 1;
-        self.volts
+        Ok(self.volts)
     }
 }
 
@@ -128,4 +128,37 @@ fn a_controller_is_refused_on_a_drive_without_a_motor_and_with_a_bad_period() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("period_s() = 0"), "{e}");
+}
+
+/// Fails from a given time on.
+struct FailsAt(f64);
+
+impl Controller for FailsAt {
+    fn period_s(&self) -> f64 {
+        0.01
+    }
+    fn command(&mut self, m: &Measurements, _omega_set: f64) -> Result<f64, String> {
+        if m.t >= self.0 {
+            Err("no voltage today".into())
+        } else {
+            Ok(650.0)
+        }
+    }
+}
+
+#[test]
+fn a_failing_controller_stops_the_run_at_its_time() {
+    let m = Drillstring::new(&Scenario::default()).unwrap();
+    let mut stepper = Stepper::new(&m).unwrap();
+    stepper.set_controller(Box::new(FailsAt(2.0))).unwrap();
+    match stepper.advance_to(5.0, |_| {}) {
+        Err(drillsim::sim::SimError::Solve(drillsim::solver::SolveError::ControllerFailed {
+            t,
+            message,
+        })) => {
+            assert!((t - 2.0).abs() < 0.011, "{t}");
+            assert_eq!(message, "no voltage today");
+        }
+        other => panic!("expected the controller's failure, got {other:?}"),
+    }
 }

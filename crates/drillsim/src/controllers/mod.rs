@@ -396,6 +396,7 @@ pub trait Controller: Send {
     fn period_s(&self) -> f64;
     /// The motor voltage (V) for the measurements `m` (through the drive's channels:
     /// sampled, noisy, as `[measurement]` says) and the operation's speed set point
-    /// `omega_set` (rad/s) at the time `m.t`.
-    fn command(&mut self, m: &Measurements, omega_set: f64) -> f64;
+    /// `omega_set` (rad/s) at the time `m.t`. An error (or a voltage that is not finite)
+    /// stops the run with `SolveError::ControllerFailed` at that time.
+    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String>;
 }

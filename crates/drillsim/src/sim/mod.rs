@@ -116,6 +116,8 @@ pub struct Simulation<'m> {
     held: Option<DriveOutput>,
     /// A controller of the user's (`Stepper::set_controller`): it replaces the drive's law.
     custom: Option<Box<dyn crate::controllers::Controller>>,
+    /// The time and message of a controller's failure: the run stops at the next step.
+    controller_failure: Option<(f64, String)>,
     channels: Channels,
     kelly: KellyProbe,
     /// Scratch state and workspace for the at-rest stick test.
@@ -227,6 +229,7 @@ impl<'m> Simulation<'m> {
             next_update: 0.0,
             held: None,
             custom: None,
+            controller_failure: None,
             channels: Channels::new(&s.measurement),
             kelly: KellyProbe::new(model),
             middle: (reads_middle
@@ -383,10 +386,19 @@ impl<'m> Simulation<'m> {
         self.observer_feedback(&mut m);
         let inp = self.drive_input(t, x);
         let out = match &mut self.custom {
-            Some(c) => {
-                let v = c.command(&m, inp.omega_set);
-                crate::controllers::limited_voltage(v, &m, &self.limits, inp.omega_set)
-            }
+            Some(c) => match c.command(&m, inp.omega_set) {
+                Ok(v) if v.is_finite() => {
+                    crate::controllers::limited_voltage(v, &m, &self.limits, inp.omega_set)
+                }
+                result => {
+                    let message = match result {
+                        Err(e) => e,
+                        Ok(v) => format!("returned the voltage {v}: must be a finite number"),
+                    };
+                    self.controller_failure.get_or_insert((t, message));
+                    self.held.unwrap_or_default()
+                }
+            },
             None => self.drive.command(&m, &inp, &self.limits),
         };
         self.held = Some(out);
@@ -661,7 +673,13 @@ impl HybridSystem for Simulation<'_> {
             .step(t, w, x[self.model.idx.drilled_depth], self.stuck);
     }
 
-    fn runaway(&self, _t: f64, x: &[f64]) -> Option<String> {
+    fn halt(&self, t: f64, x: &[f64]) -> Option<SolveError> {
+        if let Some((at, message)) = &self.controller_failure {
+            return Some(SolveError::ControllerFailed {
+                t: *at,
+                message: message.clone(),
+            });
+        }
         let i = &self.model.idx;
         let speeds = [
             (
@@ -676,10 +694,13 @@ impl HybridSystem for Simulation<'_> {
             ),
         ];
         speeds.iter().find(|s| s.2.abs() > RUNAWAY_SPEED).map(|(name, k, w)| {
-            format!(
-                "the {name} (state '{}') is {w:.0} rad/s, beyond ±{RUNAWAY_SPEED} rad/s: an unstable closed loop (drillsim stability shows its modes)",
-                self.model.plan.state_name(*k)
-            )
+            SolveError::Runaway {
+                t,
+                what: format!(
+                    "the {name} (state '{}') is {w:.0} rad/s, beyond ±{RUNAWAY_SPEED} rad/s: an unstable closed loop (drillsim stability shows its modes)",
+                    self.model.plan.state_name(*k)
+                ),
+            }
         })
     }
 

@@ -92,6 +92,8 @@ pub enum SolveError {
     NonFinite { t: f64, h: f64, state: String },
     #[error("the simulation ran away at t = {t:.6} s: {what}")]
     Runaway { t: f64, what: String },
+    #[error("the controller failed at t = {t:.6} s: {message}")]
+    ControllerFailed { t: f64, message: String },
     #[error("the step size collapsed to {h:.3e} s at t = {t:.6} s; state '{state}' limits it")]
     StepCollapse { t: f64, h: f64, state: String },
     #[error(
@@ -339,8 +341,8 @@ pub fn integrate<S: HybridSystem>(
                     dense.eval(te, &mut y);
                     t = te;
                     sys.accepted(t, &y);
-                    if let Some(what) = sys.runaway(t, &y) {
-                        return Err(SolveError::Runaway { t, what });
+                    if let Some(e) = sys.halt(t, &y) {
+                        return Err(e);
                     }
                     sys.handle_event(i, t, &mut y);
                     st.events += 1;
@@ -363,8 +365,8 @@ pub fn integrate<S: HybridSystem>(
                     std::mem::swap(&mut k1, &mut k7);
                     std::mem::swap(&mut g_old, &mut g_new);
                     sys.accepted(t, &y);
-                    if let Some(what) = sys.runaway(t, &y) {
-                        return Err(SolveError::Runaway { t, what });
+                    if let Some(e) = sys.halt(t, &y) {
+                        return Err(e);
                     }
                 }
             }

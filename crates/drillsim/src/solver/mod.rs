@@ -41,9 +41,9 @@ pub trait HybridSystem {
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]);
     /// Called after every accepted step (and after each event) with the state at t.
     fn accepted(&mut self, _t: f64, _x: &[f64]) {}
-    /// Checked after every accepted step: a description of a physically impossible state
-    /// (a run away loop), which stops the integration with [`SolveError::Runaway`].
-    fn runaway(&self, _t: f64, _x: &[f64]) -> Option<String> {
+    /// Checked after every accepted step: an error that stops the integration there (a
+    /// run-away loop, a failed controller).
+    fn halt(&self, _t: f64, _x: &[f64]) -> Option<SolveError> {
         None
     }
     /// Called at each requested output time with the interpolated state.
