@@ -18,3 +18,15 @@ pub mod operations;
 pub mod scenario;
 pub mod sim;
 pub mod solver;
+
+/// An error and its sources, one after another (as the CLI prints them): library errors
+/// keep the field and the cause in their chain, not only in the top message.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text += &format!(": {s}");
+        source = s.source();
+    }
+    text
+}

@@ -21,16 +21,7 @@ fn file(name: &str) -> Scenario {
     s
 }
 
-/// An error and its sources, as the CLI prints them.
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        text += &format!(": {s}");
-        source = s.source();
-    }
-    text
-}
+use drillsim::error_chain;
 
 fn run(s: &Scenario) -> RunResult {
     drillsim::sim::run(&Drillstring::new(s).unwrap(), |_| {}).unwrap()

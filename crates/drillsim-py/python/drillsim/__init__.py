@@ -1,0 +1,143 @@
+"""drillsim: drillstring stick-slip and bit-bounce simulator and top-drive controller design.
+
+Python bindings of the Rust library (the same model, solver and analyses as the `drillsim`
+command line). A scenario is built from the built-in default, a TOML file or TOML text and
+changed field by field; `run` simulates it and returns the time series as NumPy arrays.
+
+    import drillsim
+    s = drillsim.Scenario.default()          # the paper's Fig. 10 case
+    s.set("operation.wob_n", 150e3)
+    r = drillsim.run(s)
+    r.metrics["stick_slip"], r.timeseries["bit_speed_rad_s"]
+
+Errors in a scenario raise ValueError naming the field, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from . import _drillsim
+
+__all__ = ["Scenario", "RunResult", "run", "modes", "stability", "lqr_gains", "threshold"]
+
+
+def _toml_literal(value: Any) -> str:
+    """A Python value as a TOML value (numbers, strings, booleans, lists of them)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
+    raise TypeError(f"cannot set a {type(value).__name__}: use a number, string, bool or list")
+
+
+class Scenario:
+    """A scenario: every field of the scenario file, with the built-in defaults."""
+
+    def __init__(self, inner: "_drillsim._Scenario"):
+        self._inner = inner
+
+    @staticmethod
+    def default() -> "Scenario":
+        """The built-in default: the paper's Fig. 10 case (4200 m, 15 rad/s, 175 kN)."""
+        return Scenario(_drillsim._Scenario.default())
+
+    @staticmethod
+    def from_file(path: str) -> "Scenario":
+        """A scenario file (TOML); fields not given take the defaults."""
+        return Scenario(_drillsim._Scenario.from_file(str(path)))
+
+    @staticmethod
+    def from_toml(text: str, source: str = "<text>") -> "Scenario":
+        """A scenario from TOML text; `source` names it in error messages."""
+        return Scenario(_drillsim._Scenario.from_toml(text, source))
+
+    def set(self, field: str, value: Any) -> "Scenario":
+        """Sets one field by its dotted path, as the CLI's --set (e.g. "operation.wob_n")."""
+        self._inner.set(f"{field}={_toml_literal(value)}")
+        return self
+
+    def validate(self) -> None:
+        """Raises ValueError listing every problem, or returns None."""
+        self._inner.validate()
+
+    def to_dict(self) -> dict:
+        """Every field, as a nested dict."""
+        return json.loads(self._inner.to_json())
+
+    @property
+    def name(self) -> str:
+        return self._inner.name()
+
+    def __repr__(self) -> str:
+        return f"Scenario({self.name!r})"
+
+
+class RunResult:
+    """A run: `timeseries` (column name → NumPy array, the CSV's columns), `metrics`,
+    `solver`, `observer` (scores, when the observer ran) and `events`."""
+
+    def __init__(self, raw: "_drillsim._RunResult"):
+        columns = list(raw.columns)
+        data = np.frombuffer(raw.data(), dtype=np.float64).reshape(-1, len(columns))
+        self.timeseries = {c: data[:, k].copy() for k, c in enumerate(columns)}
+        self.metrics = json.loads(raw.metrics_json)
+        self.solver = json.loads(raw.solver_json)
+        self.observer = json.loads(raw.observer_json) if raw.observer_json else None
+        self.events = [dict(time_s=t, kind=k, detail=d) for t, k, d in raw.events]
+
+    def to_pandas(self):
+        """The time series as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.timeseries)
+
+
+def run(
+    scenario: Scenario,
+    controller: Optional[Callable[[dict], float]] = None,
+    rate_hz: float = 100.0,
+) -> RunResult:
+    """Runs the scenario. With `controller`, that function is the drive: it is called at
+    `rate_hz` with the sampled measurements (a dict: t, current, voltage, table_angle,
+    table_speed, surface_torque, hook_load, bit_angle, bit_speed, omega_set) and returns
+    the motor voltage (V). An exception in it stops the run and is re-raised (as the cause
+    of a RuntimeError that gives the simulated time). The GIL is released while the
+    simulation runs, so threads and process pools run cases in parallel."""
+    return RunResult(_drillsim.run(scenario._inner, controller, rate_hz))
+
+
+def modes(scenario: Scenario) -> dict:
+    """Natural frequencies and mode shapes (as `drillsim modes --json`)."""
+    return json.loads(_drillsim.modes(scenario._inner))
+
+
+def stability(scenario: Scenario) -> dict:
+    """Linear stability of steady drilling (as `drillsim stability --json`)."""
+    return json.loads(_drillsim.stability(scenario._inner))
+
+
+def lqr_gains(scenario: Scenario) -> dict:
+    """The LQR design at the scenario's depth (as `drillsim lqr`)."""
+    return json.loads(_drillsim.lqr_gains(scenario._inner))
+
+
+def threshold(
+    scenario: Scenario,
+    field: str = "operation.rotary_speed_rad_s",
+    lo: float = 1.0,
+    hi: float = 80.0,
+    tolerance: float = 0.1,
+    simulated: bool = False,
+) -> dict:
+    """The threshold of `field` at the scenario's WOB (as `drillsim threshold`)."""
+    return json.loads(
+        _drillsim.threshold(scenario._inner, field, lo, hi, tolerance, simulated)
+    )

@@ -1,0 +1,280 @@
+//! Python bindings of drillsim: the `drillsim._drillsim` extension module. The Python package
+//! `drillsim` (python/drillsim/__init__.py) wraps it: dicts, NumPy arrays, docstrings.
+//! Every entry takes and returns plain data (TOML or JSON text, bytes of f64), so the
+//! Python side owns the conversions and this file stays a thin layer over the library.
+
+use drillsim::controllers::{Controller, Measurements};
+use drillsim::model::Drillstring;
+use drillsim::scenario::{validate, Scenario};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use drillsim::error_chain as chain;
+
+fn value_error(e: &dyn std::error::Error) -> PyErr {
+    PyValueError::new_err(chain(e))
+}
+
+/// A scenario: the parsed file with `--set`-style changes.
+#[pyclass(name = "_Scenario", module = "drillsim._drillsim")]
+#[derive(Clone)]
+struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    #[staticmethod]
+    fn default() -> Self {
+        PyScenario {
+            inner: Scenario::default(),
+        }
+    }
+    #[staticmethod]
+    fn from_file(path: &str) -> PyResult<Self> {
+        Scenario::from_file(std::path::Path::new(path))
+            .map(|inner| PyScenario { inner })
+            .map_err(|e| value_error(&e))
+    }
+    #[staticmethod]
+    fn from_toml(text: &str, name: &str) -> PyResult<Self> {
+        Scenario::from_toml(text, name)
+            .map(|inner| PyScenario { inner })
+            .map_err(|e| value_error(&e))
+    }
+    /// `path=value` with a TOML value, as `--set`.
+    fn set(&mut self, assignment: &str) -> PyResult<()> {
+        self.inner.set(assignment).map_err(|e| value_error(&e))
+    }
+    fn validate(&self) -> PyResult<()> {
+        validate(&self.inner).map_err(|e| value_error(&e))
+    }
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.inner).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+}
+
+/// A Python callable as the drive: called with the sampled measurements (a dict) and the
+/// speed set point, it returns the motor voltage.
+struct PyController {
+    function: Py<PyAny>,
+    period: f64,
+}
+
+impl Controller for PyController {
+    fn period_s(&self) -> f64 {
+        self.period
+    }
+    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
+        Python::attach(|py| {
+            let d = PyDict::new(py);
+            let items = [
+                ("t", m.t),
+                ("current", m.current),
+                ("voltage", m.voltage),
+                ("table_angle", m.table_angle),
+                ("table_speed", m.table_speed),
+                ("surface_torque", m.surface_torque),
+                ("hook_load", m.hook_load),
+                ("bit_angle", m.bit_angle),
+                ("bit_speed", m.bit_speed),
+                ("omega_set", omega_set),
+            ];
+            for (k, v) in items {
+                d.set_item(k, v).map_err(|e| e.to_string())?;
+            }
+            let out = self.function.call1(py, (d,)).map_err(|e| {
+                let text = e.to_string();
+                // Keep the exception itself for the caller to re-raise.
+                LAST_ERROR.with(|slot| *slot.borrow_mut() = Some(e));
+                text
+            })?;
+            out.extract::<f64>(py)
+                .map_err(|_| "the controller must return the motor voltage as a number".to_string())
+        })
+    }
+}
+
+thread_local! {
+    /// The Python exception a controller raised, to re-raise it from `run`.
+    static LAST_ERROR: std::cell::RefCell<Option<PyErr>> = const { std::cell::RefCell::new(None) };
+}
+
+/// What `run` returns to the Python wrapper.
+#[pyclass(name = "_RunResult", module = "drillsim._drillsim")]
+struct PyRunResult {
+    #[pyo3(get)]
+    columns: Vec<String>,
+    data: Vec<f64>,
+    #[pyo3(get)]
+    metrics_json: String,
+    #[pyo3(get)]
+    solver_json: String,
+    #[pyo3(get)]
+    observer_json: Option<String>,
+    #[pyo3(get)]
+    events: Vec<(f64, String, String)>,
+}
+
+#[pymethods]
+impl PyRunResult {
+    /// The time series, row-major f64 (native byte order), len(columns) per row.
+    fn data<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let bytes: Vec<u8> = self.data.iter().flat_map(|v| v.to_ne_bytes()).collect();
+        PyBytes::new(py, &bytes)
+    }
+}
+
+/// Runs the scenario; with `controller`, that callable is the drive at `rate_hz`. The GIL
+/// is released while the simulation runs (a Python controller takes it at each update).
+#[pyfunction]
+#[pyo3(signature = (scenario, controller=None, rate_hz=100.0))]
+fn run(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    controller: Option<Py<PyAny>>,
+    rate_hz: f64,
+) -> PyResult<PyRunResult> {
+    let s = scenario.inner.clone();
+    let model = Drillstring::new(&s).map_err(|e| value_error(&e))?;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "rate_hz = {rate_hz}: must be a finite number > 0"
+        )));
+    }
+    let result = py.detach(
+        || -> Result<drillsim::sim::RunResult, drillsim::sim::SimError> {
+            let mut stepper = drillsim::sim::Stepper::new(&model)?;
+            if let Some(f) = controller {
+                stepper.set_controller(Box::new(PyController {
+                    function: f,
+                    period: 1.0 / rate_hz,
+                }))?;
+            }
+            stepper.advance_to(s.simulation.duration_s, |_| {})?;
+            Ok(stepper.finish())
+        },
+    );
+    let r = match result {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(err) = LAST_ERROR.with(|slot| slot.borrow_mut().take()) {
+                let t = match &e {
+                    drillsim::sim::SimError::Solve(
+                        drillsim::solver::SolveError::ControllerFailed { t, .. },
+                    ) => *t,
+                    _ => f64::NAN,
+                };
+                let wrapped = PyRuntimeError::new_err(format!(
+                    "the controller raised at t = {t:.6} s: {err}"
+                ));
+                wrapped.set_cause(py, Some(err));
+                return Err(wrapped);
+            }
+            return Err(PyRuntimeError::new_err(chain(&e)));
+        }
+    };
+    let ncol = if r.observer.is_some() {
+        drillsim::sim::NCOL
+    } else {
+        drillsim::sim::NCOL_WITHOUT_OBSERVER
+    };
+    let json = |v: &dyn erased::Json| v.json();
+    Ok(PyRunResult {
+        columns: drillsim::sim::COLUMNS[..ncol]
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
+        data: r
+            .rows
+            .iter()
+            .flat_map(|row| row[..ncol].iter().copied())
+            .collect(),
+        metrics_json: json(&r.metrics),
+        solver_json: json(&r.solver),
+        observer_json: r.observer.as_ref().map(|o| json(o)),
+        events: r
+            .events
+            .iter()
+            .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone()))
+            .collect(),
+    })
+}
+
+mod erased {
+    /// Anything serde serialises, as JSON text.
+    pub trait Json {
+        fn json(&self) -> String;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn json(&self) -> String {
+            serde_json::to_string(self).unwrap_or_else(|e| format!("\"{e}\""))
+        }
+    }
+}
+
+/// The analyses, as JSON text with the CLI's meanings.
+#[pyfunction]
+fn modes(scenario: &PyScenario) -> PyResult<String> {
+    let r = drillsim::analysis::modes::modes(&scenario.inner).map_err(|e| value_error(&e))?;
+    Ok(erased::Json::json(&r))
+}
+
+#[pyfunction]
+fn stability(scenario: &PyScenario) -> PyResult<String> {
+    let r =
+        drillsim::analysis::stability::stability(&scenario.inner).map_err(|e| value_error(&e))?;
+    Ok(erased::Json::json(&r))
+}
+
+#[pyfunction]
+fn lqr_gains(scenario: &PyScenario) -> PyResult<String> {
+    let r = drillsim::controllers::lqr::design(&scenario.inner, &Default::default())
+        .map_err(|e| value_error(&e))?;
+    Ok(erased::Json::json(&r))
+}
+
+#[pyfunction]
+#[pyo3(signature = (scenario, field, lo, hi, tolerance=0.1, simulated=false))]
+fn threshold(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    field: &str,
+    lo: f64,
+    hi: f64,
+    tolerance: f64,
+    simulated: bool,
+) -> PyResult<String> {
+    use drillsim::analysis::threshold::Criterion;
+    if !(tolerance > 0.0 && tolerance.is_finite() && lo < hi) {
+        return Err(PyValueError::new_err(format!(
+            "threshold: need lo < hi and tolerance > 0 (got {lo}, {hi}, {tolerance})"
+        )));
+    }
+    let c = if simulated {
+        Criterion::Simulated
+    } else {
+        Criterion::Linear
+    };
+    let s = scenario.inner.clone();
+    let r = py
+        .detach(|| drillsim::analysis::threshold::threshold(&s, field, lo, hi, 24, tolerance, c))
+        .map_err(|e| value_error(&e))?;
+    Ok(erased::Json::json(&r))
+}
+
+#[pymodule]
+fn _drillsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyRunResult>()?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(modes, m)?)?;
+    m.add_function(wrap_pyfunction!(stability, m)?)?;
+    m.add_function(wrap_pyfunction!(lqr_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(threshold, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,110 @@
+"""The Python package against the library and the CLI (run by scripts/python-tests.sh)."""
+
+import json
+import pathlib
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import drillsim
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+CLI = ROOT / "target" / "release" / "drillsim"
+
+
+def test_default_run_matches_the_cli_bit_for_bit(tmp_path):
+    r = drillsim.run(drillsim.Scenario.default())
+    subprocess.run([str(CLI), "run", "--quiet", "--out", str(tmp_path)], check=True)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert r.metrics == summary["metrics"]
+    assert r.metrics["stick_slip"] and r.metrics["bit_bounce"]
+    # The time series are the CSV's columns.
+    header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert list(r.timeseries) == header
+    assert len(r.timeseries["time_s"]) == r.timeseries["bit_speed_rad_s"].shape[0] == 10001
+
+
+def test_a_bad_field_or_value_raises_naming_it():
+    with pytest.raises(ValueError, match="wobb"):
+        drillsim.Scenario.default().set("operation.wobb", 1.0)
+    s = drillsim.Scenario.default().set("operation.wob_n", -5.0)
+    with pytest.raises(ValueError, match=r"operation.wob_n = -5: must be a finite number > 0"):
+        drillsim.run(s)
+    with pytest.raises(ValueError, match="2 problems"):
+        s.set("string.collar.segments", 0).validate()
+
+
+def test_scenarios_from_toml_and_files_and_to_dict():
+    s = drillsim.Scenario.from_toml('name = "fast"\n[operation]\nrotary_speed_rad_s = 24.0\n')
+    assert s.name == "fast" and s.to_dict()["operation"]["rotary_speed_rad_s"] == 24.0
+    f = drillsim.Scenario.from_file(str(ROOT / "scenarios" / "fig11.toml"))
+    assert f.to_dict()["drive"]["kind"] == "lqr"
+    with pytest.raises(ValueError, match="notes.toml"):
+        drillsim.Scenario.from_toml("[operation]\nwob = 1\n", "notes.toml")
+
+
+def test_a_python_controller_reproduces_the_built_in_drive_it_copies():
+    # The conventional drive sampled at 100 Hz, and a Python function returning the same
+    # V_ref at 100 Hz: the same bit speed to 1e-9.
+    s = drillsim.Scenario.default().set("measurement.drive_rate_hz", 100.0)
+    s.set("simulation.duration_s", 20.0).set("simulation.metrics_window_s", 5.0)
+    builtin = drillsim.run(s)
+    v_ref = builtin.timeseries["motor_voltage_v"][0]
+    calls = []
+
+    def constant(m):
+        calls.append(m["t"])
+        return v_ref
+
+    custom = drillsim.run(s, controller=constant, rate_hz=100.0)
+    assert len(calls) >= 2000
+    diff = np.abs(builtin.timeseries["bit_speed_rad_s"] - custom.timeseries["bit_speed_rad_s"])
+    assert diff.max() <= 1e-9
+
+
+def test_an_exception_in_a_controller_propagates_with_the_time():
+    def failing(m):
+        if m["t"] >= 2.0:
+            raise KeyError("sensor lost")
+        return 650.0
+
+    with pytest.raises(RuntimeError, match=r"t = 2\.0") as info:
+        drillsim.run(drillsim.Scenario.default(), controller=failing)
+    assert isinstance(info.value.__cause__, KeyError)
+
+
+def test_the_gil_is_released_while_a_run_goes_on():
+    # A Python thread counts while the main thread is inside run(): it can only count if
+    # the run let go of the GIL.
+    count = [0]
+    stop = threading.Event()
+    started = threading.Event()
+
+    def counter():
+        started.set()
+        while not stop.is_set():
+            count[0] += 1
+
+    t = threading.Thread(target=counter)
+    t.start()
+    started.wait()
+    before = count[0]
+    drillsim.run(drillsim.Scenario.default().set("simulation.duration_s", 30.0).set("simulation.metrics_window_s", 5.0))
+    during = count[0] - before
+    stop.set()
+    t.join()
+    assert during > 100_000, during
+
+
+def test_the_analyses_have_the_cli_meanings():
+    s = drillsim.Scenario.default()
+    st = drillsim.stability(s)
+    assert st["stable"] is False and st["max_growth_rate"] > 0
+    k = drillsim.lqr_gains(s)["gains"]
+    assert len(k) == 5 and abs(k[3] - 22.591) < 1e-3
+    m = drillsim.modes(s)
+    assert m["torsional"]["omega_rad_s"][0] > 0
+    th = drillsim.threshold(s)
+    assert 40.0 < th["threshold"] < 50.0
