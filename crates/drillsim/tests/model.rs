@@ -189,7 +189,7 @@ fn initial_states_are_equilibria() {
         let mut ws = m.plan.workspace();
         let mut dx = vec![0.0; m.n_states()];
         m.plan.rhs(0.0, &init.x, &u, &mut ws, &mut dx);
-        for i in 0..m.n_states() {
+        for (i, &rate) in dx.iter().enumerate() {
             let e = m.plan.state_element(i);
             if matches!(
                 m.graph.elements[e].kind,
@@ -199,10 +199,10 @@ fn initial_states_are_equilibria() {
             }
             let scale = m.nominal_scales()[i];
             assert!(
-                dx[i].abs() < 1e-6 * scale.max(1.0) * 1e3,
+                rate.abs() < 1e-6 * scale.max(1.0) * 1e3,
                 "{state:?}: d/dt {} = {}",
                 m.plan.state_name(i),
-                dx[i]
+                rate
             );
         }
         assert!((m.plan.read(m.probes.wob, &ws) - 175e3).abs() < 1e-6 * 175e3);
@@ -303,9 +303,9 @@ fn no_model_is_built_from_invalid_input_and_every_problem_is_reported() {
     let mut s = drillsim::scenario::Scenario::default();
     s.string.collar.segments = 0;
     s.operation.wob_n = -1.0;
-    let err = drillsim::model::Drillstring::new(&s)
-        .err()
-        .expect("must not build");
+    let Err(err) = drillsim::model::Drillstring::new(&s) else {
+        panic!("must not build")
+    };
     let text = err.to_string();
     assert!(text.contains("2 problems"), "{text}");
     assert!(

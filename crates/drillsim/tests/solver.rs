@@ -34,7 +34,7 @@ impl<F: FnMut(f64, &[f64], &mut [f64])> HybridSystem for Sys<F> {
     fn handle_event(&mut self, _: usize, t: f64, x: &mut [f64]) {
         self.impacts.push(t);
         x[0] = 1e-12; // just above the floor, so the next fall is a new crossing
-        x[1] = -self.bounce.unwrap() * x[1];
+        x[1] *= -self.bounce.unwrap();
     }
     fn output(&mut self, t: f64, x: &[f64]) {
         self.outputs.push((t, x.to_vec()));

@@ -5,10 +5,12 @@ use drillsim::analysis::threshold::{threshold, Criterion, SPEED_FIELD};
 use drillsim::scenario::{DriveSpec, Scenario};
 
 fn with_drive(kind: &str, wob: f64) -> Scenario {
-    let mut s = Scenario::default();
-    s.drive = toml::Value::Table(toml::from_str(&format!("kind = \"{kind}\"")).unwrap())
-        .try_into::<DriveSpec>()
-        .unwrap();
+    let mut s = Scenario {
+        drive: toml::Value::Table(toml::from_str(&format!("kind = \"{kind}\"")).unwrap())
+            .try_into::<DriveSpec>()
+            .unwrap(),
+        ..Default::default()
+    };
     s.operation.wob_n = wob;
     s
 }

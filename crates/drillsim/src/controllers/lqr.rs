@@ -127,12 +127,10 @@ pub fn design(s: &Scenario, w: &Weights) -> Result<Design, CareError> {
 
 /// The LQR of (a, b) with Q = diag(q), R = r: the gains, the closed-loop poles sorted by real
 /// part, and the CARE's relative residual.
-fn solve(
-    a: &Mat<f64>,
-    b: &Mat<f64>,
-    q: &[f64],
-    r: f64,
-) -> Result<(Vec<f64>, Vec<[f64; 2]>, f64), CareError> {
+/// What [`solve`] gives: the gains, the sorted closed-loop poles, the CARE's relative residual.
+type LqrSolution = (Vec<f64>, Vec<[f64; 2]>, f64);
+
+fn solve(a: &Mat<f64>, b: &Mat<f64>, q: &[f64], r: f64) -> Result<LqrSolution, CareError> {
     let n = q.len();
     let q = Mat::<f64>::from_fn(n, n, |i, j| if i == j { q[i] } else { 0.0 });
     let r = Mat::<f64>::from_fn(1, 1, |_, _| r);

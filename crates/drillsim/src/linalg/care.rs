@@ -152,7 +152,8 @@ pub fn solve(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> Result<C
                 x[(i, j)] + 0.5 * (delta[(i, j)] + delta[(j, i)])
             });
             let (resn, reln) = residual(a, &g, q, &xn);
-            if !(fro(&resn) < fro(&res)) {
+            // Stop unless the residual fell (a NaN residual stops too).
+            if fro(&resn).partial_cmp(&fro(&res)) != Some(std::cmp::Ordering::Less) {
                 break;
             }
             x = xn;
@@ -179,12 +180,13 @@ pub fn solve(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> Result<C
         sign_iterations: iterations,
         refinements,
     };
-    if !(max_re < 0.0) {
+    // NaN fails both checks.
+    if max_re.partial_cmp(&0.0) != Some(std::cmp::Ordering::Less) {
         return Err(CareError::Check(format!(
             "closed loop not stable: max Re λ = {max_re:e}"
         )));
     }
-    if !(rel < 1e-8) {
+    if rel.partial_cmp(&1e-8) != Some(std::cmp::Ordering::Less) {
         return Err(CareError::Check(format!("relative residual {rel:e}")));
     }
     Ok(care)

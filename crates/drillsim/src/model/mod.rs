@@ -436,9 +436,9 @@ impl Drillstring {
         let force = s.operation.wob_n.max(1e4);
         let torque = 5e3;
         let mut scale = vec![1.0; self.n_states()];
-        for i in 0..self.n_states() {
+        for (i, si) in scale.iter_mut().enumerate() {
             let e = self.plan.state_element(i);
-            scale[i] = match &self.graph.elements[e].kind {
+            *si = match &self.graph.elements[e].kind {
                 crate::bondgraph::Kind::I { inertia } => {
                     if self.handles.axial_mass.contains(&e) {
                         inertia * 0.1

@@ -140,8 +140,8 @@ impl KalmanFilter {
 
     /// Starts at the chain state `z` (model units, the torsional model's layout).
     pub fn start(&mut self, z: &[f64]) {
-        for i in 0..self.n {
-            self.x[i] = z[i] / self.scale[i];
+        for ((x, z), d) in self.x.iter_mut().zip(z).zip(&self.scale) {
+            *x = z / d;
         }
     }
 
@@ -256,15 +256,15 @@ impl KalmanFilter {
         let (n, nt, ny) = (self.n, self.nt, self.ny);
         // One measurement at a time (the noises are independent): K = P hᵀ / (h P hᵀ + r).
         let ph = &mut self.ph;
-        for m in 0..ny {
+        for (m, &ym) in y.iter().enumerate().take(ny) {
             let h = &self.c[m * n..(m + 1) * n];
             for (i, phi) in ph.iter_mut().enumerate().take(nt) {
                 *phi = (0..n).map(|j| self.p[i * nt + j] * h[j]).sum();
             }
             let s = (0..n).map(|j| h[j] * ph[j]).sum::<f64>() + self.r[m];
-            let innovation = y[m] - (0..n).map(|j| h[j] * self.x[j]).sum::<f64>();
-            for i in 0..nt {
-                self.x[i] += ph[i] * innovation / s;
+            let innovation = ym - (0..n).map(|j| h[j] * self.x[j]).sum::<f64>();
+            for (x, p) in self.x.iter_mut().zip(ph.iter()) {
+                *x += p * innovation / s;
             }
             for i in 0..nt {
                 for j in 0..nt {

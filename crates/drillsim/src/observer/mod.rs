@@ -122,8 +122,8 @@ impl LinearObserver {
 
     /// Sets the estimate (in the model's units).
     pub fn set(&mut self, z: &[f64]) {
-        for i in 0..self.n {
-            self.z[i] = z[i] / self.scale[i];
+        for ((zi, v), d) in self.z.iter_mut().zip(z).zip(&self.scale) {
+            *zi = v / d;
         }
     }
 

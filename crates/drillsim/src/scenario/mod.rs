@@ -640,8 +640,15 @@ impl Default for Scenario {
     }
 }
 
-/// Named presets: (name, description, overrides).
-pub const PRESETS: &[(&str, &str, &[(&str, &str)])] = &[
+/// A preset: its name, its description and its `--set`-style overrides.
+pub type Preset = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+);
+
+/// Named presets.
+pub const PRESETS: &[Preset] = &[
     (
         "paper-text",
         "segments 1/10/10 as the paper's text says",
