@@ -7,6 +7,17 @@
 //! → results (the `drillsim` binary's crate writes them as CSV, JSON and plots). On the
 //! side: [`analysis`]
 //! (modes, stability, threshold speed) and [`linalg`] (the Riccati equation).
+//!
+//! ```
+//! use drillsim::{model::Drillstring, scenario::Scenario, sim};
+//! // The paper's Fig. 10 case, shortened; every field can be changed like the CLI's --set.
+//! let mut s = Scenario::default();
+//! s.set("simulation.duration_s=4").unwrap();
+//! s.set("simulation.metrics_window_s=2").unwrap();
+//! let model = Drillstring::new(&s).unwrap(); // validates the scenario first
+//! let r = sim::run(&model, |_| {}).unwrap();
+//! assert!(r.metrics.bit_speed_mean_rad_s > 10.0);
+//! ```
 
 pub mod analysis;
 pub mod bondgraph;

@@ -391,6 +391,25 @@ pub(crate) fn limited_voltage(v: f64, m: &Measurements, limits: &Limits, rate: f
 /// scenario whose drive acts through the DC motor; the motor's current and voltage limits
 /// (`[motor]`) still apply to what it returns. The simulation calls it through a trait
 /// object once per update, never in the integrator's inner loop.
+///
+/// ```
+/// use drillsim::controllers::{Controller, Measurements};
+/// /// A proportional speed loop around a fixed voltage, at 50 Hz.
+/// struct Speed { v0: f64, gain: f64 }
+/// impl Controller for Speed {
+///     fn period_s(&self) -> f64 { 0.02 }
+///     fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
+///         Ok(self.v0 + self.gain * (omega_set - m.table_speed))
+///     }
+/// }
+/// let mut s = drillsim::scenario::Scenario::default();
+/// s.set("simulation.duration_s=2").unwrap();
+/// s.set("simulation.metrics_window_s=1").unwrap();
+/// let model = drillsim::model::Drillstring::new(&s).unwrap();
+/// let mut run = drillsim::sim::Stepper::new(&model).unwrap();
+/// run.set_controller(Box::new(Speed { v0: 650.0, gain: 20.0 })).unwrap();
+/// run.advance_to(2.0, |_| {}).unwrap();
+/// ```
 pub trait Controller: Send {
     /// Update period (s), > 0.
     fn period_s(&self) -> f64;

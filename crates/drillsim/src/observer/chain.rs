@@ -112,7 +112,7 @@ pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
     segs
 }
 
-/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = [V];
+/// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = \[V\];
 /// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
 pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
     let segs = observer_segments(s);

@@ -1,5 +1,5 @@
 //! The Kalman baseline (docs/observer.md): an extended Kalman filter on the adaptive
-//! observer's torsional chain ([`chain::torsional`] without its random-walk torque), with
+//! observer's torsional chain ([`super::chain::torsional`] without its random-walk torque), with
 //! the torque on bit given by the bit–rock law (Eqs. 3–8, SPEC §4) at the estimated bit
 //! speed and WOB, and the law's friction parameters θ = (μ₀, μ₀ α) as random-walk states.
 //!

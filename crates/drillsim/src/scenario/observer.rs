@@ -49,7 +49,7 @@ pub struct ObserverSpec {
     /// (m/s²; the profile of Eq. 2 gives s_0 b² ω² ≈ 0.23 m/s² at 15 rad/s).
     pub tob_rate_n_m_s: f64,
     pub surface_acceleration_m_s2: f64,
-    /// The parameter estimator: on/off, its start values (0 = the [rock] value) and its
+    /// The parameter estimator: on/off, its start values (0 = the `[rock]` value) and its
     /// memory (s).
     pub estimate_parameters: bool,
     pub initial_friction_mu0: f64,
@@ -100,8 +100,8 @@ pub const TOB_RATE_FEEDING: f64 = 3e3;
 
 impl ObserverSpec {
     /// The torque on bit's random-walk rate (N m/s): the configured one, or when 0 the
-    /// automatic choice, [`TOB_RATE_FEEDING`] if the observer feeds the drive, else
-    /// [`TOB_RATE_WATCHING`].
+    /// automatic choice, `TOB_RATE_FEEDING` if the observer feeds the drive, else
+    /// `TOB_RATE_WATCHING`.
     pub fn tob_rate(&self, feeds_drive: bool) -> f64 {
         if self.tob_rate_n_m_s > 0.0 {
             self.tob_rate_n_m_s

@@ -858,6 +858,21 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
 /// [`finish`](Self::finish) for the same [`RunResult`] as [`run`]. Each advance restarts
 /// the integrator at the current state (the step sequence, not the model, differs from one
 /// [`run`]).
+///
+/// ```
+/// use drillsim::{model::Drillstring, scenario::Scenario, sim::Stepper};
+/// let mut s = Scenario::default();
+/// s.set("simulation.duration_s=4").unwrap();
+/// s.set("simulation.metrics_window_s=2").unwrap();
+/// let model = Drillstring::new(&s).unwrap();
+/// let mut run = Stepper::new(&model).unwrap();
+/// run.advance_to(2.0, |_| {}).unwrap();
+/// let table = run.measurements().table_speed; // read the state mid-run
+/// run.set_rotary_speed(20.0); // a new set point from now on
+/// run.advance_to(4.0, |_| {}).unwrap();
+/// let result = run.finish();
+/// assert!(table > 14.0 && result.rows.len() > 0);
+/// ```
 pub struct Stepper<'m> {
     sim: Simulation<'m>,
     x: Vec<f64>,
