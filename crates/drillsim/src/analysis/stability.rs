@@ -108,7 +108,7 @@ pub fn linearise(
 }
 
 pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
-    let (jac, m, _) = linearise(s, 1e-6)?;
+    let (jac, m, xz) = linearise(s, 1e-6)?;
     let n = jac.nrows();
     // Similarity-scale by the states' nominal sizes, D⁻¹ J D: same eigenvalues, balanced
     // entries (momenta of 20 t nodes beside millimetre spring deflections otherwise span
@@ -176,7 +176,7 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
         stable: growth < 0.0,
         observer_states: n - m.n_states(),
         sampled: if n > m.n_states() {
-            sampled_loop(s)?
+            sampled_loop_at(s, &m, &xz)?
         } else {
             None
         },
@@ -217,6 +217,15 @@ const FLOW_SUBSTEP: f64 = 5e-5;
 /// decide (docs/observer.md). None unless the drive reads the observer.
 pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
     let (_, m, xz) = linearise(s, 1e-6)?;
+    sampled_loop_at(s, &m, &xz)
+}
+
+/// [`sampled_loop`] about the steady state `xz` (plant then observer) of `linearise`.
+fn sampled_loop_at(
+    s: &Scenario,
+    m: &Drillstring,
+    xz: &[f64],
+) -> Result<Option<SampledLoop>, ModelError> {
     let n = m.n_states();
     if xz.len() == n {
         return Ok(None);
@@ -224,9 +233,9 @@ pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
     let mut sc = s.clone();
     sc.initial.state = InitialKind::Steady;
     let init = m.initial_state()?;
-    let mut drive = drive_for(&m, &init)?;
+    let mut drive = drive_for(m, &init)?;
     drive.switch_on();
-    let mut sim = Simulation::new(&m, drive, false)?;
+    let mut sim = Simulation::new(m, drive, false)?;
     sim.set_profile(false);
     let observer = Observer::new(&sc)?;
     let period = observer.period;
@@ -246,7 +255,7 @@ pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
     let nz = xz.len() - n;
     // The delay lines: for channel c, its last delays[c] samples, newest first; scaled by
     // the channel's steady value.
-    let mut state = xz.clone();
+    let mut state = xz.to_vec();
     let mut scales = m.nominal_scales();
     scales.extend(std::iter::repeat_n(1.0, nz));
     let now = channels_now(&sim.measurements(0.0, x0));
