@@ -318,3 +318,22 @@ fn no_model_is_built_from_invalid_input_and_every_problem_is_reported() {
     let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
     assert!(text.starts_with("string.collar.segments = 0:"), "{text}");
 }
+
+#[test]
+fn a_metrics_window_longer_than_the_run_and_a_zero_output_interval_are_errors() {
+    let mut s = drillsim::scenario::Scenario::default();
+    s.simulation.metrics_window_s = 500.0;
+    let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
+    assert!(
+        text.starts_with("simulation.metrics_window_s = 500: is longer than the run"),
+        "{text}"
+    );
+    let mut s = drillsim::scenario::Scenario::default();
+    s.simulation.output_interval_s = 0.0;
+    // One problem, said once.
+    let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
+    assert_eq!(
+        text,
+        "simulation.output_interval_s = 0: must be a finite number > 0"
+    );
+}

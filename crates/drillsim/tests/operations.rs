@@ -43,7 +43,7 @@ fn row_at(r: &RunResult, t: f64) -> &[f64] {
 #[test]
 fn a_ramp_reaches_its_value_at_its_end_time_exactly() {
     let s = scenario(
-        "[simulation]\nduration_s = 4.0\n\
+        "[simulation]\nduration_s = 4.0\nmetrics_window_s = 2.0\n\
          [[schedule]]\nat_s = 1.0\nramp_s = 2.0\nrotary_speed_rad_s = 20.0\nwob_n = 150e3\n",
     );
     let r = run(&s);
@@ -454,7 +454,7 @@ fn a_scheduled_drive_switch_is_the_lqr_switch_on() {
     // Bumpless into a motor-torque law: switching to soft-speed near steady drilling (10 s)
     // leaves the voltage where it was.
     let r = run(&scenario(
-        "[simulation]\nduration_s = 12.0\n[[schedule]]\nat_s = 10.0\ndrive = { kind = \"soft-speed\" }\n",
+        "[simulation]\nduration_s = 12.0\nmetrics_window_s = 2.0\n[[schedule]]\nat_s = 10.0\ndrive = { kind = \"soft-speed\" }\n",
     ));
     let (a, b) = (row_at(&r, 9.99)[v], row_at(&r, 10.01)[v]);
     assert!((a - b).abs() < 0.01 * a.abs(), "{a} → {b}");

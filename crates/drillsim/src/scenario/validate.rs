@@ -566,6 +566,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("simulation.max_step_s", sim.max_step_s);
     c.positive("simulation.metrics_window_s", sim.metrics_window_s);
     if sim.output_interval_s.is_finite()
+        && sim.output_interval_s > 0.0
         && sim.duration_s.is_finite()
         && sim.duration_s / sim.output_interval_s > 2e7
     {
@@ -573,6 +574,19 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "simulation.output_interval_s",
             sim.output_interval_s,
             "gives more than 2e7 output rows; use a longer interval",
+        );
+    }
+    if sim.metrics_window_s.is_finite()
+        && sim.duration_s.is_finite()
+        && sim.metrics_window_s > sim.duration_s
+    {
+        c.fail(
+            "simulation.metrics_window_s",
+            sim.metrics_window_s,
+            &format!(
+                "is longer than the run (simulation.duration_s = {}): the metrics are taken over the last metrics_window_s of it",
+                short(sim.duration_s)
+            ),
         );
     }
     let mut problems = c.0;
