@@ -473,12 +473,9 @@ impl Observer {
     /// (motor voltage, table speed, current, surface torque: the undelayed, noise-free
     /// channels of a linearisation).
     pub fn torsional_derivative(&self, m: &Measurements, dz: &mut [f64]) {
-        let mut uy = [m.voltage, m.table_speed, m.current, m.surface_torque];
-        let len = if self.surface_torque { 4 } else { 3 };
-        if !self.surface_torque {
-            uy[3] = 0.0;
-        }
-        self.torsional.derivative(&uy[..len], dz);
+        let uy = [m.voltage, m.table_speed, m.current, m.surface_torque];
+        self.torsional
+            .derivative(&uy[..self.torsional_channels()], dz);
     }
 
     pub fn torsional_poles(&self) -> &[[f64; 2]] {
