@@ -233,8 +233,9 @@ fn stability(scenario: &PyScenario) -> PyResult<String> {
 
 #[pyfunction]
 fn lqr_gains(scenario: &PyScenario) -> PyResult<String> {
-    let r = drillsim::controllers::lqr::design(&scenario.inner, &Default::default())
-        .map_err(|e| value_error(&e))?;
+    let p = drillsim::model::Params::new(scenario.inner.clone()).map_err(|e| value_error(&e))?;
+    let r =
+        drillsim::controllers::lqr::design(&p, &Default::default()).map_err(|e| value_error(&e))?;
     Ok(erased::Json::json(&r))
 }
 

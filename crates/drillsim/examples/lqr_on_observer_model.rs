@@ -9,8 +9,9 @@ fn main() {
         let mut s = drillsim::scenario::Scenario::default();
         s.observer.pipe_segments = segs.0;
         s.observer.collar_segments = segs.1;
-        let m = drillsim::observer::chain::torsional(&s, false);
-        let k = drillsim::controllers::lqr::design(&s, &Default::default())
+        let p = drillsim::model::Params::new(s).expect("a valid scenario");
+        let m = drillsim::observer::chain::torsional(&p, false);
+        let k = drillsim::controllers::lqr::design(&p, &Default::default())
             .expect("LQR design")
             .gains;
         let n = m.a.nrows();

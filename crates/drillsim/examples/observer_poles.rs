@@ -7,7 +7,8 @@ fn main() {
         .unwrap_or_else(|| "scenarios/fig10-observer.toml".into());
     let s = drillsim::scenario::Scenario::from_file(std::path::Path::new(&path))
         .expect("a scenario file");
-    let o = drillsim::observer::Observer::new(&s).expect("observer design");
+    let p = drillsim::model::Params::new(s).expect("a valid scenario");
+    let o = drillsim::observer::Observer::new(&p).expect("observer design");
     for (name, poles) in [
         ("torsional", o.torsional_poles()),
         ("axial", o.axial_poles()),

@@ -10,6 +10,11 @@ use drillsim::sim::metrics::Metrics;
 use drillsim::sim::{column, RunResult};
 use std::path::Path;
 
+/// The validated parameters of a test scenario.
+fn params(s: &drillsim::scenario::Scenario) -> drillsim::model::Params {
+    drillsim::model::Params::new(s.clone()).expect("a valid scenario")
+}
+
 fn scenario(name: &str) -> Scenario {
     Scenario::from_file(
         &Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -27,35 +32,35 @@ fn run(s: &Scenario) -> RunResult {
 fn strs_table_sees_exactly_the_virtual_spring_damper_torque() {
     let s = scenario("fig12");
     let m = Drillstring::new(&s).unwrap();
-    let ks_state = m.idx.strs_spring.unwrap();
+    let ks_state = m.idx().strs_spring.unwrap();
     let init = m.initial_state().unwrap();
     let mut rng = common::Rng(5);
-    let mut ws = m.plan.workspace();
+    let mut ws = m.plan().workspace();
     for _ in 0..20 {
         let mut x = init.x.clone();
         x[ks_state] += 0.5 * rng.next();
-        x[m.idx.table_momentum] *= 1.0 + 0.3 * rng.next();
+        x[m.idx().table_momentum] *= 1.0 + 0.3 * rng.next();
         let mut u = init.u.clone();
         u[external::DRIVE] = 15.0 + rng.next();
-        m.plan.evaluate(0.0, &x, &u, &mut ws);
-        let table_speed = x[m.idx.table_momentum] / m.top_inertia();
+        m.plan().evaluate(0.0, &x, &u, &mut ws);
+        let table_speed = x[m.idx().table_momentum] / m.top_inertia();
         let closed_form = 1300.0 * x[ks_state] + 700.0 * (u[external::DRIVE] - table_speed);
-        let got = m.plan.read(m.probes.drive_torque, &ws);
+        let got = m.plan().read(m.probes().drive_torque, &ws);
         assert!(
             (got - closed_form).abs() <= 1e-9 * closed_form.abs().max(1.0),
             "{got} vs {closed_form}"
         );
     }
     // Steady state: the wind-up carries the surface torque plus the table damping.
-    m.plan.evaluate(0.0, &init.x, &init.u, &mut ws);
-    let surface = m.plan.read(m.probes.surface_torque, &ws);
+    m.plan().evaluate(0.0, &init.x, &init.u, &mut ws);
+    let surface = m.plan().read(m.probes().surface_torque, &ws);
     let theta0 = init.steady.strs_wind_up_rad;
     assert!((1300.0 * theta0 - (surface + 425.0 * 15.0)).abs() < 1e-6 * surface);
     // Energy: the virtual spring stores, the damper dissipates, the speed source delivers,
     // and the graph balances (power report against the storage rate).
     let scales = m.nominal_scales();
-    common::check_power_balance(&m.plan, &init.u, &scales, 17);
-    let report = m.plan.power_report(&ws);
+    common::check_power_balance(&m.plan(), &init.u, &scales, 17);
+    let report = m.plan().power_report(&ws);
     assert!(report
         .sources
         .iter()
@@ -141,13 +146,13 @@ fn strs_k_s_window_at_24_rad_s() {
 #[test]
 fn soft_speed_gains_follow_the_tuning_rule() {
     let s = Scenario::default();
-    let (p, i) = drillsim::sim::soft_speed_gains(&s);
+    let (p, i) = drillsim::sim::soft_speed_gains(&params(&s));
     // P: torsional impedance of the 0.101/0.0848 m pipe, J_p √(G ρ).
     let jp = std::f64::consts::PI / 32.0 * (0.101f64.powi(4) - 0.0848f64.powi(4));
     assert!((p - jp * (80e9f64 * 7800.0).sqrt()).abs() < 1e-9 * p);
     // I: ω_s² J_top with ω_s the reduced model's √(K_t / J): 0.748 rad/s at 4200 m, the
     // frequency of the unstable mode at the Fig. 10 point.
-    let r = drillsim::controllers::lqr::reduced_params(&s);
+    let r = drillsim::controllers::lqr::reduced_params(&params(&s));
     let ws = (r.stiffness / r.bottom_inertia).sqrt();
     assert!((ws - 0.748).abs() < 0.002, "{ws}");
     assert!((i - ws * ws * r.top_inertia).abs() < 1e-9 * i);
@@ -252,11 +257,11 @@ fn surface_measurements_match_the_graph() {
             .unwrap();
     let mut dx = vec![0.0; m.n_states()];
     let mut x = init.x.clone();
-    x[m.idx.table_momentum] *= 1.01;
+    x[m.idx().table_momentum] *= 1.01;
     sim.rhs(0.0, &x, &mut dx);
-    let mut ws = m.plan.workspace();
-    m.plan.evaluate(0.0, &x, &init.u, &mut ws);
-    let graph = m.plan.read(m.probes.surface_torque, &ws);
+    let mut ws = m.plan().workspace();
+    m.plan().evaluate(0.0, &x, &init.u, &mut ws);
+    let graph = m.plan().read(m.probes().surface_torque, &ws);
     let measured = sim.measurements(0.0, &x).surface_torque;
     assert!(
         (graph - measured).abs() < 1e-9 * graph.abs(),

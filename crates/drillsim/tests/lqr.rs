@@ -9,6 +9,11 @@ use drillsim::linalg::care::{lqr_gain, solve, CareError};
 use drillsim::scenario::Scenario;
 use faer::Mat;
 
+/// The validated parameters of a test scenario.
+fn params(s: &drillsim::scenario::Scenario) -> drillsim::model::Params {
+    drillsim::model::Params::new(s.clone()).expect("a valid scenario")
+}
+
 fn mat(v: &serde_json::Value) -> Mat<f64> {
     let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();
     Mat::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
@@ -74,7 +79,7 @@ fn agrees_with_the_independent_reference_solver() {
     for (c, depth) in cases[..2].iter().zip([2200.0, 4200.0]) {
         let mut s = Scenario::default();
         s.string.depth_m = depth;
-        let (a, b) = state_space(&s, &reduced_params(&s));
+        let (a, b) = state_space(&params(&s), &reduced_params(&params(&s)));
         assert!(
             max_rel_diff(&a, &mat(&c["a"])) < 1e-12,
             "reduced A at {depth} m"
@@ -149,7 +154,7 @@ fn paper_gains_at_4200_and_2200_m() {
     ] {
         let mut s = Scenario::default();
         s.string.depth_m = depth;
-        let d = design(&s, &w).unwrap();
+        let d = design(&params(&s), &w).unwrap();
         for (k, (got, want)) in d.gains.iter().zip(reference).enumerate() {
             assert!(
                 (got - want).abs() <= 0.005 * want,
@@ -161,7 +166,7 @@ fn paper_gains_at_4200_and_2200_m() {
         assert!((d.gains[1] - (20000.0f64 / 950.0).sqrt()).abs() < 1e-9);
         assert!(d.closed_loop_poles.iter().all(|p| p[0] < 0.0));
         // The closed-loop poles are eig(A − B K) of the reduced model.
-        let (a, b) = state_space(&s, &d.params);
+        let (a, b) = state_space(&params(&s), &d.params);
         let k = Mat::<f64>::from_fn(1, 5, |_, j| d.gains[j]);
         let mut e: Vec<[f64; 2]> = (&a - &b * &k)
             .eigenvalues()

@@ -31,7 +31,7 @@ fn hook_load_is_buoyed_weight_minus_wob() {
         s.initial.state = state;
         let m = Drillstring::new(&s).unwrap();
         let init = m.initial_state().unwrap();
-        let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx.derrick];
+        let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx().derrick];
         let weight = 7031.0 * G
             + tube_weight(0.379, 0.0825, 15.0, false)
             + tube_weight(0.101, 0.0848, 4000.0, true)
@@ -52,14 +52,18 @@ fn tension_profile_and_neutral_point() {
     let init = m.initial_state().unwrap();
     let bit_w = 65.0 * G * (1.0 - 1198.0 / 7800.0);
     let collar_w = tube_weight(0.171, 0.0571, 200.0, true);
-    let n_seg = m.segments.len();
+    let n_seg = m.segments().len();
     let mut neutral_section = None;
-    for (i, seg) in m.segments.iter().enumerate() {
-        let c = m.handles.axial_spring[i];
-        let q = init.x[m.plan.state_index(c).unwrap()];
+    for (i, seg) in m.segments().iter().enumerate() {
+        let c = m.handles().axial_spring[i];
+        let q = init.x[m.plan().state_index(c).unwrap()];
         let tension = -seg.axial_stiffness_n_m * q;
         // Weight hanging below this spring: the bit and every segment below segment i.
-        let below: f64 = m.segments[i + 1..].iter().map(|g| g.weight_n).sum::<f64>() + bit_w;
+        let below: f64 = m.segments()[i + 1..]
+            .iter()
+            .map(|g| g.weight_n)
+            .sum::<f64>()
+            + bit_w;
         let expected = below - 175e3;
         assert!(
             (tension - expected).abs() < 1e-6 * 175e3,
@@ -69,7 +73,7 @@ fn tension_profile_and_neutral_point() {
             neutral_section = Some(seg.section);
         }
         if i + 1 < n_seg
-            && m.segments[i + 1].section.name() == "collar"
+            && m.segments()[i + 1].section.name() == "collar"
             && seg.section.name() == "pipe"
         {
             // The spring at the pipe–collar joint carries the collars and the bit.
@@ -88,7 +92,7 @@ fn hook_load_with_mean_mud_flow_includes_drag() {
     let s = Scenario::default();
     let m = Drillstring::new(&s).unwrap();
     let init = m.initial_state().unwrap();
-    let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx.derrick];
+    let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx().derrick];
     // Drag at rest (App. B with V_n = 0): bore pushes down, annulus pushes up.
     let q = 0.022;
     let rw = 0.1;
@@ -132,10 +136,13 @@ fn steady_twist_is_series_compliance_plus_mud_share() {
     let mut expected = 0.0;
     let mut flex = 0.0;
     let ro_rw = |ro: f64| 2.0 * PI * 0.03 * ro.powi(3) / (0.1 - ro);
-    for (i, seg) in m.segments.iter().enumerate() {
-        twist += init.x[m.plan.state_index(m.handles.torsional_spring[i]).unwrap()];
+    for (i, seg) in m.segments().iter().enumerate() {
+        twist += init.x[m
+            .plan()
+            .state_index(m.handles().torsional_spring[i])
+            .unwrap()];
         // Mud torque of the segments below spring i (their nodes lie below it).
-        let mud: f64 = m.segments[i + 1..]
+        let mud: f64 = m.segments()[i + 1..]
             .iter()
             .map(|g| {
                 if g.section.in_hole() {
@@ -155,10 +162,10 @@ fn steady_twist_is_series_compliance_plus_mud_share() {
     // The bit torque's share alone is T / K_t with K_t the series stiffness.
     assert!(tob * flex < twist);
     // Motor current carries table damping plus surface torque; V_ref = n K_m ω + R I.
-    let current = init.x[m.idx.flux.unwrap()] / 0.005;
+    let current = init.x[m.idx().flux.unwrap()] / 0.005;
     assert!((init.steady.current_a - current).abs() < 1e-12 * current);
     let t_surface: f64 = tob
-        + m.segments
+        + m.segments()
             .iter()
             .map(|g| {
                 if g.section.in_hole() {
@@ -186,13 +193,13 @@ fn initial_states_are_equilibria() {
         let init = m.initial_state().unwrap();
         let mut u = init.u.clone();
         u[external::PROFILE] = 0.0;
-        let mut ws = m.plan.workspace();
+        let mut ws = m.plan().workspace();
         let mut dx = vec![0.0; m.n_states()];
-        m.plan.rhs(0.0, &init.x, &u, &mut ws, &mut dx);
+        m.plan().rhs(0.0, &init.x, &u, &mut ws, &mut dx);
         for (i, &rate) in dx.iter().enumerate() {
-            let e = m.plan.state_element(i);
+            let e = m.plan().state_element(i);
             if matches!(
-                m.graph.elements[e].kind,
+                m.graph().elements[e].kind,
                 drillsim::bondgraph::Kind::Integrator(_)
             ) {
                 continue; // angles and drilled depth advance in steady drilling
@@ -201,11 +208,11 @@ fn initial_states_are_equilibria() {
             assert!(
                 rate.abs() < 1e-6 * scale.max(1.0) * 1e3,
                 "{state:?}: d/dt {} = {}",
-                m.plan.state_name(i),
+                m.plan().state_name(i),
                 rate
             );
         }
-        assert!((m.plan.read(m.probes.wob, &ws) - 175e3).abs() < 1e-6 * 175e3);
+        assert!((m.plan().read(m.probes().wob, &ws) - 175e3).abs() < 1e-6 * 175e3);
         assert_eq!(init.stuck, state == InitialKind::Static);
     }
 }
@@ -220,13 +227,13 @@ fn drillstring_graph_power_balance() {
     for stick in [0.0, 1.0] {
         let mut u = init.u.clone();
         u[external::STICK] = stick;
-        common::check_power_balance(&m.plan, &u, &scales, 3 + stick as u64);
+        common::check_power_balance(&m.plan(), &u, &scales, 3 + stick as u64);
     }
 }
 
 #[test]
 fn bit_law_values_match_the_paper_formulas() {
-    let br = Drillstring::new(&Scenario::default()).unwrap().bit_rock;
+    let br = *Drillstring::new(&Scenario::default()).unwrap().bit_rock();
     // Computed by hand from Eqs. 6–10 with Table C1 values (W = 175 kN, r_b = 0.1 m).
     let cases = [
         (0.026, 82.12996539697181, 11887.5313968754),
@@ -271,7 +278,7 @@ fn bit_law_values_match_the_paper_formulas() {
 
 #[test]
 fn stick_state_holds_below_capacity_and_releases_above() {
-    let br = Drillstring::new(&Scenario::default()).unwrap().bit_rock;
+    let br = *Drillstring::new(&Scenario::default()).unwrap().bit_rock();
     let cap = br.capacity(175e3, 1.0);
     // Stuck: holds while |T_str| < capacity.
     assert!(br.stick_switch(175e3, 0.0, 0.9 * cap, true) > 0.0);
@@ -336,4 +343,28 @@ fn a_metrics_window_longer_than_the_run_and_a_zero_output_interval_are_errors() 
         text,
         "simulation.output_interval_s = 0: must be a finite number > 0"
     );
+}
+
+#[test]
+fn the_top_inertia_is_derived_once_and_is_the_graphs() {
+    // A kelly of two segments: the model's top node holds the first kelly segment plus the
+    // table and the geared rotor; the LQR's surface body holds both kelly segments.
+    let mut s = Scenario::default();
+    s.string.kelly.segments = 2;
+    let p = drillsim::model::Params::new(s.clone()).unwrap();
+    let drive =
+        s.motor.table_inertia_kg_m2 + s.motor.gear_ratio.powi(2) * s.motor.rotor_inertia_kg_m2;
+    let kelly = |i: usize| p.segments()[i].inertia_kg_m2;
+    assert!((p.top_node_inertia_kg_m2() - (kelly(0) + drive)).abs() < 1e-12);
+    assert!((p.surface_inertia_kg_m2() - (kelly(0) + kelly(1) + drive)).abs() < 1e-12);
+    let reduced = drillsim::controllers::lqr::reduced_params(&p);
+    assert_eq!(reduced.top_inertia, p.surface_inertia_kg_m2());
+    // The graph's top inertia element is the same number: unit speed gives momentum J.
+    let m = drillsim::model::Drillstring::from_params(p).unwrap();
+    let mut x = vec![0.0; m.n_states()];
+    x[m.idx().table_momentum] = m.top_inertia();
+    assert!((m.speed(&x, m.idx().table_momentum) - 1.0).abs() < 1e-15);
+    // A scenario that fails validation has no parameter set.
+    s.string.collar.segments = 0;
+    assert!(drillsim::model::Params::new(s).is_err());
 }

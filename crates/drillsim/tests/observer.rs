@@ -10,6 +10,11 @@ use drillsim::observer::LinearObserver;
 use drillsim::scenario::{validate, Scenario};
 use drillsim::sim::{column, NCOL};
 
+/// The validated parameters of a test scenario.
+fn params(s: &drillsim::scenario::Scenario) -> drillsim::model::Params {
+    drillsim::model::Params::new(s.clone()).expect("a valid scenario")
+}
+
 fn fig10_observer() -> Scenario {
     let path = format!(
         "{}/scenarios/fig10-observer.toml",
@@ -25,7 +30,7 @@ fn the_torsional_observer_converges_on_its_own_model_from_a_wrong_start() {
     // Plant = the observer's own linear model (exact ZOH), noise-free. From an estimate
     // 30 % off in every state the error decays like the slowest eigenvalue of A − L C.
     let s = fig10_observer();
-    let model = chain::torsional(&s, false);
+    let model = chain::torsional(&params(&s), false);
     let h = 0.01;
     let mut obs = LinearObserver::design(&model, &[0.15, 7.75], h).unwrap();
     let slowest = obs
@@ -66,7 +71,7 @@ fn the_torsional_observer_converges_on_its_own_model_from_a_wrong_start() {
 #[test]
 fn the_axial_observer_reads_the_static_wob_from_the_hook_load() {
     let s = fig10_observer();
-    let model = chain::axial(&s);
+    let model = chain::axial(&params(&s));
     let obs = LinearObserver::design(&model, &[2270.0], 0.01).unwrap();
     assert!(obs.error_poles.iter().all(|p| p[0] < 0.0));
     // The static state at a hook load: the WOB is the model's total force less it.
@@ -96,8 +101,8 @@ fn the_friction_estimator_converges_under_persistent_excitation() {
     // sweeping 3…45 rad/s; the estimator starts 50 % off.
     let mut s = Scenario::default();
     s.observer.memory_s = 20.0;
-    let law = Drillstring::new(&s).unwrap().bit_rock;
-    let mut est = FrictionEstimator::new(&s, 0.09, 3.0, 0.01);
+    let law = *Drillstring::new(&s).unwrap().bit_rock();
+    let mut est = FrictionEstimator::new(&params(&s), 0.09, 3.0, 0.01);
     for k in 0..3000 {
         let t = k as f64 * 0.01;
         let w = 24.0 + 21.0 * (0.7 * t).sin();
@@ -107,7 +112,7 @@ fn the_friction_estimator_converges_under_persistent_excitation() {
     assert!((est.mu0() / 0.06 - 1.0).abs() < 1e-3, "μ0 {}", est.mu0());
     assert!((est.alpha() / 2.0 - 1.0).abs() < 1e-3, "α {}", est.alpha());
     // At one speed only (no excitation) the estimate stays where it was.
-    let mut still = FrictionEstimator::new(&s, 0.09, 3.0, 0.01);
+    let mut still = FrictionEstimator::new(&params(&s), 0.09, 3.0, 0.01);
     for _ in 0..3000 {
         still.update(15.0, law.sliding(175e3, 15.0).total, 175e3);
     }
@@ -272,7 +277,7 @@ fn the_kalman_baseline_tracks_its_own_model_under_excitation() {
     // voltage that sweeps the bit speed through stick-slip, noise-free. With the true
     // parameters and the chain states 30 % off, the filter tracks the bit.
     let s = fig10_observer();
-    let tm = chain::torsional(&s, false);
+    let tm = chain::torsional(&params(&s), false);
     let law = drillsim::model::bit_rock_of(&s.rock, &s.bit);
     let known = kalman_on_own_model(&tm, law, law);
     assert!(known.stuck > 0, "the excitation makes the plant stick");

@@ -23,6 +23,11 @@ fn file(name: &str) -> Scenario {
 
 use drillsim::error_chain;
 
+/// The validated parameters of a test scenario.
+fn params(s: &drillsim::scenario::Scenario) -> drillsim::model::Params {
+    drillsim::model::Params::new(s.clone()).expect("a valid scenario")
+}
+
 fn run(s: &Scenario) -> RunResult {
     drillsim::sim::run(&Drillstring::new(s).unwrap(), |_| {}).unwrap()
 }
@@ -130,7 +135,7 @@ fn a_layer_at_a_depth_switches_the_law_once_at_the_located_time() {
     );
     // After the switch the friction torque is the new layer's law at the row's WOB and speed.
     let m = Drillstring::new(&s).unwrap();
-    let br = m.layers[1].bit_rock;
+    let br = m.layers()[1].bit_rock;
     for row in r.rows[k + 10..].iter().step_by(97).take(20) {
         let (wob, w) = (row[column("wob_n")], row[column("bit_speed_rad_s")]);
         let band = br.band(wob);
@@ -140,7 +145,7 @@ fn a_layer_at_a_depth_switches_the_law_once_at_the_located_time() {
         let want = wob * br.radius * br.mu(w);
         let got = row[column("tob_friction_n_m")];
         assert!((got - want).abs() <= 1e-9 * want.abs(), "{got} vs {want}");
-        let old = m.layers[0].bit_rock;
+        let old = m.layers()[0].bit_rock;
         assert!((got / (wob * old.radius * old.mu(w)) - 1.5).abs() < 1e-9);
     }
 }
@@ -248,7 +253,7 @@ fn energy_balance_holds_across_set_point_changes() {
     let n = x.len();
     let h = 2e-5;
     let steps = 40_000; // 0.8 s
-    let e0 = m.plan.stored_energy(&x);
+    let e0 = m.plan().stored_energy(&x);
     let mut work = 0.0;
     let f = |sim: &mut drillsim::sim::Simulation, t: f64, x: &[f64], dx: &mut [f64]| {
         sim.rhs(t, x, dx);
@@ -286,7 +291,7 @@ fn energy_balance_holds_across_set_point_changes() {
             "the bit must not stick in this test"
         );
     }
-    let de = m.plan.stored_energy(&x) - e0;
+    let de = m.plan().stored_energy(&x) - e0;
     assert!(scale > 1e5, "the sources did work: {scale} J");
     assert!(
         (de - work).abs() < 1e-6 * scale,
@@ -322,7 +327,7 @@ fn a_torque_limit_stall_stops_and_restarts_the_table_without_wind_up() {
         "{stall} {restart}"
     );
     // The integrator holds what the limit can carry: T_lim / K_i, not ω_d × the stall time.
-    let (p, i) = drillsim::sim::soft_speed_gains(&s);
+    let (p, i) = drillsim::sim::soft_speed_gains(&params(&s));
     let t_lim = 400.0 * s.motor.gear_ratio * s.motor.torque_constant_n_m_a;
     let held = (t_lim + p * 15.0) / i;
     let w = column("drive_wind_up_rad");

@@ -84,9 +84,9 @@ pub fn lqr(
     for d in depths {
         let mut s = base.clone();
         s.string.depth_m = d;
-        validate(&s).map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?;
+        let p = drillsim::model::Params::new(s).map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?;
         designs.push(
-            drillsim::controllers::lqr::design(&s, &weights)
+            drillsim::controllers::lqr::design(&p, &weights)
                 .map_err(|e| anyhow::anyhow!("depth {d} m: {e}"))?,
         );
     }

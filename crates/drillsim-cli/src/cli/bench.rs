@@ -44,8 +44,8 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         println!(
             "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {} | {} | {:.0}× | {} | {} | {:.2} |",
             model.n_states(),
-            model.plan.n_nonlinear(),
-            model.plan.nnz_per_evaluation(),
+            model.plan().n_nonlinear(),
+            model.plan().nnz_per_evaluation(),
             sv.wall_s,
             sv.steps,
             sv.rhs_evals,
@@ -91,7 +91,8 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
     for k in 0..17 {
         let mut s = Scenario::default();
         s.string.depth_m = 1000.0 + 250.0 * k as f64;
-        std::hint::black_box(drillsim::controllers::lqr::design(&s, &Default::default())?);
+        let p = drillsim::model::Params::new(s)?;
+        std::hint::black_box(drillsim::controllers::lqr::design(&p, &Default::default())?);
     }
     println!(
         "| lqr, 17 depths (1000:5000:250) | — | 5 | {:.1} |",
@@ -116,7 +117,7 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         s.observer.enabled = true;
         s.observer.design = design;
         let t0 = Instant::now();
-        let mut obs = drillsim::observer::Observer::new(&s)?;
+        let mut obs = drillsim::observer::Observer::new(&drillsim::model::Params::new(s.clone())?)?;
         let design_ms = t0.elapsed().as_secs_f64() * 1e3;
         let m0 = drillsim::controllers::Measurements {
             current: 258.0,

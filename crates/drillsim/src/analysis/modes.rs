@@ -121,7 +121,7 @@ fn chain(
     springs: &[usize],
     rigid: usize,
 ) -> Result<(ChainModes, Vec<f64>), ModelError> {
-    let st = |e: usize| m.plan.state_index(e).expect("state");
+    let st = |e: usize| m.plan().state_index(e).expect("state");
     let p: Vec<usize> = masses.iter().map(|&e| st(e)).collect();
     let q: Vec<usize> = springs.iter().map(|&e| st(e)).collect();
     let inertia: Vec<f64> = p
@@ -145,16 +145,16 @@ pub fn modes(s: &Scenario) -> Result<ModeReport, ModelError> {
     let mut u = init.u.clone();
     u[crate::model::laws::external::STICK] = 0.0;
     u[crate::model::laws::external::PROFILE] = 0.0;
-    let jac = jacobian(&m.plan, 0.0, &init.x, &u, &m.nominal_scales());
-    let h = &m.handles;
+    let jac = jacobian(&m.plan(), 0.0, &init.x, &u, &m.nominal_scales());
+    let h = m.handles();
     let mut axial_springs = h.axial_spring.clone();
     axial_springs.push(h.derrick);
     let (off, _) = chain(&m, &jac, &h.axial_mass, &axial_springs, 0)?;
     axial_springs.push(h.contact);
     let (on, _) = chain(&m, &jac, &h.axial_mass, &axial_springs, 0)?;
     let (tor, rigid) = chain(&m, &jac, &h.torsional_inertia, &h.torsional_spring, 1)?;
-    let mut depth: Vec<f64> = m.segments.iter().map(|g| g.top_m).collect();
-    depth.push(m.segments.last().map_or(0.0, |g| g.top_m + g.length_m));
+    let mut depth: Vec<f64> = m.segments().iter().map(|g| g.top_m).collect();
+    depth.push(m.segments().last().map_or(0.0, |g| g.top_m + g.length_m));
     Ok(ModeReport {
         node_depth_m: depth,
         axial_off_bottom: off,

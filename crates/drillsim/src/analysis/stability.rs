@@ -80,7 +80,7 @@ pub fn linearise(
             "observer.design = \"kalman\": the Kalman baseline's gain changes with its covariance, so plant + observer + LQR has no fixed linearisation; linearise the adaptive design".into(),
         ));
     }
-    let observer = Observer::new(&s)?;
+    let observer = Observer::new(m.params())?;
     sim.start_observer(observer, 0.0, &x);
     let n = x.len();
     let z0 = sim
@@ -126,7 +126,7 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     let mut unstable = vec![];
     let mut neutral = 0;
     let mut growth = f64::NEG_INFINITY;
-    let st = |e: usize| m.plan.state_index(e).unwrap();
+    let st = |e: usize| m.plan().state_index(e).unwrap();
     for k in 0..n {
         let l = vals[k];
         let mag = (l.re * l.re + l.im * l.im).sqrt();
@@ -160,16 +160,16 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
             };
             unstable.push(UnstableMode {
                 eigenvalue: ev.clone(),
-                torsional_speed_shape: shape(&m.handles.torsional_inertia),
-                axial_speed_shape: shape(&m.handles.axial_mass),
+                torsional_speed_shape: shape(&m.handles().torsional_inertia),
+                axial_speed_shape: shape(&m.handles().axial_mass),
             });
         }
         eigenvalues.push(ev);
     }
     eigenvalues.sort_by(|a, b| a.im.total_cmp(&b.im));
     unstable.sort_by(|a, b| b.eigenvalue.re.total_cmp(&a.eigenvalue.re));
-    let mut depth: Vec<f64> = m.segments.iter().map(|g| g.top_m).collect();
-    depth.push(m.segments.last().map_or(0.0, |g| g.top_m + g.length_m));
+    let mut depth: Vec<f64> = m.segments().iter().map(|g| g.top_m).collect();
+    depth.push(m.segments().last().map_or(0.0, |g| g.top_m + g.length_m));
     Ok(StabilityReport {
         rotary_speed_rad_s: s.operation.rotary_speed_rad_s,
         wob_n: s.operation.wob_n,
@@ -237,7 +237,7 @@ fn sampled_loop_at(
     drive.switch_on();
     let mut sim = Simulation::new(m, drive, false)?;
     sim.set_profile(false);
-    let observer = Observer::new(&sc)?;
+    let observer = Observer::new(m.params())?;
     let period = observer.period;
     let nc = observer.torsional_channels();
     let ms = &sc.observer.measurement;

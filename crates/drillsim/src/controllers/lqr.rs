@@ -2,7 +2,7 @@
 
 use crate::linalg::care::{self, CareError};
 use crate::model::geometry::{segments, SectionKind};
-use crate::scenario::Scenario;
+use crate::model::Params;
 use faer::Mat;
 use serde::Serialize;
 
@@ -47,15 +47,9 @@ pub struct Design {
     pub care_relative_residual: f64,
 }
 
-pub fn reduced_params(s: &Scenario) -> ReducedParams {
-    let segs = segments(s);
-    let m = &s.motor;
-    let top_inertia = segs
-        .iter()
-        .filter(|g| g.section == SectionKind::Kelly)
-        .map(|g| g.inertia_kg_m2)
-        .sum::<f64>()
-        + m.drive_inertia();
+pub fn reduced_params(s: &Params) -> ReducedParams {
+    let segs = s.segments();
+    let top_inertia = s.surface_inertia_kg_m2();
     let flex: f64 = segs
         .iter()
         .map(|g| 1.0 / g.torsional_stiffness_n_m_rad)
@@ -79,7 +73,7 @@ pub fn reduced_params(s: &Scenario) -> ReducedParams {
 }
 
 /// A and B of Eqs. 12 and 14, states X = [I, φ_rt, φ̇_rt, φ_rt − φ_b, φ̇_b], input V_c.
-pub fn state_space(s: &Scenario, p: &ReducedParams) -> (Mat<f64>, Mat<f64>) {
+pub fn state_space(s: &Params, p: &ReducedParams) -> (Mat<f64>, Mat<f64>) {
     let m = &s.motor;
     let (l, r, nk) = (
         m.inductance_h,
@@ -112,7 +106,7 @@ pub fn state_space(s: &Scenario, p: &ReducedParams) -> (Mat<f64>, Mat<f64>) {
 }
 
 /// LQR gains for the scenario's string (Eqs. 17–18).
-pub fn design(s: &Scenario, w: &Weights) -> Result<Design, CareError> {
+pub fn design(s: &Params, w: &Weights) -> Result<Design, CareError> {
     let p = reduced_params(s);
     let (a, b) = state_space(s, &p);
     let (k, poles, residual) = solve(&a, &b, &w.q, w.r)?;
@@ -170,7 +164,7 @@ pub struct TwoModeParams {
     pub bottom_damping: f64,
 }
 
-pub fn two_mode_params(s: &Scenario) -> TwoModeParams {
+pub fn two_mode_params(s: &Params) -> TwoModeParams {
     let one = reduced_params(s);
     let segs = segments(s);
     let sum = |kind: SectionKind, f: &dyn Fn(&crate::model::geometry::Segment) -> f64| -> f64 {
@@ -194,7 +188,7 @@ pub fn two_mode_params(s: &Scenario) -> TwoModeParams {
 
 /// A and B of the two-mode model: X = [I, φ_rt, φ̇_rt, φ_rt − φ_m, φ̇_m, φ_m − φ_b, φ̇_b],
 /// input V_c (Eq. 12's motor, the chain extended by the middle node).
-pub fn two_mode_state_space(s: &Scenario, p: &TwoModeParams) -> (Mat<f64>, Mat<f64>) {
+pub fn two_mode_state_space(s: &Params, p: &TwoModeParams) -> (Mat<f64>, Mat<f64>) {
     let m = &s.motor;
     let (l, r, nk) = (
         m.inductance_h,
@@ -241,7 +235,7 @@ pub const TWO_MODE_WEIGHTS: ([f64; 7], f64) = (
 );
 
 /// LQR gains K₁…K₇ on the two-mode model and the closed-loop poles.
-pub fn two_mode_design(s: &Scenario) -> Result<(Vec<f64>, Vec<[f64; 2]>), CareError> {
+pub fn two_mode_design(s: &Params) -> Result<(Vec<f64>, Vec<[f64; 2]>), CareError> {
     let p = two_mode_params(s);
     let (a, b) = two_mode_state_space(s, &p);
     let (q, r) = TWO_MODE_WEIGHTS;

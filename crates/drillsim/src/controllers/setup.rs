@@ -8,7 +8,7 @@ use crate::scenario::{DriveSpec, InitialKind, ScenarioError};
 
 /// Builds the drive a scenario asks for, referred to its steady drilling state.
 pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, CareError> {
-    drive_of(model, &model.scenario.drive, &init.steady)
+    drive_of(model, &model.scenario().drive, &init.steady)
 }
 
 /// Builds the drive `spec` for `model`, referred to the steady drilling state `sd` at the
@@ -18,7 +18,7 @@ pub fn drive_of(
     spec: &DriveSpec,
     sd: &SteadyDrilling,
 ) -> Result<Drive, CareError> {
-    let s = &model.scenario;
+    let s = model.params();
     let omega = s.operation.rotary_speed_rad_s;
     Ok(match spec {
         DriveSpec::Conventional => Drive::Conventional {
@@ -48,7 +48,7 @@ pub fn drive_of(
             model: reduced,
         } => {
             // T_ss: the bit torque at ω_d plus every mud torque (SPEC §5).
-            let mud: f64 = model.segments.iter().map(|g| g.mud_torque).sum::<f64>() * omega;
+            let mud: f64 = model.segments().iter().map(|g| g.mud_torque).sum::<f64>() * omega;
             let (gains, twist, two_mode) = match reduced {
                 crate::scenario::LqrModel::OneMode => {
                     let gains: [f64; 5] = if gains.len() == 5 {
@@ -97,7 +97,7 @@ pub fn drive_of(
 /// at the set points each schedule entry brings in force: a limit the steady load needs more
 /// than is an error naming the entry (the drive could never hold that set point).
 pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
-    let s = &model.scenario;
+    let s = model.params();
     let mo = &s.motor;
     if !s.drive.uses_motor() || (mo.current_limit_a <= 0.0 && mo.voltage_limit_v <= 0.0) {
         return Ok(());
@@ -118,7 +118,7 @@ pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
         points.push((format!("schedule[{k}]"), omega, wob));
     }
     for (at, omega, wob) in points {
-        let mut p = s.clone();
+        let mut p = s.scenario().clone();
         p.schedule.clear();
         p.rock.layer.clear();
         p.autodriller.enabled = false;
@@ -163,7 +163,7 @@ pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
 /// SoftSpeed tuning (Kyllingstad & Nessjøen, SPE/IADC 119660, 2009): P = the drill pipe's
 /// torsional characteristic impedance J_p √(G ρ), I = ω_s² J_top with ω_s = √(K_t / J), the
 /// stick-slip frequency of the reduced model of Sec. III. Returns (P, I).
-pub fn soft_speed_gains(s: &crate::scenario::Scenario) -> (f64, f64) {
+pub fn soft_speed_gains(s: &crate::model::Params) -> (f64, f64) {
     let p = &s.string.pipe;
     let jp =
         std::f64::consts::PI / 32.0 * (p.outer_diameter_m.powi(4) - p.inner_diameter_m.powi(4));
@@ -180,7 +180,7 @@ fn motor_torque(
     c: f64,
     current_loop: f64,
 ) -> Drive {
-    let mo = &model.scenario.motor;
+    let mo = &model.scenario().motor;
     let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
     Drive::MotorTorque(MotorTorqueLaw {
         stiffness: k,

@@ -6,9 +6,8 @@
 //! Axial positive down; a spring's displacement is its compression (negative in tension);
 //! a torsional spring's displacement is its twist (upper node ahead of the lower).
 
-use super::geometry::Segment;
 use super::laws::{external, DrillLaw, Layered};
-use super::Layer;
+use super::Params;
 use crate::bondgraph::{BondId, CLaw, ElemId, Graph, Kind, RLaw, Signal, Source};
 use crate::scenario::Scenario;
 
@@ -54,9 +53,11 @@ pub struct Handles {
     pub autodriller_integral: ElemId,
 }
 
-/// Builds the graph of scenario `s` with lumped segments `segs` and the formation
-/// `layers` (the first is the scenario's `[rock]`).
-pub fn build(s: &Scenario, segs: &[Segment], layers: &[Layer]) -> (Graph<DrillLaw>, Handles) {
+/// Builds the graph of the validated parameters `p`: its lumped segments and its formation
+/// layers (the first is the scenario's `[rock]`).
+pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
+    let s: &Scenario = p;
+    let (segs, layers) = (p.segments(), p.layers());
     let mut g: Graph<DrillLaw> = Graph::new();
     let mut h = Handles::default();
     let n = segs.len();
@@ -173,10 +174,11 @@ pub fn build(s: &Scenario, segs: &[Segment], layers: &[Layer]) -> (Graph<DrillLa
     for (i, seg) in segs.iter().enumerate() {
         let label = seg.label();
         let node = g.one(format!("torsional node [{label}]"));
-        let mut inertia = seg.inertia_kg_m2;
-        if i == 0 {
-            inertia += mo.drive_inertia();
-        }
+        let inertia = if i == 0 {
+            p.top_node_inertia_kg_m2()
+        } else {
+            seg.inertia_kg_m2
+        };
         let j = g.inertia(format!("inertia [{label}]"), inertia);
         g.bond(node, j);
         h.torsional_inertia.push(j);

@@ -73,7 +73,7 @@ impl Segment {
 }
 
 /// The string as lumped segments, top to bottom.
-pub fn segments(s: &Scenario) -> Vec<Segment> {
+pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
     let m = &s.material;
     let buoyancy = 1.0 - s.mud.density_kg_m3 / m.density_kg_m3;
     let rw = 0.5 * s.well.wellbore_diameter_m;

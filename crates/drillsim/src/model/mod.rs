@@ -6,6 +6,7 @@ mod build;
 pub mod equilibrium;
 pub mod geometry;
 pub mod laws;
+mod params;
 
 use crate::bondgraph::{Graph, GraphError, Plan, Probe, Signal, Workspace};
 use crate::scenario::{Bit, InitialKind, Rock, Scenario, ScenarioError};
@@ -14,6 +15,7 @@ pub use build::Handles;
 use equilibrium::{Equation, Unknown};
 use geometry::Segment;
 use laws::{external, DrillLaw};
+pub use params::Params;
 
 /// Indices of the states the simulation reads directly.
 #[derive(Clone, Copy, Debug)]
@@ -119,7 +121,7 @@ pub struct Layer {
 }
 
 /// The scenario's `[rock]` and its `[[rock.layer]]`s, resolved.
-pub fn layers_of(s: &Scenario) -> Result<Vec<Layer>, ScenarioError> {
+pub(crate) fn layers_of(s: &Scenario) -> Result<Vec<Layer>, ScenarioError> {
     let mut base = s.rock.clone();
     base.layer.clear();
     let mut layers = vec![Layer {
@@ -148,19 +150,16 @@ pub fn layers_of(s: &Scenario) -> Result<Vec<Layer>, ScenarioError> {
     Ok(layers)
 }
 
-/// A drillstring built from a scenario.
+/// A drillstring built from a validated scenario: its bond graph, the compiled plan and
+/// the indices and probes the simulation reads. Read-only once built.
 #[derive(Clone, Debug)]
 pub struct Drillstring {
-    pub scenario: Scenario,
-    pub segments: Vec<Segment>,
-    /// The bit–rock law of the scenario's `[rock]` (the first layer).
-    pub bit_rock: BitRock,
-    pub layers: Vec<Layer>,
-    pub graph: Graph<DrillLaw>,
-    pub plan: Plan<DrillLaw>,
-    pub handles: Handles,
-    pub idx: StateIndex,
-    pub probes: Probes,
+    params: Params,
+    graph: Graph<DrillLaw>,
+    plan: Plan<DrillLaw>,
+    handles: Handles,
+    idx: StateIndex,
+    probes: Probes,
 }
 
 pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
@@ -180,15 +179,15 @@ pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
 }
 
 impl Drillstring {
-    /// Builds and compiles the model of a validated scenario.
-    /// The model of a scenario, which is validated first: no model is built from input
-    /// that `scenario::validate` rejects.
+    /// The model of a scenario, which is validated first ([`Params::new`]): no model is
+    /// built from input that `scenario::validate` rejects.
     pub fn new(s: &Scenario) -> Result<Self, ModelError> {
-        crate::scenario::validate(s)?;
-        let segments = geometry::segments(s);
-        let layers = layers_of(s)?;
-        let bit_rock = layers[0].bit_rock;
-        let (graph, h) = build::build(s, &segments, &layers);
+        Self::from_params(Params::new(s.clone())?)
+    }
+
+    /// The model of a validated parameter set.
+    pub fn from_params(params: Params) -> Result<Self, ModelError> {
+        let (graph, h) = build::build(&params);
         let plan = Plan::compile(&graph)?;
         let st = |e| plan.state_index(e).expect("state element");
         let idx = StateIndex {
@@ -220,10 +219,7 @@ impl Drillstring {
             hook_rate: plan.probe(Signal::Flow(h.hook_bond)),
         };
         Ok(Drillstring {
-            scenario: s.clone(),
-            segments,
-            bit_rock,
-            layers,
+            params,
             graph,
             plan,
             handles: h,
@@ -232,14 +228,64 @@ impl Drillstring {
         })
     }
 
+    /// The validated parameters the model was built from.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The scenario the model was built from.
+    pub fn scenario(&self) -> &Scenario {
+        self.params.scenario()
+    }
+
+    /// The lumped segments, top to bottom.
+    pub fn segments(&self) -> &[Segment] {
+        self.params.segments()
+    }
+
+    /// The formation layers, `[rock]` first.
+    pub fn layers(&self) -> &[Layer] {
+        self.params.layers()
+    }
+
+    /// The bit–rock law of the scenario's `[rock]` (the first layer).
+    pub fn bit_rock(&self) -> &BitRock {
+        &self.params.layers()[0].bit_rock
+    }
+
+    /// The bond graph as built.
+    pub fn graph(&self) -> &Graph<DrillLaw> {
+        &self.graph
+    }
+
+    /// The compiled plan that evaluates the graph.
+    pub fn plan(&self) -> &Plan<DrillLaw> {
+        &self.plan
+    }
+
+    /// The graph's elements and bonds the model refers to by role.
+    pub fn handles(&self) -> &Handles {
+        &self.handles
+    }
+
+    /// Indices of the states the simulation reads directly.
+    pub fn idx(&self) -> &StateIndex {
+        &self.idx
+    }
+
+    /// Read-outs of the named quantities.
+    pub fn probes(&self) -> &Probes {
+        &self.probes
+    }
+
+    /// Number of states of the plan.
     pub fn n_states(&self) -> usize {
         self.plan.n_states()
     }
 
     /// Polar inertia of the top node: kelly + rotary table + n² motor rotor.
     pub fn top_inertia(&self) -> f64 {
-        let m = &self.scenario.motor;
-        self.segments[0].inertia_kg_m2 + m.drive_inertia()
+        self.params.top_node_inertia_kg_m2()
     }
 
     fn inertia_of(&self, state: usize) -> f64 {
@@ -262,7 +308,7 @@ impl Drillstring {
 
     /// Initial state of the scenario (SPEC §7), solved from the graph's equilibrium equations.
     pub fn initial_state(&self) -> Result<InitialState, ModelError> {
-        let s = &self.scenario;
+        let s = self.scenario();
         let n = self.n_states();
         let mut x = vec![0.0; n];
         let mut u = vec![0.0; external::COUNT];
@@ -336,7 +382,7 @@ impl Drillstring {
                 rop_m_s: self.plan.read(self.probes.rop, &ws),
             }
         } else {
-            let mut sd = self.scenario.clone();
+            let mut sd = self.scenario().clone();
             sd.initial.state = InitialKind::Steady;
             Drillstring::new(&sd)?.initial_state()?.steady
         };
@@ -369,7 +415,7 @@ impl Drillstring {
         equations: &mut Vec<Equation>,
         scale: &mut Vec<f64>,
     ) {
-        let s = &self.scenario;
+        let s = self.scenario();
         let h = &self.handles;
         let st = |e| self.plan.state_index(e).unwrap();
         for &c in h.axial_spring.iter().chain([&h.derrick]) {
@@ -395,22 +441,22 @@ impl Drillstring {
     pub fn off_bottom_hook_load(&self) -> Result<f64, ModelError> {
         let mut x = vec![0.0; self.n_states()];
         let mut u = vec![0.0; external::COUNT];
-        u[external::FLOW] = self.scenario.mud.flow_mean_m3_s;
+        u[external::FLOW] = self.scenario().mud.flow_mean_m3_s;
         u[external::STICK] = 1.0;
         let (mut unknowns, mut equations, mut scale) = (vec![], vec![], vec![]);
         self.axial_equilibrium_equations(false, &mut x, &mut unknowns, &mut equations, &mut scale);
         equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
-        Ok(self.scenario.rig.derrick_stiffness_n_m * x[self.idx.derrick])
+        Ok(self.scenario().rig.derrick_stiffness_n_m * x[self.idx.derrick])
     }
 
     /// Static stiffness from the hook to the rock, k_s: derrick, every axial segment and the
     /// contact in series. Lowering the hook by Δh on bottom raises the static WOB by k_s Δh
     /// (weights and the drag of the mud at rest do not depend on position).
     pub fn hook_stiffness(&self) -> f64 {
-        let s = &self.scenario;
+        let s = self.scenario();
         let compliance: f64 = 1.0 / s.rig.derrick_stiffness_n_m
             + self
-                .segments
+                .segments()
                 .iter()
                 .map(|g| 1.0 / g.axial_stiffness_n_m)
                 .sum::<f64>()
@@ -421,7 +467,7 @@ impl Drillstring {
     /// Hook position (relative to the hole bottom, from its start) at which the static WOB
     /// is zero: W_static(h) = k_s (h − h_0) on bottom.
     pub fn hook_position_at_zero_wob(&self) -> f64 {
-        let s = &self.scenario;
+        let s = self.scenario();
         if s.initial.state == InitialKind::OffBottom {
             s.initial.off_bottom_m
         } else {
@@ -431,7 +477,7 @@ impl Drillstring {
 
     /// Nominal magnitude of each state, for the integrator's absolute tolerance.
     pub fn nominal_scales(&self) -> Vec<f64> {
-        let s = &self.scenario;
+        let s = self.scenario();
         let omega = s.operation.rotary_speed_rad_s.max(1.0);
         let force = s.operation.wob_n.max(1e4);
         let torque = 5e3;

@@ -8,7 +8,7 @@
 //! bit–rock law is left to the estimates.
 
 use crate::model::geometry::{segments, Segment};
-use crate::scenario::Scenario;
+use crate::model::Params;
 use faer::Mat;
 
 /// The coarse chain's model error, as a torque noise on every node: 5 % of 10 kN m.
@@ -97,8 +97,8 @@ fn couple(a: &mut Mat<f64>, speed: usize, spring: usize, springs: &[(f64, f64)],
 
 /// The observer's segments: the scenario's string with the observer's segment counts and
 /// its model scales.
-pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
-    let mut o = s.clone();
+pub fn observer_segments(s: &Params) -> Vec<Segment> {
+    let mut o = s.scenario().clone();
     o.string.kelly.segments = 1;
     o.string.pipe.segments = s.observer.pipe_segments;
     o.string.collar.segments = s.observer.collar_segments;
@@ -114,7 +114,7 @@ pub fn observer_segments(s: &Scenario) -> Vec<Segment> {
 
 /// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = \[V\];
 /// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
-pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
+pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
     let segs = observer_segments(s);
     let mo = &s.motor;
     let n = segs.len() + 1;
@@ -192,7 +192,7 @@ pub fn torsional(s: &Scenario, surface_torque: bool) -> LinearModel {
 /// mud drag at rest; δQ = Q − Q_m is the pump's pulsation (the rig knows its pumps); the
 /// block speed is measured at the drawworks. A bit off bottom is outside the model: its WOB
 /// estimate goes below zero, which is what the bounce detection looks for.
-pub fn axial(s: &Scenario) -> LinearModel {
+pub fn axial(s: &Params) -> LinearModel {
     let segs = observer_segments(s);
     let n = segs.len() + 1;
     let nz = 2 * n + 2;

@@ -16,7 +16,7 @@
 //! signal with known parameters.
 
 use crate::model::bit_rock::BitRock;
-use crate::scenario::Scenario;
+use crate::model::Params;
 
 /// The friction torque's regressors φ at WOB `wob` and bit speed `w` (TOB_f = φᵀ θ,
 /// θ = (μ₀, μ₀ α)); `law` gives β, γ, ν and the radius.
@@ -47,7 +47,7 @@ pub struct FrictionEstimator {
 }
 
 impl FrictionEstimator {
-    pub fn new(s: &Scenario, mu0: f64, alpha: f64, period: f64) -> Self {
+    pub fn new(s: &Params, mu0: f64, alpha: f64, period: f64) -> Self {
         let mut law = crate::model::bit_rock_of(&s.rock, &s.bit);
         law.mu0 = mu0;
         law.alpha = alpha;

@@ -25,7 +25,7 @@ pub mod suite;
 
 use crate::controllers::Measurements;
 use crate::linalg::care::{self, CareError};
-use crate::scenario::Scenario;
+use crate::model::Params;
 use chain::LinearModel;
 use estimator::FrictionEstimator;
 use faer::Mat;
@@ -236,7 +236,7 @@ fn assumed_noise(sigma: f64, floor: f64) -> f64 {
 }
 
 impl Observer {
-    pub fn new(s: &Scenario) -> Result<Self, CareError> {
+    pub fn new(s: &Params) -> Result<Self, CareError> {
         let o = &s.observer;
         let period = 1.0 / o.rate_hz;
         let surface_torque = o.inputs.iter().any(|i| i == "surface_torque");

@@ -86,7 +86,7 @@ pub fn score(
         .sum::<f64>()
         / n;
     let truth_of = |r: &[f64; NCOL]| {
-        let rock = &model.layers[r[c("layer")] as usize].rock;
+        let rock = &model.layers()[r[c("layer")] as usize].rock;
         (rock.friction_mu0, rock.friction_alpha)
     };
     let last = rows.last().copied().unwrap_or([0.0; NCOL]);

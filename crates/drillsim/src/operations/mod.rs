@@ -106,7 +106,7 @@ pub struct AutodrillerLaw {
 
 impl AutodrillerLaw {
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
-        let a = &model.scenario.autodriller;
+        let a = &model.scenario().autodriller;
         let kp = 1.0 / (a.response_time_s * model.hook_stiffness());
         Ok(AutodrillerLaw {
             hook_stiffness_n_m: model.hook_stiffness(),
@@ -176,7 +176,7 @@ pub struct Operation {
 
 impl Operation {
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
-        let s = &model.scenario;
+        let s = model.scenario();
         let omega_d = s.operation.rotary_speed_rad_s;
         let from_rest = s.initial.state.from_rest();
         let omega = if from_rest && s.initial.ramp_s > 0.0 {
@@ -217,7 +217,7 @@ impl Operation {
             next_entry: 0,
             breakpoints,
             next_breakpoint: 0,
-            layer_starts: model.layers.iter().map(|l| l.start).collect(),
+            layer_starts: model.layers().iter().map(|l| l.start).collect(),
             start_depth_m: s.string.depth_m,
             hook_stiffness: model.hook_stiffness(),
             hook_zero_wob: model.hook_position_at_zero_wob(),

@@ -139,16 +139,16 @@ struct KellyProbe {
 
 impl KellyProbe {
     fn new(m: &Drillstring) -> Self {
-        let st = |e| m.plan.state_index(e).expect("state");
-        let below = st(m.handles.torsional_inertia[1]);
+        let st = |e| m.plan().state_index(e).expect("state");
+        let below = st(m.handles().torsional_inertia[1]);
         let mut unit = vec![0.0; m.n_states()];
         unit[below] = 1.0;
         KellyProbe {
-            twist: st(m.handles.torsional_spring[0]),
+            twist: st(m.handles().torsional_spring[0]),
             below_momentum: below,
             below_inertia: 1.0 / m.speed(&unit, below),
-            stiffness: m.segments[0].torsional_stiffness_n_m_rad,
-            damping: m.segments[0].torsional_damping_n_m_s_rad,
+            stiffness: m.segments()[0].torsional_stiffness_n_m_rad,
+            damping: m.segments()[0].torsional_damping_n_m_s_rad,
         }
     }
 }
@@ -166,9 +166,9 @@ struct MiddleProbe {
 
 impl MiddleProbe {
     fn new(m: &Drillstring) -> Self {
-        let st = |e| m.plan.state_index(e).expect("state");
-        let (k, fraction) = crate::model::geometry::middle_of_pipe(&m.segments);
-        let h = &m.handles;
+        let st = |e| m.plan().state_index(e).expect("state");
+        let (k, fraction) = crate::model::geometry::middle_of_pipe(&m.segments());
+        let h = m.handles();
         let inertia = |i: usize| {
             let mut unit = vec![0.0; m.n_states()];
             unit[i] = 1.0;
@@ -197,7 +197,7 @@ impl MiddleProbe {
 
 impl<'m> Simulation<'m> {
     pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
-        let s = &model.scenario;
+        let s = model.scenario();
         let bit_inertia = s.bit.inertia();
         let window = s.simulation.duration_s - s.simulation.metrics_window_s;
         let mut u = [0.0; external::COUNT];
@@ -208,7 +208,7 @@ impl<'m> Simulation<'m> {
         acc.set_contact(s.initial.state != crate::scenario::InitialKind::OffBottom);
         Ok(Simulation {
             model,
-            ws: model.plan.workspace(),
+            ws: model.plan().workspace(),
             u,
             stuck,
             drive,
@@ -246,7 +246,7 @@ impl<'m> Simulation<'m> {
                 }))
             .then(|| MiddleProbe::new(model)),
             rest: vec![0.0; model.n_states()],
-            ws_rest: model.plan.workspace(),
+            ws_rest: model.plan().workspace(),
             rows: vec![],
             acc,
         })
@@ -255,7 +255,7 @@ impl<'m> Simulation<'m> {
     /// Builds the drives the schedule switches to (the LQR's design may fail: before the
     /// run, not in it).
     pub fn prepare_schedule(&mut self, steady: &SteadyDrilling) -> Result<(), SimError> {
-        for (k, e) in self.model.scenario.schedule.iter().enumerate() {
+        for (k, e) in self.model.scenario().schedule.iter().enumerate() {
             if let Some(spec) = &e.drive {
                 self.scheduled_drives[k] = Some(drive_of(self.model, spec, steady)?);
             }
@@ -267,7 +267,7 @@ impl<'m> Simulation<'m> {
     /// every source's power (drive, hook, pump, weights, rock surface) and every R's.
     pub fn power(&mut self, t: f64, x: &[f64]) -> crate::bondgraph::PowerReport {
         self.evaluate(t, x);
-        self.model.plan.power_report(&self.ws)
+        self.model.plan().power_report(&self.ws)
     }
 
     /// Switches the rock profile's motion on (simulation) or off (the profile-averaged
@@ -283,7 +283,7 @@ impl<'m> Simulation<'m> {
 
     #[inline]
     fn measure(&self, t: f64, x: &[f64]) -> Measurements {
-        let i = &self.model.idx;
+        let i = self.model.idx();
         let (middle_angle, middle_speed) = self
             .middle
             .as_ref()
@@ -299,7 +299,7 @@ impl<'m> Simulation<'m> {
             table_angle: x[i.table_angle],
             table_speed: x[i.table_momentum] / self.top_inertia,
             surface_torque: self.surface_torque(x),
-            hook_load: self.model.scenario.rig.derrick_stiffness_n_m * x[i.derrick],
+            hook_load: self.model.scenario().rig.derrick_stiffness_n_m * x[i.derrick],
             bit_angle: x[i.bit_angle],
             bit_speed: x[i.bit_momentum] / self.bit_inertia,
             middle_angle,
@@ -311,7 +311,7 @@ impl<'m> Simulation<'m> {
     fn drive_input(&self, t: f64, x: &[f64]) -> DriveInput {
         DriveInput {
             omega_set: self.operation.omega.value(t),
-            reference_angle: x[self.model.idx.reference_angle],
+            reference_angle: x[self.model.idx().reference_angle],
         }
     }
 
@@ -346,7 +346,7 @@ impl<'m> Simulation<'m> {
                 let op = &self.operation;
                 let (v, rate) = op.autodriller.output(
                     m.hook_load,
-                    x[self.model.idx.autodriller_integral],
+                    x[self.model.idx().autodriller_integral],
                     op.wob_set.value(t),
                 );
                 (v, 1.0, rate)
@@ -359,14 +359,14 @@ impl<'m> Simulation<'m> {
         self.u[external::HOOK_RATE] = hook_rate;
         self.u[external::HOOK_FREE] = hook_free;
         self.u[external::AUTODRILLER_RATE] = integral_rate;
-        self.model.plan.evaluate(t, x, &self.u, &mut self.ws);
+        self.model.plan().evaluate(t, x, &self.u, &mut self.ws);
     }
 
     /// Torque in the kelly compliance from the states (spring and damper).
     #[inline]
     fn surface_torque(&self, x: &[f64]) -> f64 {
         let k = &self.kelly;
-        let rate = x[self.model.idx.table_momentum] / self.top_inertia
+        let rate = x[self.model.idx().table_momentum] / self.top_inertia
             - x[k.below_momentum] / k.below_inertia;
         k.stiffness * x[k.twist] + k.damping * rate
     }
@@ -433,11 +433,11 @@ impl<'m> Simulation<'m> {
     pub fn start_observer(&mut self, mut observer: Observer, t: f64, x: &[f64]) {
         self.evaluate(t, x);
         let m = observer.channels.view(self.measure(t, x));
-        let mo = &self.model.scenario.motor;
+        let mo = &self.model.scenario().motor;
         observer.start(
             &m,
             mo.gear_ratio * mo.torque_constant_n_m_a,
-            self.model.scenario.rig.derrick_stiffness_n_m,
+            self.model.scenario().rig.derrick_stiffness_n_m,
         );
         self.observer = Some(observer);
     }
@@ -445,8 +445,8 @@ impl<'m> Simulation<'m> {
     fn update_observer(&mut self, t: f64, x: &[f64]) {
         self.evaluate(t, x);
         let md = self.model;
-        let block =
-            md.plan.read(md.probes.hook_rate, &self.ws) + md.plan.read(md.probes.rop, &self.ws);
+        let block = md.plan().read(md.probes().hook_rate, &self.ws)
+            + md.plan().read(md.probes().rop, &self.ws);
         let raw = self.measure(t, x);
         let Some(o) = &mut self.observer else { return };
         let m = o.channels.view(raw);
@@ -472,15 +472,15 @@ impl<'m> Simulation<'m> {
     }
 
     fn bit_speed(&self, x: &[f64]) -> f64 {
-        x[self.model.idx.bit_momentum] / self.bit_inertia
+        x[self.model.idx().bit_momentum] / self.bit_inertia
     }
 
     fn wob(&self) -> f64 {
-        self.model.plan.read(self.model.probes.wob, &self.ws)
+        self.model.plan().read(self.model.probes().wob, &self.ws)
     }
 
     fn bit_rock(&self) -> &crate::model::bit_rock::BitRock {
-        &self.model.layers[self.operation.layer].bit_rock
+        &self.model.layers()[self.operation.layer].bit_rock
     }
 
     fn log(&mut self, t: f64, kind: &'static str, detail: String) {
@@ -496,11 +496,11 @@ impl<'m> Simulation<'m> {
         self.evaluate(t, x);
         let md = self.model;
         let now = HookNow {
-            position: x[md.idx.hook_position],
-            ground_speed: md.plan.read(md.probes.hook_rate, &self.ws)
-                + md.plan.read(md.probes.rop, &self.ws),
+            position: x[md.idx().hook_position],
+            ground_speed: md.plan().read(md.probes().hook_rate, &self.ws)
+                + md.plan().read(md.probes().rop, &self.ws),
         };
-        let applied = self.operation.advance(t, x, &md.idx, now);
+        let applied = self.operation.advance(t, x, &md.idx(), now);
         if applied.is_empty() {
             self.log(t, "ramp-end", "set point reached".into());
         }
@@ -510,10 +510,10 @@ impl<'m> Simulation<'m> {
             if let Some(drive) = self.scheduled_drives[k].clone() {
                 let m = self.measure(t, x);
                 let inp = self.drive_input(t, x);
-                let torque = md.scenario.motor.gear_ratio
-                    * md.scenario.motor.torque_constant_n_m_a
+                let torque = md.scenario().motor.gear_ratio
+                    * md.scenario().motor.torque_constant_n_m_a
                     * m.current;
-                x[md.idx.reference_angle] = drive.initial_reference(&m, &inp, torque);
+                x[md.idx().reference_angle] = drive.initial_reference(&m, &inp, torque);
                 self.drive = drive;
                 self.drive.switch_on();
                 self.held = None;
@@ -532,7 +532,7 @@ impl HybridSystem for Simulation<'_> {
     #[inline]
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
         self.evaluate(t, x);
-        self.model.plan.derivatives(&self.ws, dx);
+        self.model.plan().derivatives(&self.ws, dx);
     }
 
     fn n_events(&self) -> usize {
@@ -552,10 +552,10 @@ impl HybridSystem for Simulation<'_> {
             self.evaluate(t, x);
         }
         let md = self.model;
-        let r = &md.layers[self.operation.layer].rock;
-        let q = x[md.idx.contact];
-        let ddot = md.plan.read(md.probes.penetration_rate, &self.ws);
-        let kq = md.scenario.rock.contact_stiffness_n_m * q;
+        let r = &md.layers()[self.operation.layer].rock;
+        let q = x[md.idx().contact];
+        let ddot = md.plan().read(md.probes().penetration_rate, &self.ws);
+        let kq = md.scenario().rock.contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         // The drive's switch-on time, located like any other event.
         g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
@@ -570,10 +570,10 @@ impl HybridSystem for Simulation<'_> {
                 .map_or(1.0, |o| o.channels.time_to_next(t)),
         );
         g[EV_SCHEDULE] = self.operation.time_to_breakpoint(t);
-        g[EV_LAYER] = self.operation.time_to_layer(t, x[md.idx.drilled_depth]);
+        g[EV_LAYER] = self.operation.time_to_layer(t, x[md.idx().drilled_depth]);
         g[EV_OBSERVER] = self.observer.as_ref().map_or(1.0, |o| o.next_update - t);
         g[EV_STALL] = if self.limits.current_a.is_some() {
-            x[md.idx.table_momentum] / self.top_inertia - STALL_SPEED_RAD_S
+            x[md.idx().table_momentum] / self.top_inertia - STALL_SPEED_RAD_S
         } else {
             1.0
         };
@@ -589,11 +589,11 @@ impl HybridSystem for Simulation<'_> {
             // state then makes, so the switch is consistent to the last bit.
             let br = *br;
             self.rest.copy_from_slice(x);
-            self.rest[md.idx.bit_momentum] = 0.0;
+            self.rest[md.idx().bit_momentum] = 0.0;
             let mut u = self.u;
             u[external::STICK] = 1.0;
-            md.plan.evaluate(t, &self.rest, &u, &mut self.ws_rest);
-            let wob = md.plan.read(md.probes.wob, &self.ws_rest);
+            md.plan().evaluate(t, &self.rest, &u, &mut self.ws_rest);
+            let wob = md.plan().read(md.probes().wob, &self.ws_rest);
             if wob <= 0.0 {
                 1.0 // off bottom: nothing to stick to
             } else {
@@ -604,7 +604,7 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {
-        let idx = self.model.idx;
+        let idx = self.model.idx();
         match i {
             EV_CONTACT => {
                 self.evaluate(t, x);
@@ -634,8 +634,8 @@ impl HybridSystem for Simulation<'_> {
             EV_OBSERVER => self.update_observer(t, x),
             EV_LAYER => {
                 self.operation.layer += 1;
-                let layer = &self.model.layers[self.operation.layer];
-                let depth = self.model.scenario.string.depth_m + x[idx.drilled_depth];
+                let layer = &self.model.layers()[self.operation.layer];
+                let depth = self.model.scenario().string.depth_m + x[idx.drilled_depth];
                 let detail = format!("{} at hole depth {depth:.3} m", layer.name);
                 self.log(t, "layer", detail);
             }
@@ -670,7 +670,7 @@ impl HybridSystem for Simulation<'_> {
     fn accepted(&mut self, t: f64, x: &[f64]) {
         let w = self.bit_speed(x);
         self.acc
-            .step(t, w, x[self.model.idx.drilled_depth], self.stuck);
+            .step(t, w, x[self.model.idx().drilled_depth], self.stuck);
     }
 
     fn halt(&self, t: f64, x: &[f64]) -> Option<SolveError> {
@@ -680,7 +680,7 @@ impl HybridSystem for Simulation<'_> {
                 message: message.clone(),
             });
         }
-        let i = &self.model.idx;
+        let i = self.model.idx();
         let speeds = [
             (
                 "table speed",
@@ -698,7 +698,7 @@ impl HybridSystem for Simulation<'_> {
                 t,
                 what: format!(
                     "the {name} (state '{}') is {w:.0} rad/s, beyond ±{RUNAWAY_SPEED} rad/s: an unstable closed loop (drillsim stability shows its modes)",
-                    self.model.plan.state_name(*k)
+                    self.model.plan().state_name(*k)
                 ),
             }
         })
@@ -712,15 +712,15 @@ impl HybridSystem for Simulation<'_> {
         }
         self.evaluate(t, x);
         let md = self.model;
-        let p = &md.probes;
-        let read = |probe| md.plan.read(probe, &self.ws);
+        let p = md.probes();
+        let read = |probe| md.plan().read(probe, &self.ws);
         let wob = read(p.wob).max(0.0);
         let w = self.bit_speed(x);
         let t_str = md.string_torque(&self.ws);
         let br = self.bit_rock();
         let tob = br.torque(wob, w, t_str, self.stuck);
-        let idx = &md.idx;
-        let hook_load = md.scenario.rig.derrick_stiffness_n_m * x[idx.derrick];
+        let idx = md.idx();
+        let hook_load = md.scenario().rig.derrick_stiffness_n_m * x[idx.derrick];
         let row = [
             t,
             x[idx.table_momentum] / self.top_inertia,
@@ -741,7 +741,7 @@ impl HybridSystem for Simulation<'_> {
             tob.cutting,
             read(p.rop),
             br.depth_of_cut(wob, w),
-            x[idx.bit_axial_momentum] / md.scenario.bit.mass_kg,
+            x[idx.bit_axial_momentum] / md.scenario().bit.mass_kg,
             x[idx.drilled_depth],
             if self.stuck { 1.0 } else { 0.0 },
             x[idx.table_angle] - x[idx.bit_angle],
@@ -782,7 +782,7 @@ impl HybridSystem for Simulation<'_> {
     }
 
     fn state_name(&self, i: usize) -> String {
-        self.model.plan.state_name(i).to_string()
+        self.model.plan().state_name(i).to_string()
     }
 }
 
@@ -836,12 +836,12 @@ pub fn start_state(
     init: &crate::model::InitialState,
     drive: &Drive,
 ) -> Vec<f64> {
-    let s = &model.scenario;
+    let s = model.scenario();
     let mut x = init.x.clone();
-    x[model.idx.reference_angle] = drive.start_reference(x[model.idx.table_angle]);
+    x[model.idx().reference_angle] = drive.start_reference(x[model.idx().table_angle]);
     if s.autodriller.enabled && s.initial.state == crate::scenario::InitialKind::Steady {
         // Bumpless from steady drilling: the integral term holds the feed rate.
-        x[model.idx.autodriller_integral] = init.steady.rop_m_s;
+        x[model.idx().autodriller_integral] = init.steady.rop_m_s;
     }
     x
 }
@@ -849,7 +849,7 @@ pub fn start_state(
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
     let mut stepper = Stepper::new(model)?;
-    stepper.advance_to(model.scenario.simulation.duration_s, progress)?;
+    stepper.advance_to(model.scenario().simulation.duration_s, progress)?;
     Ok(stepper.finish())
 }
 
@@ -888,7 +888,7 @@ impl<'m> Stepper<'m> {
     pub fn new(model: &'m Drillstring) -> Result<Self, SimError> {
         let start = std::time::Instant::now();
         let init = model.initial_state()?;
-        let s = &model.scenario;
+        let s = model.params();
         let drive = drive_for(model, &init)?;
         crate::controllers::setup::check_limits(model)?;
         let mut x = start_state(model, &init, &drive);
@@ -972,10 +972,10 @@ impl<'m> Stepper<'m> {
                 "period_s() = {period}: must be a finite number > 0"
             )));
         }
-        if !self.sim.model.scenario.drive.uses_motor() {
+        if !self.sim.model.scenario().drive.uses_motor() {
             return Err(SimError::Controller(format!(
                 "drive.kind = {}: a controller commands the motor voltage; use a motor drive (conventional, strs-motor, soft-speed, lqr)",
-                self.sim.model.scenario.drive.name()
+                self.sim.model.scenario().drive.name()
             )));
         }
         self.sim.custom = Some(controller);
@@ -991,7 +991,7 @@ impl<'m> Stepper<'m> {
     /// scores, the solver's figures.
     pub fn finish(mut self) -> RunResult {
         let model = self.sim.model;
-        let s = &model.scenario;
+        let s = model.params();
         let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
         let observer = self.sim.observer.as_ref().map(|_| {
             crate::observer::score::score(
