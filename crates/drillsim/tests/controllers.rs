@@ -59,7 +59,7 @@ fn strs_table_sees_exactly_the_virtual_spring_damper_torque() {
     // Energy: the virtual spring stores, the damper dissipates, the speed source delivers,
     // and the graph balances (power report against the storage rate).
     let scales = m.nominal_scales();
-    common::check_power_balance(&m.plan(), &init.u, &scales, 17);
+    common::check_power_balance(m.plan(), &init.u, &scales, 17);
     let report = m.plan().power_report(&ws);
     assert!(report
         .sources

@@ -227,7 +227,7 @@ fn drillstring_graph_power_balance() {
     for stick in [0.0, 1.0] {
         let mut u = init.u.clone();
         u[external::STICK] = stick;
-        common::check_power_balance(&m.plan(), &u, &scales, 3 + stick as u64);
+        common::check_power_balance(m.plan(), &u, &scales, 3 + stick as u64);
     }
 }
 

@@ -236,8 +236,8 @@ pub fn main() -> anyhow::Result<()> {
             print!(
                 "{}",
                 drillsim::bondgraph::dot::to_dot(
-                    &m.graph(),
-                    &m.plan(),
+                    m.graph(),
+                    m.plan(),
                     &format!("drillsim bond graph: {}", s.name)
                 )
             );

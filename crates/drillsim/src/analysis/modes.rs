@@ -145,7 +145,7 @@ pub fn modes(s: &Scenario) -> Result<ModeReport, ModelError> {
     let mut u = init.u.clone();
     u[crate::model::laws::external::STICK] = 0.0;
     u[crate::model::laws::external::PROFILE] = 0.0;
-    let jac = jacobian(&m.plan(), 0.0, &init.x, &u, &m.nominal_scales());
+    let jac = jacobian(m.plan(), 0.0, &init.x, &u, &m.nominal_scales());
     let h = m.handles();
     let mut axial_springs = h.axial_spring.clone();
     axial_springs.push(h.derrick);

@@ -167,7 +167,7 @@ struct MiddleProbe {
 impl MiddleProbe {
     fn new(m: &Drillstring) -> Self {
         let st = |e| m.plan().state_index(e).expect("state");
-        let (k, fraction) = crate::model::geometry::middle_of_pipe(&m.segments());
+        let (k, fraction) = crate::model::geometry::middle_of_pipe(m.segments());
         let h = m.handles();
         let inertia = |i: usize| {
             let mut unit = vec![0.0; m.n_states()];
@@ -500,7 +500,7 @@ impl<'m> Simulation<'m> {
             ground_speed: md.plan().read(md.probes().hook_rate, &self.ws)
                 + md.plan().read(md.probes().rop, &self.ws),
         };
-        let applied = self.operation.advance(t, x, &md.idx(), now);
+        let applied = self.operation.advance(t, x, md.idx(), now);
         if applied.is_empty() {
             self.log(t, "ramp-end", "set point reached".into());
         }
