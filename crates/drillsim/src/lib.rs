@@ -19,6 +19,8 @@
 //! assert!(r.metrics.bit_speed_mean_rad_s > 10.0);
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod analysis;
 pub mod bondgraph;
 pub mod controllers;

@@ -287,7 +287,7 @@ fn energy_balance_holds_across_set_point_changes() {
         let r = sim.power(t, &x);
         scale += h * r.sources.iter().map(|p| p.1.abs()).sum::<f64>();
         assert!(
-            sim.stuck == init.stuck,
+            sim.stuck() == init.stuck,
             "the bit must not stick in this test"
         );
     }

@@ -22,10 +22,13 @@ pub struct ChainModes {
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// Natural frequencies and mode shapes of the string's axial and torsional chains.
 pub struct ModeReport {
     /// Distance of each node below the top of the kelly (m); the last is the bit.
     pub node_depth_m: Vec<f64>,
+    /// Axial modes with the bit free (off bottom).
     pub axial_off_bottom: ChainModes,
+    /// Axial modes with the bit on the rock spring (on bottom).
     pub axial_on_bottom: ChainModes,
     /// Elastic torsional modes with the top inertia free.
     pub torsional: ChainModes,

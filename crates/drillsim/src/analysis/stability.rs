@@ -11,8 +11,11 @@ use crate::solver::HybridSystem;
 use serde::Serialize;
 
 #[derive(Clone, Debug, Serialize)]
+/// An eigenvalue of the linearised system (1/s) and its damping ratio.
 pub struct Eigenvalue {
+    /// Real part (1/s): the growth rate; positive is unstable.
     pub re: f64,
+    /// Imaginary part (rad/s): the oscillation's angular frequency.
     pub im: f64,
     /// −re / |λ|.
     pub damping_ratio: f64,
@@ -22,15 +25,22 @@ pub struct Eigenvalue {
 /// (largest 1), torsional and axial.
 #[derive(Clone, Debug, Serialize)]
 pub struct UnstableMode {
+    /// The mode's eigenvalue.
     pub eigenvalue: Eigenvalue,
+    /// Torsional node speeds, top to bit, largest magnitude 1.
     pub torsional_speed_shape: Vec<f64>,
+    /// Axial node speeds, top to bit, largest magnitude 1.
     pub axial_speed_shape: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// Linear stability of steady drilling: the Jacobian's spectrum at the operating point.
 pub struct StabilityReport {
+    /// The rotary speed set point linearised about (rad/s).
     pub rotary_speed_rad_s: f64,
+    /// The applied WOB linearised about (N).
     pub wob_n: f64,
+    /// True when no eigenvalue has a positive real part (beyond the neutral ones).
     pub stable: bool,
     /// States of the observer in the closed loop (0 unless the drive reads the observer:
     /// then the eigenvalues are those of plant + observer + drive).
@@ -43,7 +53,9 @@ pub struct StabilityReport {
     pub neutral: usize,
     /// Every other eigenvalue, ascending in |im| (the upper half plane and real ones).
     pub eigenvalues: Vec<Eigenvalue>,
+    /// The unstable modes, most unstable first.
     pub unstable: Vec<UnstableMode>,
+    /// Distance of each node below the top of the kelly (m), for the mode shapes.
     pub node_depth_m: Vec<f64>,
 }
 
@@ -107,6 +119,7 @@ pub fn linearise(
     Ok((jac, m, xz))
 }
 
+/// Linearises steady drilling of scenario `s` under its drive (the law after any switch-on) and reports the rightmost eigenvalues.
 pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     let (jac, m, xz) = linearise(s, 1e-6)?;
     let n = jac.nrows();
@@ -192,6 +205,7 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
 /// delays, the estimates held between updates.
 #[derive(Clone, Debug, Serialize)]
 pub struct SampledLoop {
+    /// The observer's update period (s).
     pub period_s: f64,
     /// Each channel's delay in whole observer periods: voltage, table speed, current
     /// (, surface torque).
@@ -201,6 +215,7 @@ pub struct SampledLoop {
     /// The multiplier of largest modulus, as the equivalent continuous eigenvalue
     /// ln μ / period (1/s).
     pub dominant: Eigenvalue,
+    /// True when every non-neutral multiplier lies inside the unit circle.
     pub stable: bool,
 }
 

@@ -15,8 +15,11 @@ use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
+/// How a case is judged: from the linearisation, or by a simulation.
 pub enum Criterion {
+    /// Steady drilling is stable (`stability`'s spectrum): the linear threshold.
     Linear,
+    /// A simulation from steady drilling shows no stick-slip over the metrics window.
     Simulated,
 }
 
@@ -26,6 +29,7 @@ pub const SPEED_FIELD: &str = "operation.rotary_speed_rad_s";
 /// The threshold at one WOB, or none when every value in the range fails (or passes).
 #[derive(Clone, Debug, Serialize)]
 pub struct Threshold {
+    /// The applied WOB (N) of this threshold.
     pub wob_n: f64,
     /// The field searched (`--vary`); by default the rotary speed.
     pub field: String,
@@ -37,19 +41,26 @@ pub struct Threshold {
     /// Whether the values above the threshold pass (true for the rotary speed; false for
     /// a WOB: stick-slip ends below it).
     pub passes_above: bool,
+    /// The bisection's tolerance on the field's value.
     pub tolerance: f64,
+    /// Cases evaluated (linearisations or simulations).
     pub evaluations: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
+/// Errors of a threshold search.
 pub enum ThresholdError {
     #[error(transparent)]
+    /// A case's model could not be built or linearised.
     Model(#[from] ModelError),
     #[error(transparent)]
+    /// A case's simulation failed.
     Sim(#[from] SimError),
     #[error(transparent)]
+    /// The scenario or a searched value is invalid.
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error("--criterion linear linearises steady drilling at the scenario's operating point; searching '{0}' needs --criterion simulated")]
+    /// The linear criterion cannot search this field.
     NotLinearisable(String),
 }
 

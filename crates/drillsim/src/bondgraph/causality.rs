@@ -11,6 +11,7 @@ use super::graph::{ElemId, Graph, GraphError, Kind, Law, RLaw};
 /// Causality of every bond: `effort_by[b]` is the element that imposes the effort on bond b.
 #[derive(Clone, Debug)]
 pub struct Causality {
+    /// For each bond, the element that imposes its effort.
     pub effort_by: Vec<ElemId>,
 }
 

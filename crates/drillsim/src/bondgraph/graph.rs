@@ -52,6 +52,7 @@ pub enum Signal {
 /// The value of a source element.
 #[derive(Clone, Debug)]
 pub enum Source<L> {
+    /// A constant value.
     Constant(f64),
     /// `gain · signal`: linear in the signal, folded away at compile time.
     Scaled(f64, Signal),
@@ -63,9 +64,15 @@ pub enum Source<L> {
 #[derive(Clone, Copy, Debug)]
 pub enum CLaw {
     /// e = k q, energy ½ k q².
-    Linear { stiffness: f64 },
+    Linear {
+        /// k (effort per displacement).
+        stiffness: f64,
+    },
     /// e = k max(q, 0), energy ½ k max(q, 0)²: a one-sided contact spring.
-    Unilateral { stiffness: f64 },
+    Unilateral {
+        /// k (effort per displacement), in contact.
+        stiffness: f64,
+    },
 }
 
 /// Constitutive law of an R element.
@@ -82,23 +89,35 @@ pub enum RLaw<L> {
 /// Modulus of a TF (e₂ = n e₁, f₁ = n f₂) or GY (e₂ = r f₁, e₁ = r f₂).
 #[derive(Clone, Debug)]
 pub enum Modulus<L> {
+    /// A constant modulus.
     Constant(f64),
     /// n = law(0, signals), for example a state-dependent lever.
     Law(L, Vec<Signal>),
 }
 
 #[derive(Clone, Debug)]
+/// The kind of a bond-graph element and its parameters.
 pub enum Kind<L> {
+    /// Effort source.
     Se(Source<L>),
+    /// Flow source.
     Sf(Source<L>),
+    /// Inertia (a state: momentum p, flow p / inertia).
     I {
+        /// Inertia, mass or polar moment (> 0).
         inertia: f64,
     },
+    /// Capacitance (a state: displacement q).
     C(CLaw),
+    /// Resistor: dissipates power.
     R(RLaw<L>),
+    /// Transformer (two ports).
     TF(Modulus<L>),
+    /// Gyrator (two ports).
     GY(Modulus<L>),
+    /// Common-effort junction: equal efforts, flows sum to zero.
     Zero,
+    /// Common-flow junction: equal flows, efforts sum to zero.
     One,
     /// A signal block: output = law(0, signals). Carries no power.
     Block(L, Vec<Signal>),
@@ -107,6 +126,7 @@ pub enum Kind<L> {
 }
 
 impl<L> Kind<L> {
+    /// The element's bond-graph symbol (Se, Sf, I, C, R, TF, GY, 0, 1, Blk, Int).
     pub fn symbol(&self) -> &'static str {
         match self {
             Kind::Se(Source::Constant(_)) => "Se",
@@ -149,19 +169,25 @@ impl<L> Kind<L> {
 }
 
 #[derive(Clone, Debug)]
+/// A named element of a graph.
 pub struct Element<L> {
+    /// The name error messages and state names use.
     pub name: String,
+    /// What the element is.
     pub kind: Kind<L>,
 }
 
 /// A power bond; the half arrow points from `from` to `to` (positive power flows that way).
 #[derive(Clone, Copy, Debug)]
 pub struct Bond {
+    /// The element the half arrow starts from.
     pub from: ElemId,
+    /// The element the half arrow points to.
     pub to: ElemId,
 }
 
 impl Bond {
+    /// The end of the bond that is not `e`.
     pub fn other(&self, e: ElemId) -> ElemId {
         if self.from == e {
             self.to
@@ -175,56 +201,103 @@ impl Bond {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum GraphError {
     #[error("element '{element}' ({symbol}) must have {expected} bond(s), has {found}")]
+    /// An element has the wrong number of bonds.
     PortCount {
+        /// The element's name.
         element: String,
+        /// Its symbol.
         symbol: &'static str,
+        /// The bond count its kind needs.
         expected: &'static str,
+        /// The bond count it has.
         found: usize,
     },
     #[error("{what} of element '{element}' must be finite and {rule}, got {value}")]
+    /// A parameter is not finite or breaks its rule.
     BadParameter {
+        /// The element's name.
         element: String,
+        /// Which parameter.
         what: &'static str,
+        /// What it must be.
         rule: &'static str,
+        /// The value given.
         value: f64,
     },
     #[error(
         "bond {bond} of '{element}' must point {direction} (TF/GY port 1 points in, port 2 out)"
     )]
+    /// A two-port's bond points the wrong way.
     BondDirection {
+        /// The element's name.
         element: String,
+        /// The bond.
         bond: BondId,
+        /// The direction it must point.
         direction: &'static str,
     },
     #[error("signal {signal:?} used by '{element}' refers to nothing that exists")]
-    BadSignal { element: String, signal: Signal },
+    /// A signal refers to an element, bond or input that does not exist.
+    BadSignal {
+        /// The element that reads it.
+        element: String,
+        /// The signal.
+        signal: Signal,
+    },
     #[error("causal conflict at '{junction}' ({symbol}): {detail}")]
+    /// A junction receives two efforts (0) or two flows (1).
     CausalConflict {
+        /// The junction's name.
         junction: String,
+        /// Its symbol.
         symbol: &'static str,
+        /// What conflicts.
         detail: String,
     },
     #[error("derivative causality at '{element}' ({symbol}): its {imposed} is fixed by the rest of the graph (through '{via}'); merge it with the element that fixes it")]
+    /// A storage element would be in derivative causality.
     DerivativeCausality {
+        /// The element's name.
         element: String,
+        /// Its symbol.
         symbol: &'static str,
+        /// What the graph imposes on it (effort or flow).
         imposed: &'static str,
+        /// The element through which it is imposed.
         via: String,
     },
     #[error("algebraic loop: the causality of R element(s) {elements} is not fixed by sources and storage elements")]
-    AlgebraicLoop { elements: String },
+    /// Resistors whose causality no source or store fixes.
+    AlgebraicLoop {
+        /// Their names.
+        elements: String,
+    },
     #[error("algebraic loop through the evaluation of {chain}")]
-    EvaluationLoop { chain: String },
+    /// Signals that depend on each other in a cycle.
+    EvaluationLoop {
+        /// The cycle, element by element.
+        chain: String,
+    },
     #[error("R element '{element}' with a nonlinear law needs flow in (resistance causality), but the graph gives it effort")]
-    NonInvertibleR { element: String },
+    /// A nonlinear resistor in conductance causality.
+    NonInvertibleR {
+        /// The element's name.
+        element: String,
+    },
     #[error("element '{element}' has no bond: nothing to compute")]
-    Unconnected { element: String },
+    /// An element without any bond.
+    Unconnected {
+        /// The element's name.
+        element: String,
+    },
 }
 
 /// A bond graph under construction.
 #[derive(Clone, Debug)]
 pub struct Graph<L> {
+    /// The elements, indexed by [`ElemId`].
     pub elements: Vec<Element<L>>,
+    /// The bonds, indexed by [`BondId`].
     pub bonds: Vec<Bond>,
 }
 
@@ -235,6 +308,7 @@ impl<L: Law> Default for Graph<L> {
 }
 
 impl<L: Law> Graph<L> {
+    /// An empty graph.
     pub fn new() -> Self {
         Graph {
             elements: Vec::new(),
@@ -242,6 +316,7 @@ impl<L: Law> Graph<L> {
         }
     }
 
+    /// Adds an element and returns its id.
     pub fn add(&mut self, name: impl Into<String>, kind: Kind<L>) -> ElemId {
         self.elements.push(Element {
             name: name.into(),
@@ -257,24 +332,31 @@ impl<L: Law> Graph<L> {
     }
 
     // Builder shorthands for the common elements.
+    /// Adds an effort source.
     pub fn se(&mut self, name: impl Into<String>, s: Source<L>) -> ElemId {
         self.add(name, Kind::Se(s))
     }
+    /// Adds a flow source.
     pub fn sf(&mut self, name: impl Into<String>, s: Source<L>) -> ElemId {
         self.add(name, Kind::Sf(s))
     }
+    /// Adds an inertia.
     pub fn inertia(&mut self, name: impl Into<String>, inertia: f64) -> ElemId {
         self.add(name, Kind::I { inertia })
     }
+    /// Adds a linear spring (C element) of the given stiffness.
     pub fn spring(&mut self, name: impl Into<String>, stiffness: f64) -> ElemId {
         self.add(name, Kind::C(CLaw::Linear { stiffness }))
     }
+    /// Adds a linear damper (R element) e = r f.
     pub fn damper(&mut self, name: impl Into<String>, r: f64) -> ElemId {
         self.add(name, Kind::R(RLaw::Linear(r)))
     }
+    /// Adds a 0 (common-effort) junction.
     pub fn zero(&mut self, name: impl Into<String>) -> ElemId {
         self.add(name, Kind::Zero)
     }
+    /// Adds a 1 (common-flow) junction.
     pub fn one(&mut self, name: impl Into<String>) -> ElemId {
         self.add(name, Kind::One)
     }
@@ -302,6 +384,7 @@ impl<L: Law> Graph<L> {
             .collect()
     }
 
+    /// The element of the given name, if any.
     pub fn find(&self, name: &str) -> Option<ElemId> {
         self.elements.iter().position(|el| el.name == name)
     }

@@ -574,12 +574,15 @@ impl<L: Law> Plan<L> {
         })
     }
 
+    /// Number of states (I and C elements, integrators).
     pub fn n_states(&self) -> usize {
         self.n_states
     }
+    /// Number of external input slots (`Signal::External`).
     pub fn n_external(&self) -> usize {
         self.n_external
     }
+    /// Number of nonlinear laws the plan evaluates.
     pub fn n_nonlinear(&self) -> usize {
         self.nl.len()
     }
@@ -595,6 +598,7 @@ impl<L: Law> Plan<L> {
         let d: usize = self.deriv_rows.iter().map(|&k| span(k, k + 1)).sum();
         nl + d
     }
+    /// The bonds' causality as assigned.
     pub fn causality(&self) -> &Causality {
         &self.causality
     }
@@ -606,10 +610,12 @@ impl<L: Law> Plan<L> {
     pub fn state_index(&self, e: ElemId) -> Option<usize> {
         self.element_state[e]
     }
+    /// The element whose state is state `i`.
     pub fn state_element(&self, i: usize) -> ElemId {
         self.state_elements[i]
     }
 
+    /// A workspace for this plan (the only kind `evaluate` and `read` accept).
     pub fn workspace(&self) -> Workspace {
         Workspace {
             plan: self.id,
@@ -695,6 +701,7 @@ impl<L: Law> Plan<L> {
     }
 
     #[inline]
+    /// The value of probe `p` after the last evaluation into `ws`.
     pub fn read(&self, p: Probe, ws: &Workspace) -> f64 {
         self.check(ws);
         assert!(
@@ -709,10 +716,12 @@ impl<L: Law> Plan<L> {
         }
     }
 
+    /// The effort on bond `b` after the last evaluation into `ws`.
     pub fn effort(&self, b: BondId, ws: &Workspace) -> f64 {
         self.check(ws);
         self.rows.dot(self.effort_rows[b], &ws.z)
     }
+    /// The flow on bond `b` after the last evaluation into `ws`.
     pub fn flow(&self, b: BondId, ws: &Workspace) -> f64 {
         self.check(ws);
         self.rows.dot(self.flow_rows[b], &ws.z)
@@ -783,11 +792,14 @@ impl<L: Law> Plan<L> {
 /// Power delivered by each source and dissipated by each R, in W.
 #[derive(Clone, Debug)]
 pub struct PowerReport {
+    /// Power delivered by each source (W).
     pub sources: Vec<(String, f64)>,
+    /// Power dissipated by each resistor (W).
     pub dissipated: Vec<(String, f64)>,
 }
 
 impl PowerReport {
+    /// Sources less dissipation: the rate of change of the stored energy (W).
     pub fn net(&self) -> f64 {
         self.sources.iter().map(|s| s.1).sum::<f64>()
             - self.dissipated.iter().map(|s| s.1).sum::<f64>()

@@ -26,6 +26,7 @@ pub(crate) fn period(rate_hz: f64) -> Option<f64> {
 }
 
 impl Channels {
+    /// The channels of `m`, each with its noise, sample rate and delay.
     pub fn new(m: &Measurement) -> Self {
         let spec = m.channels();
         Channels {

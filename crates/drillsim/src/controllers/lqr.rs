@@ -22,7 +22,9 @@ pub struct ReducedParams {
 /// Weights of Eq. 15: Q = diag(q), r.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct Weights {
+    /// Diagonal of the state weight Q, on [I, φ_rt, φ̇_rt, φ_rt − φ_b, φ̇_b].
     pub q: [f64; 5],
+    /// The input weight R on the voltage.
     pub r: f64,
 }
 
@@ -39,14 +41,19 @@ impl Default for Weights {
 /// A design: gains K₁…K₅ of V_c = V_ref − K (x − x_d) and the closed-loop poles.
 #[derive(Clone, Debug, Serialize)]
 pub struct Design {
+    /// The string depth the gains are designed for (m).
     pub depth_m: f64,
+    /// K₁…K₅ of Eq. 16.
     pub gains: [f64; 5],
     /// [re, im] of eig(A − B K), sorted by real part.
     pub closed_loop_poles: Vec<[f64; 2]>,
+    /// The reduced model's parameters.
     pub params: ReducedParams,
+    /// The Riccati solution's relative residual.
     pub care_relative_residual: f64,
 }
 
+/// The reduced model of Sec. III (Eqs. 11–15) of a validated string.
 pub fn reduced_params(s: &Params) -> ReducedParams {
     let segs = s.segments();
     let top_inertia = s.surface_inertia_kg_m2();
@@ -155,15 +162,23 @@ fn solve(a: &Mat<f64>, b: &Mat<f64>, q: &[f64], r: f64) -> Result<LqrSolution, C
 /// mud damping of the upper half on the middle node, the rest on the bottom.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct TwoModeParams {
+    /// The surface body: kelly, table and geared rotor (kg m²).
     pub top_inertia: f64,
+    /// The pipe's middle as one inertia (kg m²).
     pub middle_inertia: f64,
+    /// Collars, bit and the lower pipe (kg m²).
     pub bottom_inertia: f64,
+    /// Torsional stiffness from the table to the middle (N m/rad).
     pub upper_stiffness: f64,
+    /// Torsional stiffness from the middle to the bit (N m/rad).
     pub lower_stiffness: f64,
+    /// Mud damping on the middle inertia (N m s/rad).
     pub middle_damping: f64,
+    /// Mud damping on the bottom inertia (N m s/rad).
     pub bottom_damping: f64,
 }
 
+/// The two-mode reduced model (the pipe's middle as a third inertia) of a validated string.
 pub fn two_mode_params(s: &Params) -> TwoModeParams {
     let one = reduced_params(s);
     let segs = segments(s);

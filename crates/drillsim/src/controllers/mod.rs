@@ -10,22 +10,28 @@ pub mod setup;
 /// Surface (and, where a scenario allows a downhole tool, bit) measurements.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measurements {
+    /// Time of the measurement (s).
     pub t: f64,
     /// Armature current (A) and the voltage last applied (V); 0 without a motor.
     pub current: f64,
+    /// Motor voltage last applied (V).
     pub voltage: f64,
     /// Rotary table angle (rad) and speed (rad/s).
     pub table_angle: f64,
+    /// Rotary table speed (rad/s).
     pub table_speed: f64,
     /// Surface torque (the kelly's torque, N m) and hook load (N).
     pub surface_torque: f64,
+    /// Hook load (N).
     pub hook_load: f64,
     /// Downhole channel: bit angle (rad) and speed (rad/s), for drives that need them.
     pub bit_angle: f64,
+    /// Bit speed (rad/s).
     pub bit_speed: f64,
     /// The pipe's middle: angle (rad) and speed (rad/s), for the two-mode LQR (an
     /// along-string sensor, or the observer's estimate); 0 for other drives.
     pub middle_angle: f64,
+    /// Speed of the pipe's middle (rad/s).
     pub middle_speed: f64,
 }
 
@@ -43,6 +49,7 @@ impl Measurements {
             self.bit_speed,
         ][k]
     }
+    /// Sets channel k in the order of `scenario::CHANNELS`.
     pub fn set_channel(&mut self, k: usize, v: f64) {
         let slot = match k {
             0 => &mut self.current,
@@ -66,6 +73,7 @@ pub struct Noise {
 }
 
 impl Noise {
+    /// A generator with the given seed.
     pub fn new(seed: u64) -> Self {
         Noise {
             state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
@@ -103,6 +111,7 @@ impl Noise {
 /// The LQR law's fixed parts: V_c = V_ref − K (x − x_d) (Eq. 16, SPEC §5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LqrLaw {
+    /// K₁…K₅ of Eq. 16.
     pub gains: [f64; 5],
     /// V_ref at the design speed `omega_d`; at another set point it scales with it.
     pub v_ref: f64,
@@ -110,7 +119,9 @@ pub struct LqrLaw {
     pub current: f64,
     /// Δ_ss = T_ss / K_t (rad): the steady twist.
     pub twist: f64,
+    /// The design speed ω_d (rad/s).
     pub omega_d: f64,
+    /// The time the LQR takes over from the conventional law (s).
     pub switch_on_s: f64,
     /// Whether the LQR is on (else the conventional law holds).
     pub on: bool,
@@ -126,8 +137,11 @@ pub struct LqrLaw {
 /// steady twists of the upper and (in `LqrLaw::twist`) the lower spring.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TwoModeTerms {
+    /// K₄, on the upper twist φ_rt − φ_m.
     pub upper_twist_gain: f64,
+    /// K₅, on the middle's speed φ̇_m.
     pub middle_speed_gain: f64,
+    /// The upper spring's steady twist (rad).
     pub upper_twist: f64,
 }
 
@@ -135,7 +149,9 @@ pub struct TwoModeTerms {
 /// drive's own reference angle (a state of the simulation, `model::StateIndex`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DriveInput {
+    /// The operation's speed set point ω_set (rad/s).
     pub omega_set: f64,
+    /// The drive's reference angle θ_ref (rad).
     pub reference_angle: f64,
 }
 
@@ -147,6 +163,7 @@ pub struct DriveOutput {
     pub command: f64,
     /// ω_set, less the anti-windup correction while limited (rad/s).
     pub reference_rate: f64,
+    /// Whether a current or voltage limit cut the command.
     pub limited: bool,
 }
 
@@ -158,15 +175,20 @@ pub struct DriveOutput {
 /// below −I_max); then the voltage is clamped to ±V_max.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
+    /// Armature current limit (A), if any.
     pub current_a: Option<f64>,
+    /// Motor voltage limit (V), if any.
     pub voltage_v: Option<f64>,
+    /// Armature resistance R_m (Ω).
     pub resistance: f64,
+    /// n K_m (N m/A): table torque per ampere.
     pub torque_per_amp: f64,
     /// L ω_l (V/A): the limiter loop's gain.
     pub loop_gain: f64,
 }
 
 impl Limits {
+    /// No limits.
     pub fn none() -> Self {
         Limits {
             current_a: None,
@@ -177,6 +199,7 @@ impl Limits {
         }
     }
 
+    /// The limits of a motor's scenario section.
     pub fn of(mo: &crate::scenario::Motor) -> Self {
         Limits {
             current_a: (mo.current_limit_a > 0.0).then_some(mo.current_limit_a),
@@ -210,11 +233,19 @@ pub enum Drive {
     /// Constant voltage for the set point: V_ref at the design speed ω_d (SPEC §5), scaled
     /// with ω_set/ω_d (the back-EMF of the new speed; the resistive part, 0.6 % of V_ref,
     /// scales along and leaves a speed error below R_m ΔI/(n K_m) ≈ 0.05 rad/s).
-    Conventional { v_ref: f64, omega_d: f64 },
+    Conventional {
+        /// V_ref (V) at the design speed.
+        v_ref: f64,
+        /// The design speed ω_d (rad/s).
+        omega_d: f64,
+    },
     /// STRS: the speed set point of the ideal source behind the virtual spring–damper.
     Strs,
     /// LQR; conventional until switched on.
-    Lqr { law: LqrLaw },
+    Lqr {
+        /// The law's gains and steady references.
+        law: LqrLaw,
+    },
     /// A virtual spring–damper (STRS through the motor, or the SoftSpeed PI) realised by the
     /// DC motor with a current loop.
     MotorTorque(MotorTorqueLaw),
@@ -226,17 +257,24 @@ pub enum Drive {
 /// the wind-up θ₀ = n K_m I_ss / K that carries the steady load.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotorTorqueLaw {
+    /// K (N m/rad): the virtual spring.
     pub stiffness: f64,
+    /// C (N m s/rad): the virtual damper.
     pub damping: f64,
+    /// θ₀ (rad): the steady wind-up that carries the steady load.
     pub wind_up: f64,
+    /// ω_c (rad/s): the current loop's bandwidth.
     pub current_loop: f64,
     /// n K_m, R_m, L.
     pub torque_per_amp: f64,
+    /// R_m (Ω).
     pub resistance: f64,
+    /// L (H).
     pub inductance: f64,
 }
 
 impl MotorTorqueLaw {
+    /// The virtual torque T_v for the measurements `m` and the set point `inp`.
     pub fn virtual_torque(&self, m: &Measurements, inp: &DriveInput) -> f64 {
         self.stiffness * (inp.reference_angle - m.table_angle)
             + self.damping * (inp.omega_set - m.table_speed)
@@ -364,6 +402,7 @@ impl Drive {
         }
     }
 
+    /// The drive's name, as in the scenario's `drive.kind`.
     pub fn name(&self) -> &'static str {
         match self {
             Drive::Conventional { .. } => "conventional",

@@ -12,22 +12,29 @@ use faer::linalg::solvers::{DenseSolveCore, SolveLstsq};
 use faer::Mat;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
+/// Failures of the Riccati solver, each with its reason.
 pub enum CareError {
     #[error("CARE: matrix sizes do not fit: {0}")]
+    /// A, B, Q, R do not fit together.
     Shape(String),
     #[error("CARE: R is not positive definite")]
+    /// R is not positive definite.
     NotPositiveR,
     #[error("CARE: the Hamiltonian has eigenvalues on the imaginary axis (an uncontrollable or unobservable mode there); no stabilising solution")]
+    /// No stabilising solution exists.
     NoStabilisingSolution,
     #[error("CARE: the sign iteration did not converge in {0} steps")]
+    /// The matrix sign iteration did not converge in the given steps.
     NoConvergence(usize),
     #[error("CARE: the solution fails its check: {0}")]
+    /// The solution fails its residual or stability check.
     Check(String),
 }
 
 /// A stabilising solution and its checks.
 #[derive(Clone, Debug)]
 pub struct Care {
+    /// The stabilising solution X.
     pub x: Mat<f64>,
     /// ‖AᵀX + XA − XGX + Q‖_F / (‖Q‖_F + 2‖AᵀX‖_F + ‖XGX‖_F).
     pub relative_residual: f64,
@@ -35,7 +42,9 @@ pub struct Care {
     pub residual_over_q: f64,
     /// Largest real part of the eigenvalues of A − G X.
     pub max_closed_loop_real: f64,
+    /// Steps of the matrix sign iteration.
     pub sign_iterations: usize,
+    /// Newton refinement steps after it.
     pub refinements: usize,
 }
 

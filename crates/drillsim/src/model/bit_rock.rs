@@ -8,15 +8,21 @@ use serde::Serialize;
 pub struct BitRock {
     /// Bit radius r_b (m).
     pub radius: f64,
+    /// μ_0 of Eq. 8.
     pub mu0: f64,
+    /// α of Eq. 8.
     pub alpha: f64,
+    /// β of Eq. 8.
     pub beta: f64,
+    /// γ of Eq. 8.
     pub gamma: f64,
+    /// ν of Eq. 8.
     pub nu: f64,
     /// Cutting coefficient ξ of Eq. 7.
     pub xi: f64,
     /// C_1, C_2 of Eq. 10 (C_2 < 0).
     pub c1: f64,
+    /// C_2 of Eq. 10 (m/s, < 0).
     pub c2: f64,
     /// Threshold force W_fs (N): cutting only above it.
     pub threshold_force: f64,
@@ -27,8 +33,11 @@ pub struct BitRock {
 /// Torque on bit split into its parts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Tob {
+    /// Total torque on bit (N m).
     pub total: f64,
+    /// Its friction part (Eq. 8) (N m).
     pub friction: f64,
+    /// Its cutting part (Eq. 7) (N m).
     pub cutting: f64,
 }
 

@@ -20,36 +20,50 @@ pub struct Handles {
     pub axial_spring: Vec<ElemId>,
     /// Bond carrying each axial segment force (compression + damping) into its lower node.
     pub axial_force_bond: Vec<BondId>,
+    /// The derrick and cable spring.
     pub derrick: ElemId,
+    /// The bit's contact spring on the rock.
     pub contact: ElemId,
     /// Bond whose effort is the contact force (WOB) and whose flow is ḋ.
     pub contact_bond: BondId,
+    /// Torsional I per node (segment tops, then the bit).
     pub torsional_inertia: Vec<ElemId>,
+    /// Torsional C per segment (twist).
     pub torsional_spring: Vec<ElemId>,
     /// Bond carrying each segment's transmitted torque (twist + damping) into its lower node.
     pub torque_bond: Vec<BondId>,
     /// Mud torque R on the bit node and its bond.
     pub bit_mud_bond: BondId,
+    /// The bit–rock torque element.
     pub bit_rock: ElemId,
+    /// The bond of the bit–rock torque.
     pub bit_rock_bond: BondId,
     /// The armature inductance (motor drives) or the STRS virtual spring (STRS).
     pub motor_inductance: Option<ElemId>,
+    /// The STRS virtual spring (STRS drives).
     pub strs_spring: Option<ElemId>,
     /// Bond whose effort is the drive's torque on the rotary table.
     pub drive_bond: BondId,
+    /// Integrator of the bit speed: the bit angle.
     pub bit_angle: ElemId,
+    /// Integrator of the table speed: the table angle.
     pub table_angle: ElemId,
+    /// Integrator of the rate of penetration: the drilled depth.
     pub drilled_depth: ElemId,
+    /// The mud pump's flow block.
     pub pump_flow: ElemId,
+    /// The rate-of-penetration block (Eq. 10).
     pub rop: ElemId,
     /// Bond into the hook's flow source (its flow is the hook velocity relative to the
     /// hole bottom) and the integrator of that velocity: the hook position (m, down).
     pub hook_bond: BondId,
+    /// Integrator of the hook velocity: the hook position (m, down).
     pub hook_position: ElemId,
     /// Integrators of the controllers: the drive's reference angle and the autodriller's
     /// integral term (block-diagram states beside the bond graph, as in the paper's
     /// 20-sim model).
     pub reference_angle: ElemId,
+    /// The autodriller's integral term.
     pub autodriller_integral: ElemId,
 }
 

@@ -9,12 +9,16 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 
 #[derive(Clone, Copy, Debug)]
+/// An unknown of the equilibrium solve.
 pub enum Unknown {
+    /// State i.
     State(usize),
+    /// External input slot i.
     External(usize),
 }
 
 #[derive(Clone, Copy, Debug)]
+/// An equation of the equilibrium solve.
 pub enum Equation {
     /// d(state i)/dt = 0.
     Stationary(usize),
@@ -24,6 +28,7 @@ pub enum Equation {
 
 #[derive(Debug, thiserror::Error)]
 #[error("no equilibrium found: {0}")]
+/// No equilibrium: the Newton solve failed, with its reason.
 pub struct EquilibriumError(pub String);
 
 /// Solves for the unknowns, starting from (x, u); returns the final residual norm.

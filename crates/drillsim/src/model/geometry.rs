@@ -7,13 +7,18 @@ use std::f64::consts::PI;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
+/// The sections of a string, top to bottom.
 pub enum SectionKind {
+    /// The kelly, above the rotary table.
     Kelly,
+    /// The drill pipe.
     Pipe,
+    /// The drill collars (bottom-hole assembly).
     Collar,
 }
 
 impl SectionKind {
+    /// The section's name as the scenario spells it.
     pub fn name(self) -> &'static str {
         match self {
             SectionKind::Kelly => "kelly",
@@ -37,21 +42,33 @@ impl SectionKind {
 /// One lumped segment: its mass and inertia sit at its top node, its compliance below.
 #[derive(Clone, Debug, Serialize)]
 pub struct Segment {
+    /// The section the segment belongs to.
     pub section: SectionKind,
     /// 1-based index within its section.
     pub index: usize,
     /// Distance of the segment's top below the top of the kelly (m).
     pub top_m: f64,
+    /// Segment length (m).
     pub length_m: f64,
+    /// Outer radius (m).
     pub outer_radius_m: f64,
+    /// Inner radius (m).
     pub inner_radius_m: f64,
+    /// Steel cross section (m²).
     pub area_m2: f64,
+    /// Polar moment of area J (m⁴).
     pub polar_moment_m4: f64,
+    /// Mass (kg).
     pub mass_kg: f64,
+    /// Polar inertia (kg m²).
     pub inertia_kg_m2: f64,
+    /// Axial stiffness E A / dx (N/m).
     pub axial_stiffness_n_m: f64,
+    /// Torsional stiffness G J / dx (N m/rad).
     pub torsional_stiffness_n_m_rad: f64,
+    /// Axial Kelvin–Voigt damping (N s/m).
     pub axial_damping_n_s_m: f64,
+    /// Torsional Kelvin–Voigt damping (N m s/rad).
     pub torsional_damping_n_m_s_rad: f64,
     /// Buoyed weight (N), positive down.
     pub weight_n: f64,
@@ -63,10 +80,12 @@ pub struct Segment {
     pub mud_torque: f64,
     /// Cross sections the mud flows through: bore π r_i², annulus π (r_w² − r_o²) (m²).
     pub bore_area_m2: f64,
+    /// Annulus cross section π (r_w² − r_o²) (m²).
     pub annulus_area_m2: f64,
 }
 
 impl Segment {
+    /// "kelly 1", "pipe 3", ...: the name in element and state names.
     pub fn label(&self) -> String {
         format!("{} {}", self.section.name(), self.index)
     }

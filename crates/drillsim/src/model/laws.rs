@@ -16,6 +16,7 @@ pub mod external {
     /// Hook velocity (m/s, down positive): relative to the hole bottom while the hook is
     /// held (`HOOK_FREE` = 0), in the ground frame while it is free (`HOOK_FREE` = 1).
     pub const HOOK_RATE: usize = 4;
+    /// 1 while the hook is free (`HOOK_RATE` in the ground frame), 0 while held.
     pub const HOOK_FREE: usize = 5;
     /// Mean mud flow Q_m(t) (m³/s), a set point of the schedule.
     pub const FLOW: usize = 6;
@@ -23,6 +24,7 @@ pub mod external {
     pub const REFERENCE_RATE: usize = 7;
     /// Rate of the autodriller's integral term (m/s²).
     pub const AUTODRILLER_RATE: usize = 8;
+    /// Number of external slots.
     pub const COUNT: usize = 9;
 }
 
@@ -33,6 +35,7 @@ pub struct Layered<T>(pub Vec<T>);
 
 impl<T> Layered<T> {
     #[inline]
+    /// The parameters of layer `index` (clamped to the layers there are).
     pub fn at(&self, index: f64) -> &T {
         // The index is a small whole number carried as f64; clamp so a bad input cannot
         // read out of bounds.
@@ -42,13 +45,17 @@ impl<T> Layered<T> {
 }
 
 #[derive(Clone, Debug)]
+/// The drillstring's nonlinear laws, evaluated by the compiled plan.
 pub enum DrillLaw {
     /// Mud pump flow Q(t) = Q_m(t) (1 + r sin(ω_Q t)) + a sin(ω_Q t) (App. B): the
     /// pulsation scales with the mean flow (r = Q_a/Q_m) unless the scenario's mean is 0
     /// (then a = Q_a); signals (t, Q_m).
     PumpFlow {
+        /// r = Q_a / Q_m.
         ratio: f64,
+        /// a = Q_a when the mean flow is 0 (m³/s).
         amplitude: f64,
+        /// ω_Q (rad/s).
         omega: f64,
     },
     /// Rate of the rock surface under the bit, ṡ = s_0 b cos(b φ_b) φ̇_b (Eq. 2);
@@ -57,7 +64,9 @@ pub enum DrillLaw {
     /// Damper of the rock contact (Eq. 1): active only in contact, and never pulling the
     /// total contact force below zero; input ḋ, signals (d, layer); damping per layer.
     ContactDamper {
+        /// c_c per layer (N s/m).
         damping: Layered<f64>,
+        /// k_c (N/m).
         stiffness: f64,
     },
     /// Torque on bit (Eqs. 3–10 with the stick state); input φ̇_b, signals

@@ -20,35 +20,56 @@ pub use params::Params;
 /// Indices of the states the simulation reads directly.
 #[derive(Clone, Copy, Debug)]
 pub struct StateIndex {
+    /// Bit torsional momentum.
     pub bit_momentum: usize,
+    /// Top (table) torsional momentum.
     pub table_momentum: usize,
+    /// Bit axial momentum.
     pub bit_axial_momentum: usize,
+    /// Top (swivel) axial momentum.
     pub top_axial_momentum: usize,
+    /// Compression of the bit's contact spring.
     pub contact: usize,
+    /// Extension of the derrick spring.
     pub derrick: usize,
     /// Armature flux L·I (motor drives).
     pub flux: Option<usize>,
     /// Wind-up of the STRS virtual spring (STRS).
     pub strs_spring: Option<usize>,
+    /// Bit angle φ_b.
     pub bit_angle: usize,
+    /// Table angle φ_rt.
     pub table_angle: usize,
+    /// Drilled depth.
     pub drilled_depth: usize,
+    /// Hook position (m, down).
     pub hook_position: usize,
+    /// The drive's reference angle θ_ref.
     pub reference_angle: usize,
+    /// The autodriller's integral term.
     pub autodriller_integral: usize,
 }
 
 /// Read-outs of the model's named quantities (valid after an evaluation).
 #[derive(Clone, Copy, Debug)]
 pub struct Probes {
+    /// Weight on bit: the contact force (N).
     pub wob: Probe,
+    /// Rate of the contact spring's compression (m/s).
     pub penetration_rate: Probe,
+    /// Surface (kelly) torque (N m).
     pub surface_torque: Probe,
+    /// Torque in the lowest collar segment, on the bit node (N m).
     pub collar_torque: Probe,
+    /// Mud torque on the bit (N m).
     pub bit_mud_torque: Probe,
+    /// Torque on bit (N m).
     pub tob: Probe,
+    /// Rate of penetration (m/s).
     pub rop: Probe,
+    /// The drive's external input: motor voltage, or the STRS speed set point.
     pub voltage: Probe,
+    /// The drive's torque on the rotary table (N m).
     pub drive_torque: Probe,
     /// Hook velocity relative to the hole bottom (m/s, down).
     pub hook_rate: Probe,
@@ -58,9 +79,13 @@ pub struct Probes {
 /// steady-drilling values at ω_d that drives refer to.
 #[derive(Clone, Debug)]
 pub struct InitialState {
+    /// State vector.
     pub x: Vec<f64>,
+    /// External inputs (`laws::external`).
     pub u: Vec<f64>,
+    /// Whether the bit starts in the stick state.
     pub stuck: bool,
+    /// Steady drilling at ω_d, the drives' reference.
     pub steady: SteadyDrilling,
 }
 
@@ -82,12 +107,16 @@ pub struct SteadyDrilling {
 }
 
 #[derive(Debug, thiserror::Error)]
+/// Failures of building or initialising a model.
 pub enum ModelError {
     #[error("the drillstring graph does not compile")]
+    /// The graph does not compile.
     Graph(#[from] GraphError),
     #[error("initial state")]
+    /// No initial equilibrium.
     Equilibrium(#[from] equilibrium::EquilibriumError),
     #[error(transparent)]
+    /// The scenario is invalid.
     Scenario(#[from] ScenarioError),
     /// A drive's or an observer's design failed (the Riccati equation).
     #[error("drive or observer design")]
@@ -114,9 +143,13 @@ pub enum LayerStart {
 /// One formation: its rock parameters and the bit–rock law they give.
 #[derive(Clone, Debug)]
 pub struct Layer {
+    /// The layer's name.
     pub name: String,
+    /// Where it begins.
     pub start: LayerStart,
+    /// Its rock parameters.
     pub rock: Rock,
+    /// The bit–rock law they give.
     pub bit_rock: BitRock,
 }
 
@@ -162,6 +195,7 @@ pub struct Drillstring {
     probes: Probes,
 }
 
+/// The bit–rock law of rock `r` under bit `bit`.
 pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
     BitRock {
         radius: 0.5 * bit.diameter_m,

@@ -17,8 +17,11 @@ const MODEL_ERROR: f64 = 0.05;
 /// A linear model ż = A z + B u, y = C z, with the indices the observer reads.
 #[derive(Clone, Debug)]
 pub struct LinearModel {
+    /// State matrix A.
     pub a: Mat<f64>,
+    /// Input matrix B.
     pub b: Mat<f64>,
+    /// Output matrix C.
     pub c: Mat<f64>,
     /// Nominal size of each state (the scaling of the observer's design).
     pub scale: Vec<f64>,
@@ -26,15 +29,20 @@ pub struct LinearModel {
     /// (torque on bit; WOB = k_c d + c_c (v_b − ṡ)), and the range of the twists (or
     /// compressions).
     pub bit_speed: usize,
+    /// The bit load as a combination of states: (state, coefficient).
     pub load: Vec<(usize, f64)>,
+    /// Indices of the twists (or compressions).
     pub twists: std::ops::Range<usize>,
     /// Process-noise intensity of each state (its rate's standard deviation squared).
     pub process: Vec<f64>,
     /// The chain: node inertias (masses), spring stiffnesses, ground damping per node and
     /// (axial) the constant force on each node; for the static starts.
     pub inertia: Vec<f64>,
+    /// Spring stiffnesses.
     pub stiffness: Vec<f64>,
+    /// Ground damping per node.
     pub ground: Vec<f64>,
+    /// Constant force on each node (axial).
     pub force: Vec<f64>,
 }
 

@@ -31,6 +31,7 @@ pub fn regressors(law: &BitRock, wob: f64, w: f64) -> [f64; 2] {
 }
 
 #[derive(Clone, Debug)]
+/// Exponentially weighted least squares of μ₀ and μ₀α from the estimated bit speed and torque on bit.
 pub struct FrictionEstimator {
     law: BitRock,
     /// The law with the start parameters: what the torsional observer is fed (the fitted
@@ -47,6 +48,7 @@ pub struct FrictionEstimator {
 }
 
 impl FrictionEstimator {
+    /// An estimator starting from (`mu0`, `alpha`) that updates every `period` seconds.
     pub fn new(s: &Params, mu0: f64, alpha: f64, period: f64) -> Self {
         let mut law = crate::model::bit_rock_of(&s.rock, &s.bit);
         law.mu0 = mu0;
@@ -128,9 +130,11 @@ impl FrictionEstimator {
         self.law.rop(wob, w)
     }
 
+    /// The current estimate of μ₀.
     pub fn mu0(&self) -> f64 {
         self.theta[0]
     }
+    /// The current estimate of α.
     pub fn alpha(&self) -> f64 {
         self.theta[1] / self.theta[0]
     }

@@ -29,6 +29,7 @@ const MU0_RANGE: (f64, f64) = (0.005, 0.5);
 const ALPHA_RANGE: (f64, f64) = (0.0, 20.0);
 
 #[derive(Clone, Debug)]
+/// The baseline observer: an extended Kalman filter with the bit–rock law inside and (μ₀, μ₀α) as states.
 pub struct KalmanFilter {
     /// Chain states (the torsional model's without the torque on bit) and all states.
     n: usize,
@@ -55,6 +56,7 @@ pub struct KalmanFilter {
     twists: std::ops::Range<usize>,
     law: BitRock,
     stick_speed: f64,
+    /// Whether the filter holds the bit in the stick state.
     pub stuck: bool,
     /// The torque on bit of the last update (N m).
     pub tob: f64,
@@ -145,9 +147,11 @@ impl KalmanFilter {
         }
     }
 
+    /// The estimate of μ₀.
     pub fn mu0(&self) -> f64 {
         self.x[self.n] * self.theta0[0]
     }
+    /// The estimate of α.
     pub fn alpha(&self) -> f64 {
         self.x[self.n + 1] * self.theta0[1] / self.mu0()
     }
@@ -155,9 +159,11 @@ impl KalmanFilter {
     pub fn state(&self, i: usize) -> f64 {
         self.x[i] * self.scale[i]
     }
+    /// The estimated bit speed (rad/s).
     pub fn bit_speed(&self) -> f64 {
         self.x[self.bit_speed] * self.scale[self.bit_speed]
     }
+    /// The estimated twist, table angle − bit angle (rad).
     pub fn twist(&self) -> f64 {
         self.twists.clone().map(|i| self.x[i] * self.scale[i]).sum()
     }

@@ -174,19 +174,28 @@ impl LinearObserver {
 /// What the observer knows at its last update.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Estimates {
+    /// Bit speed (rad/s).
     pub bit_speed_rad_s: f64,
     /// Table angle − bit angle (rad).
     pub twist_rad: f64,
+    /// Torque on bit (N m).
     pub tob_n_m: f64,
+    /// Weight on bit (N).
     pub wob_n: f64,
+    /// Bit axial velocity (m/s, down).
     pub bit_axial_velocity_m_s: f64,
+    /// The estimate of μ₀.
     pub friction_mu0: f64,
+    /// The estimate of α.
     pub friction_alpha: f64,
+    /// Stick detected.
     pub stuck: bool,
+    /// Bit bounce detected.
     pub bouncing: bool,
     /// The pipe's middle (for the two-mode LQR): its speed, and the twist from the table
     /// to it (rad).
     pub middle_speed_rad_s: f64,
+    /// Twist from the table to the pipe's middle (rad).
     pub middle_twist_rad: f64,
 }
 
@@ -202,9 +211,12 @@ pub struct Observer {
     axial: LinearObserver,
     torsional_model: LinearModel,
     axial_model: LinearModel,
+    /// The friction parameters' fit.
     pub estimator: FrictionEstimator,
     surface_torque: bool,
+    /// Update period (s).
     pub period: f64,
+    /// Time of the next update (s).
     pub next_update: f64,
     q_mean: f64,
     q_amplitude: f64,
@@ -212,6 +224,7 @@ pub struct Observer {
     stick_speed: f64,
     restart_speed: f64,
     bounce_wob: f64,
+    /// The estimates of the last update.
     pub estimates: Estimates,
     /// The observer's view of the measurements (`[observer.measurement]`).
     pub channels: crate::controllers::channels::Channels,
@@ -236,6 +249,7 @@ fn assumed_noise(sigma: f64, floor: f64) -> f64 {
 }
 
 impl Observer {
+    /// Designs the observer of a validated scenario (its `[observer]` section).
     pub fn new(s: &Params) -> Result<Self, CareError> {
         let o = &s.observer;
         let period = 1.0 / o.rate_hz;
@@ -478,9 +492,11 @@ impl Observer {
             .derivative(&uy[..self.torsional_channels()], dz);
     }
 
+    /// Poles of the torsional observer's error dynamics ([re, im], 1/s).
     pub fn torsional_poles(&self) -> &[[f64; 2]] {
         &self.torsional.error_poles
     }
+    /// Poles of the axial observer's error dynamics ([re, im], 1/s).
     pub fn axial_poles(&self) -> &[[f64; 2]] {
         &self.axial.error_poles
     }

@@ -9,45 +9,66 @@ use crate::sim::{column, Event, NCOL};
 use serde::Serialize;
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// RMS estimation errors over the metrics window.
 pub struct Rms {
+    /// Bit speed (rad/s).
     pub bit_speed_rad_s: f64,
     /// The bit speed's RMS error over the rotary speed set point.
     pub bit_speed_over_omega_d: f64,
+    /// Twist (rad).
     pub twist_rad: f64,
+    /// Torque on bit (N m).
     pub tob_n_m: f64,
+    /// Weight on bit (N).
     pub wob_n: f64,
+    /// Bit axial velocity (m/s).
     pub bit_axial_velocity_m_s: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// A parameter's final estimate against the truth.
 pub struct Parameter {
+    /// The estimate at the end of the run.
     pub estimate: f64,
+    /// The true value.
     pub truth: f64,
     /// (estimate − truth) / truth.
     pub error: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// A detector's score against the true events.
 pub struct Detection {
+    /// Detected that were true; None without a detection.
     pub precision: Option<f64>,
+    /// True that were detected; None without a true event.
     pub recall: Option<f64>,
+    /// Harmonic mean of precision and recall.
     pub f1: Option<f64>,
     /// Stick: mean time from a true stick entry to its detection (s); None without one.
     pub mean_delay_s: Option<f64>,
     /// Stick: samples; bounce: episodes.
     pub true_count: usize,
+    /// Stick: samples; bounce: episodes detected.
     pub detected_count: usize,
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// How well the observer did over the metrics window.
 pub struct ObserverScore {
+    /// Start of the window (s).
     pub window_start_s: f64,
+    /// RMS errors.
     pub rms: Rms,
+    /// μ₀ against the truth.
     pub friction_mu0: Parameter,
+    /// α against the truth.
     pub friction_alpha: Parameter,
     /// From this time on both parameters stay within ±10 % of the truth (None: never).
     pub parameters_within_10_percent_from_s: Option<f64>,
+    /// The stick detector.
     pub stick: Detection,
+    /// The bounce detector.
     pub bounce: Detection,
 }
 

@@ -10,12 +10,17 @@ use serde::Serialize;
 /// One condition of the suite.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Case {
+    /// String depth (m).
     pub depth_m: f64,
+    /// Applied WOB (N).
     pub wob_n: f64,
+    /// Rotary speed set point (rad/s).
     pub rotary_speed_rad_s: f64,
     /// The plant's drive (the observer only watches): conventional, strs-motor, lqr.
     pub drive: &'static str,
+    /// Whether the observer's channels are noisy.
     pub noise: bool,
+    /// The observer design.
     pub design: ObserverDesign,
 }
 
@@ -117,12 +122,17 @@ pub fn scenario(c: &Case) -> Scenario {
 /// What one case gives: the run's stick-slip and bounce flags and the observer's scores.
 #[derive(Clone, Debug, Serialize)]
 pub struct CaseResult {
+    /// The case.
     pub case: Case,
+    /// The plant stick-slipped in the metrics window.
     pub stick_slip: bool,
+    /// The plant's bit bounced in the metrics window.
     pub bit_bounce: bool,
+    /// The observer's scores.
     pub score: ObserverScore,
 }
 
+/// Runs one case of the suite.
 pub fn run(c: &Case) -> Result<CaseResult, SimError> {
     let s = scenario(c);
     let r = crate::sim::run(&Drillstring::new(&s)?, |_| {})?;

@@ -15,13 +15,18 @@ use crate::scenario::{HookMode, ScheduleEntry};
 /// smooth vector field and the end state is interpolated exactly, not across a kink.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ramp {
+    /// Start time (s).
     pub t0: f64,
+    /// End time (s).
     pub t1: f64,
+    /// Value at and before `t0`.
     pub from: f64,
+    /// Value at `t1`.
     pub to: f64,
 }
 
 impl Ramp {
+    /// A constant value.
     pub fn constant(v: f64) -> Self {
         Ramp {
             t0: f64::INFINITY,
@@ -46,6 +51,7 @@ impl Ramp {
     }
 
     #[inline]
+    /// The value at time t (extrapolated past `t1`).
     pub fn value(&self, t: f64) -> f64 {
         if t <= self.t0 {
             self.from
@@ -94,8 +100,11 @@ pub struct AutodrillerLaw {
     pub hook_stiffness_n_m: f64,
     /// k_p (m/s per N) and k_i (m/s² per N).
     pub kp: f64,
+    /// k_i (m/s² per N).
     pub ki: f64,
+    /// The block speed limit (m/s).
     pub max_speed_m_s: f64,
+    /// The time constant of the WOB loop (s).
     pub tracking_time_s: f64,
     /// Off-bottom static hook load (N): the indicator's zero.
     pub zero_hook_load_n: f64,
@@ -105,6 +114,7 @@ pub struct AutodrillerLaw {
 }
 
 impl AutodrillerLaw {
+    /// The autodriller law of a model's `[autodriller]`.
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
         let a = &model.scenario().autodriller;
         let kp = 1.0 / (a.response_time_s * model.hook_stiffness());
@@ -156,13 +166,17 @@ pub struct HookNow {
 /// The set points of a run and the schedule that moves them.
 #[derive(Clone, Debug)]
 pub struct Operation {
+    /// The rotary speed set point ω_set (rad/s).
     pub omega: Ramp,
+    /// The mean mud flow set point (m³/s).
     pub flow: Ramp,
     /// The autodriller's WOB set point.
     pub wob_set: Ramp,
+    /// The hook's mode and motion.
     pub hook: Hook,
     /// Index into `Drillstring::layers` of the layer the bit is in.
     pub layer: usize,
+    /// The autodriller's law.
     pub autodriller: AutodrillerLaw,
     schedule: Vec<ScheduleEntry>,
     next_entry: usize,
@@ -175,6 +189,7 @@ pub struct Operation {
 }
 
 impl Operation {
+    /// The set points of a model at the start, with its schedule.
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
         let s = model.scenario();
         let omega_d = s.operation.rotary_speed_rad_s;
@@ -321,6 +336,7 @@ impl Operation {
         first..self.next_entry
     }
 
+    /// Schedule entry k.
     pub fn entry(&self, k: usize) -> &ScheduleEntry {
         &self.schedule[k]
     }

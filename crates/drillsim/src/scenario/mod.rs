@@ -18,20 +18,40 @@ pub use validate::validate;
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     #[error("cannot read scenario file '{path}'")]
+    /// The scenario file cannot be read.
     Read {
+        /// The file's path.
         path: String,
+        /// The reason.
         source: std::io::Error,
     },
     #[error("scenario file '{path}' is not valid: {message}")]
-    Parse { path: String, message: String },
+    /// The scenario text is not valid TOML or does not fit the scenario's fields.
+    Parse {
+        /// The file's path (or the text's origin).
+        path: String,
+        /// What is wrong, and where.
+        message: String,
+    },
     #[error("--set '{arg}': {message}")]
-    Set { arg: String, message: String },
+    /// A `--set path=value` override is malformed or names no field.
+    Set {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
     #[error("unknown preset '{0}'; known presets: {1}")]
+    /// No preset of that name: the name and the known presets.
     Preset(String, String),
     #[error("{field} = {value}: {rule}")]
+    /// A field's value breaks its rule.
     Invalid {
+        /// The field's dotted path.
         field: String,
+        /// The value given.
         value: String,
+        /// What is allowed.
         rule: String,
     },
     /// Every problem `validate` found, when there is more than one.
@@ -43,9 +63,13 @@ pub enum ScenarioError {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Section {
+    /// Length (m).
     pub length_m: f64,
+    /// Outer diameter (m).
     pub outer_diameter_m: f64,
+    /// Inner diameter (m).
     pub inner_diameter_m: f64,
+    /// Number of lumped segments (≥ 1).
     pub segments: u32,
 }
 
@@ -53,18 +77,25 @@ pub struct Section {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipeSection {
+    /// Outer diameter (m).
     pub outer_diameter_m: f64,
+    /// Inner diameter (m).
     pub inner_diameter_m: f64,
+    /// Number of lumped segments (≥ 1).
     pub segments: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The string: kelly, drill pipe and drill collars, top to bottom.
 pub struct StringSpec {
     /// Measured depth of the bit = pipe length + collar length (m); sets the pipe length.
     pub depth_m: f64,
+    /// The kelly.
     pub kelly: Section,
+    /// The drill pipe.
     pub pipe: PipeSection,
+    /// The drill collars.
     pub collar: Section,
 }
 
@@ -94,6 +125,7 @@ impl Default for StringSpec {
 }
 
 impl StringSpec {
+    /// The pipe's length: the depth less the collars (m).
     pub fn pipe_length_m(&self) -> f64 {
         self.depth_m - self.collar.length_m
     }
@@ -101,9 +133,13 @@ impl StringSpec {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The string's steel.
 pub struct Material {
+    /// Young's modulus E (Pa).
     pub youngs_modulus_pa: f64,
+    /// Shear modulus G (Pa).
     pub shear_modulus_pa: f64,
+    /// Density ρ (kg/m³).
     pub density_kg_m3: f64,
     /// Kelvin–Voigt damping ratio ζ_s on the `paper-text` segment of each section (SPEC §3).
     pub damping_ratio: f64,
@@ -122,8 +158,11 @@ impl Default for Material {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The well.
 pub struct Well {
+    /// Wellbore diameter (m).
     pub wellbore_diameter_m: f64,
+    /// Gravitational acceleration g (m/s²).
     pub gravity_m_s2: f64,
 }
 
@@ -138,6 +177,7 @@ impl Default for Well {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The rig above the rotary table.
 pub struct Rig {
     /// Cable and derrick spring k_d (N/m).
     pub derrick_stiffness_n_m: f64,
@@ -156,8 +196,11 @@ impl Default for Rig {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The bit.
 pub struct Bit {
+    /// Bit diameter (m).
     pub diameter_m: f64,
+    /// Bit mass m_b (kg).
     pub mass_kg: f64,
     /// Polar inertia J_b (kg m²); 0 means ½ m_b r_b².
     pub polar_inertia_kg_m2: f64,
@@ -177,6 +220,7 @@ impl Default for Bit {
 }
 
 impl Bit {
+    /// Polar inertia J_b (kg m²): the given one, or ½ m_b r_b².
     pub fn inertia(&self) -> f64 {
         if self.polar_inertia_kg_m2 > 0.0 {
             self.polar_inertia_kg_m2
@@ -188,6 +232,7 @@ impl Bit {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The rock and the bit–rock law (Eqs. 1–10).
 pub struct Rock {
     /// k_c (N/m), Eq. 1.
     pub contact_stiffness_n_m: f64,
@@ -201,14 +246,19 @@ pub struct Rock {
     pub threshold_force_n: f64,
     /// μ_0, α, β, γ, ν of Eq. 8.
     pub friction_mu0: f64,
+    /// α of Eq. 8.
     pub friction_alpha: f64,
+    /// β of Eq. 8.
     pub friction_beta: f64,
+    /// γ of Eq. 8.
     pub friction_gamma: f64,
+    /// ν of Eq. 8.
     pub friction_nu: f64,
     /// ξ of Eq. 7.
     pub cutting_xi: f64,
     /// C_1 (m/(s N rad^½)) and C_2 (m/s) of Eq. 10.
     pub rop_c1: f64,
+    /// C_2 (m/s) of Eq. 10.
     pub rop_c2: f64,
     /// ω_stick (rad/s): least half-width of the stick band (SPEC §4).
     pub stick_speed_rad_s: f64,
@@ -241,7 +291,9 @@ impl Default for Rock {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The drilling mud.
 pub struct Mud {
+    /// Mud density ρ_m (kg/m³).
     pub density_kg_m3: f64,
     /// Q_m (m³/s).
     pub flow_mean_m3_s: f64,
@@ -253,6 +305,7 @@ pub struct Mud {
     pub viscosity_pa_s: f64,
     /// Darcy–Weisbach factors α_a (annulus) and α_p (bore).
     pub friction_factor_annulus: f64,
+    /// α_p, the bore's Darcy–Weisbach factor.
     pub friction_factor_bore: f64,
 }
 
@@ -272,14 +325,19 @@ impl Default for Mud {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The DC top-drive motor and the rotary table.
 pub struct Motor {
+    /// Armature inductance L (H).
     pub inductance_h: f64,
+    /// Armature resistance R_m (Ω).
     pub resistance_ohm: f64,
     /// K_m (V s/rad = N m/A).
     pub torque_constant_n_m_a: f64,
     /// Gearbox ratio n (motor speed / table speed).
     pub gear_ratio: f64,
+    /// Rotor inertia J_m (kg m²).
     pub rotor_inertia_kg_m2: f64,
+    /// Rotary table inertia J_rt (kg m²).
     pub table_inertia_kg_m2: f64,
     /// C_rt (N m s/rad): viscous damping of the table to ground.
     pub table_damping_n_m_s: f64,
@@ -319,6 +377,7 @@ impl Default for Motor {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The operating point: rotary speed and WOB.
 pub struct Operation {
     /// ω_d (rad/s): desired rotary table speed.
     pub rotary_speed_rad_s: f64,
@@ -356,8 +415,10 @@ pub enum DriveSpec {
     /// the motor torque follow the virtual torque (the real drive's inertia stays).
     StrsMotor {
         #[serde(default = "default_strs_stiffness")]
+        /// K_s (N m/rad).
         stiffness_n_m_rad: f64,
         #[serde(default = "default_strs_damping")]
+        /// C_s (N m s/rad).
         damping_n_m_s_rad: f64,
         /// Bandwidth of the current loop (rad/s).
         #[serde(default = "default_current_loop")]
@@ -368,6 +429,7 @@ pub enum DriveSpec {
     /// with ω_s = √(K_t / J) the stick-slip frequency of the reduced model.
     SoftSpeed {
         #[serde(default = "default_current_loop")]
+        /// Bandwidth of the current loop (rad/s).
         current_loop_rad_s: f64,
     },
     /// LQR of Sec. III on the DC motor: V_c = V_ref − K (x − x_d), conventional before
@@ -398,7 +460,9 @@ pub enum DriveSpec {
 #[serde(rename_all = "kebab-case")]
 pub enum LqrModel {
     #[default]
+    /// The paper's one-mode model (Eqs. 11–20), five gains.
     OneMode,
+    /// The pipe's middle as a third inertia, seven gains.
     TwoMode,
 }
 
@@ -407,7 +471,9 @@ pub enum LqrModel {
 #[serde(rename_all = "kebab-case")]
 pub enum Feedback {
     #[default]
+    /// A downhole channel.
     Downhole,
+    /// The observer's estimates.
     Observer,
 }
 
@@ -422,6 +488,7 @@ fn default_current_loop() -> f64 {
 }
 
 impl DriveSpec {
+    /// The drive's `kind` as the scenario spells it.
     pub fn name(&self) -> &'static str {
         match self {
             DriveSpec::Conventional => "conventional",
@@ -458,7 +525,9 @@ impl DriveSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Channel {
+    /// Noise standard deviation (the channel's unit).
     pub noise: f64,
+    /// Sample rate (Hz); 0 = continuous.
     pub sample_rate_hz: f64,
     /// Transport delay (s): a sample taken at t is seen from t + delay_s (sampled channels).
     pub delay_s: f64,
@@ -481,12 +550,15 @@ pub struct Measurement {
     pub voltage: Channel,
     /// Rotary table angle (rad) and speed (rad/s).
     pub table_angle: Channel,
+    /// Rotary table speed (rad/s).
     pub table_speed: Channel,
     /// Surface (kelly) torque (N m) and hook load (N).
     pub surface_torque: Channel,
+    /// Hook load (N).
     pub hook_load: Channel,
     /// The downhole channel: bit angle (rad) and speed (rad/s).
     pub bit_angle: Channel,
+    /// Bit speed (rad/s).
     pub bit_speed: Channel,
 }
 
@@ -503,6 +575,7 @@ pub const CHANNELS: [&str; 8] = [
 ];
 
 impl Measurement {
+    /// The channels in the order of `CHANNELS`.
     pub fn channels(&self) -> [Channel; 8] {
         [
             self.current,
@@ -519,6 +592,7 @@ impl Measurement {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
+/// How a run starts.
 pub enum InitialKind {
     /// Steady drilling at ω_d.
     #[default]
@@ -532,7 +606,9 @@ pub enum InitialKind {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The initial state (SPEC §7).
 pub struct Initial {
+    /// Steady drilling, static on bottom, or off bottom.
     pub state: InitialKind,
     /// Set-point ramp from rest (s), `static` and `off-bottom`; 0 = a step.
     pub ramp_s: f64,
@@ -559,7 +635,9 @@ impl InitialKind {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The integration settings and the outputs.
 pub struct Simulation {
+    /// Simulated time (s).
     pub duration_s: f64,
     /// Integration method: "bs3" (default, see docs/solver.md) or "dopri5".
     pub method: crate::solver::Method,
@@ -593,22 +671,39 @@ impl Default for Simulation {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
+    /// The scenario's name: the output folder and the titles.
     pub name: String,
+    /// What the scenario shows.
     pub description: String,
+    /// The string.
     pub string: StringSpec,
+    /// The string's steel.
     pub material: Material,
+    /// The well.
     pub well: Well,
+    /// The rig.
     pub rig: Rig,
+    /// The bit.
     pub bit: Bit,
+    /// The rock and its layers.
     pub rock: Rock,
+    /// The mud.
     pub mud: Mud,
+    /// The top-drive motor.
     pub motor: Motor,
+    /// The operating point.
     pub operation: Operation,
+    /// The top drive's controller.
     pub drive: DriveSpec,
+    /// What the drive measures.
     pub measurement: Measurement,
+    /// The initial state.
     pub initial: Initial,
+    /// Integration and output.
     pub simulation: Simulation,
+    /// The autodriller.
     pub autodriller: Autodriller,
+    /// The observer.
     pub observer: ObserverSpec,
     /// Set-point changes over time, in order of time.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -679,6 +774,7 @@ impl Scenario {
         Self::from_toml(&text, &path.display().to_string())
     }
 
+    /// Parses a scenario from TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: origin.into(),
@@ -686,6 +782,7 @@ impl Scenario {
         })
     }
 
+    /// Applies a named preset on top of the scenario.
     pub fn apply_preset(&mut self, name: &str) -> Result<(), ScenarioError> {
         let Some((_, _, sets)) = PRESETS.iter().find(|p| p.0 == name) else {
             let known: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();

@@ -11,11 +11,14 @@ pub const SURFACE_CHANNELS: &[&str] = super::CHANNELS.split_at(6).0;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ObserverDesign {
+    /// Linear observers with unknown torque on bit and a separate parameter fit.
     Adaptive,
+    /// The extended Kalman filter baseline.
     Kalman,
 }
 
 impl ObserverDesign {
+    /// The design's name as the scenario spells it.
     pub fn name(self) -> &'static str {
         match self {
             ObserverDesign::Adaptive => "adaptive",
@@ -26,7 +29,9 @@ impl ObserverDesign {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+/// The adaptive observer of the paper: estimates the downhole states from surface channels.
 pub struct ObserverSpec {
+    /// Whether the observer runs.
     pub enabled: bool,
     /// "adaptive" (the paper's title: linear observers with an unknown torque on bit, and
     /// a separate parameter fit) or "kalman" (the baseline: an extended Kalman filter with
@@ -40,24 +45,31 @@ pub struct ObserverSpec {
     pub inputs: Vec<String>,
     /// Segments of the observer's own lumped model of pipe and collars (the kelly is one).
     pub pipe_segments: u32,
+    /// Segments of the observer's collar model.
     pub collar_segments: u32,
     /// The model's inertias and stiffnesses are the string's times these (robustness studies).
     pub inertia_scale: f64,
+    /// The model's stiffnesses are the string's times this.
     pub stiffness_scale: f64,
     /// Tuning of the unknown inputs' random walks: how fast the torque on bit may change
     /// (N m/s; 0 = automatic, [`ObserverSpec::tob_rate`]), and how fast the rock surface's speed under the bit may change
     /// (m/s²; the profile of Eq. 2 gives s_0 b² ω² ≈ 0.23 m/s² at 15 rad/s).
     pub tob_rate_n_m_s: f64,
+    /// How fast the rock surface's speed under the bit may change (m/s²).
     pub surface_acceleration_m_s2: f64,
     /// The parameter estimator: on/off, its start values (0 = the `[rock]` value) and its
     /// memory (s).
     pub estimate_parameters: bool,
+    /// Start value of μ₀ (0 = the `[rock]` value).
     pub initial_friction_mu0: f64,
+    /// Start value of α (0 = the `[rock]` value).
     pub initial_friction_alpha: f64,
+    /// The estimator's memory (s).
     pub memory_s: f64,
     /// Detection thresholds: stuck while the estimated bit speed is below this (rad/s);
     /// bouncing while the estimated WOB is below this fraction of the applied WOB.
     pub stick_speed_rad_s: f64,
+    /// Bouncing while the estimated WOB is below this fraction of the applied WOB.
     pub bounce_wob_fraction: f64,
     /// The observer's own view of the channels (noise, sample rate, delay per channel),
     /// separate from the drive's `[measurement]`: a drive's inner loops read fast local

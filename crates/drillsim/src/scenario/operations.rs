@@ -23,6 +23,7 @@ pub struct ScheduleEntry {
     /// Start time (s), ≥ 0; entries in order of time.
     pub at_s: f64,
     #[serde(default)]
+    /// Ramp time to the new set points (s); 0 = a step.
     pub ramp_s: f64,
     /// Rotary speed set point ω_d (rad/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -90,6 +91,7 @@ impl ScheduleEntry {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RockLayer {
     #[serde(default, skip_serializing_if = "String::is_empty")]
+    /// The layer's name (default "layer k").
     pub name: String,
     /// Measured depth of the layer's top (m), below the start depth `string.depth_m`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -120,6 +122,7 @@ pub struct Autodriller {
     /// k_p = 1 / (τ k_s), k_s the static stiffness from hook to rock; the integral time (s)
     /// gives k_i = k_p / T_i.
     pub response_time_s: f64,
+    /// The WOB loop's integral time T_i (s).
     pub integral_time_s: f64,
 }
 

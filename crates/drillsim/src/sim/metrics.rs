@@ -5,11 +5,15 @@
 use serde::Serialize;
 
 #[derive(Clone, Debug, Serialize, PartialEq)]
+/// The metrics of a run over its metrics window (SPEC §8).
 pub struct Metrics {
+    /// Start of the metrics window (s).
     pub window_start_s: f64,
+    /// End of the metrics window (s).
     pub window_end_s: f64,
     /// The bit entered the stick state at least once in the window, or was stuck in it.
     pub stick_slip: bool,
+    /// Stick entries in the window.
     pub stick_entries: u64,
     /// Fraction of the window spent stuck.
     pub stuck_fraction: f64,
@@ -19,16 +23,27 @@ pub struct Metrics {
     pub ssi_range_over_mean: f64,
     /// WOB reached zero at least once in the window.
     pub bit_bounce: bool,
+    /// Lift-offs (the WOB reaching zero) in the window.
     pub lift_offs: u64,
+    /// Fraction of the window spent off bottom.
     pub off_bottom_fraction: f64,
+    /// Least bit speed (rad/s).
     pub bit_speed_min_rad_s: f64,
+    /// Greatest bit speed (rad/s).
     pub bit_speed_max_rad_s: f64,
+    /// Mean bit speed (rad/s).
     pub bit_speed_mean_rad_s: f64,
+    /// Least WOB (N).
     pub wob_min_n: f64,
+    /// Greatest WOB (N).
     pub wob_max_n: f64,
+    /// Least surface torque (N m).
     pub surface_torque_min_n_m: f64,
+    /// Greatest surface torque (N m).
     pub surface_torque_max_n_m: f64,
+    /// Mean rate of penetration (m/s).
     pub mean_rop_m_s: f64,
+    /// Mean rate of penetration (m/h).
     pub mean_rop_m_h: f64,
 }
 
@@ -55,6 +70,7 @@ pub struct MetricsAccumulator {
 }
 
 impl MetricsAccumulator {
+    /// An accumulator for the window that starts at `window_start` (s).
     pub fn new(window_start: f64) -> Self {
         MetricsAccumulator {
             start: window_start,
@@ -82,6 +98,7 @@ impl MetricsAccumulator {
         self.contact = on;
     }
 
+    /// Whether the bit is on the rock.
     pub fn in_contact(&self) -> bool {
         self.contact
     }
@@ -113,12 +130,14 @@ impl MetricsAccumulator {
         self.last = Some((t, w));
     }
 
+    /// Records a change of the stick state at time t.
     pub fn stick_change(&mut self, t: f64, stuck: bool) {
         if stuck && t >= self.start {
             self.stick_entries += 1;
         }
     }
 
+    /// Records a change of contact at time t.
     pub fn contact_change(&mut self, t: f64, on: bool) {
         if on == self.contact {
             return;
@@ -144,6 +163,7 @@ impl MetricsAccumulator {
         self.torque = (self.torque.0.min(tq), self.torque.1.max(tq));
     }
 
+    /// The metrics of the window ending at `t_end`.
     pub fn finish(&self, t_end: f64, _rows: &[[f64; super::NCOL]]) -> Metrics {
         let span = (t_end - self.t_first).max(1e-12);
         let mut off = self.off_time;

@@ -53,6 +53,7 @@ pub const COLUMNS: &[&str] = &[
     "stuck_est",
     "bouncing_est",
 ];
+/// Number of time-series columns (`COLUMNS`).
 pub const NCOL: usize = 35;
 /// A table or bit speed beyond this (rad/s, ≈ 9500 rpm) is no drilling: the run has run
 /// away, and stops with an error rather than crawl on at ever smaller steps.
@@ -86,26 +87,28 @@ pub const STALL_SPEED_RAD_S: f64 = 0.1;
 /// One entry of events.csv.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Event {
+    /// Time (s).
     pub time_s: f64,
     /// schedule, ramp-end, layer, drive, stick, slip, lift-off, touch-down, stall, restart.
     pub kind: &'static str,
+    /// What happened, in words.
     pub detail: String,
 }
 
 /// The model in motion: what the integrator advances.
 pub struct Simulation<'m> {
-    pub model: &'m Drillstring,
+    pub(crate) model: &'m Drillstring,
     ws: crate::bondgraph::Workspace,
     u: [f64; external::COUNT],
-    pub stuck: bool,
-    pub drive: Drive,
+    pub(crate) stuck: bool,
+    pub(crate) drive: Drive,
     limits: Limits,
     /// The drive each schedule entry switches to, built before the run.
     scheduled_drives: Vec<Option<Drive>>,
-    pub operation: Operation,
+    pub(crate) operation: Operation,
     stalled: bool,
-    pub observer: Option<Observer>,
-    pub events: Vec<Event>,
+    pub(crate) observer: Option<Observer>,
+    pub(crate) events: Vec<Event>,
     top_inertia: f64,
     bit_inertia: f64,
     inductance: f64,
@@ -123,8 +126,8 @@ pub struct Simulation<'m> {
     /// Scratch state and workspace for the at-rest stick test.
     rest: Vec<f64>,
     ws_rest: crate::bondgraph::Workspace,
-    pub rows: Vec<[f64; NCOL]>,
-    pub acc: MetricsAccumulator,
+    pub(crate) rows: Vec<[f64; NCOL]>,
+    pub(crate) acc: MetricsAccumulator,
 }
 
 /// What the surface-torque measurement reads: the kelly spring's state, the node below it.
@@ -196,6 +199,7 @@ impl MiddleProbe {
 }
 
 impl<'m> Simulation<'m> {
+    /// A simulation of `model` under `drive`, starting stuck or not.
     pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
         let s = model.scenario();
         let bit_inertia = s.bit.inertia();
@@ -268,6 +272,11 @@ impl<'m> Simulation<'m> {
     pub fn power(&mut self, t: f64, x: &[f64]) -> crate::bondgraph::PowerReport {
         self.evaluate(t, x);
         self.model.plan().power_report(&self.ws)
+    }
+
+    /// Whether the bit is held by static friction (the stick state of SPEC §5).
+    pub fn stuck(&self) -> bool {
+        self.stuck
     }
 
     /// Switches the rock profile's motion on (simulation) or off (the profile-averaged
@@ -789,22 +798,34 @@ impl HybridSystem for Simulation<'_> {
 /// Work and speed of a run.
 #[derive(Clone, Debug, Serialize)]
 pub struct SolverReport {
+    /// Integration method.
     pub method: &'static str,
+    /// Relative tolerance.
     pub rtol: f64,
+    /// Absolute tolerance (on the nominal state scales).
     pub atol: f64,
+    /// Number of states.
     pub states: usize,
+    /// Accepted steps.
     pub steps: u64,
+    /// Rejected steps.
     pub rejected_steps: u64,
+    /// Right-hand-side evaluations.
     pub rhs_evals: u64,
+    /// Located events.
     pub events: u64,
+    /// Wall time (s).
     pub wall_s: f64,
+    /// Simulated time (s).
     pub simulated_s: f64,
+    /// Simulated over wall time.
     pub real_time_factor: f64,
 }
 
 /// Everything a run produces.
 #[derive(Clone, Debug)]
 pub struct RunResult {
+    /// The time series, one row per output time (`COLUMNS`).
     pub rows: Vec<[f64; NCOL]>,
     /// Schedule changes, layer changes, stick/slip, lift-offs, stalls, with their times.
     pub events: Vec<Event>,
@@ -812,20 +833,28 @@ pub struct RunResult {
     pub autodriller: crate::operations::AutodrillerLaw,
     /// The observer's scores over the metrics window, when it ran.
     pub observer: Option<crate::observer::score::ObserverScore>,
+    /// The metrics over the metrics window.
     pub metrics: Metrics,
+    /// The solver's work.
     pub solver: SolverReport,
+    /// Steady drilling at ω_d, the drives' reference.
     pub steady: SteadyDrilling,
 }
 
 #[derive(Debug, thiserror::Error)]
+/// Failures of a run.
 pub enum SimError {
     #[error(transparent)]
+    /// The model could not be built or initialised.
     Model(#[from] ModelError),
     #[error("simulation failed")]
+    /// The integration failed (a blow-up, a runaway, a step collapse, a controller).
     Solve(#[from] SolveError),
     #[error("drive or observer design")]
+    /// A drive's or the observer's design failed.
     Design(#[from] crate::linalg::care::CareError),
     #[error("controller: {0}")]
+    /// A controller of the user's failed.
     Controller(String),
 }
 

@@ -54,6 +54,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The method in words.
     pub fn describe(self) -> &'static str {
         match self {
             Method::Dopri5 => "dopri5 (Dormand–Prince 5(4), dense output, event location)",
@@ -65,13 +66,19 @@ impl Method {
 /// Integrator settings.
 #[derive(Clone, Debug)]
 pub struct Options {
+    /// The method.
     pub method: Method,
+    /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance of state i is `atol * abs_scale[i]`.
     pub atol: f64,
+    /// Scale of each state for the absolute tolerance.
     pub abs_scale: Vec<f64>,
+    /// First step (s).
     pub h0: f64,
+    /// Largest step (s).
     pub h_max: f64,
+    /// Step limit.
     pub max_steps: u64,
     /// Interval of calls to `output` (from t0, including t0 and t_end).
     pub output_interval: f64,
@@ -80,26 +87,65 @@ pub struct Options {
 /// Work done by one integration.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Stats {
+    /// Accepted steps.
     pub steps: u64,
+    /// Rejected steps.
     pub rejected: u64,
+    /// Right-hand-side evaluations.
     pub rhs_evals: u64,
+    /// Located events.
     pub events: u64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
+/// Why an integration stopped; each names the time.
 pub enum SolveError {
     #[error("the solution became non-finite at t = {t:.6} s in state '{state}' (step {h:.3e} s); the model blew up there")]
-    NonFinite { t: f64, h: f64, state: String },
+    /// A state became non-finite.
+    NonFinite {
+        /// Time (s).
+        t: f64,
+        /// Step (s).
+        h: f64,
+        /// The state's name.
+        state: String,
+    },
     #[error("the simulation ran away at t = {t:.6} s: {what}")]
-    Runaway { t: f64, what: String },
+    /// A speed passed the runaway bound.
+    Runaway {
+        /// Time (s).
+        t: f64,
+        /// What ran away.
+        what: String,
+    },
     #[error("the controller failed at t = {t:.6} s: {message}")]
-    ControllerFailed { t: f64, message: String },
+    /// A user controller returned an error.
+    ControllerFailed {
+        /// Time (s).
+        t: f64,
+        /// Its message.
+        message: String,
+    },
     #[error("the step size collapsed to {h:.3e} s at t = {t:.6} s; state '{state}' limits it")]
-    StepCollapse { t: f64, h: f64, state: String },
+    /// The step fell below the smallest the time allows.
+    StepCollapse {
+        /// Time (s).
+        t: f64,
+        /// Step (s).
+        h: f64,
+        /// The state that limits it.
+        state: String,
+    },
     #[error(
         "more than {steps} steps by t = {t:.6} s; raise the step limit or loosen the tolerance"
     )]
-    TooManySteps { t: f64, steps: u64 },
+    /// The step limit was reached.
+    TooManySteps {
+        /// Time (s).
+        t: f64,
+        /// The limit.
+        steps: u64,
+    },
 }
 
 struct Dense {

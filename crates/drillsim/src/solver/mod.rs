@@ -28,11 +28,13 @@ pub enum Crossing {
 
 /// A system the integrator can advance. All methods are called through static dispatch.
 pub trait HybridSystem {
+    /// Number of states.
     fn dim(&self) -> usize;
     /// dx/dt at (t, x).
     fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]);
     /// Number of event functions.
     fn n_events(&self) -> usize;
+    /// Direction of crossing that event i reacts to.
     fn crossing(&self, i: usize) -> Crossing;
     /// Values of the event functions at (t, x). `fresh` is true when the last `rhs` call
     /// was at this very (t, x), so values cached by it may be reused.
