@@ -3,7 +3,7 @@
 //! Every entry takes and returns plain data (TOML or JSON text, bytes of f64), so the
 //! Python side owns the conversions and this file stays a thin layer over the library.
 
-use drillsim::controllers::{Controller, Measurements};
+use drillsim::controllers::{Controller, DriveInput, Measurements};
 use drillsim::model::Drillstring;
 use drillsim::scenario::{validate, Scenario};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -69,22 +69,10 @@ impl Controller for PyController {
     fn period_s(&self) -> f64 {
         self.period
     }
-    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
+    fn command(&mut self, m: &Measurements, input: &DriveInput) -> Result<f64, String> {
         Python::attach(|py| {
             let d = PyDict::new(py);
-            let items = [
-                ("t", m.t),
-                ("current", m.current),
-                ("voltage", m.voltage),
-                ("table_angle", m.table_angle),
-                ("table_speed", m.table_speed),
-                ("surface_torque", m.surface_torque),
-                ("hook_load", m.hook_load),
-                ("bit_angle", m.bit_angle),
-                ("bit_speed", m.bit_speed),
-                ("omega_set", omega_set),
-            ];
-            for (k, v) in items {
+            for (k, v) in measurement_items(m, Some(input)) {
                 d.set_item(k, v).map_err(|e| e.to_string())?;
             }
             let out = self.function.call1(py, (d,)).map_err(|e| {
@@ -129,6 +117,64 @@ impl PyRunResult {
     }
 }
 
+/// A simulation error as a Python exception: a controller's own exception is re-raised as
+/// the cause, with the simulated time.
+fn sim_error(py: Python<'_>, e: drillsim::sim::SimError) -> PyErr {
+    if let Some(err) = LAST_ERROR.with(|slot| slot.borrow_mut().take()) {
+        let t = match &e {
+            drillsim::sim::SimError::Solve(drillsim::solver::SolveError::ControllerFailed {
+                t,
+                ..
+            }) => *t,
+            _ => f64::NAN,
+        };
+        let wrapped =
+            PyRuntimeError::new_err(format!("the controller raised at t = {t:.6} s: {err}"));
+        wrapped.set_cause(py, Some(err));
+        return wrapped;
+    }
+    PyRuntimeError::new_err(chain(&e))
+}
+
+fn rate_period(rate_hz: f64) -> PyResult<f64> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "rate_hz = {rate_hz}: must be a finite number > 0"
+        )));
+    }
+    Ok(1.0 / rate_hz)
+}
+
+impl From<drillsim::sim::RunResult> for PyRunResult {
+    fn from(r: drillsim::sim::RunResult) -> Self {
+        let ncol = if r.observer.is_some() {
+            drillsim::sim::NCOL
+        } else {
+            drillsim::sim::NCOL_WITHOUT_OBSERVER
+        };
+        let json = |v: &dyn erased::Json| v.json();
+        PyRunResult {
+            columns: drillsim::sim::COLUMNS[..ncol]
+                .iter()
+                .map(|c| c.to_string())
+                .collect(),
+            data: r
+                .rows
+                .iter()
+                .flat_map(|row| row[..ncol].iter().copied())
+                .collect(),
+            metrics_json: json(&r.metrics),
+            solver_json: json(&r.solver),
+            observer_json: r.observer.as_ref().map(|o| json(o)),
+            events: r
+                .events
+                .iter()
+                .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone()))
+                .collect(),
+        }
+    }
+}
+
 /// Runs the scenario; with `controller`, that callable is the drive at `rate_hz`. The GIL
 /// is released while the simulation runs (a Python controller takes it at each update).
 #[pyfunction]
@@ -141,68 +187,144 @@ fn run(
 ) -> PyResult<PyRunResult> {
     let s = scenario.inner.clone();
     let model = Drillstring::new(&s).map_err(|e| value_error(&e))?;
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "rate_hz = {rate_hz}: must be a finite number > 0"
-        )));
-    }
+    let period = rate_period(rate_hz)?;
     let result = py.detach(
         || -> Result<drillsim::sim::RunResult, drillsim::sim::SimError> {
             let mut stepper = drillsim::sim::Stepper::new(&model)?;
             if let Some(f) = controller {
                 stepper.set_controller(Box::new(PyController {
                     function: f,
-                    period: 1.0 / rate_hz,
+                    period,
                 }))?;
             }
             stepper.advance_to(s.simulation.duration_s, |_| {})?;
             Ok(stepper.finish())
         },
     );
-    let r = match result {
-        Ok(r) => r,
-        Err(e) => {
-            if let Some(err) = LAST_ERROR.with(|slot| slot.borrow_mut().take()) {
-                let t = match &e {
-                    drillsim::sim::SimError::Solve(
-                        drillsim::solver::SolveError::ControllerFailed { t, .. },
-                    ) => *t,
-                    _ => f64::NAN,
-                };
-                let wrapped = PyRuntimeError::new_err(format!(
-                    "the controller raised at t = {t:.6} s: {err}"
-                ));
-                wrapped.set_cause(py, Some(err));
-                return Err(wrapped);
-            }
-            return Err(PyRuntimeError::new_err(chain(&e)));
+    result.map(PyRunResult::from).map_err(|e| sim_error(py, e))
+}
+
+/// A run in steps (`drillsim::sim::Stepper`): advance, read, change, continue, finish.
+#[pyclass(name = "_Stepper", module = "drillsim._drillsim")]
+struct PyStepper {
+    /// None once finished. Python objects may be shared between threads, so the run sits
+    /// behind a lock (uncontended: each call takes it once).
+    inner: std::sync::Mutex<Option<drillsim::sim::Stepper>>,
+    model: Drillstring,
+}
+
+impl PyStepper {
+    /// Runs `f` on the live run, or says that it is finished.
+    fn with<R>(&self, f: impl FnOnce(&mut drillsim::sim::Stepper) -> PyResult<R>) -> PyResult<R> {
+        let mut guard = self.inner.try_lock().map_err(|_| {
+            PyRuntimeError::new_err(
+                "the run is busy: a Stepper cannot be called from its own controller or from two threads at once",
+            )
+        })?;
+        match guard.as_mut() {
+            Some(s) => f(s),
+            None => Err(PyRuntimeError::new_err(
+                "the run is finished; start a new Stepper",
+            )),
         }
-    };
-    let ncol = if r.observer.is_some() {
-        drillsim::sim::NCOL
-    } else {
-        drillsim::sim::NCOL_WITHOUT_OBSERVER
-    };
-    let json = |v: &dyn erased::Json| v.json();
-    Ok(PyRunResult {
-        columns: drillsim::sim::COLUMNS[..ncol]
-            .iter()
-            .map(|c| c.to_string())
-            .collect(),
-        data: r
-            .rows
-            .iter()
-            .flat_map(|row| row[..ncol].iter().copied())
-            .collect(),
-        metrics_json: json(&r.metrics),
-        solver_json: json(&r.solver),
-        observer_json: r.observer.as_ref().map(|o| json(o)),
-        events: r
-            .events
-            .iter()
-            .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone()))
-            .collect(),
-    })
+    }
+}
+
+#[pymethods]
+impl PyStepper {
+    #[new]
+    fn new(scenario: &PyScenario) -> PyResult<Self> {
+        let model = Drillstring::new(&scenario.inner).map_err(|e| value_error(&e))?;
+        let inner = drillsim::sim::Stepper::new(&model).map_err(|e| value_error(&e))?;
+        Ok(PyStepper {
+            inner: std::sync::Mutex::new(Some(inner)),
+            model,
+        })
+    }
+    fn time(&self) -> PyResult<f64> {
+        self.with(|s| Ok(s.time()))
+    }
+    fn duration(&self) -> f64 {
+        self.model.scenario().simulation.duration_s
+    }
+    fn state(&self) -> PyResult<Vec<f64>> {
+        self.with(|s| Ok(s.state().to_vec()))
+    }
+    fn state_names(&self) -> Vec<String> {
+        let plan = self.model.plan();
+        (0..plan.n_states())
+            .map(|i| plan.state_name(i).to_string())
+            .collect()
+    }
+    fn measurements(&self) -> PyResult<Vec<(String, f64)>> {
+        let m = self.with(|s| Ok(s.measurements()))?;
+        Ok(measurement_items(&m, None)
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect())
+    }
+    fn advance_to(&self, py: Python<'_>, t: f64) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "t = {t}: must be a finite time (s)"
+            )));
+        }
+        self.with(|s| {
+            py.detach(|| s.advance_to(t, |_| {}))
+                .map_err(|e| sim_error(py, e))
+        })
+    }
+    fn set_rotary_speed(&self, omega: f64) -> PyResult<()> {
+        if !((0.0..=200.0).contains(&omega)) {
+            return Err(PyValueError::new_err(format!(
+                "rotary speed = {omega}: must lie in [0, 200] rad/s"
+            )));
+        }
+        self.with(|s| {
+            s.set_rotary_speed(omega);
+            Ok(())
+        })
+    }
+    fn set_controller(&self, controller: Py<PyAny>, rate_hz: f64) -> PyResult<()> {
+        let period = rate_period(rate_hz)?;
+        self.with(|s| {
+            s.set_controller(Box::new(PyController {
+                function: controller,
+                period,
+            }))
+            .map_err(|e| value_error(&e))
+        })
+    }
+    fn finish(&self) -> PyResult<PyRunResult> {
+        let stepper = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the run is busy"))?
+            .take()
+            .ok_or_else(|| PyRuntimeError::new_err("the run is already finished"))?;
+        Ok(stepper.finish().into())
+    }
+}
+
+/// The measurements as (name, value) pairs, and with the set point `input` the dict a
+/// controller receives.
+fn measurement_items(m: &Measurements, input: Option<&DriveInput>) -> Vec<(&'static str, f64)> {
+    let mut items = vec![
+        ("t", m.t),
+        ("current", m.current),
+        ("voltage", m.voltage),
+        ("table_angle", m.table_angle),
+        ("table_speed", m.table_speed),
+        ("surface_torque", m.surface_torque),
+        ("hook_load", m.hook_load),
+        ("bit_angle", m.bit_angle),
+        ("bit_speed", m.bit_speed),
+    ];
+    if let Some(i) = input {
+        items.push(("omega_set", i.omega_set));
+        items.push(("reference_angle", i.reference_angle));
+    }
+    items
 }
 
 mod erased {
@@ -268,9 +390,18 @@ fn threshold(
     Ok(erased::Json::json(&r))
 }
 
+/// The SoftSpeed tuning of the scenario's string: (P in N m s/rad, I in N m/rad).
+#[pyfunction]
+fn soft_speed_gains(scenario: &PyScenario) -> PyResult<(f64, f64)> {
+    let p = drillsim::model::Params::new(scenario.inner.clone()).map_err(|e| value_error(&e))?;
+    Ok(drillsim::sim::soft_speed_gains(&p))
+}
+
 #[pymodule]
 fn _drillsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
+    m.add_class::<PyStepper>()?;
+    m.add_function(wrap_pyfunction!(soft_speed_gains, m)?)?;
     m.add_class::<PyRunResult>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(modes, m)?)?;

@@ -64,6 +64,81 @@ def test_a_python_controller_reproduces_the_built_in_drive_it_copies():
     assert diff.max() <= 1e-9
 
 
+class SoftSpeedPI:
+    """The soft-speed drive written in Python: a PI on the table speed whose integral acts
+    as a virtual spring, T_v = I (θ_ref − φ_rt) + P (ω_set − φ̇_rt), made by the motor
+    through a current loop, V = R_m I_c + n K_m φ̇_rt + L ω_c (I_c − I) with I_c = T_v/(n K_m).
+    θ_ref is the dict's `reference_angle`: ω_set integrated by the solver, from the table
+    angle plus the steady wind-up of the scenario's drive (here soft-speed's)."""
+
+    def __init__(self, scenario):
+        d = scenario.to_dict()
+        mo = d["motor"]
+        self.p, self.i = drillsim.soft_speed_gains(scenario)
+        self.n_km = mo["gear_ratio"] * mo["torque_constant_n_m_a"]
+        self.r, self.l = mo["resistance_ohm"], mo["inductance_h"]
+        self.wc = d["drive"]["current_loop_rad_s"]
+
+    def __call__(self, m):
+        torque = self.i * (m["reference_angle"] - m["table_angle"]) + self.p * (m["omega_set"] - m["table_speed"])
+        i_cmd = torque / self.n_km
+        return self.r * i_cmd + self.n_km * m["table_speed"] + self.l * self.wc * (i_cmd - m["current"])
+
+
+def test_a_python_pi_reproduces_the_built_in_soft_speed_drive():
+    # The same gains and the same 100 Hz rate: the same bit speed to 1e-9 rad/s.
+    s = drillsim.Scenario.default().set("drive.kind", "soft-speed")
+    s.set("measurement.drive_rate_hz", 100.0)
+    s.set("simulation.duration_s", 20.0).set("simulation.metrics_window_s", 5.0)
+    builtin = drillsim.run(s)
+    custom = drillsim.run(s, controller=SoftSpeedPI(s), rate_hz=100.0)
+    diff = np.abs(builtin.timeseries["bit_speed_rad_s"] - custom.timeseries["bit_speed_rad_s"])
+    assert diff.max() <= 1e-9, diff.max()
+    # Not a trivial agreement: the bit speed moves by rad/s over the run.
+    assert np.ptp(builtin.timeseries["bit_speed_rad_s"]) > 1.0
+
+
+def test_the_stepper_runs_in_steps_and_changes_set_points_and_drives():
+    s = drillsim.Scenario.default().set("simulation.duration_s", 6.0)
+    s.set("simulation.metrics_window_s", 2.0)
+    # In steps without changes: the same metrics as one run (within the restart's rounding).
+    st = drillsim.Stepper(s)
+    assert st.time == 0.0 and st.duration == 6.0
+    assert len(st.state) == len(st.state_names)
+    for t in (1.5, 3.0, 6.0):
+        st.advance_to(t)
+        assert st.time == t
+    stepped = st.finish()
+    whole = drillsim.run(s)
+    assert abs(stepped.metrics["bit_speed_mean_rad_s"] - whole.metrics["bit_speed_mean_rad_s"]) < 1e-3
+    with pytest.raises(RuntimeError, match="finished"):
+        st.advance_to(7.0)
+    # A new set point mid-run: the table follows it.
+    st = drillsim.Stepper(s)
+    st.advance_to(2.0)
+    assert abs(st.measurements()["table_speed"] - 15.0) < 0.5
+    st.set_rotary_speed(20.0)
+    st.advance_to(6.0)
+    assert abs(st.measurements()["table_speed"] - 20.0) < 0.5
+    # A Python drive from 2 s on: a constant voltage at the first update's value.
+    st = drillsim.Stepper(s)
+    st.advance_to(2.0)
+    held = []
+
+    def hold(m):
+        if not held:
+            held.append(m["voltage"])
+        return held[0]
+
+    st.set_controller(hold, rate_hz=50.0)
+    st.advance_to(6.0)
+    r = st.finish()
+    after = r.timeseries["time_s"] > 2.1
+    assert np.allclose(r.timeseries["motor_voltage_v"][after], held[0])
+    with pytest.raises(ValueError, match="rotary speed = -1"):
+        drillsim.Stepper(s).set_rotary_speed(-1.0)
+
+
 def test_an_exception_in_a_controller_propagates_with_the_time():
     def failing(m):
         if m["t"] >= 2.0:

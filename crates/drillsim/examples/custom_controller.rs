@@ -3,7 +3,7 @@
 //! `drillsim::controllers::Controller` and run with the step API beside the built-in
 //! constant-voltage drive. `cargo run --release --example custom_controller`.
 
-use drillsim::controllers::{Controller, Measurements};
+use drillsim::controllers::{Controller, DriveInput, Measurements};
 use drillsim::model::Drillstring;
 use drillsim::scenario::Scenario;
 use drillsim::sim::Stepper;
@@ -20,8 +20,8 @@ impl Controller for SpeedPi {
     fn period_s(&self) -> f64 {
         self.period
     }
-    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
-        let e = omega_set - m.table_speed;
+    fn command(&mut self, m: &Measurements, input: &DriveInput) -> Result<f64, String> {
+        let e = input.omega_set - m.table_speed;
         self.integral += e * self.period;
         Ok(self.v_ref + self.p * e + self.i * self.integral)
     }

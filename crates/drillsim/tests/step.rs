@@ -1,6 +1,6 @@
 //! The library's co-simulation surface: the step API and a controller of one's own.
 
-use drillsim::controllers::{Controller, Measurements};
+use drillsim::controllers::{Controller, DriveInput, Measurements};
 use drillsim::model::Drillstring;
 use drillsim::scenario::Scenario;
 use drillsim::sim::{column, Stepper};
@@ -22,7 +22,7 @@ impl Controller for ConstantVoltage {
     fn period_s(&self) -> f64 {
         self.period
     }
-    fn command(&mut self, _m: &Measurements, _omega_set: f64) -> Result<f64, String> {
+    fn command(&mut self, _m: &Measurements, _input: &DriveInput) -> Result<f64, String> {
         self.calls += 1;
         Ok(self.volts)
     }
@@ -137,7 +137,7 @@ impl Controller for FailsAt {
     fn period_s(&self) -> f64 {
         0.01
     }
-    fn command(&mut self, m: &Measurements, _omega_set: f64) -> Result<f64, String> {
+    fn command(&mut self, m: &Measurements, _input: &DriveInput) -> Result<f64, String> {
         if m.t >= self.0 {
             Err("no voltage today".into())
         } else {

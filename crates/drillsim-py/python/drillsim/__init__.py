@@ -22,7 +22,17 @@ import numpy as np
 
 from . import _drillsim
 
-__all__ = ["Scenario", "RunResult", "run", "modes", "stability", "lqr_gains", "threshold"]
+__all__ = [
+    "Scenario",
+    "RunResult",
+    "Stepper",
+    "run",
+    "soft_speed_gains",
+    "modes",
+    "stability",
+    "lqr_gains",
+    "threshold",
+]
 
 
 def _toml_literal(value: Any) -> str:
@@ -107,11 +117,73 @@ def run(
 ) -> RunResult:
     """Runs the scenario. With `controller`, that function is the drive: it is called at
     `rate_hz` with the sampled measurements (a dict: t, current, voltage, table_angle,
-    table_speed, surface_torque, hook_load, bit_angle, bit_speed, omega_set) and returns
-    the motor voltage (V). An exception in it stops the run and is re-raised (as the cause
+    table_speed, surface_torque, hook_load, bit_angle, bit_speed, and the set point:
+    omega_set, reference_angle = ω_set integrated by the solver from the table angle plus
+    the scenario drive's steady wind-up) and returns the motor voltage (V). An exception in it stops the run and is re-raised (as the cause
     of a RuntimeError that gives the simulated time). The GIL is released while the
     simulation runs, so threads and process pools run cases in parallel."""
     return RunResult(_drillsim.run(scenario._inner, controller, rate_hz))
+
+
+class Stepper:
+    """A run in steps, for co-simulation: `advance_to(t)`, read `time`, `state` and
+    `measurements()`, change the set point or the drive, continue, then `finish()` for the
+    same result as `run`. Each advance releases the GIL.
+
+    >>> st = Stepper(Scenario.default().set("simulation.duration_s", 4).set("simulation.metrics_window_s", 2))
+    >>> st.advance_to(2.0); st.set_rotary_speed(20.0); st.advance_to(4.0)
+    >>> r = st.finish()
+    """
+
+    def __init__(self, scenario: Scenario):
+        self._inner = _drillsim._Stepper(scenario._inner)
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return self._inner.time()
+
+    @property
+    def duration(self) -> float:
+        """The scenario's `simulation.duration_s` (s)."""
+        return self._inner.duration()
+
+    @property
+    def state(self) -> np.ndarray:
+        """The state vector; `state_names` names its entries."""
+        return np.asarray(self._inner.state())
+
+    @property
+    def state_names(self) -> list:
+        """The name of each state (element of the bond graph)."""
+        return list(self._inner.state_names())
+
+    def measurements(self) -> dict:
+        """The live surface and downhole measurements at the current state (noise-free)."""
+        return dict(self._inner.measurements())
+
+    def advance_to(self, t: float) -> None:
+        """Advances the run to time `t` (s); a time at or before the current one does
+        nothing. A simulation error raises RuntimeError."""
+        self._inner.advance_to(float(t))
+
+    def set_rotary_speed(self, omega: float) -> None:
+        """Steps the rotary speed set point to `omega` (rad/s) from now on."""
+        self._inner.set_rotary_speed(float(omega))
+
+    def set_controller(self, controller: Callable[[dict], float], rate_hz: float = 100.0) -> None:
+        """Makes `controller` the drive from now on (as `run(..., controller=...)`)."""
+        self._inner.set_controller(controller, float(rate_hz))
+
+    def finish(self) -> RunResult:
+        """Ends the run: its time series, metrics over the scenario's window and events."""
+        return RunResult(self._inner.finish())
+
+
+def soft_speed_gains(scenario: Scenario) -> tuple:
+    """The SoftSpeed tuning the built-in `soft-speed` drive uses on this string:
+    (P in N m s/rad, I in N m/rad)."""
+    return tuple(_drillsim.soft_speed_gains(scenario._inner))
 
 
 def modes(scenario: Scenario) -> dict:

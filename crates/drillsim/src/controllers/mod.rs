@@ -151,7 +151,10 @@ pub struct TwoModeTerms {
 pub struct DriveInput {
     /// The operation's speed set point ω_set (rad/s).
     pub omega_set: f64,
-    /// The drive's reference angle θ_ref (rad).
+    /// The drive's reference angle θ_ref (rad): ω_set integrated by the solver (slowed by
+    /// the anti-windup while a limit cuts the command). It starts at the table angle plus
+    /// the steady wind-up of the scenario's drive (0 for the conventional drive), so an
+    /// angle-based law needs no integrator of its own.
     pub reference_angle: f64,
 }
 
@@ -432,13 +435,13 @@ pub(crate) fn limited_voltage(v: f64, m: &Measurements, limits: &Limits, rate: f
 /// object once per update, never in the integrator's inner loop.
 ///
 /// ```
-/// use drillsim::controllers::{Controller, Measurements};
+/// use drillsim::controllers::{Controller, DriveInput, Measurements};
 /// /// A proportional speed loop around a fixed voltage, at 50 Hz.
 /// struct Speed { v0: f64, gain: f64 }
 /// impl Controller for Speed {
 ///     fn period_s(&self) -> f64 { 0.02 }
-///     fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String> {
-///         Ok(self.v0 + self.gain * (omega_set - m.table_speed))
+///     fn command(&mut self, m: &Measurements, input: &DriveInput) -> Result<f64, String> {
+///         Ok(self.v0 + self.gain * (input.omega_set - m.table_speed))
 ///     }
 /// }
 /// let mut s = drillsim::scenario::Scenario::default();
@@ -453,8 +456,8 @@ pub trait Controller: Send {
     /// Update period (s), > 0.
     fn period_s(&self) -> f64;
     /// The motor voltage (V) for the measurements `m` (through the drive's channels:
-    /// sampled, noisy, as `[measurement]` says) and the operation's speed set point
-    /// `omega_set` (rad/s) at the time `m.t`. An error (or a voltage that is not finite)
-    /// stops the run with `SolveError::ControllerFailed` at that time.
-    fn command(&mut self, m: &Measurements, omega_set: f64) -> Result<f64, String>;
+    /// sampled, noisy, as `[measurement]` says) and the operation's set point `input`
+    /// (speed ω_set and reference angle θ_ref) at the time `m.t`. An error (or a voltage
+    /// that is not finite) stops the run with `SolveError::ControllerFailed` at that time.
+    fn command(&mut self, m: &Measurements, input: &DriveInput) -> Result<f64, String>;
 }

@@ -184,9 +184,15 @@ pub(crate) fn layers_of(s: &Scenario) -> Result<Vec<Layer>, ScenarioError> {
 }
 
 /// A drillstring built from a validated scenario: its bond graph, the compiled plan and
-/// the indices and probes the simulation reads. Read-only once built.
+/// the indices and probes the simulation reads. Read-only once built, and shared: a clone
+/// is a new handle on the same model (a run or a stepper keeps one, so it borrows nothing).
 #[derive(Clone, Debug)]
 pub struct Drillstring {
+    data: std::sync::Arc<ModelData>,
+}
+
+#[derive(Debug)]
+struct ModelData {
     params: Params,
     graph: Graph<DrillLaw>,
     plan: Plan<DrillLaw>,
@@ -253,77 +259,79 @@ impl Drillstring {
             hook_rate: plan.probe(Signal::Flow(h.hook_bond)),
         };
         Ok(Drillstring {
-            params,
-            graph,
-            plan,
-            handles: h,
-            idx,
-            probes,
+            data: std::sync::Arc::new(ModelData {
+                params,
+                graph,
+                plan,
+                handles: h,
+                idx,
+                probes,
+            }),
         })
     }
 
     /// The validated parameters the model was built from.
     pub fn params(&self) -> &Params {
-        &self.params
+        &self.data.params
     }
 
     /// The scenario the model was built from.
     pub fn scenario(&self) -> &Scenario {
-        self.params.scenario()
+        self.data.params.scenario()
     }
 
     /// The lumped segments, top to bottom.
     pub fn segments(&self) -> &[Segment] {
-        self.params.segments()
+        self.data.params.segments()
     }
 
     /// The formation layers, `[rock]` first.
     pub fn layers(&self) -> &[Layer] {
-        self.params.layers()
+        self.data.params.layers()
     }
 
     /// The bit–rock law of the scenario's `[rock]` (the first layer).
     pub fn bit_rock(&self) -> &BitRock {
-        &self.params.layers()[0].bit_rock
+        &self.data.params.layers()[0].bit_rock
     }
 
     /// The bond graph as built.
     pub fn graph(&self) -> &Graph<DrillLaw> {
-        &self.graph
+        &self.data.graph
     }
 
     /// The compiled plan that evaluates the graph.
     pub fn plan(&self) -> &Plan<DrillLaw> {
-        &self.plan
+        &self.data.plan
     }
 
     /// The graph's elements and bonds the model refers to by role.
     pub fn handles(&self) -> &Handles {
-        &self.handles
+        &self.data.handles
     }
 
     /// Indices of the states the simulation reads directly.
     pub fn idx(&self) -> &StateIndex {
-        &self.idx
+        &self.data.idx
     }
 
     /// Read-outs of the named quantities.
     pub fn probes(&self) -> &Probes {
-        &self.probes
+        &self.data.probes
     }
 
     /// Number of states of the plan.
     pub fn n_states(&self) -> usize {
-        self.plan.n_states()
+        self.data.plan.n_states()
     }
 
     /// Polar inertia of the top node: kelly + rotary table + n² motor rotor.
     pub fn top_inertia(&self) -> f64 {
-        self.params.top_node_inertia_kg_m2()
+        self.data.params.top_node_inertia_kg_m2()
     }
 
     fn inertia_of(&self, state: usize) -> f64 {
-        match self.graph.elements[self.plan.state_element(state)].kind {
+        match self.data.graph.elements[self.data.plan.state_element(state)].kind {
             crate::bondgraph::Kind::I { inertia } => inertia,
             _ => unreachable!("not an I state"),
         }
@@ -336,8 +344,8 @@ impl Drillstring {
 
     /// Torque the string applies to the bit node, T_str (SPEC §4).
     pub fn string_torque(&self, ws: &Workspace) -> f64 {
-        self.plan.read(self.probes.collar_torque, ws)
-            - self.plan.read(self.probes.bit_mud_torque, ws)
+        self.data.plan.read(self.data.probes.collar_torque, ws)
+            - self.data.plan.read(self.data.probes.bit_mud_torque, ws)
     }
 
     /// Initial state of the scenario (SPEC §7), solved from the graph's equilibrium equations.
@@ -362,8 +370,8 @@ impl Drillstring {
         } else {
             0.0
         };
-        let h = &self.handles;
-        let st = |e| self.plan.state_index(e).unwrap();
+        let h = &self.data.handles;
+        let st = |e| self.data.plan.state_index(e).unwrap();
         for &j in &h.torsional_inertia {
             x[st(j)] = self.inertia_of(st(j)) * omega;
         }
@@ -387,33 +395,44 @@ impl Drillstring {
             for &j in &h.torsional_inertia {
                 equations.push(Equation::Stationary(st(j)));
             }
-            if let Some(flux) = self.idx.flux {
+            if let Some(flux) = self.data.idx.flux {
                 unknowns.push(Unknown::State(flux));
                 scale.push(1.0);
                 unknowns.push(Unknown::External(external::DRIVE));
                 scale.push(100.0);
                 equations.push(Equation::Stationary(flux));
-            } else if let Some(ks) = self.idx.strs_spring {
+            } else if let Some(ks) = self.data.idx.strs_spring {
                 u[external::DRIVE] = omega;
                 unknowns.push(Unknown::State(ks));
                 scale.push(1.0);
             }
         }
-        equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
+        equilibrium::solve(
+            &self.data.plan,
+            &mut x,
+            &mut u,
+            &unknowns,
+            &equations,
+            &scale,
+        )?;
         let steady_values = if steady {
-            let mut ws = self.plan.workspace();
-            self.plan.evaluate(0.0, &x, &u, &mut ws);
+            let mut ws = self.data.plan.workspace();
+            self.data.plan.evaluate(0.0, &x, &u, &mut ws);
             SteadyDrilling {
-                voltage_v: if self.idx.flux.is_some() {
+                voltage_v: if self.data.idx.flux.is_some() {
                     u[external::DRIVE]
                 } else {
                     0.0
                 },
-                current_a: self.idx.flux.map_or(0.0, |f| x[f] / s.motor.inductance_h),
-                strs_wind_up_rad: self.idx.strs_spring.map_or(0.0, |k| x[k]),
+                current_a: self
+                    .data
+                    .idx
+                    .flux
+                    .map_or(0.0, |f| x[f] / s.motor.inductance_h),
+                strs_wind_up_rad: self.data.idx.strs_spring.map_or(0.0, |k| x[k]),
                 twist_rad: h.torsional_spring.iter().map(|&c| x[st(c)]).sum(),
-                tob_n_m: self.plan.read(self.probes.tob, &ws),
-                rop_m_s: self.plan.read(self.probes.rop, &ws),
+                tob_n_m: self.data.plan.read(self.data.probes.tob, &ws),
+                rop_m_s: self.data.plan.read(self.data.probes.rop, &ws),
             }
         } else {
             let mut sd = self.scenario().clone();
@@ -425,8 +444,8 @@ impl Drillstring {
         }
         // The table angle starts ahead of the bit angle by the twist, so φ_rt − φ_b is the
         // physical twist (the LQR reads it).
-        x[self.idx.table_angle] = h.torsional_spring.iter().map(|&c| x[st(c)]).sum();
-        x[self.idx.reference_angle] = x[self.idx.table_angle];
+        x[self.data.idx.table_angle] = h.torsional_spring.iter().map(|&c| x[st(c)]).sum();
+        x[self.data.idx.reference_angle] = x[self.data.idx.table_angle];
         u[external::PROFILE] = 1.0;
         let stuck = u[external::STICK] > 0.5;
         Ok(InitialState {
@@ -450,8 +469,8 @@ impl Drillstring {
         scale: &mut Vec<f64>,
     ) {
         let s = self.scenario();
-        let h = &self.handles;
-        let st = |e| self.plan.state_index(e).unwrap();
+        let h = &self.data.handles;
+        let st = |e| self.data.plan.state_index(e).unwrap();
         for &c in h.axial_spring.iter().chain([&h.derrick]) {
             unknowns.push(Unknown::State(st(c)));
             scale.push(1e-3);
@@ -461,12 +480,12 @@ impl Drillstring {
         }
         if on_bottom {
             let wob = s.operation.wob_n;
-            x[self.idx.contact] = wob / s.rock.contact_stiffness_n_m;
-            unknowns.push(Unknown::State(self.idx.contact));
+            x[self.data.idx.contact] = wob / s.rock.contact_stiffness_n_m;
+            unknowns.push(Unknown::State(self.data.idx.contact));
             scale.push(1e-3);
-            equations.push(Equation::Equals(self.probes.wob, wob));
+            equations.push(Equation::Equals(self.data.probes.wob, wob));
         } else {
-            x[self.idx.contact] = -s.initial.off_bottom_m;
+            x[self.data.idx.contact] = -s.initial.off_bottom_m;
         }
     }
 
@@ -479,8 +498,15 @@ impl Drillstring {
         u[external::STICK] = 1.0;
         let (mut unknowns, mut equations, mut scale) = (vec![], vec![], vec![]);
         self.axial_equilibrium_equations(false, &mut x, &mut unknowns, &mut equations, &mut scale);
-        equilibrium::solve(&self.plan, &mut x, &mut u, &unknowns, &equations, &scale)?;
-        Ok(self.scenario().rig.derrick_stiffness_n_m * x[self.idx.derrick])
+        equilibrium::solve(
+            &self.data.plan,
+            &mut x,
+            &mut u,
+            &unknowns,
+            &equations,
+            &scale,
+        )?;
+        Ok(self.scenario().rig.derrick_stiffness_n_m * x[self.data.idx.derrick])
     }
 
     /// Static stiffness from the hook to the rock, k_s: derrick, every axial segment and the
@@ -517,12 +543,12 @@ impl Drillstring {
         let torque = 5e3;
         let mut scale = vec![1.0; self.n_states()];
         for (i, si) in scale.iter_mut().enumerate() {
-            let e = self.plan.state_element(i);
-            *si = match &self.graph.elements[e].kind {
+            let e = self.data.plan.state_element(i);
+            *si = match &self.data.graph.elements[e].kind {
                 crate::bondgraph::Kind::I { inertia } => {
-                    if self.handles.axial_mass.contains(&e) {
+                    if self.data.handles.axial_mass.contains(&e) {
                         inertia * 0.1
-                    } else if Some(e) == self.handles.motor_inductance {
+                    } else if Some(e) == self.data.handles.motor_inductance {
                         inertia * torque / (s.motor.gear_ratio * s.motor.torque_constant_n_m_a)
                     } else {
                         inertia * omega
@@ -533,16 +559,16 @@ impl Drillstring {
                         crate::bondgraph::CLaw::Linear { stiffness }
                         | crate::bondgraph::CLaw::Unilateral { stiffness } => *stiffness,
                     };
-                    if self.handles.torsional_spring.contains(&e)
-                        || Some(e) == self.handles.strs_spring
+                    if self.data.handles.torsional_spring.contains(&e)
+                        || Some(e) == self.data.handles.strs_spring
                     {
                         torque / k
                     } else {
                         force / k
                     }
                 }
-                _ if e == self.handles.hook_position => 0.1,
-                _ if e == self.handles.autodriller_integral => 0.01,
+                _ if e == self.data.handles.hook_position => 0.1,
+                _ if e == self.data.handles.autodriller_integral => 0.01,
                 _ => 1.0,
             };
         }

@@ -96,8 +96,8 @@ pub struct Event {
 }
 
 /// The model in motion: what the integrator advances.
-pub struct Simulation<'m> {
-    pub(crate) model: &'m Drillstring,
+pub struct Simulation {
+    pub(crate) model: Drillstring,
     ws: crate::bondgraph::Workspace,
     u: [f64; external::COUNT],
     pub(crate) stuck: bool,
@@ -198,9 +198,9 @@ impl MiddleProbe {
     }
 }
 
-impl<'m> Simulation<'m> {
+impl Simulation {
     /// A simulation of `model` under `drive`, starting stuck or not.
-    pub fn new(model: &'m Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
+    pub fn new(model: &Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
         let s = model.scenario();
         let bit_inertia = s.bit.inertia();
         let window = s.simulation.duration_s - s.simulation.metrics_window_s;
@@ -211,7 +211,7 @@ impl<'m> Simulation<'m> {
         let mut acc = MetricsAccumulator::new(window.max(0.0));
         acc.set_contact(s.initial.state != crate::scenario::InitialKind::OffBottom);
         Ok(Simulation {
-            model,
+            model: model.clone(),
             ws: model.plan().workspace(),
             u,
             stuck,
@@ -261,7 +261,7 @@ impl<'m> Simulation<'m> {
     pub fn prepare_schedule(&mut self, steady: &SteadyDrilling) -> Result<(), SimError> {
         for (k, e) in self.model.scenario().schedule.iter().enumerate() {
             if let Some(spec) = &e.drive {
-                self.scheduled_drives[k] = Some(drive_of(self.model, spec, steady)?);
+                self.scheduled_drives[k] = Some(drive_of(&self.model, spec, steady)?);
             }
         }
         Ok(())
@@ -395,7 +395,7 @@ impl<'m> Simulation<'m> {
         self.observer_feedback(&mut m);
         let inp = self.drive_input(t, x);
         let out = match &mut self.custom {
-            Some(c) => match c.command(&m, inp.omega_set) {
+            Some(c) => match c.command(&m, &inp) {
                 Ok(v) if v.is_finite() => {
                     crate::controllers::limited_voltage(v, &m, &self.limits, inp.omega_set)
                 }
@@ -453,7 +453,7 @@ impl<'m> Simulation<'m> {
 
     fn update_observer(&mut self, t: f64, x: &[f64]) {
         self.evaluate(t, x);
-        let md = self.model;
+        let md = &self.model;
         let block = md.plan().read(md.probes().hook_rate, &self.ws)
             + md.plan().read(md.probes().rop, &self.ws);
         let raw = self.measure(t, x);
@@ -503,7 +503,7 @@ impl<'m> Simulation<'m> {
     /// Applies the schedule entries due at t (at t = 0 before the run, later as events).
     pub fn apply_schedule(&mut self, t: f64, x: &mut [f64]) {
         self.evaluate(t, x);
-        let md = self.model;
+        let md = self.model.clone();
         let now = HookNow {
             position: x[md.idx().hook_position],
             ground_speed: md.plan().read(md.probes().hook_rate, &self.ws)
@@ -533,7 +533,7 @@ impl<'m> Simulation<'m> {
     }
 }
 
-impl HybridSystem for Simulation<'_> {
+impl HybridSystem for Simulation {
     fn dim(&self) -> usize {
         self.model.n_states()
     }
@@ -560,7 +560,7 @@ impl HybridSystem for Simulation<'_> {
         if !fresh {
             self.evaluate(t, x);
         }
-        let md = self.model;
+        let md = &self.model;
         let r = &md.layers()[self.operation.layer].rock;
         let q = x[md.idx().contact];
         let ddot = md.plan().read(md.probes().penetration_rate, &self.ws);
@@ -720,7 +720,7 @@ impl HybridSystem for Simulation<'_> {
             return;
         }
         self.evaluate(t, x);
-        let md = self.model;
+        let md = &self.model;
         let p = md.probes();
         let read = |probe| md.plan().read(probe, &self.ws);
         let wob = read(p.wob).max(0.0);
@@ -902,8 +902,8 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
 /// let result = run.finish();
 /// assert!(table > 14.0 && result.rows.len() > 0);
 /// ```
-pub struct Stepper<'m> {
-    sim: Simulation<'m>,
+pub struct Stepper {
+    sim: Simulation,
     x: Vec<f64>,
     t: f64,
     opts: Options,
@@ -912,9 +912,9 @@ pub struct Stepper<'m> {
     steady: SteadyDrilling,
 }
 
-impl<'m> Stepper<'m> {
+impl Stepper {
     /// The run at its start: the initial state, the drive, the schedule, the observer.
-    pub fn new(model: &'m Drillstring) -> Result<Self, SimError> {
+    pub fn new(model: &Drillstring) -> Result<Self, SimError> {
         let start = std::time::Instant::now();
         let init = model.initial_state()?;
         let s = model.params();
@@ -956,7 +956,7 @@ impl<'m> Stepper<'m> {
         self.t
     }
 
-    /// The state vector (names: `model.plan.state_name(i)`).
+    /// The state vector (names: `model.plan().state_name(i)`).
     pub fn state(&self) -> &[f64] {
         &self.x
     }
@@ -1019,12 +1019,12 @@ impl<'m> Stepper<'m> {
     /// The run's result: rows, events, metrics over the scenario's window, the observer's
     /// scores, the solver's figures.
     pub fn finish(mut self) -> RunResult {
-        let model = self.sim.model;
+        let model = self.sim.model.clone();
         let s = model.params();
         let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
         let observer = self.sim.observer.as_ref().map(|_| {
             crate::observer::score::score(
-                model,
+                &model,
                 &self.sim.rows,
                 &self.sim.events,
                 metrics.window_start_s,
