@@ -3,8 +3,10 @@
 
 mod analysis;
 pub mod bench;
+mod maps;
 mod observe;
 mod run;
+mod sweep;
 
 use clap::{Args, Parser, Subcommand};
 use drillsim::model::Drillstring;
@@ -192,6 +194,51 @@ pub enum Command {
         #[arg(long, value_name = "DIR", default_value = "out/threshold")]
         out: PathBuf,
     },
+    /// Run a sweep file's cases (grids over any field, zipped axes, Monte Carlo) in
+    /// parallel. Writes results.jsonl as cases finish, then results.csv and
+    /// results.parquet; rerunning the same command resumes (docs/sweeps.md).
+    Sweep {
+        /// The sweep file (e.g. sweeps/smoke.toml).
+        file: PathBuf,
+        /// Cases run at once [default: the machine's cores].
+        #[arg(long, short, value_name = "N")]
+        jobs: Option<usize>,
+        /// Output folder [default: out/sweeps/<sweep name>/, with shard-K-of-N/ for a shard].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Run only the K-th of N balanced parts (for a cluster's job array); combine the
+        /// parts' folders with `drillsim merge`.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Also write each case's time series (timeseries/case-NNNNNN.csv).
+        #[arg(long)]
+        timeseries: bool,
+        /// Draw the maps the axes allow (a metric over two axes, or against one).
+        #[arg(long)]
+        plot: bool,
+        /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Combine the output folders of a sharded sweep into one result set, identical to the
+    /// unsharded sweep's.
+    Merge {
+        /// The shards' output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder of the merged results.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// With --plot, the maps of the merged results.
+        #[arg(long)]
+        plot: bool,
+        /// The sweep file, for --plot (its axes name the maps).
+        #[arg(long, value_name = "FILE")]
+        sweep: Option<PathBuf>,
+        /// No summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -295,6 +342,45 @@ pub fn main() -> anyhow::Result<()> {
             json,
             &out,
         ),
+        Command::Sweep {
+            file,
+            jobs,
+            out,
+            shard,
+            timeseries,
+            plot,
+            quiet,
+        } => sweep::sweep(&sweep::SweepOptions {
+            file,
+            jobs,
+            out,
+            shard,
+            timeseries,
+            plot,
+            quiet,
+        }),
+        Command::Merge {
+            dirs,
+            out,
+            plot,
+            sweep: file,
+            quiet,
+        } => {
+            sweep::merge(&dirs, &out, quiet)?;
+            if plot {
+                let Some(file) = file else {
+                    anyhow::bail!("merge --plot needs --sweep FILE (its axes name the maps)");
+                };
+                let l = sweep::load(&file)?;
+                let rows = sweep::read_rows(&out)?;
+                for p in maps::draw(&l, &rows, &out)? {
+                    if !quiet {
+                        eprintln!("wrote {}", p.display());
+                    }
+                }
+            }
+            Ok(())
+        }
         Command::Show { scenario } => {
             print!("{}", scenario.resolve()?.to_toml());
             Ok(())
@@ -356,6 +442,21 @@ pub(crate) fn parallel<T: Sync, R: Send>(
                 .expect("every item ran")
         })
         .collect()
+}
+
+/// Runs `f` on every item on `jobs` threads, each taking the next item when it is free (so
+/// a slow case does not hold up the others).
+pub(crate) fn for_each_parallel<T: Sync>(items: &[T], jobs: usize, f: impl Fn(&T) + Sync) {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|sc| {
+        for _ in 0..jobs.min(items.len()).max(1) {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(item) = items.get(i) else { break };
+                f(item);
+            });
+        }
+    });
 }
 
 pub(crate) fn progress(len: usize, what: &str) -> indicatif::ProgressBar {

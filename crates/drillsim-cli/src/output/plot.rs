@@ -613,3 +613,218 @@ pub fn observe_files(
 ) -> anyhow::Result<(String, Vec<u8>)> {
     svg_and_png!((1000, 700), |root| observe_scatter(root, title, series))
 }
+
+/// A map of a value over two axes (a sweep's grid): one coloured cell per grid point,
+/// white (0) to red (`v_max` and above), grey where the case failed; cells flagged in
+/// `marked` get a black dot and those in `crossed` a black cross; an optional curve is
+/// drawn over it (the linear threshold).
+pub struct HeatMap<'a> {
+    /// Picture title (says which branch and criterion it shows).
+    pub title: &'a str,
+    /// Axis labels with units.
+    pub x_label: &'a str,
+    /// Axis labels with units.
+    pub y_label: &'a str,
+    /// Grid values along x and y (each sorted ascending).
+    pub xs: &'a [f64],
+    /// Grid values along y.
+    pub ys: &'a [f64],
+    /// value[iy][ix]; None = failed case.
+    pub value: &'a [Vec<Option<f64>>],
+    /// The colour scale's top.
+    pub v_max: f64,
+    /// What the colour means.
+    pub value_label: &'a str,
+    /// Cells with a dot, and what a dot means.
+    pub marked: (&'a [Vec<bool>], &'a str),
+    /// Cells with a cross, and what a cross means.
+    pub crossed: (&'a [Vec<bool>], &'a str),
+    /// A curve over the map, and its name.
+    pub curve: Option<(&'a [(f64, f64)], &'a str)>,
+}
+
+fn heat_color(f: f64) -> RGBColor {
+    let f = f.clamp(0.0, 1.0);
+    // White → yellow → red.
+    if f < 0.5 {
+        let g = 2.0 * f;
+        RGBColor(255, 255, (255.0 * (1.0 - g)) as u8)
+    } else {
+        let g = 2.0 * (f - 0.5);
+        RGBColor(255, (255.0 * (1.0 - g)) as u8, 0)
+    }
+}
+
+fn cell_edges(v: &[f64]) -> Vec<f64> {
+    if v.len() == 1 {
+        let h = 0.5 * v[0].abs().max(1.0) * 0.1;
+        return vec![v[0] - h, v[0] + h];
+    }
+    let mut e = vec![v[0] - 0.5 * (v[1] - v[0])];
+    for w in v.windows(2) {
+        e.push(0.5 * (w[0] + w[1]));
+    }
+    e.push(v[v.len() - 1] + 0.5 * (v[v.len() - 1] - v[v.len() - 2]));
+    e
+}
+
+/// Draws a [`HeatMap`].
+pub fn heat_map<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, m: &HeatMap) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, m.title)?;
+    let (xe, ye) = (cell_edges(m.xs), cell_edges(m.ys));
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(44)
+        .y_label_area_size(72)
+        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+        .map_err(err)?;
+    draw_mesh(&mut chart, m.x_label, m.y_label)?;
+    for (iy, row) in m.value.iter().enumerate() {
+        for (ix, v) in row.iter().enumerate() {
+            let color = match v {
+                Some(v) if v.is_finite() => heat_color(v / m.v_max),
+                _ => RGBColor(160, 160, 160),
+            };
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
+                    color.filled(),
+                )))
+                .map_err(err)?;
+        }
+    }
+    let centres = |flags: &[Vec<bool>]| -> Vec<(f64, f64)> {
+        let mut p = vec![];
+        for (iy, row) in flags.iter().enumerate() {
+            for (ix, f) in row.iter().enumerate() {
+                if *f {
+                    p.push((m.xs[ix], m.ys[iy]));
+                }
+            }
+        }
+        p
+    };
+    chart
+        .draw_series(
+            centres(m.marked.0)
+                .into_iter()
+                .map(|p| Circle::new(p, 4, BLACK.filled())),
+        )
+        .map_err(err)?
+        .label(m.marked.1)
+        .legend(|(x, y)| Circle::new((x + 9, y), 4, BLACK.filled()));
+    chart
+        .draw_series(
+            centres(m.crossed.0)
+                .into_iter()
+                .map(|p| Cross::new(p, 6, BLACK.stroke_width(2))),
+        )
+        .map_err(err)?
+        .label(m.crossed.1)
+        .legend(|(x, y)| Cross::new((x + 9, y), 6, BLACK.stroke_width(2)));
+    if let Some((curve, name)) = m.curve {
+        let c = RGBColor(31, 119, 180);
+        chart
+            .draw_series(LineSeries::new(curve.iter().copied(), c.stroke_width(3)))
+            .map_err(err)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+    }
+    // The colour scale, in words: the legend's last entries.
+    for (f, text) in [(0.0, "0"), (0.5, "half"), (1.0, "top")] {
+        let c = heat_color(f);
+        let label = format!("{} {text} ({:.3})", m.value_label, f * m.v_max);
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(err)?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled()));
+    }
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A [`HeatMap`] as (SVG text, PNG bytes).
+pub fn heat_map_files(m: &HeatMap) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1000, 760), |root| heat_map(root, m))
+}
+
+/// Lines of values against one axis (the paper's Fig. 14: bit speed min/mean/max against
+/// rotary speed).
+pub fn lines_against<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, title)?;
+    let pts = || series.iter().flat_map(|s| s.1.iter().copied());
+    let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let (y0, y1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.1), a.1.max(p.1))
+    });
+    let (x0, x1) = if x0.is_finite() && x1 > x0 {
+        (x0, x1)
+    } else {
+        (0.0, 1.0)
+    };
+    let (y0, y1) = if y0.is_finite() && y1 > y0 {
+        (y0, y1)
+    } else {
+        (0.0, 1.0)
+    };
+    let pad = 0.05 * (y1 - y0);
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(44)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        .map_err(err)?;
+    draw_mesh(&mut chart, x_label, y_label)?;
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ];
+    for (k, (name, p)) in series.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))
+            .map_err(err)?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        chart
+            .draw_series(p.iter().map(|q| Circle::new(*q, 3, c.filled())))
+            .map_err(err)?;
+    }
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// [`lines_against`] as (SVG text, PNG bytes).
+pub fn lines_files(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1000, 700), |root| lines_against(
+        root, title, x_label, y_label, series
+    ))
+}

@@ -810,6 +810,21 @@ impl Scenario {
             .ok()
             .and_then(|mut t| t.remove("v"))
             .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+        self.set_value(path, value).map_err(|e| match e {
+            ScenarioError::Set { message, .. } => err(message),
+            e => e,
+        })
+    }
+
+    /// Sets the field at the dotted `path` (`operation.wob_n`, `schedule[0].wob_n`) to a
+    /// typed value: the form for programs (sweeps, bindings), which never goes through
+    /// text. An integer for a float field is converted.
+    pub fn set_value(&mut self, path: &str, value: toml::Value) -> Result<(), ScenarioError> {
+        let arg = format!("{path}={value}");
+        let err = |message: String| ScenarioError::Set {
+            arg: arg.clone(),
+            message,
+        };
         let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
         let keys: Vec<&str> = path.split('.').collect();
         let mut node = &mut root;
