@@ -285,3 +285,58 @@ fn arrow_select_concat(batches: &[arrow_array::RecordBatch]) -> arrow_array::Rec
     assert_eq!(batches.len(), 1);
     batches[0].clone()
 }
+
+#[test]
+fn the_slurm_recipe_runs_the_shards_and_merges_them() {
+    // deploy/slurm/sweep-array.sh as Slurm runs it (one task per shard, the task's id and
+    // the array's size in the environment), then deploy/slurm/merge.sh.
+    let d = scratch("slurm");
+    let file = write(&d, "failing.toml", FAILING);
+    let whole = d.join("whole");
+    assert!(sweep(&file, &whole, &[]).status.success());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let bin_dir = Path::new(env!("CARGO_BIN_EXE_drillsim"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let results = d.join("results");
+    for k in 1..=3 {
+        let o = Command::new("bash")
+            .arg(root.join("deploy/slurm/sweep-array.sh"))
+            .arg(&file)
+            .arg(&results)
+            .env("PATH", &path)
+            .env("SLURM_ARRAY_TASK_ID", k.to_string())
+            .env("SLURM_ARRAY_TASK_COUNT", "3")
+            .env("SLURM_CPUS_PER_TASK", "1")
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "task {k}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let o = Command::new("bash")
+        .arg(root.join("deploy/slurm/merge.sh"))
+        .arg(&file)
+        .arg(&results)
+        .env("PATH", &path)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "merge: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        std::fs::read(results.join("merged/results.csv")).unwrap(),
+        std::fs::read(whole.join("results.csv")).unwrap()
+    );
+    assert!(results.join("merged/bit_speed_against_axis.png").exists());
+}

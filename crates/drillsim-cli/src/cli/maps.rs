@@ -118,10 +118,11 @@ pub fn draw(l: &Loaded, rows: &[Value], out: &Path) -> anyhow::Result<Vec<PathBu
                             .collect()
                     })
                     .collect();
-                let top = ssi.iter().flatten().flatten().copied().fold(1.0, f64::max);
+                // SSI ≥ 1 means the bit stops; a near-zero mean speed sends it far beyond,
+                // so the scale stops at 2 (red: 2 and above).
                 (
                     ssi,
-                    top,
+                    2.0,
                     "SSI",
                     format!("{name}: stick-slip map (SSI), {}", branch(l)),
                     "stick_slip_map",
@@ -147,13 +148,48 @@ pub fn draw(l: &Loaded, rows: &[Value], out: &Path) -> anyhow::Result<Vec<PathBu
                     .then_some((&curve[..], "linear threshold (drillsim threshold)")),
             };
             let (svg, png) = heat_map_files(&map)?;
-            write_files(
-                out,
-                [
-                    (format!("{file}.svg"), svg.into_bytes()),
-                    (format!("{file}.png"), png),
-                ],
-            )
+            let mut files = vec![
+                (format!("{file}.svg"), svg.into_bytes()),
+                (format!("{file}.png"), png),
+            ];
+            if l.sweep.criterion != drillsim::sweep::SweepCriterion::Simulated && !random {
+                // Both criteria on one map (the paper's Fig. 9 method): the growth rate of
+                // steady drilling, dots where it is stable, crosses where a run stick-slips.
+                let mut growth = vec![vec![None; nx]; ny];
+                let mut stable = vec![vec![false; nx]; ny];
+                for r in rows {
+                    let Some((ix, iy)) = cell(r) else { continue };
+                    growth[iy][ix] = num(r, "max_growth_rate_1_s").map(|g| g.max(0.0));
+                    stable[iy][ix] = flag(r, "linear_stable");
+                }
+                let top = growth
+                    .iter()
+                    .flatten()
+                    .flatten()
+                    .copied()
+                    .fold(1e-3, f64::max);
+                let title = format!(
+                    "{name}: linear stability of steady drilling, simulated stick-slip ({})",
+                    branch(l)
+                );
+                let map = HeatMap {
+                    title: &title,
+                    x_label: xf,
+                    y_label: yf,
+                    xs,
+                    ys,
+                    value: &growth,
+                    v_max: top,
+                    value_label: "growth rate 1/s",
+                    marked: (&stable, "linear: steady drilling stable"),
+                    crossed: (&stick, "simulated: stick-slip"),
+                    curve: None,
+                };
+                let (svg, png) = heat_map_files(&map)?;
+                files.push(("linear_stability_map.svg".into(), svg.into_bytes()));
+                files.push(("linear_stability_map.png".into(), png));
+            }
+            write_files(out, files)
         }
         1 => {
             let (xf, _) = &grid[0];

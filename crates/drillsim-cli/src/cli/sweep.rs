@@ -205,7 +205,7 @@ pub fn sweep(o: &SweepOptions) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let write_error = std::sync::Mutex::new(None::<anyhow::Error>);
     super::for_each_parallel(&pending, jobs, |c| {
-        let (outcome, run) = run_case(&l.base, c, o.timeseries);
+        let (outcome, run) = run_case(&l.base, c, l.sweep.criterion, o.timeseries);
         if outcome.status != "ok" {
             let n = failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             bar.set_message(format!("cases ({n} failed)"));
@@ -303,6 +303,16 @@ fn row(c: &Case, o: &CaseOutcome) -> Value {
     ] {
         m.insert(name.into(), v.map_or(Value::Null, Value::from));
     }
+    m.insert(
+        "max_growth_rate_1_s".into(),
+        o.max_growth_rate_1_s
+            .and_then(serde_json::Number::from_f64)
+            .map_or(Value::Null, Value::Number),
+    );
+    m.insert(
+        "linear_stable".into(),
+        o.linear_stable.map_or(Value::Null, Value::from),
+    );
     Value::Object(m)
 }
 
@@ -466,9 +476,16 @@ fn columns(fields: &[String]) -> Vec<String> {
     c.extend(fields.iter().cloned());
     c.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
     c.extend(
-        ["steps", "rejected_steps", "rhs_evals", "events"]
-            .iter()
-            .map(|s| s.to_string()),
+        [
+            "steps",
+            "rejected_steps",
+            "rhs_evals",
+            "events",
+            "max_growth_rate_1_s",
+            "linear_stable",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
     );
     c
 }

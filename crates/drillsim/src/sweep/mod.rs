@@ -68,6 +68,24 @@ pub struct Sweep {
     /// Monte Carlo samples, crossed with the grid (each grid point gets every sample).
     #[serde(default)]
     pub random: Option<Random>,
+    /// What each case computes: "simulated" (default: a run, its metrics), "linear" (the
+    /// stability of steady drilling at the case's operating point, `drillsim stability`)
+    /// or "both".
+    #[serde(default)]
+    pub criterion: SweepCriterion,
+}
+
+/// What a sweep's case computes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SweepCriterion {
+    /// A simulation from the scenario's initial state: the metrics.
+    #[default]
+    Simulated,
+    /// The linearisation of steady drilling: the largest growth rate and stability.
+    Linear,
+    /// Both.
+    Both,
 }
 
 fn default_name() -> String {
@@ -475,45 +493,71 @@ pub struct CaseOutcome {
     pub rhs_evals: Option<u64>,
     /// Located events.
     pub events: Option<u64>,
+    /// Linear criterion: the largest growth rate of steady drilling (1/s).
+    pub max_growth_rate_1_s: Option<f64>,
+    /// Linear criterion: steady drilling is stable.
+    pub linear_stable: Option<bool>,
 }
 
 /// Runs one case of `base`; a failure is an outcome, not an error, so that a sweep goes on.
-/// `keep_rows` returns the time series too.
+/// `keep_rows` returns the time series too (simulated criterion).
 pub fn run_case(
     base: &Scenario,
     case: &Case,
+    criterion: SweepCriterion,
     keep_rows: bool,
 ) -> (CaseOutcome, Option<crate::sim::RunResult>) {
-    let run = case_params(base, case)
-        .map_err(|e| crate::error_chain(&e))
-        .and_then(|p| Drillstring::from_params(p).map_err(|e| crate::error_chain(&e)))
-        .and_then(|m| crate::sim::run(&m, |_| {}).map_err(|e| crate::error_chain(&e)));
-    match run {
-        Ok(r) => (
-            CaseOutcome {
-                case: case.index,
-                status: "ok",
-                error: None,
-                metrics: Some(r.metrics.clone()),
-                steps: Some(r.solver.steps),
-                rejected_steps: Some(r.solver.rejected_steps),
-                rhs_evals: Some(r.solver.rhs_evals),
-                events: Some(r.solver.events),
-            },
-            keep_rows.then_some(r),
-        ),
-        Err(e) => (
-            CaseOutcome {
-                case: case.index,
-                status: "failed",
-                error: Some(e),
-                metrics: None,
-                steps: None,
-                rejected_steps: None,
-                rhs_evals: None,
-                events: None,
-            },
-            None,
-        ),
+    let mut o = CaseOutcome {
+        case: case.index,
+        status: "ok",
+        error: None,
+        metrics: None,
+        steps: None,
+        rejected_steps: None,
+        rhs_evals: None,
+        events: None,
+        max_growth_rate_1_s: None,
+        linear_stable: None,
+    };
+    let chain = |e: &dyn std::error::Error| crate::error_chain(e);
+    let params = match case_params(base, case) {
+        Ok(p) => p,
+        Err(e) => {
+            o.status = "failed";
+            o.error = Some(chain(&e));
+            return (o, None);
+        }
+    };
+    let mut failures = vec![];
+    if criterion != SweepCriterion::Simulated {
+        match crate::analysis::stability::stability(params.scenario()) {
+            Ok(r) => {
+                o.max_growth_rate_1_s = Some(r.max_growth_rate);
+                o.linear_stable = Some(r.stable && r.sampled.as_ref().is_none_or(|l| l.stable));
+            }
+            Err(e) => failures.push(format!("linear: {}", chain(&e))),
+        }
     }
+    let mut rows = None;
+    if criterion != SweepCriterion::Linear {
+        let run = Drillstring::from_params(params)
+            .map_err(|e| chain(&e))
+            .and_then(|m| crate::sim::run(&m, |_| {}).map_err(|e| chain(&e)));
+        match run {
+            Ok(r) => {
+                o.metrics = Some(r.metrics.clone());
+                o.steps = Some(r.solver.steps);
+                o.rejected_steps = Some(r.solver.rejected_steps);
+                o.rhs_evals = Some(r.solver.rhs_evals);
+                o.events = Some(r.solver.events);
+                rows = keep_rows.then_some(r);
+            }
+            Err(e) => failures.push(e),
+        }
+    }
+    if !failures.is_empty() {
+        o.status = "failed";
+        o.error = Some(failures.join("; "));
+    }
+    (o, rows)
 }
