@@ -9,9 +9,14 @@ fn drillsim() -> Command {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("drillsim-test-{}-{name}", std::process::id()));
+    let d = scratch_path(name);
     let _ = std::fs::remove_dir_all(&d);
     d
+}
+
+/// The scratch folder's path, as it is.
+fn scratch_path(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("drillsim-test-{}-{name}", std::process::id()))
 }
 
 /// Runs `drillsim run` with `args`; expects failure with every `needles` in stderr, and no output.
@@ -320,16 +325,29 @@ fn scan_and_compare_commands() {
             "--set",
             "operation.rotary_speed_rad_s=24",
             "--json",
+            "--out",
         ])
+        .arg(scratch("scan"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
     let stable: Vec<bool> = v
         .iter()
-        .map(|r| r["linearly_stable"].as_bool().unwrap())
+        .map(|r| r["linear_stable"].as_bool().unwrap())
         .collect();
     assert_eq!(stable, [false, true, false], "{v:?}");
+    // A one-axis sweep: the sweep's files.
+    let csv = std::fs::read_to_string(scratch_path("scan").join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    // A step that would give more values than a sweep may have is an error, not an empty
+    // table (it was: the count wrapped).
+    let o = drillsim()
+        .args(["scan", "operation.wob_n", "1000:2000:1e-300", "--out"])
+        .arg(scratch("scan-huge"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("has more than"));
     let o = drillsim()
         .args(["scan", "no.such.field", "1,2"])
         .output()

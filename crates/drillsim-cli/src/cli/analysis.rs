@@ -1,7 +1,6 @@
 //! The linear-analysis commands: modes, stability, lqr, scan.
 
 use super::ScenarioArgs;
-use drillsim::model::Drillstring;
 use drillsim::scenario::validate;
 use std::path::PathBuf;
 
@@ -220,58 +219,114 @@ pub fn scan(
     args: &ScenarioArgs,
     simulate: bool,
     json: bool,
+    out: Option<std::path::PathBuf>,
+    jobs: Option<usize>,
 ) -> anyhow::Result<()> {
-    let base = args.resolve()?;
-    let values = parse_values(values)?;
-    let bar = super::progress(values.len(), field);
-    let mut rows = vec![];
-    for v in values {
-        bar.inc(1);
-        let mut s = base.clone();
-        s.set(&format!("{field}={v}"))?;
-        validate(&s)?;
-        let st = drillsim::analysis::stability::stability(&s)?;
-        let sim = if simulate {
-            Some(drillsim::sim::run(&Drillstring::new(&s)?, |_| {})?.metrics)
+    use drillsim::sweep::{Axis, Base, Scale, Sweep, SweepCriterion};
+    // A one-axis sweep with the linear criterion (and the simulated one with --simulate):
+    // the sweep's files, resumption and maps, and its checks of the range.
+    let (values, range) = if values.contains(':') {
+        (vec![], values.to_string())
+    } else {
+        let list = values
+            .split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .map(toml::Value::Float)
+                    .ok_or_else(|| anyhow::anyhow!("values: '{v}' is not a finite number"))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        (list, String::new())
+    };
+    let sweep = Sweep {
+        name: format!("scan-{field}"),
+        description: format!("stability along {field}"),
+        base: Base {
+            scenario: args
+                .scenario
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            preset: args.preset.clone().unwrap_or_default(),
+            set: args.sets.clone(),
+        },
+        axis: vec![Axis {
+            field: field.into(),
+            values,
+            range,
+            count: None,
+            from: None,
+            to: None,
+            scale: Scale::Linear,
+            zip: String::new(),
+        }],
+        random: None,
+        criterion: if simulate {
+            SweepCriterion::Both
         } else {
-            None
-        };
-        rows.push(serde_json::json!({ "value": v, "linearly_stable": st.stable, "max_growth_rate": st.max_growth_rate, "simulated": sim }));
-    }
-    bar.finish_and_clear();
+            SweepCriterion::Linear
+        },
+    };
+    let l = super::sweep::prepare(sweep, std::path::Path::new("."))?;
+    let out = out.unwrap_or_else(|| std::path::PathBuf::from("out/scan").join(field));
+    let rows = super::sweep::run(
+        &l,
+        &super::sweep::SweepOptions {
+            file: std::path::PathBuf::new(),
+            jobs,
+            out: Some(out.clone()),
+            shard: None,
+            timeseries: false,
+            plot: false,
+            quiet: true,
+        },
+    )?;
     if json {
         println!("{}", serde_json::to_string(&rows)?);
         return Ok(());
     }
+    let header = format!("{field}  linear stability (growth rate 1/s)");
     println!(
-        "{field:>28}  linear stability (growth rate 1/s){}",
+        "{header}{}",
         if simulate {
-            "   simulated: stick-slip, SSI, bit-bounce"
+            "   simulated: stick-slip  SSI    bit-bounce"
         } else {
             ""
         }
     );
+    let width = field.len();
     for r in &rows {
-        let stable = if r["linearly_stable"] == true {
+        let value = r[field].as_f64().map_or("?".into(), |v| format!("{v}"));
+        if r["status"] != "ok" {
+            println!(
+                "{value:>width$}  failed: {}",
+                r["error"].as_str().unwrap_or("?")
+            );
+            continue;
+        }
+        let stable = if r["linear_stable"] == true {
             "stable  "
         } else {
             "UNSTABLE"
         };
         let mut line = format!(
-            "{:>28}  {stable} {:+.5}",
-            r["value"],
-            r["max_growth_rate"].as_f64().unwrap_or(f64::NAN)
+            "{value:>width$}  {stable} {:+.5}",
+            r["max_growth_rate_1_s"].as_f64().unwrap_or(f64::NAN)
         );
-        if let Some(m) = r["simulated"].as_object() {
+        if simulate {
             line += &format!(
-                "             {:5} {:.3} {}",
-                m["stick_slip"],
-                m["ssi"].as_f64().unwrap_or(f64::NAN),
-                m["bit_bounce"]
+                "{:>24} {:>6.3} {:>10}",
+                r["stick_slip"].to_string(),
+                r["ssi"].as_f64().unwrap_or(f64::NAN),
+                r["bit_bounce"].to_string()
             );
         }
         println!("{line}");
     }
+    eprintln!("wrote {}", out.join("results.csv").display());
     Ok(())
 }
 

@@ -139,7 +139,8 @@ pub enum Command {
         out: PathBuf,
     },
     /// Linear stability (and, with --simulate, simulated metrics) while one field sweeps a
-    /// range, e.g. `scan drive.stiffness_n_m_rad 200:3000:100 --set drive.kind=strs`.
+    /// range, e.g. `scan drive.stiffness_n_m_rad 200:3000:100 --set drive.kind=strs`: a
+    /// one-axis sweep, with the sweep's files in --out.
     Scan {
         /// The field to sweep (a --set path).
         field: String,
@@ -153,6 +154,13 @@ pub enum Command {
         /// Print JSON instead of the table.
         #[arg(long)]
         json: bool,
+        /// Output folder of the one-axis sweep it is (results.csv, .parquet, .jsonl)
+        /// [default: out/scan/<field>/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Points computed at once [default: the machine's cores].
+        #[arg(long, short, value_name = "N")]
+        jobs: Option<usize>,
     },
     /// Threshold rotary speed against WOB (SPEC §8, Figs. 14–16): the lowest ω_d without
     /// stick-slip, per drive. Writes threshold.csv, threshold.json and threshold.png/svg.
@@ -320,7 +328,9 @@ pub fn main() -> anyhow::Result<()> {
             scenario,
             simulate,
             json,
-        } => analysis::scan(&field, &values, &scenario, simulate, json),
+            out,
+            jobs,
+        } => analysis::scan(&field, &values, &scenario, simulate, json, out, jobs),
         Command::Threshold {
             scenario,
             wob,

@@ -64,7 +64,11 @@ pub fn load(file: &Path) -> anyhow::Result<Loaded> {
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("cannot read sweep file '{}'", file.display()))?;
     let sweep = Sweep::from_toml(&text, &file.display().to_string())?;
-    let dir = file.parent().unwrap_or(Path::new("."));
+    prepare(sweep, file.parent().unwrap_or(Path::new(".")))
+}
+
+/// Expands and validates a sweep whose base scenario paths are relative to `dir`.
+pub fn prepare(sweep: Sweep, dir: &Path) -> anyhow::Result<Loaded> {
     let base = sweep.base_scenario(dir)?;
     let cases = sweep.expand()?;
     sweep.validate(&base, &cases)?;
@@ -120,9 +124,13 @@ fn field_names(cases: &[Case]) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Runs the sweep.
+/// Runs the sweep file of `o`.
 pub fn sweep(o: &SweepOptions) -> anyhow::Result<()> {
-    let l = load(&o.file)?;
+    run(&load(&o.file)?, o).map(|_| ())
+}
+
+/// Runs a loaded sweep (resuming what its folder holds); returns every row, sorted by case.
+pub fn run(l: &Loaded, o: &SweepOptions) -> anyhow::Result<Vec<Value>> {
     let shard = o.shard.as_deref().map(parse_shard).transpose()?;
     let out = o.out.clone().unwrap_or_else(|| {
         let mut p = PathBuf::from("out/sweeps").join(&l.sweep.name);
@@ -134,7 +142,7 @@ pub fn sweep(o: &SweepOptions) -> anyhow::Result<()> {
     // The output folder is checked before anything runs.
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create output folder '{}'", out.display()))?;
-    let manifest = manifest(&l, shard);
+    let manifest = manifest(l, shard);
     let manifest_path = out.join("manifest.json");
     match std::fs::read_to_string(&manifest_path) {
         Ok(text) => {
@@ -262,13 +270,13 @@ pub fn sweep(o: &SweepOptions) -> anyhow::Result<()> {
         );
     }
     if o.plot {
-        for p in super::maps::draw(&l, &rows, &out)? {
+        for p in super::maps::draw(l, &rows, &out)? {
             if !o.quiet {
                 eprintln!("wrote {}", p.display());
             }
         }
     }
-    Ok(())
+    Ok(rows)
 }
 
 /// One result row: the case, its status and error, its field values, its metrics and the
