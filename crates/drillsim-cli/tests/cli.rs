@@ -495,3 +495,175 @@ fn threshold_searches_a_schedule_field_only_in_simulation() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--criterion simulated"), "{err}");
 }
+
+#[test]
+fn hostile_inputs_get_named_errors_and_leave_nothing() {
+    let dir = scratch("hostile");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    // An empty file is a mistake, not the default; the message says how to get it.
+    rejects(
+        &[&file("empty.toml", "  \n")],
+        &["empty.toml", "the file is empty", "drillsim show"],
+    );
+    // No size cap was read from /dev/zero without end.
+    #[cfg(unix)]
+    rejects(&["/dev/zero"], &["/dev/zero", "larger than 1048576 bytes"]);
+    rejects(&[&file("bytes.toml", "\u{0}\u{0}\n")], &["bytes.toml"]);
+    // A number TOML cannot hold is said to be one, not "invalid type: string".
+    rejects(
+        &["--set", "operation.wob_n=1e400"],
+        &["'1e400' is not a finite number"],
+    );
+    // Huge values are echoed short, and have physical bounds.
+    rejects(
+        &["--set", "string.depth_m=1e308"],
+        &["string.depth_m = 1e308", "at most 15000 m"],
+    );
+    rejects(
+        &["--set", "string.kelly.outer_diameter_m=10.5"],
+        &["string.kelly.outer_diameter_m = 10.5", "at most 1 m"],
+    );
+    // What the model cannot represent: a WOB above the hanging weight, no gravity,
+    // negative friction shape parameters.
+    rejects(
+        &["--set", "operation.wob_n=2e6"],
+        &[
+            "operation.wob_n = 2000000",
+            "weight of the string below the hook (1000628 N",
+        ],
+    );
+    rejects(
+        &["--set", "well.gravity_m_s2=0"],
+        &["well.gravity_m_s2 = 0"],
+    );
+    rejects(
+        &["--set", "rock.friction_alpha=-1"],
+        &["rock.friction_alpha = -1"],
+    );
+    rejects(
+        &["--set", "rock.friction_nu=-0.1"],
+        &["rock.friction_nu = -0.1"],
+    );
+    // A 30 000-element list (an argument near the OS limit) is not echoed whole.
+    let huge = format!("operation.wob_n=[{}]", vec!["1"; 30_000].join(","));
+    let o = drillsim()
+        .args(["run", "-q", "--set", &huge])
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success() && o.stderr.len() < 2000,
+        "{} bytes",
+        o.stderr.len()
+    );
+    // The rotary speed in rpm, one of the two keys.
+    let both = file(
+        "both.toml",
+        "[operation]\nrotary_speed_rpm = 120\nrotary_speed_rad_s = 3\n",
+    );
+    rejects(
+        &[&both],
+        &[
+            "both.toml",
+            "rotary_speed_rad_s or rotary_speed_rpm, not both",
+        ],
+    );
+    let rpm = file(
+        "rpm.toml",
+        "[operation]\nrotary_speed_rpm = 120\n[string.collar]\nlength_m = 150.0\n",
+    );
+    let o = drillsim().args(["show", &rpm]).output().unwrap();
+    let shown = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        shown.contains("rotary_speed_rad_s = 12.566370614359172"),
+        "{shown}"
+    );
+    // A partial section keeps the other defaults.
+    assert!(
+        shown.contains("length_m = 150.0\nouter_diameter_m = 0.171"),
+        "{shown}"
+    );
+    // The threshold's tolerance is bounded (1e-15 looped for ever), and --drives takes a
+    // name, not TOML.
+    let o = drillsim()
+        .args([
+            "threshold",
+            "--wob",
+            "175e3",
+            "--tolerance",
+            "1e-15",
+            "--out",
+        ])
+        .arg(dir.join("t1"))
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("tolerance = 1e-15")
+    );
+    let o = drillsim()
+        .args([
+            "threshold",
+            "--wob",
+            "175e3",
+            "--drives",
+            "strs\"\nstiffness_n_m_rad = 5e3\n#",
+            "--out",
+        ])
+        .arg(dir.join("t2"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("unknown drive"));
+    assert!(!dir.join("t1").exists() && !dir.join("t2").exists());
+}
+
+#[test]
+fn a_changed_run_writes_beside_the_unchanged_one_and_names_are_safe() {
+    // From a folder without scenarios/: the built-in scenarios, and out/<name>-changed-…
+    // for a run changed by --set, whose header says so.
+    let dir = scratch("names");
+    std::fs::create_dir_all(&dir).unwrap();
+    let short = [
+        "--set",
+        "simulation.duration_s=1",
+        "--set",
+        "simulation.metrics_window_s=0.5",
+    ];
+    let o = drillsim()
+        .arg("run")
+        .arg("fig11")
+        .args(short)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let head = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        head.contains("[changed: simulation.duration_s=1, simulation.metrics_window_s=0.5]"),
+        "{head}"
+    );
+    let made: Vec<String> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(made.len(), 1);
+    assert!(made[0].starts_with("fig11-changed-"), "{made:?}");
+    // A name that climbs out of out/ stays inside it.
+    std::fs::write(dir.join("climb.toml"), "name = \"../../../x\"\n").unwrap();
+    let o = drillsim()
+        .args(["run", "climb.toml", "-q"])
+        .args(short)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("x").exists() && !dir.parent().unwrap().join("x").exists());
+    assert!(std::fs::read_dir(dir.join("out")).unwrap().any(|e| e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with("x-changed-")));
+}

@@ -32,7 +32,14 @@ pub fn modes(
                 format!("{w:.3} ({:.4})", w / std::f64::consts::TAU)
             })
         };
-        for k in 0..count {
+        // No more rows than there are modes: a huge --count prints the table, not empty rows.
+        let modes = r
+            .axial_off_bottom
+            .omega_rad_s
+            .len()
+            .max(r.torsional.omega_rad_s.len())
+            .max(r.axial_on_bottom.omega_rad_s.len());
+        for k in 0..count.min(modes) {
             println!(
                 "{:>4}  {:>18}  {:>18}  {:>18}",
                 k + 1,
@@ -348,8 +355,14 @@ pub fn parse_values(text: &str) -> anyhow::Result<Vec<f64>> {
                 st > 0.0 && b >= a,
                 "values {text}: need start <= stop and step > 0"
             );
-            let n = ((b - a) / st + 1e-9).floor() as usize + 1;
-            anyhow::ensure!(n <= 10_000, "values {text}: {n} points; at most 10000");
+            // Checked as a float before the cast: a tiny step must not wrap the count.
+            let span = ((b - a) / st + 1e-9).floor();
+            anyhow::ensure!(
+                span < 10_000.0,
+                "values {text}: {} points; at most 10000",
+                span + 1.0
+            );
+            let n = span as usize + 1;
             Ok((0..n).map(|i| a + i as f64 * st).collect())
         }
         _ => anyhow::bail!("values '{text}': expected start:stop:step or a comma-separated list"),
@@ -404,19 +417,28 @@ pub fn threshold(
                 let mut s = base.clone();
                 // `lqr-observer`: the LQR fed by the observer, with the scenario's
                 // [observer] settings, switched on.
-                let (table, observer) = match kind {
-                    "lqr-observer" => ("kind = \"lqr\"\nfeedback = \"observer\"".to_string(), true),
-                    "lqr-two-mode" => ("kind = \"lqr\"\nmodel = \"two-mode\"".to_string(), false),
+                // Typed values, never text: a drive name cannot inject TOML.
+                let string = |v: &str| toml::Value::String(v.into());
+                let (entries, observer) = match kind {
+                    "lqr-observer" => (vec![("kind", "lqr"), ("feedback", "observer")], true),
+                    "lqr-two-mode" => (vec![("kind", "lqr"), ("model", "two-mode")], false),
                     "lqr-two-mode-observer" => (
-                        "kind = \"lqr\"\nmodel = \"two-mode\"\nfeedback = \"observer\"".to_string(),
+                        vec![
+                            ("kind", "lqr"),
+                            ("model", "two-mode"),
+                            ("feedback", "observer"),
+                        ],
                         true,
                     ),
-                    _ => (format!("kind = \"{kind}\""), false),
+                    _ => (vec![("kind", kind)], false),
                 };
-                s.drive = toml::from_str::<toml::Table>(&table)
-                    .ok()
-                    .and_then(|t| toml::Value::Table(t).try_into().ok())
-                    .ok_or_else(|| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr, lqr-observer, lqr-two-mode, lqr-two-mode-observer"))?;
+                let table: toml::Table = entries
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), string(v)))
+                    .collect();
+                s.drive = toml::Value::Table(table)
+                    .try_into()
+                    .map_err(|_| anyhow::anyhow!("--drives: unknown drive '{kind}'; known: conventional, strs, strs-motor, soft-speed, lqr, lqr-observer, lqr-two-mode, lqr-two-mode-observer"))?;
                 s.observer.enabled |= observer;
                 scenarios.push((kind.to_string(), s));
             }

@@ -40,11 +40,53 @@ pub struct ScenarioArgs {
     pub sets: Vec<String>,
 }
 
+/// The scenarios of `scenarios/`, built into the binary: a name (`fig11`) that is not a
+/// file in the working directory means the built-in one, so the commands work from any
+/// folder.
+pub const BUILT_IN: &[(&str, &str)] = &[
+    ("fig10", include_str!("../../../../scenarios/fig10.toml")),
+    (
+        "fig10-observer",
+        include_str!("../../../../scenarios/fig10-observer.toml"),
+    ),
+    ("fig11", include_str!("../../../../scenarios/fig11.toml")),
+    (
+        "fig11-observer",
+        include_str!("../../../../scenarios/fig11-observer.toml"),
+    ),
+    ("fig12", include_str!("../../../../scenarios/fig12.toml")),
+    ("fig13", include_str!("../../../../scenarios/fig13.toml")),
+    (
+        "mitigate-rpm",
+        include_str!("../../../../scenarios/mitigate-rpm.toml"),
+    ),
+    (
+        "mitigate-wob",
+        include_str!("../../../../scenarios/mitigate-wob.toml"),
+    ),
+    (
+        "observer-formation",
+        include_str!("../../../../scenarios/observer-formation.toml"),
+    ),
+    ("stall", include_str!("../../../../scenarios/stall.toml")),
+    ("stand", include_str!("../../../../scenarios/stand.toml")),
+    (
+        "table-c1",
+        include_str!("../../../../scenarios/table-c1.toml"),
+    ),
+];
+
 impl ScenarioArgs {
-    /// Defaults ← file ← preset ← --set, then validation.
+    /// Defaults ← file (or built-in scenario) ← preset ← --set, then validation. A
+    /// scenario changed by --set says so in its description (the titles and headers).
     pub fn resolve(&self) -> anyhow::Result<Scenario> {
         let mut s = match &self.scenario {
-            Some(p) => Scenario::from_file(p)?,
+            Some(p) => match built_in(p) {
+                Some((name, text)) => {
+                    Scenario::from_toml(text, &format!("built-in scenario {name}"))?
+                }
+                None => Scenario::from_file(p)?,
+            },
             None => Scenario::default(),
         };
         if let Some(p) = &self.preset {
@@ -53,9 +95,52 @@ impl ScenarioArgs {
         for a in &self.sets {
             s.set(a)?;
         }
+        if !self.sets.is_empty() {
+            s.description = format!("{} [changed: {}]", s.description, self.sets.join(", "));
+        }
         validate(&s)?;
         Ok(s)
     }
+
+    /// Where a run writes by default: `out/<name>/`, the name cut to a safe folder name
+    /// (no `..`, no `/`, never empty), and with `--set` a suffix from the changes, so a
+    /// changed run never overwrites the unchanged one's results.
+    pub fn default_out(&self, s: &Scenario) -> PathBuf {
+        let mut name: String = s
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect();
+        name = name.trim_matches('-').to_string();
+        if name.is_empty() {
+            name = "scenario".into();
+        }
+        name.truncate(80);
+        if !self.sets.is_empty() || self.preset.is_some() {
+            let changes = format!("{:?}{}", self.preset, self.sets.join("\n"));
+            let hash = changes.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+                (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+            });
+            name = format!("{name}-changed-{:08x}", hash as u32);
+        }
+        PathBuf::from("out").join(name)
+    }
+}
+
+/// The built-in scenario a bare name means, when no such file exists here.
+fn built_in(p: &std::path::Path) -> Option<(&'static str, &'static str)> {
+    if p.exists() {
+        return None;
+    }
+    let name = p.to_str()?.strip_suffix(".toml").unwrap_or(p.to_str()?);
+    let name = name.strip_prefix("scenarios/").unwrap_or(name);
+    BUILT_IN.iter().copied().find(|(n, _)| *n == name)
 }
 
 #[derive(Subcommand)]

@@ -7,13 +7,31 @@ use std::path::PathBuf;
 
 pub fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Result<()> {
     let s = args.resolve()?;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&s.name));
+    let dir = out.unwrap_or_else(|| args.default_out(&s));
     let model = Drillstring::new(&s)?;
+    // The output folder is checked before the run, not after it; one made here and left
+    // empty by a failed run is removed again.
+    let made = !dir.exists();
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let result = run_into(&s, &model, &dir, quiet);
+    if result.is_err() && made {
+        let _ = std::fs::remove_dir(&dir);
+    }
+    result
+}
+
+fn run_into(
+    s: &drillsim::scenario::Scenario,
+    model: &Drillstring,
+    dir: &std::path::Path,
+    quiet: bool,
+) -> anyhow::Result<()> {
     let show = !quiet && std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let duration = s.simulation.duration_s;
-    let result = drillsim::sim::run(&model, |t| {
+    let result = drillsim::sim::run(model, |t| {
         if !show {
             return;
         }
@@ -36,15 +54,25 @@ pub fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Re
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let files = crate::output::write_run(&dir, &s, &result)?;
+    let files = crate::output::write_run(dir, s, &result)?;
     if !quiet {
         let m = &result.metrics;
         let sv = &result.solver;
         println!("scenario {}: {}", s.name, s.description);
+        let rpm = |w: f64| w / drillsim::scenario::RPM;
         println!(
-            "  window {:.0}–{:.0} s: stick-slip {} ({} stick entries, SSI {:.2}), bit-bounce {} ({} lift-offs), bit speed {:.2}…{:.2} rad/s (mean {:.2}), mean ROP {:.1} m/h",
-            m.window_start_s, m.window_end_s, yes(m.stick_slip), m.stick_entries, m.ssi, yes(m.bit_bounce), m.lift_offs,
-            m.bit_speed_min_rad_s, m.bit_speed_max_rad_s, m.bit_speed_mean_rad_s, m.mean_rop_m_h
+            "  ω_d {:.2} rad/s ({:.0} rpm), WOB {:.0} kN",
+            s.operation.rotary_speed_rad_s,
+            rpm(s.operation.rotary_speed_rad_s),
+            s.operation.wob_n * 1e-3
+        );
+        // The stuck fraction is the converged measure of stick-slip; the count of stick
+        // entries is not (docs/solver.md).
+        println!(
+            "  window {:.0}–{:.0} s: stick-slip {} (stuck {:.1} % of the time, SSI {:.2}), bit-bounce {} (off bottom {:.2} %), bit speed {:.2}…{:.2} rad/s (mean {:.2} rad/s, {:.0} rpm), mean ROP {:.1} m/h",
+            m.window_start_s, m.window_end_s, yes(m.stick_slip), 100.0 * m.stuck_fraction, m.ssi, yes(m.bit_bounce),
+            100.0 * m.off_bottom_fraction,
+            m.bit_speed_min_rad_s, m.bit_speed_max_rad_s, m.bit_speed_mean_rad_s, rpm(m.bit_speed_mean_rad_s), m.mean_rop_m_h
         );
         println!(
             "  solver: {} steps, {} RHS evaluations, {} events, {:.3} s wall, {:.0}× real time",
@@ -57,13 +85,14 @@ pub fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Re
     Ok(())
 }
 
-/// A scenario argument: a path, or the name of a file in scenarios/.
+/// A scenario argument: a path, the name of a file in scenarios/, or a built-in name.
 fn scenario_path(arg: &str) -> PathBuf {
     let p = PathBuf::from(arg);
-    if p.exists() || arg.ends_with(".toml") {
+    let in_dir = PathBuf::from("scenarios").join(format!("{arg}.toml"));
+    if p.exists() || arg.ends_with(".toml") || !in_dir.exists() {
         p
     } else {
-        PathBuf::from("scenarios").join(format!("{arg}.toml"))
+        in_dir
     }
 }
 

@@ -97,6 +97,41 @@ pub fn threshold(
     if c == Criterion::Linear && !field.starts_with("operation.") {
         return Err(ThresholdError::NotLinearisable(field.into()));
     }
+    let invalid = |field: &str, value: f64, rule: String| {
+        ThresholdError::Scenario(crate::scenario::ScenarioError::Invalid {
+            field: field.into(),
+            value: if value != 0.0 && (value.abs() < 1e-6 || value.abs() >= 1e15) {
+                format!("{value:e}")
+            } else {
+                value.to_string()
+            },
+            rule,
+        })
+    };
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(invalid(
+            "range",
+            lo,
+            format!("must be finite with lo < hi (got {lo}:{hi})"),
+        ));
+    }
+    // A tolerance below 1e-9 of the range cannot be reached in doubles near the range (the
+    // bisection would loop on adjacent numbers); 60 halvings reach 1e-18 of the bracket.
+    let least = 1e-9 * (hi - lo).abs().max(lo.abs()).max(hi.abs());
+    if !(tolerance.is_finite() && tolerance >= least) {
+        return Err(invalid(
+            "tolerance",
+            tolerance,
+            format!("must be a finite number ≥ {least:.3e} (1e-9 of the range's magnitude)"),
+        ));
+    }
+    if !(2..=1000).contains(&coarse) {
+        return Err(invalid(
+            "coarse",
+            coarse as f64,
+            "the coarse scan takes 2 to 1000 points".into(),
+        ));
+    }
     let mut evaluations = 0;
     let mut check = |w: f64| {
         evaluations += 1;
@@ -122,7 +157,10 @@ pub fn threshold(
             continue;
         }
         // The verdict changes in (a, b]: passing above if the first value failed.
-        while b - a > tolerance {
+        for _ in 0..60 {
+            if b - a <= tolerance {
+                break;
+            }
             let m = 0.5 * (a + b);
             if check(m)? == first {
                 a = m;

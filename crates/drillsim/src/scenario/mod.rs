@@ -92,11 +92,72 @@ pub struct StringSpec {
     /// Measured depth of the bit = pipe length + collar length (m); sets the pipe length.
     pub depth_m: f64,
     /// The kelly.
+    #[serde(deserialize_with = "partial::kelly")]
     pub kelly: Section,
     /// The drill pipe.
+    #[serde(deserialize_with = "partial::pipe")]
     pub pipe: PipeSection,
     /// The drill collars.
+    #[serde(deserialize_with = "partial::collar")]
     pub collar: Section,
+}
+
+/// The string's sections accept partial tables: a `[string.collar]` with only `length_m`
+/// keeps the default diameters and segment count (every table of a scenario is optional
+/// field by field).
+mod partial {
+    use super::{PipeSection, Section, StringSpec};
+    use serde::{Deserialize, Deserializer};
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct PartialSection {
+        length_m: Option<f64>,
+        outer_diameter_m: Option<f64>,
+        inner_diameter_m: Option<f64>,
+        segments: Option<u32>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct PartialPipe {
+        outer_diameter_m: Option<f64>,
+        inner_diameter_m: Option<f64>,
+        segments: Option<u32>,
+    }
+
+    fn merge(p: PartialSection, d: Section) -> Section {
+        Section {
+            length_m: p.length_m.unwrap_or(d.length_m),
+            outer_diameter_m: p.outer_diameter_m.unwrap_or(d.outer_diameter_m),
+            inner_diameter_m: p.inner_diameter_m.unwrap_or(d.inner_diameter_m),
+            segments: p.segments.unwrap_or(d.segments),
+        }
+    }
+
+    pub fn kelly<'de, D: Deserializer<'de>>(d: D) -> Result<Section, D::Error> {
+        Ok(merge(
+            PartialSection::deserialize(d)?,
+            StringSpec::default().kelly,
+        ))
+    }
+
+    pub fn collar<'de, D: Deserializer<'de>>(d: D) -> Result<Section, D::Error> {
+        Ok(merge(
+            PartialSection::deserialize(d)?,
+            StringSpec::default().collar,
+        ))
+    }
+
+    pub fn pipe<'de, D: Deserializer<'de>>(d: D) -> Result<PipeSection, D::Error> {
+        let p = PartialPipe::deserialize(d)?;
+        let def = StringSpec::default().pipe;
+        Ok(PipeSection {
+            outer_diameter_m: p.outer_diameter_m.unwrap_or(def.outer_diameter_m),
+            inner_diameter_m: p.inner_diameter_m.unwrap_or(def.inner_diameter_m),
+            segments: p.segments.unwrap_or(def.segments),
+        })
+    }
 }
 
 impl Default for StringSpec {
@@ -383,6 +444,37 @@ pub struct Operation {
     pub rotary_speed_rad_s: f64,
     /// Applied (static) weight on bit (N).
     pub wob_n: f64,
+}
+
+/// Revolutions per minute in rad/s.
+pub const RPM: f64 = std::f64::consts::PI / 30.0;
+
+/// `[operation]` with the rotary speed in rad/s or, as an engineer gives it, in rpm
+/// (`rotary_speed_rpm`): one of the two, not both; missing fields keep their defaults.
+fn operation_with_rpm<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Operation, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Partial {
+        rotary_speed_rad_s: Option<f64>,
+        rotary_speed_rpm: Option<f64>,
+        wob_n: Option<f64>,
+    }
+    let p = Partial::deserialize(d)?;
+    let def = Operation::default();
+    let omega = match (p.rotary_speed_rad_s, p.rotary_speed_rpm) {
+        (Some(_), Some(_)) => {
+            return Err(serde::de::Error::custom(
+                "give the rotary speed once: rotary_speed_rad_s or rotary_speed_rpm, not both",
+            ))
+        }
+        (Some(w), None) => w,
+        (None, Some(rpm)) => rpm * RPM,
+        (None, None) => def.rotary_speed_rad_s,
+    };
+    Ok(Operation {
+        rotary_speed_rad_s: omega,
+        wob_n: p.wob_n.unwrap_or(def.wob_n),
+    })
 }
 
 impl Default for Operation {
@@ -692,6 +784,7 @@ pub struct Scenario {
     /// The top-drive motor.
     pub motor: Motor,
     /// The operating point.
+    #[serde(deserialize_with = "operation_with_rpm")]
     pub operation: Operation,
     /// The top drive's controller.
     pub drive: DriveSpec,
@@ -764,14 +857,58 @@ pub const PRESETS: &[Preset] = &[
     ),
 ];
 
+/// At most 120 characters of a user's text in an error message (a 100 000-element list is
+/// not echoed whole).
+fn clip(text: &str) -> String {
+    match text.char_indices().nth(120) {
+        Some((i, _)) => format!("{}… ({} characters)", &text[..i], text.chars().count()),
+        None => text.to_string(),
+    }
+}
+
+/// The largest scenario file read (1 MiB; the fully commented default is 12 kB).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 impl Scenario {
     /// Reads a scenario file; missing fields take their defaults, unknown ones are errors.
+    ///
+    /// A file larger than [`MAX_SCENARIO_BYTES`] (`/dev/zero`, a log by mistake), one that is
+    /// not UTF-8 and an empty one are errors: an empty file is more likely a mistake than a
+    /// request for the defaults, which running without a file gives.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-            path: path.display().to_string(),
+        use std::io::Read;
+        let name = path.display().to_string();
+        let read = |source| ScenarioError::Read {
+            path: name.clone(),
             source,
+        };
+        let mut bytes = vec![];
+        std::fs::File::open(path)
+            .map_err(read)?
+            .take(MAX_SCENARIO_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(read)?;
+        let parse = |message: String| ScenarioError::Parse {
+            path: name.clone(),
+            message,
+        };
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(parse(format!(
+                "larger than {MAX_SCENARIO_BYTES} bytes; a scenario file is a short TOML file"
+            )));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            parse(format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ))
         })?;
-        Self::from_toml(&text, &path.display().to_string())
+        if text.trim().is_empty() {
+            return Err(parse(
+                "the file is empty; to run the built-in default (the paper's Fig. 10 case) give no file, and `drillsim show > my.toml` writes it out to edit".into(),
+            ));
+        }
+        Self::from_toml(&text, &name)
     }
 
     /// Parses a scenario from TOML text; `origin` names it in errors.
@@ -798,7 +935,7 @@ impl Scenario {
     /// the value is read as TOML (number, bool, string; a bare word is a string).
     pub fn set(&mut self, arg: &str) -> Result<(), ScenarioError> {
         let err = |message: String| ScenarioError::Set {
-            arg: arg.into(),
+            arg: clip(arg),
             message,
         };
         let (path, raw) = arg
@@ -806,10 +943,29 @@ impl Scenario {
             .ok_or_else(|| err("expected path.to.field=value".into()))?;
         let path = path.trim();
         let raw = raw.trim();
-        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}"))
             .ok()
             .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+        {
+            Some(v) => v,
+            // A number TOML cannot hold (1e400) is an error, not a string.
+            None if raw.parse::<f64>().is_ok() => {
+                return Err(err(format!(
+                    "'{}' is not a finite number (doubles reach ±1.8e308)",
+                    clip(raw)
+                )))
+            }
+            None => toml::Value::String(raw.to_string()),
+        };
+        // The rotary speed in rpm, as in the file.
+        if path == "operation.rotary_speed_rpm" {
+            let rpm = value
+                .as_float()
+                .or(value.as_integer().map(|i| i as f64))
+                .ok_or_else(|| err("expected a number of rpm".into()))?;
+            self.operation.rotary_speed_rad_s = rpm * RPM;
+            return Ok(());
+        }
         self.set_value(path, value).map_err(|e| match e {
             ScenarioError::Set { message, .. } => err(message),
             e => e,
@@ -820,7 +976,7 @@ impl Scenario {
     /// typed value: the form for programs (sweeps, bindings), which never goes through
     /// text. An integer for a float field is converted.
     pub fn set_value(&mut self, path: &str, value: toml::Value) -> Result<(), ScenarioError> {
-        let arg = format!("{path}={value}");
+        let arg = clip(&format!("{path}={value}"));
         let err = |message: String| ScenarioError::Set {
             arg: arg.clone(),
             message,

@@ -14,34 +14,50 @@ fn short(x: f64) -> String {
     }
 }
 
+/// A value as an error message echoes it: in full, but huge or tiny ones in exponent form
+/// (1e308 is not echoed as 309 digits).
+fn echo(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && (x.abs() >= 1e15 || x.abs() < 1e-9) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 impl Checker {
     fn fail(&mut self, field: &str, value: impl ToString, rule: &str) {
+        let value = value.to_string();
+        // A number that prints long (1e308 as 309 digits) is echoed in exponent form.
+        let value = match value.parse::<f64>() {
+            Ok(x) if value.len() > 20 => echo(x),
+            _ => value,
+        };
         self.0.push(ScenarioError::Invalid {
             field: field.into(),
-            value: value.to_string(),
+            value,
             rule: rule.into(),
         });
     }
     fn positive(&mut self, field: &str, v: f64) {
         if !(v.is_finite() && v > 0.0) {
-            self.fail(field, v, "must be a finite number > 0");
+            self.fail(field, echo(v), "must be a finite number > 0");
         }
     }
     fn non_negative(&mut self, field: &str, v: f64) {
         if !(v.is_finite() && v >= 0.0) {
-            self.fail(field, v, "must be a finite number >= 0");
+            self.fail(field, echo(v), "must be a finite number >= 0");
         }
     }
     fn finite(&mut self, field: &str, v: f64) {
         if !v.is_finite() {
-            self.fail(field, v, "must be a finite number");
+            self.fail(field, echo(v), "must be a finite number");
         }
     }
     fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
         if !(v.is_finite() && v >= lo && v <= hi) {
             self.fail(
                 field,
-                v,
+                echo(v),
                 &format!("must lie in [{}, {}]", short(lo), short(hi)),
             );
         }
@@ -53,6 +69,15 @@ impl Checker {
     }
     fn tube(&mut self, name: &str, od: f64, id: f64) {
         self.positive(&format!("{name}.outer_diameter_m"), od);
+        if od.is_finite() && od > MAX_DIAMETER_M {
+            self.fail(
+                &format!("{name}.outer_diameter_m"),
+                od,
+                &format!(
+                    "must be at most {MAX_DIAMETER_M} m: drill-string tubes are under 0.6 m across"
+                ),
+            );
+        }
         self.non_negative(&format!("{name}.inner_diameter_m"), id);
         if od.is_finite() && id.is_finite() && id >= od {
             self.fail(
@@ -62,6 +87,29 @@ impl Checker {
             );
         }
     }
+}
+
+/// Physical bounds (the model's ranges, not the paper's): the deepest wells are about 12 km,
+/// drill-string tubes and bits under 0.6 m across.
+const MAX_DEPTH_M: f64 = 15_000.0;
+const MAX_DIAMETER_M: f64 = 1.0;
+
+/// The weight of the string below the hook (N): the kelly in air, pipe, collars and bit
+/// buoyed in the mud. None while an input is not a finite number.
+fn hanging_weight(s: &Scenario) -> Option<f64> {
+    let st = &s.string;
+    let area = |od: f64, id: f64| std::f64::consts::PI / 4.0 * (od * od - id * id);
+    let rho = s.material.density_kg_m3;
+    let buoyed = rho - s.mud.density_kg_m3;
+    let g = s.well.gravity_m_s2;
+    let w = g
+        * (rho * area(st.kelly.outer_diameter_m, st.kelly.inner_diameter_m) * st.kelly.length_m
+            + buoyed
+                * (area(st.pipe.outer_diameter_m, st.pipe.inner_diameter_m) * st.pipe_length_m()
+                    + area(st.collar.outer_diameter_m, st.collar.inner_diameter_m)
+                        * st.collar.length_m)
+            + s.bit.mass_kg * buoyed / rho);
+    w.is_finite().then_some(w)
 }
 
 fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
@@ -77,10 +125,10 @@ fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
     c.finite(&format!("{p}.bit_factor"), r.bit_factor);
     c.non_negative(&format!("{p}.threshold_force_n"), r.threshold_force_n);
     c.non_negative(&format!("{p}.friction_mu0"), r.friction_mu0);
-    c.finite(&format!("{p}.friction_alpha"), r.friction_alpha);
+    c.non_negative(&format!("{p}.friction_alpha"), r.friction_alpha);
     c.non_negative(&format!("{p}.friction_beta"), r.friction_beta);
     c.positive(&format!("{p}.friction_gamma"), r.friction_gamma);
-    c.finite(&format!("{p}.friction_nu"), r.friction_nu);
+    c.non_negative(&format!("{p}.friction_nu"), r.friction_nu);
     c.non_negative(&format!("{p}.cutting_xi"), r.cutting_xi);
     c.positive(&format!("{p}.rop_c1"), r.rop_c1);
     if !(r.rop_c2.is_finite() && r.rop_c2 < 0.0) {
@@ -453,6 +501,13 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("string.kelly.length_m", st.kelly.length_m);
     c.positive("string.collar.length_m", st.collar.length_m);
     c.positive("string.depth_m", st.depth_m);
+    if st.depth_m.is_finite() && st.depth_m > MAX_DEPTH_M {
+        c.fail(
+            "string.depth_m",
+            st.depth_m,
+            &format!("must be at most {MAX_DEPTH_M} m (the deepest wells are about 12 km)"),
+        );
+    }
     if st.depth_m.is_finite() && st.collar.length_m.is_finite() && st.depth_m <= st.collar.length_m
     {
         c.fail(
@@ -498,7 +553,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             );
         }
     }
-    c.non_negative("well.gravity_m_s2", s.well.gravity_m_s2);
+    c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
     c.positive("material.youngs_modulus_pa", s.material.youngs_modulus_pa);
     c.positive("material.shear_modulus_pa", s.material.shear_modulus_pa);
     c.positive("material.density_kg_m3", s.material.density_kg_m3);
@@ -550,6 +605,28 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         );
     }
     c.positive("operation.wob_n", s.operation.wob_n);
+    if let Some(weight) = hanging_weight(s) {
+        let wob = s.operation.wob_n;
+        if wob.is_finite() && wob >= weight {
+            c.fail(
+                "operation.wob_n",
+                wob,
+                &format!(
+                    "must be less than the weight of the string below the hook ({:.0} N, buoyed): the hook would have to push the string down",
+                    weight
+                ),
+            );
+        }
+        for (k, e) in s.schedule.iter().enumerate() {
+            if let Some(w) = e.wob_n.filter(|w| w.is_finite() && *w >= weight) {
+                c.fail(
+                    &format!("schedule[{k}].wob_n"),
+                    w,
+                    &format!("must be less than the weight of the string below the hook ({weight:.0} N, buoyed)"),
+                );
+            }
+        }
+    }
     check_drive(&mut c, "drive", &s.drive);
     check_measurement(&mut c, "measurement", &s.measurement);
     c.non_negative("initial.ramp_s", s.initial.ramp_s);
