@@ -368,3 +368,20 @@ fn the_top_inertia_is_derived_once_and_is_the_graphs() {
     s.string.collar.segments = 0;
     assert!(drillsim::model::Params::new(s).is_err());
 }
+
+#[test]
+fn the_last_row_is_at_the_end_and_the_window_holds_enough_rows() {
+    // 1.005 s at 0.01 s: rows at 0, 0.01, …, 1.00 and the end, 1.005.
+    let mut s = Scenario::default();
+    s.simulation.duration_s = 1.005;
+    s.simulation.metrics_window_s = 0.5;
+    let r = drillsim::sim::run(&drillsim::model::Drillstring::new(&s).unwrap(), |_| {}).unwrap();
+    assert_eq!(r.rows.len(), 102);
+    assert_eq!(r.rows.last().unwrap()[0], 1.005);
+    assert!((r.rows[100][0] - 1.0).abs() < 1e-12);
+    // An output interval longer than a tenth of the window left the metrics without rows
+    // (null in summary.json): an error now.
+    s.simulation.output_interval_s = 0.1;
+    let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
+    assert!(text.starts_with("simulation.output_interval_s = 0.1: must be at most a tenth"), "{text}");
+}

@@ -653,6 +653,20 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "gives more than 2e7 output rows; use a longer interval",
         );
     }
+    if sim.output_interval_s.is_finite()
+        && sim.metrics_window_s.is_finite()
+        && sim.output_interval_s > 0.0
+        && sim.output_interval_s * 10.0 > sim.metrics_window_s
+    {
+        c.fail(
+            "simulation.output_interval_s",
+            sim.output_interval_s,
+            &format!(
+                "must be at most a tenth of simulation.metrics_window_s ({}): the metrics sample the output rows in the window",
+                short(sim.metrics_window_s)
+            ),
+        );
+    }
     if sim.metrics_window_s.is_finite()
         && sim.duration_s.is_finite()
         && sim.metrics_window_s > sim.duration_s

@@ -1019,6 +1019,12 @@ impl Stepper {
     /// The run's result: rows, events, metrics over the scenario's window, the observer's
     /// scores, the solver's figures.
     pub fn finish(mut self) -> RunResult {
+        // The last row is at the end of the run, also when the output interval does not
+        // divide the run's length.
+        if self.sim.rows.last().is_some_and(|r| r[0] < self.t) {
+            let x = self.x.clone();
+            self.sim.output(self.t, &x);
+        }
         let model = self.sim.model.clone();
         let s = model.params();
         let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
