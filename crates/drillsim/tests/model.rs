@@ -383,5 +383,8 @@ fn the_last_row_is_at_the_end_and_the_window_holds_enough_rows() {
     // (null in summary.json): an error now.
     s.simulation.output_interval_s = 0.1;
     let text = drillsim::scenario::validate(&s).unwrap_err().to_string();
-    assert!(text.starts_with("simulation.output_interval_s = 0.1: must be at most a tenth"), "{text}");
+    assert!(
+        text.starts_with("simulation.output_interval_s = 0.1: must be at most a tenth"),
+        "{text}"
+    );
 }

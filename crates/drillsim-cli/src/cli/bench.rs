@@ -7,9 +7,24 @@ use drillsim::sim::{drive_for, Simulation};
 use drillsim::solver::HybridSystem;
 use std::time::Instant;
 
+/// CPU time this process has used (s), user + system: beside the wall time, because the
+/// machines are shared and the wall time shows their load.
+fn cpu_seconds() -> f64 {
+    #[cfg(unix)]
+    {
+        // SAFETY: getrusage writes one rusage struct into the zeroed one it is given.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } == 0 {
+            let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            return tv(u.ru_utime) + tv(u.ru_stime);
+        }
+    }
+    f64::NAN
+}
+
 pub fn run(quick: bool) -> anyhow::Result<()> {
-    println!("| preset | states | nonlinear laws | nonzeros per RHS | ns per RHS | Fig. 10 wall (s) | steps | RHS evals | real-time factor | stick-slip | bit-bounce | SSI |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| preset | states | nonlinear laws | nonzeros per RHS | ns per RHS | Fig. 10 wall (s) | Fig. 10 CPU (s) | steps | RHS evals | real-time factor | stick-slip | bit-bounce | SSI |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for preset in ["paper-text", "paper-frequencies"] {
         let mut s = Scenario::default();
         s.apply_preset(preset)?;
@@ -29,20 +44,22 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         }
         let ns = t0.elapsed().as_secs_f64() * 1e9 / reps as f64;
         let runs = if quick { 1 } else { 3 };
-        let mut best: Option<drillsim::sim::RunResult> = None;
+        let mut best: Option<(drillsim::sim::RunResult, f64)> = None;
         for _ in 0..runs {
+            let cpu0 = cpu_seconds();
             let r = drillsim::sim::run(&model, |_| {})?;
+            let cpu = cpu_seconds() - cpu0;
             if best
                 .as_ref()
-                .is_none_or(|b| r.solver.wall_s < b.solver.wall_s)
+                .is_none_or(|b| r.solver.wall_s < b.0.solver.wall_s)
             {
-                best = Some(r);
+                best = Some((r, cpu));
             }
         }
-        let r = best.expect("at least one run");
+        let (r, cpu) = best.expect("at least one run");
         let (sv, m) = (&r.solver, &r.metrics);
         println!(
-            "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {} | {} | {:.0}× | {} | {} | {:.2} |",
+            "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {cpu:.3} | {} | {} | {:.0}× | {} | {} | {:.2} |",
             model.n_states(),
             model.plan().n_nonlinear(),
             model.plan().nnz_per_evaluation(),
