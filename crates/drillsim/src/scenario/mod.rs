@@ -859,7 +859,7 @@ pub const PRESETS: &[Preset] = &[
 
 /// At most 120 characters of a user's text in an error message (a 100 000-element list is
 /// not echoed whole).
-fn clip(text: &str) -> String {
+pub(crate) fn clip(text: &str) -> String {
     match text.char_indices().nth(120) {
         Some((i, _)) => format!("{}… ({} characters)", &text[..i], text.chars().count()),
         None => text.to_string(),
@@ -915,7 +915,13 @@ impl Scenario {
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: origin.into(),
-            message: e.to_string(),
+            // The parser quotes the offending line: a 100 000-element list is cut short.
+            message: e
+                .to_string()
+                .lines()
+                .map(clip)
+                .collect::<Vec<_>>()
+                .join("\n"),
         })
     }
 
@@ -1075,7 +1081,7 @@ impl Scenario {
                 let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
                 return Err(ScenarioError::Invalid {
                     field: field(key),
-                    value: value.to_string(),
+                    value: clip(&value.to_string()),
                     rule: format!(
                         "unknown field; a layer takes name, top_m or at_s and any [rock] field: {}",
                         known.join(", ")
@@ -1085,7 +1091,7 @@ impl Scenario {
             if key == "contact_stiffness_n_m" {
                 return Err(ScenarioError::Invalid {
                     field: field(key),
-                    value: value.to_string(),
+                    value: clip(&value.to_string()),
                     rule: "is the same for every layer: it is the contact model's penalty stiffness (SPEC §2), set it in [rock]".into(),
                 });
             }
@@ -1095,7 +1101,7 @@ impl Scenario {
                 _ => {
                     return Err(ScenarioError::Invalid {
                         field: field(key),
-                        value: value.to_string(),
+                        value: clip(&value.to_string()),
                         rule: "must be a number".into(),
                     })
                 }

@@ -30,7 +30,7 @@ impl Checker {
         // A number that prints long (1e308 as 309 digits) is echoed in exponent form.
         let value = match value.parse::<f64>() {
             Ok(x) if value.len() > 20 => echo(x),
-            _ => value,
+            _ => super::clip(&value),
         };
         self.0.push(ScenarioError::Invalid {
             field: field.into(),
@@ -93,6 +93,12 @@ impl Checker {
 /// drill-string tubes and bits under 0.6 m across.
 const MAX_DEPTH_M: f64 = 15_000.0;
 const MAX_DIAMETER_M: f64 = 1.0;
+/// Bounds of the bit–rock friction law's μ₀ and α (Eq. 8).
+const MAX_MU0: f64 = 2.0;
+const MAX_ALPHA: f64 = 100.0;
+/// The integrator's step limit (`sim::Stepper`): a run that needs more steps is refused
+/// before it starts.
+const MAX_STEPS: f64 = 2e8;
 
 /// The weight of the string below the hook (N): the kelly in air, pipe, collars and bit
 /// buoyed in the mud. None while an input is not a finite number.
@@ -124,11 +130,18 @@ fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
     c.non_negative(&format!("{p}.surface_amplitude_m"), r.surface_amplitude_m);
     c.finite(&format!("{p}.bit_factor"), r.bit_factor);
     c.non_negative(&format!("{p}.threshold_force_n"), r.threshold_force_n);
-    c.non_negative(&format!("{p}.friction_mu0"), r.friction_mu0);
-    c.non_negative(&format!("{p}.friction_alpha"), r.friction_alpha);
-    c.non_negative(&format!("{p}.friction_beta"), r.friction_beta);
-    c.positive(&format!("{p}.friction_gamma"), r.friction_gamma);
-    c.non_negative(&format!("{p}.friction_nu"), r.friction_nu);
+    // The friction law's shape (Eq. 8) within what a bit on rock shows: μ₀ of a few
+    // tenths, the Stribeck terms of order 1–10.
+    c.range(&format!("{p}.friction_mu0"), r.friction_mu0, 0.0, MAX_MU0);
+    c.range(
+        &format!("{p}.friction_alpha"),
+        r.friction_alpha,
+        0.0,
+        MAX_ALPHA,
+    );
+    c.range(&format!("{p}.friction_beta"), r.friction_beta, 0.0, 1e3);
+    c.range(&format!("{p}.friction_gamma"), r.friction_gamma, 1e-3, 10.0);
+    c.range(&format!("{p}.friction_nu"), r.friction_nu, 0.0, 10.0);
     c.non_negative(&format!("{p}.cutting_xi"), r.cutting_xi);
     c.positive(&format!("{p}.rop_c1"), r.rop_c1);
     if !(r.rop_c2.is_finite() && r.rop_c2 < 0.0) {
@@ -290,8 +303,18 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
         1e-6,
         1e3,
     );
-    c.non_negative("observer.initial_friction_mu0", o.initial_friction_mu0);
-    c.non_negative("observer.initial_friction_alpha", o.initial_friction_alpha);
+    c.range(
+        "observer.initial_friction_mu0",
+        o.initial_friction_mu0,
+        0.0,
+        MAX_MU0,
+    );
+    c.range(
+        "observer.initial_friction_alpha",
+        o.initial_friction_alpha,
+        0.0,
+        MAX_ALPHA,
+    );
     c.range("observer.memory_s", o.memory_s, 0.1, 1e5);
     c.range(
         "observer.stick_speed_rad_s",
@@ -651,6 +674,16 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "simulation.output_interval_s",
             sim.output_interval_s,
             "gives more than 2e7 output rows; use a longer interval",
+        );
+    }
+    if sim.max_step_s > 0.0 && sim.duration_s / sim.max_step_s > MAX_STEPS {
+        c.fail(
+            "simulation.max_step_s",
+            sim.max_step_s,
+            &format!(
+                "makes the run take at least {:.1e} steps (simulation.duration_s / max_step_s), beyond the limit of {MAX_STEPS:e}: raise max_step_s or shorten the run",
+                sim.duration_s / sim.max_step_s
+            ),
         );
     }
     if sim.output_interval_s.is_finite()

@@ -1,0 +1,198 @@
+//! Hostile scenarios: the shipped scenario files mutated field by field — values replaced
+//! by NaN, ±inf, 0, −1, ±1e308, empty strings, booleans, empty and huge lists; keys dropped
+//! or renamed; texts truncated — and every result checked: an error that names a field, or
+//! a model whose short run holds only finite numbers; never a panic.
+//!
+//! `cargo test --release --test hostile` runs 400 cases drawn with a fixed seed;
+//! `DRILLSIM_HOSTILE_CASES=100000 cargo test --release --test hostile -- --nocapture` is the
+//! campaign of docs/hostile-input.md (it prints the counts per outcome).
+
+use drillsim::model::{Drillstring, Params};
+use drillsim::scenario::Scenario;
+use drillsim::sweep::SplitMix64;
+
+fn scenarios() -> Vec<(String, String)> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+    let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read_to_string(&p).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Paths to every leaf of a TOML tree (tables and arrays walked).
+fn leaves(v: &toml::Value, at: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                at.push(k.clone());
+                leaves(x, at, out);
+                at.pop();
+            }
+        }
+        toml::Value::Array(a) if a.iter().any(|x| x.is_table()) => {
+            for (i, x) in a.iter().enumerate() {
+                at.push(format!("[{i}]"));
+                leaves(x, at, out);
+                at.pop();
+            }
+        }
+        _ => out.push(at.clone()),
+    }
+}
+
+fn node<'a>(v: &'a mut toml::Value, path: &[String]) -> Option<&'a mut toml::Value> {
+    let mut n = v;
+    for key in path {
+        n = match key.strip_prefix('[').and_then(|k| k.strip_suffix(']')) {
+            Some(i) => n.as_array_mut()?.get_mut(i.parse::<usize>().ok()?)?,
+            None => n.as_table_mut()?.get_mut(key)?,
+        };
+    }
+    Some(n)
+}
+
+const MUTATIONS: usize = 14;
+
+/// Mutation `m` of the leaf at `path` (None: this one does not apply).
+fn mutate(v: &toml::Value, path: &[String], m: usize) -> Option<String> {
+    let mut v = v.clone();
+    let (last, parent_path) = path.split_last()?;
+    if m == 12 || m == 13 {
+        // Drop the key, or misspell it.
+        if last.starts_with('[') {
+            return None;
+        }
+        let parent = node(&mut v, parent_path)?.as_table_mut()?;
+        let old = parent.remove(last)?;
+        if m == 13 {
+            parent.insert(format!("{last}x"), old);
+        }
+        return toml::to_string(&v).ok();
+    }
+    let new = match m {
+        0 => toml::Value::Float(f64::NAN),
+        1 => toml::Value::Float(f64::INFINITY),
+        2 => toml::Value::Float(f64::NEG_INFINITY),
+        3 => toml::Value::Float(0.0),
+        4 => toml::Value::Float(-1.0),
+        5 => toml::Value::Float(1e308),
+        6 => toml::Value::Float(-1e308),
+        7 => toml::Value::String(String::new()),
+        8 => toml::Value::Boolean(true),
+        9 => toml::Value::Array(vec![]),
+        10 => toml::Value::Array(vec![toml::Value::Float(1.0); 10_000]),
+        _ => toml::Value::Integer(i64::MAX),
+    };
+    *node(&mut v, path)? = new;
+    toml::to_string(&v).ok()
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    parse_errors: usize,
+    invalid: usize,
+    model_errors: usize,
+    run_errors: usize,
+    ran: usize,
+}
+
+/// One case: the text must give an error naming something, or a run with finite rows.
+fn check(text: &str, what: &str, tally: &mut Tally) {
+    let outcome = std::panic::catch_unwind(|| -> Result<usize, (usize, String)> {
+        let mut s = Scenario::from_toml(text, "case").map_err(|e| (0, e.to_string()))?;
+        // Bounded time per case: at most 0.2 s simulated, metrics over its second half.
+        s.simulation.duration_s = s.simulation.duration_s.min(0.2);
+        s.simulation.metrics_window_s = s.simulation.metrics_window_s.min(0.1);
+        s.simulation.output_interval_s = s.simulation.output_interval_s.min(0.01);
+        s.schedule.retain(|e| e.at_s < 0.2);
+        let p = Params::new(s).map_err(|e| (1, drillsim::error_chain(&e)))?;
+        let m = Drillstring::from_params(p).map_err(|e| (2, drillsim::error_chain(&e)))?;
+        let r = drillsim::sim::run(&m, |_| {}).map_err(|e| (3, drillsim::error_chain(&e)))?;
+        for row in &r.rows {
+            assert!(
+                row.iter().all(|v| v.is_finite()),
+                "{what}: a non-finite output"
+            );
+        }
+        Ok(r.rows.len())
+    });
+    match outcome {
+        Err(_) => panic!("{what}: panicked"),
+        Ok(Ok(_)) => tally.ran += 1,
+        Ok(Err((stage, message))) => {
+            // An error says what is wrong: a field, a file position, or a state and a time.
+            assert!(
+                message.len() > 10 && message.len() < 4000,
+                "{what}: unhelpful error ({} bytes): {message:.300}",
+                message.len()
+            );
+            match stage {
+                0 => tally.parse_errors += 1,
+                1 => tally.invalid += 1,
+                2 => tally.model_errors += 1,
+                _ => tally.run_errors += 1,
+            }
+        }
+    }
+}
+
+#[test]
+fn mutated_scenarios_give_named_errors_or_finite_runs() {
+    let cases: usize = std::env::var("DRILLSIM_HOSTILE_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(400);
+    let files = scenarios();
+    let parsed: Vec<(String, toml::Value, Vec<Vec<String>>)> = files
+        .iter()
+        .map(|(name, text)| {
+            let v: toml::Value = toml::from_str(text).unwrap();
+            let mut out = vec![];
+            leaves(&v, &mut vec![], &mut out);
+            (name.clone(), v, out)
+        })
+        .collect();
+    let mut rng = SplitMix64::new(20261215);
+    let mut tally = Tally::default();
+    let mut done = 0;
+    while done < cases {
+        let (name, v, paths) = &parsed[rng.below(parsed.len())];
+        let kind = rng.below(MUTATIONS + 1);
+        if kind == MUTATIONS {
+            // A truncated file, cut at a character boundary.
+            let text = &files.iter().find(|f| &f.0 == name).unwrap().1;
+            let cut = rng.below(text.len());
+            let cut = (0..=cut).rev().find(|&k| text.is_char_boundary(k)).unwrap();
+            check(
+                &text[..cut],
+                &format!("{name} cut at byte {cut}"),
+                &mut tally,
+            );
+            done += 1;
+            continue;
+        }
+        if paths.is_empty() {
+            continue;
+        }
+        let path = &paths[rng.below(paths.len())];
+        if let Some(text) = mutate(v, path, kind) {
+            check(
+                &text,
+                &format!("{name}: {} mutation {kind}", path.join(".")),
+                &mut tally,
+            );
+            done += 1;
+        }
+    }
+    println!("{cases} cases: {tally:?}");
+    assert!(tally.parse_errors + tally.invalid > cases / 4, "{tally:?}");
+}
