@@ -388,3 +388,54 @@ fn the_last_row_is_at_the_end_and_the_window_holds_enough_rows() {
         "{text}"
     );
 }
+
+#[test]
+fn one_drive_rule_for_files_and_set_in_any_order() {
+    use drillsim::scenario::DriveSpec;
+    // `[drive]` without a kind is the conventional drive.
+    let s = Scenario::from_toml("[drive]\n", "t").unwrap();
+    assert_eq!(s.drive, DriveSpec::Conventional);
+    // A field the drive does not use is an error naming the drive and its fields, in a
+    // file and through --set alike (it was dropped silently from a file).
+    let e = Scenario::from_toml(
+        "[drive]\nkind = \"conventional\"\nstiffness_n_m_rad = 5.0\n",
+        "t",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("drive.stiffness_n_m_rad: the conventional drive does not use it"),
+        "{e}"
+    );
+    let e = Scenario::default()
+        .set("drive.stiffness_n_m_rad=5")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("the conventional drive does not use it (its fields: none)"),
+        "{e}"
+    );
+    // --set in either order gives the same drive.
+    let mut a = Scenario::default();
+    a.set_all(&["drive.stiffness_n_m_rad=1000", "drive.kind=strs"])
+        .unwrap();
+    let mut b = Scenario::default();
+    b.set_all(&["drive.kind=strs", "drive.stiffness_n_m_rad=1000"])
+        .unwrap();
+    assert_eq!(a.drive, b.drive);
+    assert_eq!(
+        a.drive,
+        DriveSpec::Strs {
+            stiffness_n_m_rad: 1000.0,
+            damping_n_m_s_rad: 700.0
+        }
+    );
+    // A typo is reported at its own line, not at the table's.
+    let e = Scenario::from_toml("[drive]\nkind = \"strs\"\n\nstifness_n_m_rad = 5.0\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line 4") && e.contains("unknown field `stifness_n_m_rad`"),
+        "{e}"
+    );
+}

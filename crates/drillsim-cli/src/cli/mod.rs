@@ -92,9 +92,7 @@ impl ScenarioArgs {
         if let Some(p) = &self.preset {
             s.apply_preset(p)?;
         }
-        for a in &self.sets {
-            s.set(a)?;
-        }
+        s.set_all(&self.sets)?;
         if !self.sets.is_empty() {
             s.description = format!("{} [changed: {}]", s.description, self.sets.join(", "));
         }

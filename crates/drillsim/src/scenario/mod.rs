@@ -486,9 +486,11 @@ impl Default for Operation {
     }
 }
 
-/// The top drive (SPEC §5).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+/// The top drive (SPEC §5). Read by [`DriveSpec::deserialize`]'s one rule for files and
+/// `--set`: `kind` defaults to conventional, and a field the chosen drive does not use is an
+/// error naming the drive and its fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Default)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum DriveSpec {
     /// Constant motor voltage V_ref for ω_d: a stiff speed source.
     #[default]
@@ -567,6 +569,83 @@ pub enum Feedback {
     Downhole,
     /// The observer's estimates.
     Observer,
+}
+
+/// `[drive]` as written: every field any drive takes, each optional.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDrive {
+    kind: Option<String>,
+    stiffness_n_m_rad: Option<f64>,
+    damping_n_m_s_rad: Option<f64>,
+    current_loop_rad_s: Option<f64>,
+    switch_on_s: Option<f64>,
+    gains: Option<Vec<f64>>,
+    feedback: Option<Feedback>,
+    model: Option<LqrModel>,
+}
+
+impl<'de> Deserialize<'de> for DriveSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let r = RawDrive::deserialize(d)?;
+        let kind = r.kind.as_deref().unwrap_or("conventional");
+        let given: Vec<&str> = [
+            ("stiffness_n_m_rad", r.stiffness_n_m_rad.is_some()),
+            ("damping_n_m_s_rad", r.damping_n_m_s_rad.is_some()),
+            ("current_loop_rad_s", r.current_loop_rad_s.is_some()),
+            ("switch_on_s", r.switch_on_s.is_some()),
+            ("gains", r.gains.is_some()),
+            ("feedback", r.feedback.is_some()),
+            ("model", r.model.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(f, on)| on.then_some(f))
+        .collect();
+        let fields: &[&str] = match kind {
+            "conventional" => &[],
+            "strs" => &["stiffness_n_m_rad", "damping_n_m_s_rad"],
+            "strs-motor" => &["stiffness_n_m_rad", "damping_n_m_s_rad", "current_loop_rad_s"],
+            "soft-speed" => &["current_loop_rad_s"],
+            "lqr" => &["switch_on_s", "gains", "feedback", "model"],
+            other => {
+                return Err(D::Error::custom(format!(
+                    "drive.kind = \"{other}\": unknown drive; known: conventional, strs, strs-motor, soft-speed, lqr"
+                )))
+            }
+        };
+        if let Some(f) = given.iter().find(|f| !fields.contains(f)) {
+            let list = if fields.is_empty() {
+                "none".to_string()
+            } else {
+                fields.join(", ")
+            };
+            return Err(D::Error::custom(format!(
+                "drive.{f}: the {kind} drive does not use it (its fields: {list})"
+            )));
+        }
+        Ok(match kind {
+            "conventional" => DriveSpec::Conventional,
+            "strs" => DriveSpec::Strs {
+                stiffness_n_m_rad: r.stiffness_n_m_rad.unwrap_or_else(default_strs_stiffness),
+                damping_n_m_s_rad: r.damping_n_m_s_rad.unwrap_or_else(default_strs_damping),
+            },
+            "strs-motor" => DriveSpec::StrsMotor {
+                stiffness_n_m_rad: r.stiffness_n_m_rad.unwrap_or_else(default_strs_stiffness),
+                damping_n_m_s_rad: r.damping_n_m_s_rad.unwrap_or_else(default_strs_damping),
+                current_loop_rad_s: r.current_loop_rad_s.unwrap_or_else(default_current_loop),
+            },
+            "soft-speed" => DriveSpec::SoftSpeed {
+                current_loop_rad_s: r.current_loop_rad_s.unwrap_or_else(default_current_loop),
+            },
+            _ => DriveSpec::Lqr {
+                switch_on_s: r.switch_on_s.unwrap_or(0.0),
+                gains: r.gains.unwrap_or_default(),
+                feedback: r.feedback.unwrap_or_default(),
+                model: r.model.unwrap_or_default(),
+            },
+        })
+    }
 }
 
 fn default_strs_stiffness() -> f64 {
@@ -860,7 +939,12 @@ pub const PRESETS: &[Preset] = &[
 /// At most 120 characters of a user's text in an error message (a 100 000-element list is
 /// not echoed whole).
 pub(crate) fn clip(text: &str) -> String {
-    match text.char_indices().nth(120) {
+    clip_to(text, 120)
+}
+
+/// At most `n` characters of `text`, saying how long it was.
+fn clip_to(text: &str, n: usize) -> String {
+    match text.char_indices().nth(n) {
         Some((i, _)) => format!("{}… ({} characters)", &text[..i], text.chars().count()),
         None => text.to_string(),
     }
@@ -940,42 +1024,62 @@ impl Scenario {
     /// Applies one `path.to.field=value` override. The path must name an existing field;
     /// the value is read as TOML (number, bool, string; a bare word is a string).
     pub fn set(&mut self, arg: &str) -> Result<(), ScenarioError> {
-        let err = |message: String| ScenarioError::Set {
-            arg: clip(arg),
-            message,
-        };
-        let (path, raw) = arg
-            .split_once('=')
-            .ok_or_else(|| err("expected path.to.field=value".into()))?;
-        let path = path.trim();
-        let raw = raw.trim();
-        let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-        {
-            Some(v) => v,
-            // A number TOML cannot hold (1e400) is an error, not a string.
-            None if raw.parse::<f64>().is_ok() => {
-                return Err(err(format!(
-                    "'{}' is not a finite number (doubles reach ±1.8e308)",
-                    clip(raw)
-                )))
-            }
-            None => toml::Value::String(raw.to_string()),
-        };
-        // The rotary speed in rpm, as in the file.
-        if path == "operation.rotary_speed_rpm" {
-            let rpm = value
-                .as_float()
-                .or(value.as_integer().map(|i| i as f64))
-                .ok_or_else(|| err("expected a number of rpm".into()))?;
-            self.operation.rotary_speed_rad_s = rpm * RPM;
-            return Ok(());
+        self.set_all(&[arg])
+    }
+
+    /// Applies `path=value` overrides together, as `--set` does: the order does not matter
+    /// (`drive.stiffness_n_m_rad` before `drive.kind`), and the result is checked once.
+    pub fn set_all<S: AsRef<str>>(&mut self, args: &[S]) -> Result<(), ScenarioError> {
+        let mut root = toml::Value::try_from(&*self).map_err(|e| ScenarioError::Set {
+            arg: String::new(),
+            message: e.to_string(),
+        })?;
+        for arg in args {
+            let arg = arg.as_ref();
+            let (path, value) = parse_assignment(arg)?;
+            apply(&mut root, &path, value).map_err(|message| ScenarioError::Set {
+                arg: clip(arg),
+                message,
+            })?;
         }
-        self.set_value(path, value).map_err(|e| match e {
-            ScenarioError::Set { message, .. } => err(message),
-            e => e,
-        })
+        let all: Vec<&str> = args.iter().map(|a| a.as_ref()).collect();
+        *self = root
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Set {
+                arg: clip(&all.join(" ")),
+                message: e.message().to_string(),
+            })?;
+        Ok(())
+    }
+
+    /// Sets several typed values together (order-free, checked once), as [`Self::set_all`].
+    pub fn set_values(&mut self, values: &[(String, toml::Value)]) -> Result<(), ScenarioError> {
+        let describe = || {
+            clip(
+                &values
+                    .iter()
+                    .map(|(p, v)| format!("{p}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )
+        };
+        let mut root = toml::Value::try_from(&*self).map_err(|e| ScenarioError::Set {
+            arg: describe(),
+            message: e.to_string(),
+        })?;
+        for (path, value) in values {
+            apply(&mut root, path, value.clone()).map_err(|message| ScenarioError::Set {
+                arg: clip(&format!("{path}={value}")),
+                message,
+            })?;
+        }
+        *self = root
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Set {
+                arg: describe(),
+                message: e.message().to_string(),
+            })?;
+        Ok(())
     }
 
     /// Sets the field at the dotted `path` (`operation.wob_n`, `schedule[0].wob_n`) to a
@@ -988,62 +1092,7 @@ impl Scenario {
             message,
         };
         let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
-        let keys: Vec<&str> = path.split('.').collect();
-        let mut node = &mut root;
-        for (i, key) in keys.iter().enumerate() {
-            let at = if i == 0 {
-                "the scenario".to_string()
-            } else {
-                format!("'{}'", keys[..i].join("."))
-            };
-            // `name[k]`: entry k of an array of tables (schedule[0], rock.layer[1]).
-            let (name, index) = match key.split_once('[') {
-                Some((name, rest)) => {
-                    let k = rest
-                        .strip_suffix(']')
-                        .and_then(|k| k.trim().parse::<usize>().ok())
-                        .ok_or_else(|| err(format!("'{key}': expected name[index]")))?;
-                    (name, Some(k))
-                }
-                None => (*key, None),
-            };
-            let in_array_entry = i > 0 && keys[i - 1].ends_with(']');
-            let table = node
-                .as_table_mut()
-                .ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
-            if !table.contains_key(name) {
-                // Optional fields of an array entry are absent until set.
-                if in_array_entry && index.is_none() && i + 1 == keys.len() {
-                    table.insert(name.to_string(), toml::Value::Float(0.0));
-                } else {
-                    let mut known: Vec<&String> = table.keys().collect();
-                    known.sort();
-                    let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
-                    return Err(err(format!(
-                        "unknown key '{name}' in {at}; known keys: {}",
-                        known.join(", ")
-                    )));
-                }
-            }
-            node = table.get_mut(name).expect("key checked above");
-            if let Some(k) = index {
-                let array = node
-                    .as_array_mut()
-                    .ok_or_else(|| err(format!("'{name}' in {at} is not a list")))?;
-                let len = array.len();
-                node = array.get_mut(k).ok_or_else(|| {
-                    err(format!(
-                        "'{name}' in {at} has {len} entries; index {k} is past its end"
-                    ))
-                })?;
-            }
-        }
-        // Integers given for float fields and vice versa are converted.
-        let value = match (&*node, value) {
-            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
-            (_, v) => v,
-        };
-        *node = value;
+        apply(&mut root, path, value).map_err(err)?;
         *self = root
             .try_into()
             .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
@@ -1121,4 +1170,109 @@ impl Scenario {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("scenario serialises")
     }
+}
+
+/// `path=value` from a `--set` argument: the value read as TOML (a bare word is a string).
+fn parse_assignment(arg: &str) -> Result<(String, toml::Value), ScenarioError> {
+    let err = |message: String| ScenarioError::Set {
+        arg: clip(arg),
+        message,
+    };
+    let (path, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected path.to.field=value".into()))?;
+    let (path, raw) = (path.trim(), raw.trim());
+    let value = match toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+    {
+        Some(v) => v,
+        // A number TOML cannot hold (1e400) is an error, not a string.
+        None if raw.parse::<f64>().is_ok() => {
+            return Err(err(format!(
+                "'{}' is not a finite number (doubles reach ±1.8e308)",
+                clip(raw)
+            )))
+        }
+        None => toml::Value::String(raw.to_string()),
+    };
+    Ok((path.to_string(), value))
+}
+
+/// Sets `path` in the scenario's TOML tree to `value`; the path must name an existing field
+/// (or an optional one: of an array entry, or of a drive). The rotary speed may be given in
+/// rpm (`operation.rotary_speed_rpm`), as in a file.
+fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), String> {
+    if path == "operation.rotary_speed_rpm" {
+        let rpm = value
+            .as_float()
+            .or(value.as_integer().map(|i| i as f64))
+            .ok_or_else(|| "expected a number of rpm".to_string())?;
+        return apply(
+            root,
+            "operation.rotary_speed_rad_s",
+            toml::Value::Float(rpm * RPM),
+        );
+    }
+    let err = |message: String| message;
+    let keys: Vec<&str> = path.split('.').collect();
+    let mut node = root;
+    for (i, key) in keys.iter().enumerate() {
+        let at = if i == 0 {
+            "the scenario".to_string()
+        } else {
+            format!("'{}'", keys[..i].join("."))
+        };
+        // `name[k]`: entry k of an array of tables (schedule[0], rock.layer[1]).
+        let (name, index) = match key.split_once('[') {
+            Some((name, rest)) => {
+                let k = rest
+                    .strip_suffix(']')
+                    .and_then(|k| k.trim().parse::<usize>().ok())
+                    .ok_or_else(|| err(format!("'{key}': expected name[index]")))?;
+                (name, Some(k))
+            }
+            None => (*key, None),
+        };
+        let in_array_entry = i > 0 && keys[i - 1].ends_with(']');
+        let table = node
+            .as_table_mut()
+            .ok_or_else(|| err(format!("'{}' is not a table", keys[..i].join("."))))?;
+        if !table.contains_key(name) {
+            // Optional fields of an array entry are absent until set.
+            // So are array-entry fields, and the fields of a drive kind that a later
+            // `--set drive.kind=…` chooses (the order of --set does not matter).
+            let drive_field = i == 1 && keys[0] == "drive" && keys.len() == 2;
+            if (in_array_entry || drive_field) && index.is_none() && i + 1 == keys.len() {
+                table.insert(name.to_string(), toml::Value::Float(0.0));
+            } else {
+                let mut known: Vec<&String> = table.keys().collect();
+                known.sort();
+                let known: Vec<&str> = known.iter().map(|s| s.as_str()).collect();
+                return Err(err(format!(
+                    "unknown key '{name}' in {at}; known keys: {}",
+                    known.join(", ")
+                )));
+            }
+        }
+        node = table.get_mut(name).expect("key checked above");
+        if let Some(k) = index {
+            let array = node
+                .as_array_mut()
+                .ok_or_else(|| err(format!("'{name}' in {at} is not a list")))?;
+            let len = array.len();
+            node = array.get_mut(k).ok_or_else(|| {
+                err(format!(
+                    "'{name}' in {at} has {len} entries; index {k} is past its end"
+                ))
+            })?;
+        }
+    }
+    // Integers given for float fields and vice versa are converted.
+    let value = match (&*node, value) {
+        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (_, v) => v,
+    };
+    *node = value;
+    Ok(())
 }

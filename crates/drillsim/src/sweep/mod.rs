@@ -342,9 +342,7 @@ pub fn case_params(base: &Scenario, case: &Case) -> Result<Params, SweepError> {
         source,
     };
     let mut s = base.clone();
-    for (field, value) in &case.values {
-        s.set_value(field, value.clone()).map_err(wrap)?;
-    }
+    s.set_values(&case.values).map_err(wrap)?;
     Params::new(s).map_err(wrap)
 }
 
