@@ -34,8 +34,8 @@ fn close(a: &Metrics, b: &Metrics, what: &str) {
         ("stuck_fraction", a.stuck_fraction, b.stuck_fraction),
     ] {
         assert!(
-            (x - y).abs() <= 0.02 * x.abs(),
-            "{what}: {name} moved from {x} to {y} (> 2 %)"
+            (x - y).abs() <= 0.005 * x.abs(),
+            "{what}: {name} moved from {x} to {y} (> 0.5 %, the band README.md and docs/solver.md state)"
         );
     }
 }
@@ -54,6 +54,23 @@ fn fig10_sticks_slips_and_bounces_and_converges() {
     close(&base, &tight, "tolerance / 10");
     let band = metrics(&["rock.stick_speed_rad_s=0.025"]);
     close(&base, &band, "omega_stick / 2");
+}
+
+#[test]
+fn the_readme_fig10_metrics_hold_to_their_printed_digits() {
+    // README.md, "The Fig. 10 case": each number to half a unit of its last printed digit.
+    let m = metrics(&[]);
+    let near = |name: &str, got: f64, want: f64, half_unit: f64| {
+        assert!((got - want).abs() <= half_unit, "{name}: {got}, README says {want}");
+    };
+    near("SSI", m.ssi, 1.874, 5e-4);
+    near("stuck fraction", m.stuck_fraction, 0.447, 5e-4);
+    assert_eq!(m.lift_offs, 8);
+    near("off bottom %", 100.0 * m.off_bottom_fraction, 1.35, 5e-3);
+    near("bit speed min", m.bit_speed_min_rad_s, -6.84, 5e-3);
+    near("bit speed max", m.bit_speed_max_rad_s, 73.32, 5e-3);
+    near("bit speed mean", m.bit_speed_mean_rad_s, 21.39, 5e-3);
+    near("mean ROP m/h", m.mean_rop_m_h, 25.4, 0.05);
 }
 
 #[test]
