@@ -61,7 +61,10 @@ fn the_readme_fig10_metrics_hold_to_their_printed_digits() {
     // README.md, "The Fig. 10 case": each number to half a unit of its last printed digit.
     let m = metrics(&[]);
     let near = |name: &str, got: f64, want: f64, half_unit: f64| {
-        assert!((got - want).abs() <= half_unit, "{name}: {got}, README says {want}");
+        assert!(
+            (got - want).abs() <= half_unit,
+            "{name}: {got}, README says {want}"
+        );
     };
     near("SSI", m.ssi, 1.874, 5e-4);
     near("stuck fraction", m.stuck_fraction, 0.447, 5e-4);

@@ -103,10 +103,13 @@ struct Tally {
     model_errors: usize,
     run_errors: usize,
     ran: usize,
+    /// The longest case (s).
+    slowest: f64,
 }
 
 /// One case: the text must give an error naming something, or a run with finite rows.
 fn check(text: &str, what: &str, tally: &mut Tally) {
+    let started = std::time::Instant::now();
     let outcome = std::panic::catch_unwind(|| -> Result<usize, (usize, String)> {
         let mut s = Scenario::from_toml(text, "case").map_err(|e| (0, e.to_string()))?;
         // Bounded time per case: at most 0.2 s simulated, metrics over its second half.
@@ -125,6 +128,11 @@ fn check(text: &str, what: &str, tally: &mut Tally) {
         }
         Ok(r.rows.len())
     });
+    let secs = started.elapsed().as_secs_f64();
+    if secs > 2.0 {
+        eprintln!("slow case ({secs:.1} s): {what}");
+    }
+    tally.slowest = tally.slowest.max(secs);
     match outcome {
         Err(_) => panic!("{what}: panicked"),
         Ok(Ok(_)) => tally.ran += 1,

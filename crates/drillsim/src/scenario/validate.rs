@@ -95,6 +95,10 @@ const MAX_DEPTH_M: f64 = 15_000.0;
 const MAX_DIAMETER_M: f64 = 1.0;
 /// Bounds of the bit–rock friction law's μ₀ and α (Eq. 8).
 const MAX_MU0: f64 = 2.0;
+/// A virtual spring–damper stiffer than this is no soft drive, and its step would be
+/// microseconds (the STRS of the paper has 1300 N m/rad and 700 N m s/rad).
+const MAX_DRIVE_STIFFNESS: f64 = 1e7;
+const MAX_DRIVE_DAMPING: f64 = 1e6;
 const MAX_ALPHA: f64 = 100.0;
 /// The integrator's step limit (`sim::Stepper`): a run that needs more steps is refused
 /// before it starts.
@@ -119,9 +123,11 @@ fn hanging_weight(s: &Scenario) -> Option<f64> {
 }
 
 fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
-    c.positive(
+    c.range(
         &format!("{p}.contact_stiffness_n_m"),
         r.contact_stiffness_n_m,
+        1.0,
+        1e13,
     );
     c.non_negative(
         &format!("{p}.contact_damping_n_s_m"),
@@ -161,21 +167,49 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
             stiffness_n_m_rad,
             damping_n_m_s_rad,
         } => {
-            c.positive(&format!("{p}.stiffness_n_m_rad"), *stiffness_n_m_rad);
-            c.non_negative(&format!("{p}.damping_n_m_s_rad"), *damping_n_m_s_rad);
+            c.range(
+                &format!("{p}.stiffness_n_m_rad"),
+                *stiffness_n_m_rad,
+                1e-3,
+                MAX_DRIVE_STIFFNESS,
+            );
+            c.range(
+                &format!("{p}.damping_n_m_s_rad"),
+                *damping_n_m_s_rad,
+                0.0,
+                MAX_DRIVE_DAMPING,
+            );
         }
         DriveSpec::StrsMotor {
             stiffness_n_m_rad,
             damping_n_m_s_rad,
             current_loop_rad_s,
         } => {
-            c.positive(&format!("{p}.stiffness_n_m_rad"), *stiffness_n_m_rad);
-            c.non_negative(&format!("{p}.damping_n_m_s_rad"), *damping_n_m_s_rad);
-            c.positive(&format!("{p}.current_loop_rad_s"), *current_loop_rad_s);
+            c.range(
+                &format!("{p}.stiffness_n_m_rad"),
+                *stiffness_n_m_rad,
+                1e-3,
+                MAX_DRIVE_STIFFNESS,
+            );
+            c.range(
+                &format!("{p}.damping_n_m_s_rad"),
+                *damping_n_m_s_rad,
+                0.0,
+                MAX_DRIVE_DAMPING,
+            );
+            c.range(
+                &format!("{p}.current_loop_rad_s"),
+                *current_loop_rad_s,
+                1e-3,
+                1e5,
+            );
         }
-        DriveSpec::SoftSpeed { current_loop_rad_s } => {
-            c.positive(&format!("{p}.current_loop_rad_s"), *current_loop_rad_s)
-        }
+        DriveSpec::SoftSpeed { current_loop_rad_s } => c.range(
+            &format!("{p}.current_loop_rad_s"),
+            *current_loop_rad_s,
+            1e-3,
+            1e5,
+        ),
         DriveSpec::Lqr {
             switch_on_s,
             gains,
@@ -577,16 +611,36 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         }
     }
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
-    c.positive("material.youngs_modulus_pa", s.material.youngs_modulus_pa);
-    c.positive("material.shear_modulus_pa", s.material.shear_modulus_pa);
-    c.positive("material.density_kg_m3", s.material.density_kg_m3);
+    c.range(
+        "material.youngs_modulus_pa",
+        s.material.youngs_modulus_pa,
+        1e8,
+        1e12,
+    );
+    c.range(
+        "material.shear_modulus_pa",
+        s.material.shear_modulus_pa,
+        1e8,
+        1e12,
+    );
+    c.range(
+        "material.density_kg_m3",
+        s.material.density_kg_m3,
+        100.0,
+        3e4,
+    );
     c.range(
         "material.damping_ratio",
         s.material.damping_ratio,
         0.0,
         10.0,
     );
-    c.positive("rig.derrick_stiffness_n_m", s.rig.derrick_stiffness_n_m);
+    c.range(
+        "rig.derrick_stiffness_n_m",
+        s.rig.derrick_stiffness_n_m,
+        1.0,
+        1e12,
+    );
     c.non_negative("rig.swivel_mass_kg", s.rig.swivel_mass_kg);
     c.positive("bit.diameter_m", s.bit.diameter_m);
     c.positive("bit.mass_kg", s.bit.mass_kg);
