@@ -109,6 +109,9 @@ struct Tally {
 
 /// One case: the text must give an error naming something, or a run with finite rows.
 fn check(text: &str, what: &str, tally: &mut Tally) {
+    if std::env::var_os("DRILLSIM_HOSTILE_TRACE").is_some() {
+        eprintln!("case: {what}");
+    }
     let started = std::time::Instant::now();
     let outcome = std::panic::catch_unwind(|| -> Result<usize, (usize, String)> {
         let mut s = Scenario::from_toml(text, "case").map_err(|e| (0, e.to_string()))?;

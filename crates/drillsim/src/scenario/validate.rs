@@ -555,7 +555,7 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     let mut c = Checker(vec![]);
     let st = &s.string;
-    c.positive("string.kelly.length_m", st.kelly.length_m);
+    c.range("string.kelly.length_m", st.kelly.length_m, 1e-3, 100.0);
     c.positive("string.collar.length_m", st.collar.length_m);
     c.positive("string.depth_m", st.depth_m);
     if st.depth_m.is_finite() && st.depth_m > MAX_DEPTH_M {
@@ -595,7 +595,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.segments("string.pipe.segments", st.pipe.segments);
     c.segments("string.collar.segments", st.collar.segments);
     let dw = s.well.wellbore_diameter_m;
-    c.positive("well.wellbore_diameter_m", dw);
+    c.range("well.wellbore_diameter_m", dw, 1e-3, 2.0);
     for (name, od) in [
         ("string.pipe", st.pipe.outer_diameter_m),
         ("string.collar", st.collar.outer_diameter_m),
@@ -641,11 +641,16 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         1.0,
         1e12,
     );
-    c.non_negative("rig.swivel_mass_kg", s.rig.swivel_mass_kg);
-    c.positive("bit.diameter_m", s.bit.diameter_m);
-    c.positive("bit.mass_kg", s.bit.mass_kg);
-    c.non_negative("bit.polar_inertia_kg_m2", s.bit.polar_inertia_kg_m2);
-    c.non_negative("bit.mud_torque_n_m_s", s.bit.mud_torque_n_m_s);
+    c.range("rig.swivel_mass_kg", s.rig.swivel_mass_kg, 0.0, 1e6);
+    c.range("bit.diameter_m", s.bit.diameter_m, 1e-3, MAX_DIAMETER_M);
+    c.range("bit.mass_kg", s.bit.mass_kg, 1e-3, 1e5);
+    c.range(
+        "bit.polar_inertia_kg_m2",
+        s.bit.polar_inertia_kg_m2,
+        0.0,
+        1e4,
+    );
+    c.range("bit.mud_torque_n_m_s", s.bit.mud_torque_n_m_s, 0.0, 1e6);
     check_rock(&mut c, "rock", &s.rock);
     let m = &s.mud;
     c.non_negative("mud.density_kg_m3", m.density_kg_m3);
@@ -659,20 +664,45 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "must be less than material.density_kg_m3 (the string would float)",
         );
     }
-    c.non_negative("mud.flow_mean_m3_s", m.flow_mean_m3_s);
-    c.non_negative("mud.flow_amplitude_m3_s", m.flow_amplitude_m3_s);
-    c.non_negative("mud.flow_frequency_rad_s", m.flow_frequency_rad_s);
-    c.non_negative("mud.viscosity_pa_s", m.viscosity_pa_s);
-    c.non_negative("mud.friction_factor_annulus", m.friction_factor_annulus);
-    c.non_negative("mud.friction_factor_bore", m.friction_factor_bore);
+    c.range("mud.flow_mean_m3_s", m.flow_mean_m3_s, 0.0, 1.0);
+    c.range("mud.flow_amplitude_m3_s", m.flow_amplitude_m3_s, 0.0, 1.0);
+    c.range("mud.flow_frequency_rad_s", m.flow_frequency_rad_s, 0.0, 1e4);
+    c.range("mud.viscosity_pa_s", m.viscosity_pa_s, 0.0, 10.0);
+    c.range(
+        "mud.friction_factor_annulus",
+        m.friction_factor_annulus,
+        0.0,
+        1.0,
+    );
+    c.range("mud.friction_factor_bore", m.friction_factor_bore, 0.0, 1.0);
     let mo = &s.motor;
-    c.positive("motor.inductance_h", mo.inductance_h);
-    c.non_negative("motor.resistance_ohm", mo.resistance_ohm);
-    c.positive("motor.torque_constant_n_m_a", mo.torque_constant_n_m_a);
-    c.positive("motor.gear_ratio", mo.gear_ratio);
-    c.non_negative("motor.rotor_inertia_kg_m2", mo.rotor_inertia_kg_m2);
-    c.positive("motor.table_inertia_kg_m2", mo.table_inertia_kg_m2);
-    c.non_negative("motor.table_damping_n_m_s", mo.table_damping_n_m_s);
+    c.range("motor.inductance_h", mo.inductance_h, 1e-6, 10.0);
+    c.range("motor.resistance_ohm", mo.resistance_ohm, 0.0, 100.0);
+    c.range(
+        "motor.torque_constant_n_m_a",
+        mo.torque_constant_n_m_a,
+        1e-3,
+        1e3,
+    );
+    c.range("motor.gear_ratio", mo.gear_ratio, 1e-2, 100.0);
+    c.range(
+        "motor.rotor_inertia_kg_m2",
+        mo.rotor_inertia_kg_m2,
+        0.0,
+        1e5,
+    );
+    c.range(
+        "motor.table_inertia_kg_m2",
+        mo.table_inertia_kg_m2,
+        1e-9,
+        1e6,
+    );
+    c.range(
+        "motor.table_damping_n_m_s",
+        mo.table_damping_n_m_s,
+        0.0,
+        1e7,
+    );
     let w = s.operation.rotary_speed_rad_s;
     if !(w.is_finite() && w > 0.0 && w <= 200.0) {
         c.fail(
