@@ -213,8 +213,28 @@ fn sampled_drive_holds_its_command_and_noise_is_seeded() {
     let m1 = run(&s).metrics;
     let m2 = run(&s).metrics;
     assert_eq!(m1, m2, "the same seed gives the same run");
+    let r1 = run(&s);
     s.set("measurement.seed=99").unwrap();
-    assert_ne!(run(&s).metrics.ssi, m1.ssi, "another seed, other noise");
+    let r2 = run(&s);
+    // Another seed: other noise in the command, by about what the noise is worth (0.5 rad/s
+    // on the bit speed through K₅), while the run stays as controlled.
+    let dv = r1
+        .rows
+        .iter()
+        .zip(&r2.rows)
+        .map(|(a, b)| (a[vc] - b[vc]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        dv > 0.1,
+        "the seed must change the noise in the command: {dv} V"
+    );
+    assert!(
+        (r1.metrics.bit_speed_mean_rad_s - r2.metrics.bit_speed_mean_rad_s).abs()
+            < 0.02 * r1.metrics.bit_speed_mean_rad_s,
+        "{:?} {:?}",
+        r1.metrics,
+        r2.metrics
+    );
 }
 
 #[test]
@@ -229,7 +249,18 @@ fn a_slow_downhole_channel_is_held_between_its_samples() {
     s.set("measurement.bit_angle.sample_rate_hz=2").unwrap();
     let held = run(&s);
     assert!(held.rows.iter().all(|r| r.iter().all(|v| v.is_finite())));
-    assert_ne!(held.metrics, live, "the held channel changes the control");
+    // Held for 0.5 s, the bit speed the LQR sees lags the true one: the run differs from
+    // the live one, by a visible amount, and stays controlled.
+    assert!(
+        (held.metrics.ssi - live.ssi).abs() > 1e-3,
+        "the held channel must change the control: SSI {} against {}",
+        held.metrics.ssi,
+        live.ssi
+    );
+    assert!(
+        (held.metrics.bit_speed_mean_rad_s - live.bit_speed_mean_rad_s).abs()
+            < 0.05 * live.bit_speed_mean_rad_s
+    );
     assert!(
         held.solver.events >= 2 * 30,
         "one event per channel sample: {}",

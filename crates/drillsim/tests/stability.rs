@@ -119,3 +119,56 @@ fn stability_takes_the_law_in_force_after_switch_on() {
         drillsim::analysis::stability::stability(&drillsim::scenario::Scenario::default()).unwrap();
     assert!(!fig10.stable);
 }
+
+#[test]
+fn the_jacobian_holds_the_chain_parameters_exactly() {
+    // An independent derivative: for each torsional spring of stiffness k between nodes of
+    // inertias J_a (above) and J_b (below), dq/dt = p_a/J_a − p_b/J_b and the spring pushes
+    // the two nodes by ∓k q, so the Jacobian holds ±1/J_a, ∓1/J_b and ∓k, ±k exactly,
+    // whatever the finite-difference step.
+    use drillsim::bondgraph::{CLaw, Kind};
+    let (jac, m, _) = linearise(&Scenario::default(), 1e-6).unwrap();
+    let g = m.graph();
+    let h = m.handles();
+    let st = |e| m.plan().state_index(e).unwrap();
+    let inertia = |e: drillsim::bondgraph::ElemId| match g.elements[e].kind {
+        Kind::I { inertia } => inertia,
+        _ => unreachable!(),
+    };
+    let mut checked = 0;
+    for (i, &c) in h.torsional_spring.iter().enumerate() {
+        let k = match g.elements[c].kind {
+            Kind::C(CLaw::Linear { stiffness }) => stiffness,
+            _ => unreachable!(),
+        };
+        let (a, b) = (h.torsional_inertia[i], h.torsional_inertia[i + 1]);
+        let (q, pa, pb) = (st(c), st(a), st(b));
+        let close = |got: f64, want: f64| (got - want).abs() <= 1e-6 * want.abs();
+        assert!(
+            close(jac[(q, pa)].abs(), 1.0 / inertia(a)),
+            "spring {i}: ∂q̇/∂p_a = {}",
+            jac[(q, pa)]
+        );
+        assert!(
+            close(jac[(q, pb)].abs(), 1.0 / inertia(b)),
+            "spring {i}: ∂q̇/∂p_b = {}",
+            jac[(q, pb)]
+        );
+        assert!(jac[(q, pa)] * jac[(q, pb)] < 0.0);
+        assert!(
+            close(jac[(pa, q)].abs(), k),
+            "spring {i}: ∂ṗ_a/∂q = {} against k = {k}",
+            jac[(pa, q)]
+        );
+        assert!(
+            close(jac[(pb, q)].abs(), k),
+            "spring {i}: ∂ṗ_b/∂q = {} against k = {k}",
+            jac[(pb, q)]
+        );
+        assert!(jac[(pa, q)] * jac[(pb, q)] < 0.0);
+        checked += 1;
+    }
+    assert_eq!(checked, m.segments().len());
+    // The top node's inertia is the derived one (kelly + table + n² rotor).
+    assert_eq!(inertia(h.torsional_inertia[0]), m.top_inertia());
+}
