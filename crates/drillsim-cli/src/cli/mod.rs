@@ -122,9 +122,7 @@ impl ScenarioArgs {
         name.truncate(80);
         if !self.sets.is_empty() || self.preset.is_some() {
             let changes = format!("{:?}{}", self.preset, self.sets.join("\n"));
-            let hash = changes.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-                (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-            });
+            let hash = sweep::fnv1a(changes.as_bytes());
             name = format!("{name}-changed-{:08x}", hash as u32);
         }
         PathBuf::from("out").join(name)

@@ -85,9 +85,9 @@ pub fn prepare(sweep: Sweep, dir: &Path) -> anyhow::Result<Loaded> {
     })
 }
 
-/// FNV-1a, 64 bits: a fingerprint of the sweep's text (not a security hash; it tells two
-/// sweep files apart).
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// FNV-1a, 64 bits: a fingerprint of a text (not a security hash; it tells two sweep files,
+/// or two sets of changes, apart).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3)
     })

@@ -160,43 +160,35 @@ fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
     c.positive(&format!("{p}.stick_speed_rad_s"), r.stick_speed_rad_s);
 }
 
+/// The virtual spring–damper of the STRS drives.
+fn spring_damper(c: &mut Checker, p: &str, stiffness: f64, damping: f64) {
+    c.range(
+        &format!("{p}.stiffness_n_m_rad"),
+        stiffness,
+        1e-3,
+        MAX_DRIVE_STIFFNESS,
+    );
+    c.range(
+        &format!("{p}.damping_n_m_s_rad"),
+        damping,
+        0.0,
+        MAX_DRIVE_DAMPING,
+    );
+}
+
 fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
     match drive {
         DriveSpec::Conventional => {}
         DriveSpec::Strs {
             stiffness_n_m_rad,
             damping_n_m_s_rad,
-        } => {
-            c.range(
-                &format!("{p}.stiffness_n_m_rad"),
-                *stiffness_n_m_rad,
-                1e-3,
-                MAX_DRIVE_STIFFNESS,
-            );
-            c.range(
-                &format!("{p}.damping_n_m_s_rad"),
-                *damping_n_m_s_rad,
-                0.0,
-                MAX_DRIVE_DAMPING,
-            );
-        }
+        } => spring_damper(c, p, *stiffness_n_m_rad, *damping_n_m_s_rad),
         DriveSpec::StrsMotor {
             stiffness_n_m_rad,
             damping_n_m_s_rad,
             current_loop_rad_s,
         } => {
-            c.range(
-                &format!("{p}.stiffness_n_m_rad"),
-                *stiffness_n_m_rad,
-                1e-3,
-                MAX_DRIVE_STIFFNESS,
-            );
-            c.range(
-                &format!("{p}.damping_n_m_s_rad"),
-                *damping_n_m_s_rad,
-                0.0,
-                MAX_DRIVE_DAMPING,
-            );
+            spring_damper(c, p, *stiffness_n_m_rad, *damping_n_m_s_rad);
             c.range(
                 &format!("{p}.current_loop_rad_s"),
                 *current_loop_rad_s,
