@@ -233,8 +233,9 @@ fn chain(n: usize, damping: f64) -> (Graph<NoLaw>, Vec<usize>) {
     (g, nodes)
 }
 
-#[test]
-fn lossless_chain_keeps_its_energy() {
+/// The largest relative energy drift of the lossless 8-mass chain over `t_end`, and the
+/// solver's work.
+fn lossless_drift(method: Method, t_end: f64) -> (f64, drillsim::solver::Stats) {
     let (g, _) = chain(8, 0.0);
     let plan = Plan::compile(&g).unwrap();
     let mut x: Vec<f64> = (0..plan.n_states())
@@ -247,7 +248,7 @@ fn lossless_chain_keeps_its_energy() {
         energies: vec![],
     };
     let opts = Options {
-        method: Method::Dopri5,
+        method,
         rtol: 1e-10,
         atol: 1e-12,
         abs_scale: vec![1.0; plan.n_states()],
@@ -256,18 +257,43 @@ fn lossless_chain_keeps_its_energy() {
         max_steps: 10_000_000,
         output_interval: 1.0,
     };
-    let stats = integrate(&mut sys, 0.0, &mut x, 2000.0, &opts, |_| {}).unwrap();
-    assert!(stats.steps > 100_000, "only {} steps", stats.steps);
+    let stats = integrate(&mut sys, 0.0, &mut x, t_end, &opts, |_| {}).unwrap();
     let drift = sys
         .energies
         .iter()
         .map(|e| (e - e0).abs() / e0)
         .fold(0.0, f64::max);
+    (drift, stats)
+}
+
+#[test]
+fn lossless_chain_keeps_its_energy() {
+    let (drift, stats) = lossless_drift(Method::Dopri5, 2000.0);
+    assert!(stats.steps > 100_000, "only {} steps", stats.steps);
     assert!(
         drift < 1e-6,
         "energy drift {drift:e} over {} steps",
         stats.steps
     );
+}
+
+/// The implicit method on the same chain: L-stable methods damp what they do not
+/// resolve, so a drift at the tolerance's level shows it resolves the chain's modes.
+#[test]
+fn lossless_chain_keeps_its_energy_under_the_implicit_method() {
+    let (drift, stats) = lossless_drift(Method::Ros34pw2, 200.0);
+    assert!(
+        drift < 1e-6,
+        "energy drift {drift:e} over {} steps",
+        stats.steps
+    );
+    // A chain: the band is narrow and one Jacobian serves (the system is linear).
+    assert!(
+        stats.bandwidth.0 <= 2 && stats.bandwidth.1 <= 2,
+        "{:?}",
+        stats.bandwidth
+    );
+    assert_eq!(stats.jacobians, 1);
 }
 
 #[test]

@@ -1,5 +1,5 @@
-//! The DOPRI5 integrator against closed-form solutions: accuracy, dense output, event
-//! location, and a clear error when a solution blows up.
+//! The integrators (DOPRI5, BS3, ROS34PW2) against closed-form solutions: accuracy, dense
+//! output, event location, and a clear error when a solution blows up.
 
 use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options, SolveError};
 
@@ -41,7 +41,7 @@ impl<F: FnMut(f64, &[f64], &mut [f64])> HybridSystem for Sys<F> {
     }
 }
 
-const METHODS: [Method; 2] = [Method::Dopri5, Method::Bs3];
+const METHODS: [Method; 3] = [Method::Dopri5, Method::Bs3, Method::Ros34pw2];
 
 fn opts(method: Method, n: usize, tol: f64, dt: f64) -> Options {
     Options {

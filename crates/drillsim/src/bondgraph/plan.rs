@@ -615,6 +615,40 @@ impl<L: Law> Plan<L> {
         self.state_elements[i]
     }
 
+    /// For each state derivative, the states it reads through the rows and the laws,
+    /// whatever the laws' values (a unilateral contact depends on its deflection even
+    /// while open): the structural sparsity of ∂f/∂x, for the implicit solver.
+    pub fn state_dependencies(&self) -> Vec<Vec<usize>> {
+        let (n, m) = (self.n_states, self.nl.len());
+        let r = &self.rows;
+        let mut nl_deps: Vec<Vec<usize>> = Vec::with_capacity(m);
+        let collect = |rows: std::ops::Range<usize>, nl_deps: &[Vec<usize>]| {
+            let mut d = vec![];
+            for row in rows {
+                for k in r.ptr[row] as usize..r.ptr[row + 1] as usize {
+                    let c = r.col[k] as usize;
+                    if c < n {
+                        d.push(c);
+                    } else if c < n + m {
+                        d.extend_from_slice(&nl_deps[c - n]);
+                    }
+                }
+            }
+            d.sort_unstable();
+            d.dedup();
+            d
+        };
+        for k in 0..m {
+            // Laws are in dependency order: a law reads only the ones before it.
+            let d = collect(self.nl_rows[k]..self.nl_rows[k + 1], &nl_deps);
+            nl_deps.push(d);
+        }
+        self.deriv_rows
+            .iter()
+            .map(|&row| collect(row..row + 1, &nl_deps))
+            .collect()
+    }
+
     /// A workspace for this plan (the only kind `evaluate` and `read` accept).
     pub fn workspace(&self) -> Workspace {
         Workspace {

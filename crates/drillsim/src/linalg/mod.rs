@@ -1,5 +1,7 @@
-//! Dense linear-algebra tools that no crate provides: the continuous algebraic Riccati
-//! equation and the matrix exponential (on faer).
+//! Linear-algebra tools that no crate provides in the form needed: the continuous algebraic
+//! Riccati equation and the matrix exponential (dense, on faer), and the banded LU of the
+//! implicit solver.
 
+pub mod banded;
 pub mod care;
 pub mod expm;

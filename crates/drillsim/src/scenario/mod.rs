@@ -810,7 +810,8 @@ impl InitialKind {
 pub struct Simulation {
     /// Simulated time (s).
     pub duration_s: f64,
-    /// Integration method: "bs3" (default, see docs/solver.md) or "dopri5".
+    /// Integration method: "auto" (the default: bs3 up to 120 states, ros34pw2 above; see
+    /// docs/solver.md), "bs3", "dopri5" or "ros34pw2".
     pub method: crate::solver::Method,
     /// Interval of the rows of timeseries.csv (s).
     pub output_interval_s: f64,
@@ -818,10 +819,19 @@ pub struct Simulation {
     pub rtol: f64,
     /// Absolute tolerance, relative to each state's nominal magnitude.
     pub atol: f64,
-    /// Largest step (s).
-    pub max_step_s: f64,
+    /// Largest step (s); unset, the method's own: 1 ms for bs3 and dopri5, 5 ms for
+    /// ros34pw2.
+    pub max_step_s: Option<f64>,
     /// Metrics are evaluated over the last `metrics_window_s` of the run.
     pub metrics_window_s: f64,
+}
+
+impl Simulation {
+    /// The largest step on a model of n states: `max_step_s`, or the method's default.
+    pub fn max_step(&self, n_states: usize) -> f64 {
+        self.max_step_s
+            .unwrap_or_else(|| self.method.resolve(n_states).default_max_step())
+    }
 }
 
 impl Default for Simulation {
@@ -832,7 +842,7 @@ impl Default for Simulation {
             output_interval_s: 0.01,
             rtol: 1e-5,
             atol: 1e-5,
-            max_step_s: 1e-3,
+            max_step_s: None,
             metrics_window_s: 20.0,
         }
     }

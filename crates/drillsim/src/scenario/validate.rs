@@ -739,7 +739,11 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("simulation.output_interval_s", sim.output_interval_s);
     c.range("simulation.rtol", sim.rtol, 1e-12, 1e-2);
     c.range("simulation.atol", sim.atol, 1e-14, 1e-1);
-    c.positive("simulation.max_step_s", sim.max_step_s);
+    if let Some(h) = sim.max_step_s {
+        c.positive("simulation.max_step_s", h);
+    }
+    // The largest default (5 ms) bounds the step count from below for any method.
+    let max_step = sim.max_step_s.unwrap_or(5e-3);
     c.positive("simulation.metrics_window_s", sim.metrics_window_s);
     if sim.output_interval_s.is_finite()
         && sim.output_interval_s > 0.0
@@ -752,13 +756,21 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             "gives more than 2e7 output rows; use a longer interval",
         );
     }
-    if sim.max_step_s > 0.0 && sim.duration_s / sim.max_step_s > MAX_STEPS {
+    if max_step > 0.0 && sim.duration_s / max_step > MAX_STEPS {
         c.fail(
-            "simulation.max_step_s",
-            sim.max_step_s,
+            if sim.max_step_s.is_some() {
+                "simulation.max_step_s"
+            } else {
+                "simulation.duration_s"
+            },
+            if sim.max_step_s.is_some() {
+                max_step
+            } else {
+                sim.duration_s
+            },
             &format!(
                 "makes the run take at least {:.1e} steps (simulation.duration_s / max_step_s), beyond the limit of {MAX_STEPS:e}: raise max_step_s or shorten the run",
-                sim.duration_s / sim.max_step_s
+                sim.duration_s / max_step
             ),
         );
     }

@@ -548,6 +548,15 @@ impl HybridSystem for Simulation {
         N_EVENTS
     }
 
+    fn jacobian_structure(&self) -> Option<crate::solver::jacobian::Pattern> {
+        Some(self.model.plan().state_dependencies())
+    }
+
+    fn changes_jacobian(&self, i: usize) -> bool {
+        // The clocks of sampled drives, channels and the observer only change held inputs.
+        !matches!(i, EV_SAMPLE | EV_CHANNEL | EV_OBSERVER)
+    }
+
     fn crossing(&self, i: usize) -> Crossing {
         if i == EV_CONTACT || i == EV_STALL {
             Crossing::Any
@@ -814,6 +823,14 @@ pub struct SolverReport {
     pub rhs_evals: u64,
     /// Located events.
     pub events: u64,
+    /// Difference Jacobians (ros34pw2; their evaluations are in `rhs_evals`).
+    pub jacobians: u64,
+    /// LU factorizations of the iteration matrix (ros34pw2).
+    pub factorizations: u64,
+    /// Solves with the LU (ros34pw2).
+    pub linear_solves: u64,
+    /// Sub- and superdiagonals of the iteration matrix in band order (ros34pw2).
+    pub bandwidth: (usize, usize),
     /// Wall time (s).
     pub wall_s: f64,
     /// Simulated time (s).
@@ -930,13 +947,14 @@ impl Stepper {
         if s.observer.enabled {
             sim.start_observer(Observer::new(s)?, 0.0, &x);
         }
+        let method = s.simulation.method.resolve(model.n_states());
         let opts = Options {
-            method: s.simulation.method,
+            method,
             rtol: s.simulation.rtol,
             atol: s.simulation.atol,
             abs_scale: model.nominal_scales(),
             h0: 1e-5,
-            h_max: s.simulation.max_step_s,
+            h_max: s.simulation.max_step(model.n_states()),
             max_steps: 200_000_000,
             output_interval: s.simulation.output_interval_s,
         };
@@ -978,6 +996,10 @@ impl Stepper {
         self.stats.rejected += st.rejected;
         self.stats.rhs_evals += st.rhs_evals;
         self.stats.events += st.events;
+        self.stats.jacobians += st.jacobians;
+        self.stats.factorizations += st.factorizations;
+        self.stats.linear_solves += st.linear_solves;
+        self.stats.bandwidth = st.bandwidth;
         self.t = t;
         Ok(())
     }
@@ -1044,7 +1066,7 @@ impl Stepper {
             observer,
             metrics,
             solver: SolverReport {
-                method: s.simulation.method.describe(),
+                method: self.opts.method.describe(),
                 rtol: s.simulation.rtol,
                 atol: s.simulation.atol,
                 states: model.n_states(),
@@ -1052,6 +1074,10 @@ impl Stepper {
                 rejected_steps: self.stats.rejected,
                 rhs_evals: self.stats.rhs_evals,
                 events: self.stats.events,
+                jacobians: self.stats.jacobians,
+                factorizations: self.stats.factorizations,
+                linear_solves: self.stats.linear_solves,
+                bandwidth: self.stats.bandwidth,
                 wall_s: wall,
                 simulated_s: self.t,
                 real_time_factor: self.t / wall.max(1e-9),

@@ -13,9 +13,11 @@
 //! so a stability-limited explicit step is cheaper than implicit solves; and why BS3: its
 //! stability region per evaluation is the larger (docs/solver.md, measured).
 
-mod dopri5;
+mod integrate;
+pub mod jacobian;
+mod rosw;
 
-pub use dopri5::{integrate, Method, Options, SolveError, Stats};
+pub use integrate::{integrate, Method, Options, SolveError, Stats};
 
 /// Direction of the zero crossing that triggers an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,6 +52,17 @@ pub trait HybridSystem {
     }
     /// Called at each requested output time with the interpolated state.
     fn output(&mut self, t: f64, x: &[f64]);
+    /// For each derivative i, the states it can depend on whatever the mode (open or closed
+    /// contact, stuck or not): the implicit method joins it with the pattern it finds by
+    /// differences at the start. None: differences alone.
+    fn jacobian_structure(&self) -> Option<jacobian::Pattern> {
+        None
+    }
+    /// Whether event i switches the dynamics (the implicit method then takes a new
+    /// Jacobian); a clock tick that only changes a held input need not.
+    fn changes_jacobian(&self, _i: usize) -> bool {
+        true
+    }
     /// Name of state i, for error messages.
     fn state_name(&self, i: usize) -> String {
         format!("state {i}")

@@ -1,7 +1,10 @@
-//! Dormand–Prince 5(4) and Bogacki–Shampine 3(2) with dense output (Hairer, Nørsett &
-//! Wanner, *Solving ODEs I*, §II.4–II.6 and the DOPRI5 code), PI step control, and event
+//! The step loop shared by the methods: Dormand–Prince 5(4) and Bogacki–Shampine 3(2)
+//! (Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4–II.6 and the DOPRI5 code) and the
+//! Rosenbrock–W method ROS34PW2 (`rosw.rs`), with dense output, PI step control, and event
 //! location by the Illinois method on the dense output.
 
+use super::jacobian::{detect_pattern, BandJacobian};
+use super::rosw::{Implicit, Work};
 use super::{Crossing, HybridSystem};
 
 const C2: f64 = 1.0 / 5.0;
@@ -41,24 +44,60 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// The Runge–Kutta pair.
+/// The integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
+    /// `bs3` up to [`AUTO_IMPLICIT_STATES`] states, `ros34pw2` above: the faster of the two
+    /// on Fig. 10 at each segment count (docs/solver.md, measured).
+    #[default]
+    Auto,
     /// Dormand–Prince 5(4), 6 evaluations a step, 4th-order dense output.
     Dopri5,
     /// Bogacki–Shampine 3(2), 3 evaluations a step, cubic Hermite dense output: the larger
     /// stability region per evaluation, for problems whose step is stability-bound.
-    #[default]
     Bs3,
+    /// ROS34PW2, a linearly implicit Rosenbrock–W method of order 3(2): 4 evaluations and
+    /// 4 banded solves a step, L-stable, cubic Hermite dense output. Its step is set by
+    /// accuracy alone, whatever the segment count.
+    Ros34pw2,
 }
 
+/// Above this many states `auto` takes the implicit method: at 1/10/10 (95 states) the
+/// two cost the same, at 1/15/15 (135) ROS34PW2 is faster, and the gap grows with the
+/// segment count (docs/solver.md).
+pub const AUTO_IMPLICIT_STATES: usize = 120;
+
 impl Method {
+    /// The method `auto` stands for on a system of n states; any other method itself.
+    pub fn resolve(self, n: usize) -> Method {
+        match self {
+            Method::Auto if n > AUTO_IMPLICIT_STATES => Method::Ros34pw2,
+            Method::Auto => Method::Bs3,
+            m => m,
+        }
+    }
+
+    /// The largest step the method takes unless told otherwise (s): 1 ms for the explicit
+    /// pairs (shorter than any stick or lift-off worth locating, and near their stability
+    /// limit anyway), 5 ms for ROS34PW2, whose step accuracy alone sets (a stuck bit or a
+    /// steady string is stepped at the bound).
+    pub fn default_max_step(self) -> f64 {
+        match self {
+            Method::Ros34pw2 => 5e-3,
+            _ => 1e-3,
+        }
+    }
+
     /// The method in words.
     pub fn describe(self) -> &'static str {
         match self {
+            Method::Auto => "auto (bs3 up to 120 states, ros34pw2 above)",
             Method::Dopri5 => "dopri5 (Dormand–Prince 5(4), dense output, event location)",
             Method::Bs3 => "bs3 (Bogacki–Shampine 3(2), Hermite dense output, event location)",
+            Method::Ros34pw2 => {
+                "ros34pw2 (Rosenbrock–W 3(2), banded difference Jacobian, Hermite dense output, event location)"
+            }
         }
     }
 }
@@ -91,10 +130,18 @@ pub struct Stats {
     pub steps: u64,
     /// Rejected steps.
     pub rejected: u64,
-    /// Right-hand-side evaluations.
+    /// Right-hand-side evaluations (those of the difference Jacobians included).
     pub rhs_evals: u64,
     /// Located events.
     pub events: u64,
+    /// Difference Jacobians (implicit method).
+    pub jacobians: u64,
+    /// LU factorizations of the iteration matrix (implicit method).
+    pub factorizations: u64,
+    /// Solves with the LU (implicit method).
+    pub linear_solves: u64,
+    /// The iteration matrix's sub- and superdiagonals (implicit method).
+    pub bandwidth: (usize, usize),
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -193,6 +240,7 @@ pub fn integrate<S: HybridSystem>(
     mut progress: impl FnMut(f64),
 ) -> Result<Stats, SolveError> {
     let n = sys.dim();
+    let method = opts.method.resolve(n);
     let ne = sys.n_events();
     let mut st = Stats::default();
     let z = || vec![0.0; n];
@@ -211,24 +259,39 @@ pub fn integrate<S: HybridSystem>(
     let mut hit = vec![false; ne];
     let atol: Vec<f64> = (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect();
     let atol = &atol[..n];
+    let rosw = method == Method::Ros34pw2;
+    let mut errv = if rosw { z() } else { vec![] };
+    let mut work = Work::default();
     // PI exponent 1/(q + 1) − 0.75 β, q the order of the embedded error estimate.
     // β damps the step-size oscillation at the stability limit, where this model runs
     // (measured on Fig. 10: DOPRI5 rejects 15 % of its steps with the classic β = 0.04 and
     // 3 % with 0.08; BS3 is best near 0.1).
-    let beta = if opts.method == Method::Bs3 {
-        0.10
-    } else {
-        0.08
+    // The implicit method's step is accuracy-bound: the classic β = 0.04.
+    let beta = match method {
+        Method::Bs3 | Method::Auto => 0.10,
+        Method::Dopri5 => 0.08,
+        Method::Ros34pw2 => 0.04,
     };
-    let expo = if opts.method == Method::Bs3 {
-        1.0 / 3.0
-    } else {
+    let expo = if method == Method::Dopri5 {
         0.2
+    } else {
+        1.0 / 3.0
     } - beta * 0.75;
     y.copy_from_slice(x);
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
     st.rhs_evals += 1;
+    let mut implicit = if rosw {
+        // The sparsity: what differences see here, and the system's own structure.
+        let seen = detect_pattern(&y, &opts.abs_scale, &k1, |x, dx| sys.rhs(t, x, dx));
+        st.rhs_evals += n as u64;
+        let structure = sys.jacobian_structure();
+        let jac = BandJacobian::new(&seen, structure.as_ref(), &opts.abs_scale);
+        st.bandwidth = jac.bandwidths();
+        Some(Implicit::new(jac, n))
+    } else {
+        None
+    };
     sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;
@@ -249,8 +312,25 @@ pub fn integrate<S: HybridSystem>(
         }
         h = h.min(opts.h_max);
         // Stages.
-        let bs3 = opts.method == Method::Bs3;
-        if bs3 {
+        let bs3 = method == Method::Bs3;
+        let mut singular = false;
+        if let Some(imp) = implicit.as_mut() {
+            singular = imp
+                .step(
+                    sys,
+                    t,
+                    &y,
+                    &k1,
+                    h,
+                    &opts.abs_scale,
+                    &mut ynew,
+                    &mut errv,
+                    &mut k7,
+                    &mut tmp,
+                    &mut work,
+                )
+                .is_err();
+        } else if bs3 {
             stage(&mut tmp, &y, h, [&k1], [0.5]);
             sys.rhs(t + 0.5 * h, &tmp, &mut k2);
             stage(&mut tmp, &y, h, [&k2], [0.75]);
@@ -303,8 +383,11 @@ pub fn integrate<S: HybridSystem>(
             &k6[..n],
             &k7[..n],
         );
+        let errs = &errv[..];
         let err_of = |i: usize| {
-            let e = if bs3 {
+            let e = if rosw {
+                errs[i]
+            } else if bs3 {
                 // b − b* of Bogacki–Shampine 3(2); k7 holds the FSAL stage f(t + h, y₁).
                 hs * (-5.0 / 72.0 * k1s[i] + 1.0 / 12.0 * k2s[i] + 1.0 / 9.0 * k3s[i]
                     - 0.125 * k7s[i])
@@ -319,7 +402,11 @@ pub fn integrate<S: HybridSystem>(
             let r = e / (atol[i] + opts.rtol * ya[i].abs().max(yb[i].abs()));
             r * r
         };
-        let err = ((0..n).map(err_of).sum::<f64>() / n as f64).sqrt();
+        let mut err = ((0..n).map(err_of).sum::<f64>() / n as f64).sqrt();
+        if singular {
+            // The iteration matrix is singular at this step: a smaller one changes it.
+            err = 1e6;
+        }
         let finite = err.is_finite();
         let h_min = 1e-14 * t.abs().max(1.0);
         if err <= 1.0 {
@@ -347,8 +434,9 @@ pub fn integrate<S: HybridSystem>(
                     dense.r[1][i] = dy;
                     dense.r[2][i] = bspl;
                     dense.r[3][i] = dy - h * k7[i] - bspl;
-                    // DOPRI5's 4th-order correction; BS3 keeps the cubic Hermite (3rd order).
-                    dense.r[4][i] = if bs3 {
+                    // DOPRI5's 4th-order correction; BS3 and ROS34PW2 keep the cubic
+                    // Hermite (3rd order).
+                    dense.r[4][i] = if bs3 || rosw {
                         0.0
                     } else {
                         h * (D1 * k1[i]
@@ -392,6 +480,7 @@ pub fn integrate<S: HybridSystem>(
                     }
                     sys.handle_event(i, t, &mut y);
                     st.events += 1;
+                    let mut switched = sys.changes_jacobian(i);
                     // Events due at the same time (two clocks ticking together): each is
                     // handled now, else its function would restart at zero and never cross.
                     let tol = 2e-12 * te.abs().max(1.0);
@@ -399,7 +488,11 @@ pub fn integrate<S: HybridSystem>(
                         if te_of[j] <= te + tol {
                             sys.handle_event(j, t, &mut y);
                             st.events += 1;
+                            switched |= sys.changes_jacobian(j);
                         }
+                    }
+                    if let Some(imp) = implicit.as_mut() {
+                        imp.stale |= switched;
                     }
                     sys.rhs(t, &y, &mut k1);
                     st.rhs_evals += 1;
@@ -416,7 +509,9 @@ pub fn integrate<S: HybridSystem>(
                     }
                 }
             }
-            // PI step control.
+            if let Some(imp) = implicit.as_mut() {
+                imp.accepted();
+            }
             // PI step control (Gustafsson).
             let fac11 = err.max(1e-10).powf(expo);
             let mut fac = (fac11 / facold.powf(beta) / 0.9).clamp(0.1, 5.0);
@@ -433,6 +528,9 @@ pub fn integrate<S: HybridSystem>(
         } else {
             st.rejected += 1;
             rejected_last = true;
+            if let Some(imp) = implicit.as_mut() {
+                imp.rejected();
+            }
             let fac11 = if err.is_finite() {
                 err.powf(expo)
             } else {
@@ -472,7 +570,15 @@ pub fn integrate<S: HybridSystem>(
     }
     x.copy_from_slice(&y);
     progress(t);
-    Ok(st)
+    Ok(with_work(st, work))
+}
+
+fn with_work(mut st: Stats, work: Work) -> Stats {
+    st.rhs_evals += work.rhs;
+    st.jacobians = work.jacobians;
+    st.factorizations = work.factorizations;
+    st.linear_solves = work.solves;
+    st
 }
 
 /// Time of the zero of event function i in (ta, tb], by the Illinois variant of regula

@@ -1,0 +1,407 @@
+//! The implicit method's Jacobian: its sparsity, a bandwidth-reducing order of the states,
+//! differences by column groups, and the banded LU of the iteration matrix `d·I − J`.
+//!
+//! Why this works at any segment count: the drillstring couples each segment to its
+//! neighbours only (the torsional and the axial chain, joined at the bit), so in reverse
+//! Cuthill–McKee order the Jacobian is a band a few entries wide. The columns then fall
+//! into a handful of groups that share no row, so a difference Jacobian costs that many
+//! right-hand sides, and the LU and each solve are O(n). A row or column that touches
+//! many states (a controller reading the whole string) is left out of the iteration
+//! matrix: the W-method keeps its order with any matrix, and such couplings are not stiff.
+
+use crate::linalg::banded::{BandedLu, Singular};
+
+/// For each derivative i, the states j with ∂f_i/∂x_j possibly nonzero.
+pub type Pattern = Vec<Vec<usize>>;
+
+/// Rows whose derivative changes when one state is perturbed, at (t, x): the
+/// pattern by differences (n evaluations). Entries that vanish at this point (a contact
+/// that is open) are missed, so callers join it with a structural pattern where one exists.
+pub fn detect_pattern(
+    x: &[f64],
+    scale: &[f64],
+    f0: &[f64],
+    mut f: impl FnMut(&[f64], &mut [f64]),
+) -> Pattern {
+    let n = x.len();
+    let mut rows = vec![Vec::new(); n];
+    let mut xp = x.to_vec();
+    let mut fp = vec![0.0; n];
+    for j in 0..n {
+        xp[j] = x[j] + step(x[j], scale[j]);
+        f(&xp, &mut fp);
+        xp[j] = x[j];
+        for i in 0..n {
+            if fp[i] != f0[i] {
+                rows[i].push(j);
+            }
+        }
+    }
+    rows
+}
+
+/// The difference step of a state: √ε times its size or its nominal scale.
+#[inline]
+fn step(x: f64, scale: f64) -> f64 {
+    1.5e-8 * x.abs().max(scale).max(1e-300)
+}
+
+/// A sparse difference Jacobian in band form and the LU of `d·I − J`.
+#[derive(Clone, Debug)]
+pub struct BandJacobian {
+    n: usize,
+    /// `order[k]` is the state in position k of the band; `position[j]` its inverse.
+    order: Vec<usize>,
+    position: Vec<usize>,
+    /// Kept entries by column (state indices): rows `rows[ptr[j]..ptr[j + 1]]`.
+    ptr: Vec<usize>,
+    rows: Vec<usize>,
+    values: Vec<f64>,
+    /// Columns perturbed together.
+    groups: Vec<Vec<usize>>,
+    lu: BandedLu,
+    /// The states' nominal sizes: the LU is of D⁻¹(d·I − J)D, so that pivots compare
+    /// like with like (momenta of tonnes beside millimetre deflections otherwise).
+    scale: Vec<f64>,
+    dropped: usize,
+    xp: Vec<f64>,
+    fp: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl BandJacobian {
+    /// Orders, bands and groups the columns. `seen` is the pattern by differences at the
+    /// start: it decides the order and the band. `structure` (the system's own, mode-
+    /// independent pattern) adds the entries that fall inside that band — a contact open at
+    /// the start — and leaves out those that would widen it: a feedback from the bit to the
+    /// hook that is zero at the start would close the two chains into a ring and double the
+    /// band. `scale` holds the states' nominal sizes.
+    pub fn new(seen: &Pattern, structure: Option<&Pattern>, scale: &[f64]) -> Self {
+        let n = seen.len();
+        let pattern = seen;
+        let mut row_deg = vec![0usize; n];
+        let mut col_deg = vec![0usize; n];
+        for (i, cols) in pattern.iter().enumerate() {
+            for &j in cols {
+                if j != i {
+                    row_deg[i] += 1;
+                    col_deg[j] += 1;
+                }
+            }
+        }
+        // A row or column this full is a controller's or a probe's, not the chain's.
+        let dense = 16usize.max((n as f64).sqrt().ceil() as usize);
+        let dense_row: Vec<bool> = row_deg.iter().map(|&d| d > dense).collect();
+        let dense_col: Vec<bool> = col_deg.iter().map(|&d| d > dense).collect();
+        let keep = |i: usize, j: usize| !dense_row[i] && !dense_col[j];
+        let mut by_col = vec![Vec::new(); n];
+        let mut adj = vec![Vec::new(); n];
+        let mut dropped = 0;
+        for (i, cols) in pattern.iter().enumerate() {
+            for &j in cols {
+                if !keep(i, j) {
+                    dropped += 1;
+                    continue;
+                }
+                by_col[j].push(i);
+                if i != j {
+                    adj[i].push(j);
+                    adj[j].push(i);
+                }
+            }
+        }
+        // The full pattern, for the column groups: a left-out entry can still spoil a
+        // difference if its column shares a group.
+        let mut full: Pattern = pattern.clone();
+        if let Some(st) = structure {
+            for (row, extra) in full.iter_mut().zip(st) {
+                row.extend_from_slice(extra);
+                row.sort_unstable();
+                row.dedup();
+            }
+        }
+        let pattern = &full;
+        for a in &mut adj {
+            a.sort_unstable();
+            a.dedup();
+        }
+        let order = reverse_cuthill_mckee(&adj);
+        let mut position = vec![0; n];
+        for (k, &j) in order.iter().enumerate() {
+            position[j] = k;
+        }
+        let (mut kl, mut ku) = (0, 0);
+        for (j, col) in by_col.iter().enumerate() {
+            for &i in col {
+                let (pi, pj) = (position[i], position[j]);
+                kl = kl.max(pi.saturating_sub(pj));
+                ku = ku.max(pj.saturating_sub(pi));
+            }
+        }
+        if let Some(st) = structure {
+            for (i, cols) in st.iter().enumerate() {
+                for &j in cols {
+                    let (pi, pj) = (position[i], position[j]);
+                    if keep(i, j) && pi <= pj + kl && pj <= pi + ku {
+                        by_col[j].push(i);
+                    } else if !seen[i].contains(&j) {
+                        dropped += 1;
+                    }
+                }
+            }
+        }
+        let mut ptr = vec![0];
+        let mut rows = vec![];
+        for col in by_col.iter_mut() {
+            col.sort_unstable();
+            col.dedup();
+            rows.extend_from_slice(col);
+            ptr.push(rows.len());
+        }
+        // Greedy column groups in band order: two columns conflict when a read row holds
+        // both (in the full pattern: a dropped entry would still spoil the difference).
+        let mut cols_of_row: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (i, cols) in pattern.iter().enumerate() {
+            if !dense_row[i] {
+                cols_of_row[i] = cols.iter().copied().filter(|&j| !dense_col[j]).collect();
+            }
+        }
+        let mut rows_of_col: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (i, cols) in cols_of_row.iter().enumerate() {
+            for &j in cols {
+                rows_of_col[j].push(i);
+            }
+        }
+        let mut color = vec![usize::MAX; n];
+        let mut groups: Vec<Vec<usize>> = vec![];
+        let mut taken = vec![usize::MAX; n + 1];
+        for &j in &order {
+            if dense_col[j] || rows_of_col[j].is_empty() {
+                continue;
+            }
+            for &i in &rows_of_col[j] {
+                for &c in &cols_of_row[i] {
+                    if color[c] != usize::MAX {
+                        taken[color[c]] = j;
+                    }
+                }
+            }
+            let g = (0..).find(|&g| taken[g] != j).unwrap();
+            color[j] = g;
+            if g == groups.len() {
+                groups.push(vec![]);
+            }
+            groups[g].push(j);
+        }
+        BandJacobian {
+            n,
+            order,
+            position,
+            values: vec![0.0; rows.len()],
+            ptr,
+            rows,
+            groups,
+            lu: BandedLu::new(n, kl, ku),
+            scale: scale.iter().map(|&s| s.max(1e-300)).collect(),
+            dropped,
+            xp: vec![0.0; n],
+            fp: vec![0.0; n],
+            scratch: vec![0.0; n],
+        }
+    }
+
+    /// Sub- and superdiagonals of the band.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        self.lu.bandwidths()
+    }
+
+    /// Right-hand sides one Jacobian costs.
+    pub fn groups(&self) -> usize {
+        self.groups.len()
+    }
+
+    /// Entries of the pattern left out of the iteration matrix (dense rows and columns).
+    pub fn dropped(&self) -> usize {
+        self.dropped
+    }
+
+    /// Kept entries.
+    pub fn nnz(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Forward differences at x, where f(x) = f0, one evaluation per column group.
+    /// Returns the number of evaluations.
+    pub fn evaluate(
+        &mut self,
+        x: &[f64],
+        f0: &[f64],
+        scale: &[f64],
+        mut f: impl FnMut(&[f64], &mut [f64]),
+    ) -> u64 {
+        self.xp.copy_from_slice(x);
+        for g in 0..self.groups.len() {
+            for &j in &self.groups[g] {
+                self.xp[j] = x[j] + step(x[j], scale[j]);
+            }
+            f(&self.xp, &mut self.fp);
+            for &j in &self.groups[g] {
+                // The step as represented, not as intended: less rounding in the quotient.
+                let d = self.xp[j] - x[j];
+                for k in self.ptr[j]..self.ptr[j + 1] {
+                    let i = self.rows[k];
+                    self.values[k] = (self.fp[i] - f0[i]) / d;
+                }
+                self.xp[j] = x[j];
+            }
+        }
+        self.groups.len() as u64
+    }
+
+    /// Factors `d·I − J` (scaled by the states' sizes).
+    pub fn factor(&mut self, d: f64) -> Result<(), Singular> {
+        self.lu.clear();
+        for j in 0..self.n {
+            let pj = self.position[j];
+            for k in self.ptr[j]..self.ptr[j + 1] {
+                let i = self.rows[k];
+                let v = -self.values[k] * self.scale[j] / self.scale[i];
+                self.lu.add(self.position[i], pj, v);
+            }
+            self.lu.add(pj, pj, d);
+        }
+        self.lu.factor()
+    }
+
+    /// b ← (d·I − J)⁻¹ b with the last factors.
+    #[inline]
+    pub fn solve(&mut self, b: &mut [f64]) {
+        for (k, &j) in self.order.iter().enumerate() {
+            self.scratch[k] = b[j] / self.scale[j];
+        }
+        self.lu.solve(&mut self.scratch);
+        for (k, &j) in self.order.iter().enumerate() {
+            b[j] = self.scratch[k] * self.scale[j];
+        }
+    }
+}
+
+/// Reverse Cuthill–McKee order of an undirected graph (adjacency lists): breadth-first
+/// from a peripheral node of each component, neighbours by rising degree, reversed.
+fn reverse_cuthill_mckee(adj: &[Vec<usize>]) -> Vec<usize> {
+    let n = adj.len();
+    let mut order = Vec::with_capacity(n);
+    let mut seen = vec![false; n];
+    let mut level = vec![usize::MAX; n];
+    let bfs_far = |start: usize, level: &mut [usize]| -> usize {
+        // The node farthest from `start` (of least degree among the farthest).
+        let mut queue = std::collections::VecDeque::from([start]);
+        let mut touched = vec![start];
+        level[start] = 0;
+        let mut far = start;
+        while let Some(v) = queue.pop_front() {
+            if level[v] > level[far] || (level[v] == level[far] && adj[v].len() < adj[far].len()) {
+                far = v;
+            }
+            for &w in &adj[v] {
+                if level[w] == usize::MAX {
+                    level[w] = level[v] + 1;
+                    touched.push(w);
+                    queue.push_back(w);
+                }
+            }
+        }
+        for v in touched {
+            level[v] = usize::MAX;
+        }
+        far
+    };
+    let mut by_degree: Vec<usize> = (0..n).collect();
+    by_degree.sort_by_key(|&v| adj[v].len());
+    for &s in &by_degree {
+        if seen[s] {
+            continue;
+        }
+        // Two sweeps find a pseudo-peripheral start.
+        let start = bfs_far(bfs_far(s, &mut level), &mut level);
+        let first = order.len();
+        order.push(start);
+        seen[start] = true;
+        let mut head = first;
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            let mut next: Vec<usize> = adj[v].iter().copied().filter(|&w| !seen[w]).collect();
+            next.sort_by_key(|&w| adj[w].len());
+            for w in next {
+                seen[w] = true;
+                order.push(w);
+            }
+        }
+    }
+    order.reverse();
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain scrambled by a permutation comes back as a narrow band, and the difference
+    /// Jacobian and the solve agree with the matrix.
+    #[test]
+    fn scrambled_chain_is_banded_and_solved() {
+        let n = 60;
+        // Tridiagonal in a scrambled numbering: state p(k) is node k.
+        let p: Vec<usize> = (0..n).map(|k| (k * 37 + 11) % n).collect();
+        let mut a = vec![vec![0.0; n]; n];
+        for k in 0..n {
+            a[p[k]][p[k]] = -4.0 - k as f64;
+            if k + 1 < n {
+                a[p[k]][p[k + 1]] = 1.0 + 0.1 * k as f64;
+                a[p[k + 1]][p[k]] = 2.0;
+            }
+        }
+        let f = |x: &[f64], dx: &mut [f64]| {
+            for i in 0..n {
+                dx[i] = (0..n).map(|j| a[i][j] * x[j]).sum::<f64>() + 0.01 * x[i] * x[i];
+            }
+        };
+        let x: Vec<f64> = (0..n).map(|i| 0.5 + i as f64 * 0.01).collect();
+        let mut f0 = vec![0.0; n];
+        f(&x, &mut f0);
+        let scale = vec![1.0; n];
+        let pattern = detect_pattern(&x, &scale, &f0, f);
+        let mut jac = BandJacobian::new(&pattern, None, &scale);
+        assert_eq!(jac.bandwidths(), (1, 1));
+        assert_eq!(jac.groups(), 3);
+        assert_eq!(jac.evaluate(&x, &f0, &scale, f), 3);
+        // Solve (d I − J) y = b and check the residual with the exact Jacobian.
+        let d = 3.0;
+        jac.factor(d).unwrap();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut y = b.clone();
+        jac.solve(&mut y);
+        for i in 0..n {
+            let jy: f64 = (0..n)
+                .map(|j| (a[i][j] + if i == j { 0.02 * x[i] } else { 0.0 }) * y[j])
+                .sum();
+            let r = d * y[i] - jy - b[i];
+            assert!(r.abs() < 1e-6, "residual {r} in row {i}");
+        }
+    }
+
+    /// A full row (a controller reading every state) is left out, and the rest stays banded.
+    #[test]
+    fn dense_row_is_dropped() {
+        let n = 100;
+        let mut pattern: Pattern = (0..n)
+            .map(|i: usize| (i.saturating_sub(1)..(i + 2).min(n)).collect())
+            .collect();
+        pattern[0] = (0..n).collect();
+        let jac = BandJacobian::new(&pattern, None, &vec![1.0; n]);
+        assert_eq!(jac.bandwidths(), (1, 1));
+        assert_eq!(jac.dropped(), n);
+        assert_eq!(jac.groups(), 3);
+    }
+}

@@ -1,0 +1,153 @@
+//! The Rosenbrock–W method ROS34PW2 against closed forms: its measured order, a stiff
+//! problem stepped far beyond the explicit stability limit, and its step cost independent
+//! of the stiffness.
+
+use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options, Stats};
+
+struct Linear<F: FnMut(f64, &[f64], &mut [f64])> {
+    n: usize,
+    f: F,
+}
+
+impl<F: FnMut(f64, &[f64], &mut [f64])> HybridSystem for Linear<F> {
+    fn dim(&self) -> usize {
+        self.n
+    }
+    fn rhs(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+        (self.f)(t, x, dx)
+    }
+    fn n_events(&self) -> usize {
+        0
+    }
+    fn crossing(&self, _: usize) -> Crossing {
+        Crossing::Any
+    }
+    fn events(&mut self, _: f64, _: &[f64], _: &mut [f64], _: bool) {}
+    fn handle_event(&mut self, _: usize, _: f64, _: &mut [f64]) {}
+    fn output(&mut self, _: f64, _: &[f64]) {}
+}
+
+/// Fixed steps of h: a tolerance no step can fail, the first and largest step h.
+fn fixed(method: Method, n: usize, h: f64) -> Options {
+    Options {
+        method,
+        rtol: 1e12,
+        atol: 1e12,
+        abs_scale: vec![1.0; n],
+        h0: h,
+        h_max: h,
+        max_steps: 100_000_000,
+        output_interval: 1e9,
+    }
+}
+
+/// y' = λ (y − sin t) + cos t, a non-autonomous linear problem, and a lightly damped
+/// oscillator beside it: y = sin t + (y₀ − 0) e^{λt}.
+fn end_error(method: Method, h: f64) -> f64 {
+    let lambda = -3.0;
+    let mut sys = Linear {
+        n: 3,
+        f: move |t: f64, x: &[f64], d: &mut [f64]| {
+            d[0] = lambda * (x[0] - t.sin()) + t.cos();
+            d[1] = x[2];
+            d[2] = -4.0 * x[1] - 0.2 * x[2];
+        },
+    };
+    let mut x = vec![1.0, 1.0, 0.0];
+    let t_end = 2.0;
+    integrate(&mut sys, 0.0, &mut x, t_end, &fixed(method, 3, h), |_| {}).unwrap();
+    let exact0 = t_end.sin() + (lambda * t_end).exp();
+    // Oscillator: ω_d = √(4 − 0.01), x = e^{−0.1t}(cos ω_d t + 0.1/ω_d sin ω_d t).
+    let wd = (4.0f64 - 0.01).sqrt();
+    let exact1 = (-0.1 * t_end).exp() * ((wd * t_end).cos() + 0.1 / wd * (wd * t_end).sin());
+    (x[0] - exact0).abs().max((x[1] - exact1).abs())
+}
+
+#[test]
+fn measured_order_is_three() {
+    let hs = [0.02, 0.01, 0.005, 0.0025];
+    let errs: Vec<f64> = hs.iter().map(|&h| end_error(Method::Ros34pw2, h)).collect();
+    for k in 1..hs.len() {
+        let order = (errs[k - 1] / errs[k]).log2();
+        assert!(
+            (order - 3.0).abs() < 0.25,
+            "order {order:.3} between h = {} and {} (errors {errs:?})",
+            hs[k - 1],
+            hs[k]
+        );
+    }
+}
+
+/// y' = −10⁶ (y − cos t) − sin t: after a transient of microseconds y = cos t. An
+/// explicit method must keep h below about 2.5·10⁻⁶; the W-method steps at the pace of
+/// cos t.
+#[test]
+fn stiff_problem_is_stepped_over() {
+    let lambda = 1e6;
+    let run = |method: Method, t_end: f64| -> (Stats, f64) {
+        let mut sys = Linear {
+            n: 1,
+            f: move |t: f64, x: &[f64], d: &mut [f64]| d[0] = -lambda * (x[0] - t.cos()) - t.sin(),
+        };
+        let mut x = vec![2.0];
+        let opts = Options {
+            method,
+            rtol: 1e-6,
+            atol: 1e-6,
+            abs_scale: vec![1.0],
+            h0: 1e-8,
+            h_max: 1.0,
+            max_steps: 100_000_000,
+            output_interval: 1e9,
+        };
+        let st = integrate(&mut sys, 0.0, &mut x, t_end, &opts, |_| {}).unwrap();
+        (st, (x[0] - t_end.cos()).abs())
+    };
+    let (st, err) = run(Method::Ros34pw2, 10.0);
+    assert!(err < 1e-5, "error {err:e}");
+    let mean_step = 10.0 / st.steps as f64;
+    assert!(
+        mean_step > 1000.0 * 2.0 / lambda,
+        "mean step {mean_step:e} s over {} steps",
+        st.steps
+    );
+    assert!(st.steps < 2000, "{} steps", st.steps);
+    assert_eq!(st.bandwidth, (0, 0));
+    // The explicit pair, on a tenth of the span, needs steps at its stability limit.
+    let (bs3, _) = run(Method::Bs3, 1.0);
+    assert!(
+        bs3.steps as f64 > 100.0 * st.steps as f64,
+        "bs3 {} steps on 1 s vs ros34pw2 {} on 10 s",
+        bs3.steps,
+        st.steps
+    );
+}
+
+/// A chain of 200 stiff springs and masses: the band stays three wide and a Jacobian
+/// costs three evaluations whatever the order of the states.
+#[test]
+fn a_scrambled_chain_is_banded() {
+    let n = 200;
+    let perm: Vec<usize> = (0..n).map(|k| (k * 73 + 5) % n).collect();
+    let mut sys = Linear {
+        n,
+        f: move |_, x: &[f64], d: &mut [f64]| {
+            for k in 0..n {
+                let left = if k > 0 { x[perm[k - 1]] } else { 0.0 };
+                let right = if k + 1 < n { x[perm[k + 1]] } else { 0.0 };
+                d[perm[k]] = 1e4 * (left - 2.0 * x[perm[k]] + right);
+            }
+        },
+    };
+    let mut x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.1).sin()).collect();
+    let mut opts = fixed(Method::Ros34pw2, n, 1e-3);
+    opts.rtol = 1e-4;
+    opts.atol = 1e-6;
+    let st = integrate(&mut sys, 0.0, &mut x, 0.1, &opts, |_| {}).unwrap();
+    assert_eq!(st.bandwidth, (1, 1));
+    assert_eq!(st.jacobians, 1);
+    // The pattern by differences (n), then one Jacobian of 3 groups.
+    assert!(st.rhs_evals >= n as u64 + 3);
+    // Diffusion decays: nothing grows.
+    assert!(x.iter().all(|v| v.is_finite() && v.abs() <= 1.0));
+}
