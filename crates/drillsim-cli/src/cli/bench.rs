@@ -158,3 +158,242 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// One Fig. 10 run of the solver benchmark: the result and its CPU time.
+struct Timed {
+    result: drillsim::sim::RunResult,
+    cpu_s: f64,
+}
+
+fn timed_run(s: &Scenario) -> anyhow::Result<Timed> {
+    let model = Drillstring::new(s)?;
+    let cpu0 = cpu_seconds();
+    let result = drillsim::sim::run(&model, |_| {})?;
+    Ok(Timed {
+        result,
+        cpu_s: cpu_seconds() - cpu0,
+    })
+}
+
+/// Work in right-hand-side equivalents: the evaluations (the Jacobians' included) plus the
+/// banded LU's flops over one right-hand side's (two per nonzero the plan reads).
+fn work_units(r: &drillsim::sim::RunResult, nnz_per_rhs: usize) -> f64 {
+    let sv = &r.solver;
+    let (kl, ku) = sv.bandwidth;
+    let n = sv.states as f64;
+    let factor = 2.0 * n * kl as f64 * (kl + ku) as f64;
+    let solve = 2.0 * n * (2 * kl + ku) as f64;
+    let rhs = 2.0 * nnz_per_rhs as f64;
+    sv.rhs_evals as f64
+        + (sv.factorizations as f64 * factor + sv.linear_solves as f64 * solve) / rhs
+}
+
+fn with_method(mut s: Scenario, method: &str) -> anyhow::Result<Scenario> {
+    s.set(&format!("simulation.method={method}"))?;
+    Ok(s)
+}
+
+/// `drillsim bench --solvers`: BS3 and ROS34PW2 side by side on Fig. 10 (work, time,
+/// metrics against a tight-tolerance reference, the bit-speed trace before the first stick),
+/// their cost against the segment count (table, CSV, log–log plot), and Fig. 10 at
+/// 1/200/200 with ROS34PW2.
+pub fn solvers(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
+    use drillsim::sim::column;
+    let base = Scenario::default();
+    let nnz = Drillstring::new(&base)?.plan().nnz_per_evaluation();
+    let mut reference = with_method(base.clone(), "dopri5")?;
+    reference.set("simulation.rtol=1e-9")?;
+    reference.set("simulation.atol=1e-9")?;
+    eprintln!("reference: dopri5 at rtol = atol = 1e-9 …");
+    let reference = timed_run(&reference)?;
+    let mut runs = vec![];
+    for method in ["bs3", "ros34pw2"] {
+        eprintln!("{method} …");
+        runs.push((method, timed_run(&with_method(base.clone(), method)?)?));
+    }
+    let speed = column("bit_speed_rad_s");
+    let trace_rms = |r: &drillsim::sim::RunResult| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (a, b) in r.rows.iter().zip(&reference.result.rows) {
+            if a[0] <= 30.0 {
+                num += (a[speed] - b[speed]).powi(2);
+                den += b[speed].powi(2);
+            }
+        }
+        (num / den.max(1e-300)).sqrt()
+    };
+    type Metric = fn(&drillsim::sim::metrics::Metrics) -> f64;
+    let metrics: [(&str, Metric); 7] = [
+        ("SSI", |m| m.ssi),
+        ("stuck fraction", |m| m.stuck_fraction),
+        ("bit speed min", |m| m.bit_speed_min_rad_s),
+        ("bit speed max", |m| m.bit_speed_max_rad_s),
+        ("bit speed mean", |m| m.bit_speed_mean_rad_s),
+        ("mean ROP", |m| m.mean_rop_m_h),
+        ("off-bottom fraction", |m| m.off_bottom_fraction),
+    ];
+    println!("Fig. 10 at 1/10/10, default tolerance (rtol = atol = 1e-5), each method's default largest step:");
+    println!();
+    println!("| method | steps | rejected | RHS evals | Jacobians | LU | solves | band | work (RHS equiv.) | CPU (s) | wall (s) | bit speed 0–30 s, RMS vs reference |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (method, t) in &runs {
+        let sv = &t.result.solver;
+        println!(
+            "| {method} | {} | {} | {} | {} | {} | {} | {}/{} | {:.0} | {:.3} | {:.3} | {:.2e} |",
+            sv.steps,
+            sv.rejected_steps,
+            sv.rhs_evals,
+            sv.jacobians,
+            sv.factorizations,
+            sv.linear_solves,
+            sv.bandwidth.0,
+            sv.bandwidth.1,
+            work_units(&t.result, nnz),
+            t.cpu_s,
+            sv.wall_s,
+            trace_rms(&t.result)
+        );
+    }
+    let (w_bs3, w_ros) = (
+        work_units(&runs[0].1.result, nnz),
+        work_units(&runs[1].1.result, nnz),
+    );
+    println!();
+    println!(
+        "BS3 / ROS34PW2: work {:.2}×, CPU {:.2}×",
+        w_bs3 / w_ros,
+        runs[0].1.cpu_s / runs[1].1.cpu_s
+    );
+    println!();
+    println!("| metric (80–100 s) | reference | bs3 | ros34pw2 | ros34pw2 vs reference | ros34pw2 vs bs3 |");
+    println!("|---|---|---|---|---|---|");
+    let rel = |a: f64, b: f64| 100.0 * (a - b) / b.abs().max(1e-300);
+    for (name, get) in metrics {
+        let (r, b, w) = (
+            get(&reference.result.metrics),
+            get(&runs[0].1.result.metrics),
+            get(&runs[1].1.result.metrics),
+        );
+        println!(
+            "| {name} | {r:.4} | {b:.4} | {w:.4} | {:+.2} % | {:+.2} % |",
+            rel(w, r),
+            rel(w, b)
+        );
+    }
+    let flags = |m: &drillsim::sim::metrics::Metrics| {
+        format!(
+            "stick-slip {}, bit-bounce {}, lift-offs {}",
+            super::yes(m.stick_slip),
+            super::yes(m.bit_bounce),
+            m.lift_offs
+        )
+    };
+    println!();
+    println!(
+        "flags: reference {}; bs3 {}; ros34pw2 {}",
+        flags(&reference.result.metrics),
+        flags(&runs[0].1.result.metrics),
+        flags(&runs[1].1.result.metrics)
+    );
+
+    // Cost against the segment count: 0–40 s of Fig. 10 (steady drilling into the first
+    // stick-slip cycles), CPU time per simulated second.
+    let counts: &[u32] = if quick {
+        &[10, 20, 50]
+    } else {
+        &[10, 20, 50, 100, 200]
+    };
+    println!();
+    println!("Cost against the segment count (Fig. 10, 0–40 s; CPU seconds per simulated second):");
+    println!();
+    println!("| segments | states | bs3 steps | bs3 CPU/s | ros34pw2 steps | ros34pw2 CPU/s | bs3 / ros34pw2 |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut csv = String::from(
+        "pipe_segments,collar_segments,states,method,steps,rhs_evals,cpu_s_per_simulated_s\n",
+    );
+    let mut series: Vec<(String, Vec<(f64, f64)>)> =
+        vec![("bs3".into(), vec![]), ("ros34pw2".into(), vec![])];
+    for &n in counts {
+        let mut s = base.clone();
+        s.string.pipe.segments = n;
+        s.string.collar.segments = n;
+        s.simulation.duration_s = 40.0;
+        s.simulation.metrics_window_s = 5.0;
+        let mut cells = vec![];
+        let mut states = 0;
+        for (k, method) in ["bs3", "ros34pw2"].into_iter().enumerate() {
+            eprintln!("1/{n}/{n} {method} …");
+            let t = timed_run(&with_method(s.clone(), method)?)?;
+            let per_s = t.cpu_s / t.result.solver.simulated_s;
+            states = t.result.solver.states;
+            csv.push_str(&format!(
+                "{n},{n},{states},{method},{},{},{per_s:.6e}\n",
+                t.result.solver.steps, t.result.solver.rhs_evals
+            ));
+            series[k].1.push(((n as f64).log10(), per_s.log10()));
+            cells.push((t.result.solver.steps, per_s));
+        }
+        println!(
+            "| 1/{n}/{n} | {states} | {} | {:.4} | {} | {:.4} | {:.1}× |",
+            cells[0].0,
+            cells[0].1,
+            cells[1].0,
+            cells[1].1,
+            cells[0].1 / cells[1].1
+        );
+    }
+    let slope = |p: &[(f64, f64)]| {
+        let m = p.len() as f64;
+        let (sx, sy) = p.iter().fold((0.0, 0.0), |a, q| (a.0 + q.0, a.1 + q.1));
+        let (mx, my) = (sx / m, sy / m);
+        let num: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+        let den: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+        num / den
+    };
+    println!();
+    for (name, p) in &series {
+        println!(
+            "{name}: log–log slope of cost against segments {:.2} (least squares over {} counts)",
+            slope(p),
+            p.len()
+        );
+    }
+    let (svg, png) = crate::output::plot::lines_files(
+        "Solver cost against segment count (Fig. 10, 0–40 s)",
+        "log10(segments per section)",
+        "log10(CPU s per simulated s)",
+        &series,
+    )?;
+    let written = crate::output::write_files(
+        out,
+        [
+            ("solver-scaling.csv", csv.into_bytes()),
+            ("solver-scaling.svg", svg.into_bytes()),
+            ("solver-scaling.png", png),
+        ],
+    )?;
+    // Fig. 10 whole at 1/200/200 with the implicit method.
+    if !quick {
+        let mut s = with_method(base.clone(), "ros34pw2")?;
+        s.string.pipe.segments = 200;
+        s.string.collar.segments = 200;
+        eprintln!("Fig. 10 at 1/200/200, ros34pw2 …");
+        let t = timed_run(&s)?;
+        let m = &t.result.metrics;
+        println!();
+        println!(
+            "Fig. 10 at 1/200/200 ({} states), ros34pw2: {} steps, CPU {:.2} s, wall {:.2} s: {:.1}× real time (CPU); {}, SSI {:.3}",
+            t.result.solver.states,
+            t.result.solver.steps,
+            t.cpu_s,
+            t.result.solver.wall_s,
+            t.result.solver.simulated_s / t.cpu_s,
+            flags(m),
+            m.ssi
+        );
+    }
+    for p in written {
+        eprintln!("  wrote {}", p.display());
+    }
+    Ok(())
+}

@@ -352,9 +352,17 @@ pub enum Command {
     },
     /// Measure the right-hand side and whole runs (Fig. 10 at 1/10/10 and 1/20/20).
     Bench {
-        /// Fewer repetitions.
+        /// Fewer repetitions (with --solvers: segment counts up to 1/50/50, no 1/200/200 run).
         #[arg(long)]
         quick: bool,
+        /// Compare the solvers instead: BS3 and ROS34PW2 on Fig. 10 (work, CPU time,
+        /// metrics against a tight reference) and their cost against the segment count
+        /// (table, solver-scaling.csv and a log–log plot in --out). Takes a few minutes.
+        #[arg(long)]
+        solvers: bool,
+        /// Output directory of --solvers.
+        #[arg(long, default_value = "out/bench-solvers")]
+        out: std::path::PathBuf,
     },
 }
 
@@ -482,7 +490,12 @@ pub fn main() -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { quick } => bench::run(quick),
+        Command::Bench {
+            quick,
+            solvers: true,
+            out,
+        } => bench::solvers(quick, &out),
+        Command::Bench { quick, .. } => bench::run(quick),
         Command::Observe { quick, design, out } => observe::observe(quick, &design, &out),
     }
 }
