@@ -24,11 +24,19 @@ fn tube_weight(od: f64, id: f64, length: f64, buoyed: bool) -> f64 {
     7800.0 * a * length * G * b
 }
 
+/// Also at 1/300/300, whose equilibrium (over 400 unknowns) takes the banded Newton path.
 #[test]
 fn hook_load_is_buoyed_weight_minus_wob() {
-    for state in [InitialKind::Steady, InitialKind::Static] {
+    for (state, segments) in [
+        (InitialKind::Steady, 10),
+        (InitialKind::Static, 10),
+        (InitialKind::Steady, 300),
+        (InitialKind::Static, 300),
+    ] {
         let mut s = no_flow();
         s.initial.state = state;
+        s.string.pipe.segments = segments;
+        s.string.collar.segments = segments;
         let m = Drillstring::new(&s).unwrap();
         let init = m.initial_state().unwrap();
         let hook = s.rig.derrick_stiffness_n_m * init.x[m.idx().derrick];
@@ -40,7 +48,7 @@ fn hook_load_is_buoyed_weight_minus_wob() {
         let expected = weight - 175e3;
         assert!(
             (hook - expected).abs() < 1e-6 * expected,
-            "{state:?}: hook {hook} vs {expected}"
+            "{state:?}, {segments} segments: hook {hook} vs {expected}"
         );
     }
 }
@@ -124,9 +132,17 @@ fn hook_load_with_mean_mud_flow_includes_drag() {
 
 #[test]
 fn steady_twist_is_series_compliance_plus_mud_share() {
+    for segments in [10, 300] {
+        steady_twist_at(segments);
+    }
+}
+
+fn steady_twist_at(segments: u32) {
     // No cutting: the bit torque at ω_d is the constant friction W r_b μ(ω_d).
     let mut s = no_flow();
     s.rock.cutting_xi = 0.0;
+    s.string.pipe.segments = segments;
+    s.string.collar.segments = segments;
     let m = Drillstring::new(&s).unwrap();
     let init = m.initial_state().unwrap();
     let w = 15.0_f64;

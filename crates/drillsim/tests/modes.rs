@@ -1,8 +1,8 @@
 //! Natural frequencies: the discrete chain's exact dispersion, convergence to the continuous
 //! rod, and the paper's Sec. V frequencies for the Table C1 string.
 
-use drillsim::analysis::linear::jacobian;
-use drillsim::analysis::modes::{chain_modes, modes};
+use drillsim::analysis::linear::{jacobian, sparse_jacobian, SparseJacobian};
+use drillsim::analysis::modes::{chain_modes, chain_modes_with, modes, modes_with, EigenPath};
 use drillsim::bondgraph::{Graph, NoLaw, Plan};
 use drillsim::scenario::Scenario;
 use std::f64::consts::PI;
@@ -42,7 +42,26 @@ fn uniform_fixed_free_chain_matches_the_discrete_dispersion() {
         .iter()
         .map(|&e| plan.state_index(e).unwrap())
         .collect();
+    // The sparse Jacobian holds the dense one's entries, and both eigensolvers give the
+    // discrete dispersion.
+    let sparse = sparse_jacobian(&plan, 0.0, &x, &[], &vec![1.0; plan.n_states()]);
+    for i in 0..plan.n_states() {
+        for j in 0..plan.n_states() {
+            assert_eq!(sparse.get(i, j), jac[(i, j)], "entry ({i}, {j})");
+        }
+    }
+    let jac = SparseJacobian::from_dense(&jac);
     let (modes, _) = chain_modes(&jac, &p, &vec![m; n], &q, 0).unwrap();
+    let (tri, _) = chain_modes_with(&jac, &p, &vec![m; n], &q, 0, EigenPath::Tridiagonal).unwrap();
+    for j in 1..=n {
+        let exact =
+            2.0 * (k / m).sqrt() * ((2 * j - 1) as f64 * PI / (2.0 * (2 * n + 1) as f64)).sin();
+        assert!(
+            (tri.omega_rad_s[j - 1] - exact).abs() <= 1e-12 * exact.max(1.0),
+            "bisection, mode {j}: {} vs {exact}",
+            tri.omega_rad_s[j - 1]
+        );
+    }
     for j in 1..=n {
         let exact =
             2.0 * (k / m).sqrt() * ((2 * j - 1) as f64 * PI / (2.0 * (2 * n + 1) as f64)).sin();
@@ -170,5 +189,48 @@ fn paper_text_preset_reproduces_the_first_four() {
         }
         // Modes 5–8 fall low: the 10-segment pipe's dispersion (docs/analysis.md).
         assert!(got[7] < paper[7]);
+    }
+}
+
+/// The bisection path against the dense one on a long string (1/150/150, 302 nodes per
+/// chain): every frequency to 1e-10 of the largest, and the shapes of the lowest modes.
+#[test]
+fn long_string_bisection_agrees_with_the_dense_solver() {
+    let mut s = Scenario::default();
+    s.string.pipe.segments = 150;
+    s.string.collar.segments = 150;
+    let dense = modes_with(&s, EigenPath::Dense).unwrap();
+    let tri = modes_with(&s, EigenPath::Tridiagonal).unwrap();
+    for (a, b, what) in [
+        (&dense.torsional, &tri.torsional, "torsional"),
+        (
+            &dense.axial_off_bottom,
+            &tri.axial_off_bottom,
+            "axial off bottom",
+        ),
+        (
+            &dense.axial_on_bottom,
+            &tri.axial_on_bottom,
+            "axial on bottom",
+        ),
+    ] {
+        let top = a.omega_rad_s.last().copied().unwrap();
+        let mut worst_rel: f64 = 0.0;
+        for (k, (x, y)) in a.omega_rad_s.iter().zip(&b.omega_rad_s).enumerate() {
+            assert!((x - y).abs() <= 1e-10 * top, "{what} mode {k}: {x} vs {y}");
+            worst_rel = worst_rel.max((x - y).abs() / x);
+        }
+        assert!(
+            worst_rel < 1e-8,
+            "{what}: worst relative difference {worst_rel:e}"
+        );
+        for k in 0..5 {
+            let d = a.shapes[k]
+                .iter()
+                .zip(&b.shapes[k])
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(d < 1e-8, "{what} shape {k}: differs by {d:e}");
+        }
     }
 }

@@ -31,6 +31,78 @@ pub enum Equation {
 /// No equilibrium: the Newton solve failed, with its reason.
 pub struct EquilibriumError(pub String);
 
+/// Up to this many unknowns the Newton matrix is dense; above, banded (a long string's
+/// equilibrium has thousands of unknowns, each coupled to its neighbours only).
+const DENSE_UNKNOWNS: usize = 400;
+
+/// Newton's method on a banded difference Jacobian (reverse Cuthill–McKee order, column
+/// groups: `solver::jacobian`), for long strings. Falls back to nothing: a pattern with
+/// rows or columns too full for the band is an error that names it.
+#[allow(clippy::too_many_arguments)]
+fn solve_banded(
+    x: &mut [f64],
+    u: &mut [f64],
+    unknowns: &[Unknown],
+    scale: &[f64],
+    residual: &mut impl FnMut(&[f64], &[f64], &mut [f64]),
+    get: impl Fn(&[f64], &[f64], Unknown) -> f64,
+    put: fn(&mut [f64], &mut [f64], Unknown, f64),
+    r0: f64,
+) -> Result<f64, EquilibriumError> {
+    use crate::solver::jacobian::{detect_pattern, BandJacobian};
+    let n = unknowns.len();
+    let (mut xw, mut uw) = (x.to_vec(), u.to_vec());
+    let mut at = |v: &[f64], r: &mut [f64]| {
+        for (j, &k) in unknowns.iter().enumerate() {
+            put(&mut xw, &mut uw, k, v[j]);
+        }
+        residual(&xw, &uw, r);
+    };
+    let mut v: Vec<f64> = unknowns.iter().map(|&k| get(x, u, k)).collect();
+    let mut r = vec![0.0; n];
+    at(&v, &mut r);
+    let pattern = detect_pattern(&v, scale, &r, &mut at);
+    let mut jac = BandJacobian::new(&pattern, None, scale);
+    if jac.dropped() > 0 {
+        return Err(EquilibriumError(format!(
+            "{} Jacobian entries fall outside the band of the equilibrium's {n} unknowns",
+            jac.dropped()
+        )));
+    }
+    let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    for _ in 0..20 {
+        jac.evaluate(&v, &r, scale, &mut at);
+        // (0·I − J) s = r is the Newton step J s = −r.
+        jac.factor(0.0).map_err(|e| {
+            EquilibriumError(format!(
+                "singular Jacobian: unknown {} is not determined by the equations",
+                e.column
+            ))
+        })?;
+        let mut step = r.clone();
+        jac.solve(&mut step);
+        if step.iter().any(|s| !s.is_finite()) {
+            return Err(EquilibriumError(
+                "singular Jacobian: an unknown is not determined by the equations".into(),
+            ));
+        }
+        for (vj, s) in v.iter_mut().zip(&step) {
+            *vj += s;
+        }
+        at(&v, &mut r);
+        if norm(&r) <= 1e-11 * r0 {
+            for (j, &k) in unknowns.iter().enumerate() {
+                put(x, u, k, v[j]);
+            }
+            return Ok(norm(&r));
+        }
+    }
+    Err(EquilibriumError(format!(
+        "Newton did not converge; residual {:.3e}",
+        norm(&r)
+    )))
+}
+
 /// Solves for the unknowns, starting from (x, u); returns the final residual norm.
 pub fn solve<L: Law>(
     plan: &Plan<L>,
@@ -74,6 +146,9 @@ pub fn solve<L: Law>(
     let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
     residual(x, u, &mut r);
     let r0 = norm(&r).max(1.0);
+    if n > DENSE_UNKNOWNS {
+        return solve_banded(x, u, unknowns, scale, &mut residual, get, put, r0);
+    }
     for _ in 0..20 {
         let mut jac = Mat::<f64>::zeros(n, n);
         for (j, &k) in unknowns.iter().enumerate() {

@@ -158,41 +158,9 @@ impl BandJacobian {
             rows.extend_from_slice(col);
             ptr.push(rows.len());
         }
-        // Greedy column groups in band order: two columns conflict when a read row holds
-        // both (in the full pattern: a dropped entry would still spoil the difference).
-        let mut cols_of_row: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (i, cols) in pattern.iter().enumerate() {
-            if !dense_row[i] {
-                cols_of_row[i] = cols.iter().copied().filter(|&j| !dense_col[j]).collect();
-            }
-        }
-        let mut rows_of_col: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (i, cols) in cols_of_row.iter().enumerate() {
-            for &j in cols {
-                rows_of_col[j].push(i);
-            }
-        }
-        let mut color = vec![usize::MAX; n];
-        let mut groups: Vec<Vec<usize>> = vec![];
-        let mut taken = vec![usize::MAX; n + 1];
-        for &j in &order {
-            if dense_col[j] || rows_of_col[j].is_empty() {
-                continue;
-            }
-            for &i in &rows_of_col[j] {
-                for &c in &cols_of_row[i] {
-                    if color[c] != usize::MAX {
-                        taken[color[c]] = j;
-                    }
-                }
-            }
-            let g = (0..).find(|&g| taken[g] != j).unwrap();
-            color[j] = g;
-            if g == groups.len() {
-                groups.push(vec![]);
-            }
-            groups[g].push(j);
-        }
+        // Column groups in band order: two columns conflict when a read row holds both
+        // (in the full pattern: a left-out entry would still spoil the difference).
+        let groups = column_groups(pattern, &order, &dense_row, &dense_col);
         BandJacobian {
             n,
             order,
@@ -284,6 +252,102 @@ impl BandJacobian {
             b[j] = self.scratch[k] * self.scale[j];
         }
     }
+}
+
+/// Greedy column groups (a distance-2 colouring): no row outside `skip_row` holds two
+/// columns of one group, so one evaluation per group gives every column's differences.
+/// Columns are taken in `order`; those in `skip_col`, or in no read row, are left out.
+pub fn column_groups(
+    pattern: &Pattern,
+    order: &[usize],
+    skip_row: &[bool],
+    skip_col: &[bool],
+) -> Vec<Vec<usize>> {
+    let n = pattern.len();
+    let mut cols_of_row: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, cols) in pattern.iter().enumerate() {
+        if !skip_row[i] {
+            cols_of_row[i] = cols.iter().copied().filter(|&j| !skip_col[j]).collect();
+        }
+    }
+    let mut rows_of_col: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, cols) in cols_of_row.iter().enumerate() {
+        for &j in cols {
+            rows_of_col[j].push(i);
+        }
+    }
+    let mut color = vec![usize::MAX; n];
+    let mut groups: Vec<Vec<usize>> = vec![];
+    let mut taken = vec![usize::MAX; n + 1];
+    for &j in order {
+        if skip_col[j] || rows_of_col[j].is_empty() {
+            continue;
+        }
+        for &i in &rows_of_col[j] {
+            for &c in &cols_of_row[i] {
+                if color[c] != usize::MAX {
+                    taken[color[c]] = j;
+                }
+            }
+        }
+        let g = (0..).find(|&g| taken[g] != j).unwrap_or(0);
+        color[j] = g;
+        if g == groups.len() {
+            groups.push(vec![]);
+        }
+        groups[g].push(j);
+    }
+    groups
+}
+
+/// ∂f/∂x at x by central differences, one pair of evaluations per column group of
+/// `pattern` (rows → columns, a superset of the nonzeros): row i holds (j, ∂f_i/∂x_j).
+/// The step of state j is `rel · max(|x_j|, scale_j)`, as in the dense
+/// `analysis::linear::jacobian_of`, so the two agree entry by entry.
+pub fn central_differences(
+    x: &[f64],
+    scale: &[f64],
+    rel: f64,
+    pattern: &Pattern,
+    mut f: impl FnMut(&[f64], &mut [f64]),
+) -> Vec<Vec<(usize, f64)>> {
+    let n = x.len();
+    let order: Vec<usize> = (0..n).collect();
+    let none = vec![false; n];
+    let groups = column_groups(pattern, &order, &none, &none);
+    let mut rows_of_col: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, cols) in pattern.iter().enumerate() {
+        for &j in cols {
+            rows_of_col[j].push(i);
+        }
+    }
+    let mut out: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let (mut xp, mut fp, mut fm) = (x.to_vec(), vec![0.0; n], vec![0.0; n]);
+    for g in &groups {
+        for &j in g {
+            xp[j] = x[j] + rel * x[j].abs().max(scale[j]);
+        }
+        f(&xp, &mut fp);
+        for &j in g {
+            xp[j] = x[j] - rel * x[j].abs().max(scale[j]);
+        }
+        f(&xp, &mut fm);
+        for &j in g {
+            let h = rel * x[j].abs().max(scale[j]);
+            xp[j] = x[j];
+            for &i in &rows_of_col[j] {
+                let v = (fp[i] - fm[i]) / (2.0 * h);
+                if v != 0.0 {
+                    out[i].push((j, v));
+                }
+            }
+        }
+    }
+    for row in &mut out {
+        row.sort_unstable_by_key(|e| e.0);
+        row.dedup_by_key(|e| e.0);
+    }
+    out
 }
 
 /// Reverse Cuthill–McKee order of an undirected graph (adjacency lists): breadth-first
