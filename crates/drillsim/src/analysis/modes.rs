@@ -148,39 +148,36 @@ pub fn chain_modes_with(
         }
     };
     // (eigenvalue, unit eigenvector of S) in ascending order.
-    let (lam, vectors): (Vec<f64>, Box<dyn Fn(usize) -> Vec<f64>>) = if use_tridiagonal {
+    let pairs: Vec<(f64, Vec<f64>)> = if use_tridiagonal {
         let d: Vec<f64> = (0..n).map(|a| sym(a, a)).collect();
         let e: Vec<f64> = (0..n.saturating_sub(1)).map(|a| sym(a, a + 1)).collect();
-        let pairs = crate::linalg::tridiagonal::eigenpairs(&d, &e);
-        let lam = pairs.iter().map(|p| p.0).collect();
-        (lam, Box::new(move |k| pairs[k].1.clone()))
+        crate::linalg::tridiagonal::eigenpairs(&d, &e)
     } else {
-        let dense = Mat::<f64>::from_fn(n, n, |a, b| sym(a, b));
+        let dense = Mat::<f64>::from_fn(n, n, sym);
         let eig = dense
             .self_adjoint_eigen(Side::Lower)
             .map_err(|e| ModelError::Eigen(format!("{e:?}")))?;
-        let lam: Vec<f64> = (0..n).map(|k| eig.S()[k]).collect();
-        let u = eig.U().to_owned();
-        (lam, Box::new(move |k| (0..n).map(|a| u[(a, k)]).collect()))
+        (0..n)
+            .map(|k| (eig.S()[k], (0..n).map(|a| eig.U()[(a, k)]).collect()))
+            .collect()
     };
     let mut out = ChainModes {
         omega_rad_s: vec![],
         shapes: vec![],
     };
     let mut rigid_w = vec![];
-    for k in 0..n {
+    for (k, (lam, u)) in pairs.into_iter().enumerate() {
         if k < rigid {
-            rigid_w.push(lam[k].abs().sqrt());
+            rigid_w.push(lam.abs().sqrt());
             continue;
         }
-        let u = vectors(k);
         let mut shape: Vec<f64> = (0..n).map(|a| u[a] / inertia[a].sqrt()).collect();
         let big = shape
             .iter()
             .copied()
             .fold(0.0f64, |acc, v| if v.abs() > acc.abs() { v } else { acc });
         shape.iter_mut().for_each(|v| *v /= big);
-        out.omega_rad_s.push(lam[k].max(0.0).sqrt());
+        out.omega_rad_s.push(lam.max(0.0).sqrt());
         out.shapes.push(shape);
     }
     Ok((out, rigid_w))

@@ -187,13 +187,14 @@ mod tests {
         let eig = dense.self_adjoint_eigen(Side::Lower).unwrap();
         let vals = eigenvalues(&d, &e);
         let norm = 44.0;
-        for k in 0..n {
+        for (k, v) in vals.iter().enumerate() {
             let want = eig.S()[k];
-            assert!(
-                (vals[k] - want).abs() <= 1e-12 * norm,
-                "λ{k}: {} vs {want}",
-                vals[k]
-            );
+            assert!((v - want).abs() <= 1e-12 * norm, "λ{k}: {v} vs {want}");
+        }
+        // The eigenpairs' Rayleigh quotients are as good.
+        for (k, (v, _)) in eigenpairs(&d, &e).iter().enumerate() {
+            let want = eig.S()[k];
+            assert!((v - want).abs() <= 1e-12 * norm, "pair λ{k}: {v} vs {want}");
         }
         let mut lu = BandedLu::new(n, 1, 1);
         for k in [0, 1, 7, n / 2, n - 1] {
