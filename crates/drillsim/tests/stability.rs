@@ -172,3 +172,63 @@ fn the_jacobian_holds_the_chain_parameters_exactly() {
     // The top node's inertia is the derived one (kelly + table + n² rotor).
     assert_eq!(inertia(h.torsional_inertia[0]), m.top_inertia());
 }
+
+/// The sparse path (shift-invert Arnoldi on the banded Jacobian) against the dense one at
+/// 1/100/100 (815 states): every eigenvalue it reports is one of the dense path's to 1e-8,
+/// the rightmost ones are all among them, and the verdict is the same.
+#[test]
+fn sparse_spectrum_agrees_with_the_dense_one() {
+    use drillsim::analysis::stability::{stability_with, SpectrumPath};
+    let mut s = Scenario::default();
+    s.string.pipe.segments = 100;
+    s.string.collar.segments = 100;
+    let dense = stability_with(&s, SpectrumPath::Dense).unwrap();
+    let sparse = stability_with(&s, SpectrumPath::Sparse).unwrap();
+    assert!(
+        sparse.eigenvalues.len() >= 20,
+        "{}",
+        sparse.eigenvalue_search
+    );
+    let near = |re: f64, im: f64| {
+        dense
+            .eigenvalues
+            .iter()
+            .map(|e| ((e.re - re).powi(2) + (e.im - im).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min)
+    };
+    for e in &sparse.eigenvalues {
+        let mag = (e.re * e.re + e.im * e.im).sqrt();
+        let d = near(e.re, e.im);
+        assert!(
+            d <= 1e-8 * mag.max(1.0),
+            "λ = {} + {}i: nearest dense one {d:e} away",
+            e.re,
+            e.im
+        );
+    }
+    // The ten rightmost of the dense spectrum are found.
+    let mut right: Vec<_> = dense.eigenvalues.iter().collect();
+    right.sort_by(|a, b| b.re.total_cmp(&a.re));
+    for e in right.iter().take(10) {
+        let found = sparse.eigenvalues.iter().any(|f| {
+            ((f.re - e.re).powi(2) + (f.im - e.im).powi(2)).sqrt()
+                <= 1e-8 * (e.re.hypot(e.im)).max(1.0)
+        });
+        assert!(
+            found,
+            "rightmost λ = {} + {}i missing from the sparse set",
+            e.re, e.im
+        );
+    }
+    assert_eq!(dense.stable, sparse.stable);
+    assert!(
+        (dense.max_growth_rate - sparse.max_growth_rate).abs()
+            <= 1e-8 * dense.max_growth_rate.abs().max(1.0)
+    );
+    assert_eq!(dense.unstable.len(), sparse.unstable.len());
+    for (a, b) in dense.unstable.iter().zip(&sparse.unstable) {
+        for (x, y) in a.torsional_speed_shape.iter().zip(&b.torsional_speed_shape) {
+            assert!((x - y).abs() < 1e-6, "torsional shape {x} vs {y}");
+        }
+    }
+}

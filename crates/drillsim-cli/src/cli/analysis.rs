@@ -209,6 +209,7 @@ pub fn stability(
             );
         }
         println!("  {} neutral eigenvalues (|λ| ≤ 1e-9 ‖J‖: the bit angle, table angle and drilled depth integrators, and round-off splits of their zeros)", r.neutral);
+        println!("  searched: {}", r.eigenvalue_search);
     }
     if let Some(dir) = out {
         for f in crate::output::write_stability(&dir, &s, &r)? {

@@ -79,6 +79,7 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         ("modes", (10, 10)),
         ("modes", (20, 20)),
         ("modes", (200, 200)),
+        ("modes", (1000, 1000)),
     ] {
         let mut s = Scenario::default();
         s.string.depth_m = 2200.0;
@@ -102,6 +103,17 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
     println!(
         "| stability (Fig. 10 point) | 1/10/10 | {} | {:.1} |",
         Drillstring::new(&s)?.n_states(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    let mut long = Scenario::default();
+    long.string.pipe.segments = 1000;
+    long.string.collar.segments = 1000;
+    let t0 = Instant::now();
+    let r = drillsim::analysis::stability::stability(&long)?;
+    std::hint::black_box(&r);
+    println!(
+        "| stability (Fig. 10 point, sparse path) | 1/1000/1000 | {} | {:.1} |",
+        Drillstring::new(&long)?.n_states(),
         t0.elapsed().as_secs_f64() * 1e3
     );
     let t0 = Instant::now();

@@ -57,6 +57,8 @@ pub struct StabilityReport {
     pub unstable: Vec<UnstableMode>,
     /// Distance of each node below the top of the kelly (m), for the mode shapes.
     pub node_depth_m: Vec<f64>,
+    /// Which eigenvalues were sought: all (dense), or those nearest a shift (long strings).
+    pub eigenvalue_search: String,
 }
 
 /// The closed-loop Jacobian at steady drilling, and the model and state it was taken at.
@@ -119,8 +121,63 @@ pub fn linearise(
     Ok((jac, m, xz))
 }
 
+/// Above this many states (and without an observer in the loop) `stability` takes the
+/// sparse path: the Jacobian by central differences over its pattern, and the eigenvalues
+/// nearest a shift by shift-invert Arnoldi on the banded LU, instead of a dense n × n
+/// eigendecomposition (4 minutes and 2.6 GB at 1/1000/1000).
+pub const DENSE_STABILITY_STATES: usize = 1000;
+
+/// The shift of the sparse path (1/s): right of the stable spectrum, near the low modes
+/// where stick-slip and bit-bounce start.
+const SHIFT: f64 = 0.5;
+
+/// Krylov dimension of the sparse path.
+const KRYLOV: usize = 160;
+
+/// Which eigensolver `stability_with` uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpectrumPath {
+    /// Dense up to [`DENSE_STABILITY_STATES`] states or with an observer, sparse above.
+    Auto,
+    /// Every eigenvalue, by faer's dense eigensolver (the reference).
+    Dense,
+    /// The eigenvalues nearest the shift, by shift-invert Arnoldi.
+    Sparse,
+}
+
 /// Linearises steady drilling of scenario `s` under its drive (the law after any switch-on) and reports the rightmost eigenvalues.
 pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
+    stability_with(s, SpectrumPath::Auto)
+}
+
+/// One eigenvalue found and, for the unstable ones, the magnitudes of its eigenvector's
+/// components (in the scaled states).
+struct Found {
+    re: f64,
+    im: f64,
+    magnitudes: Option<Vec<f64>>,
+}
+
+/// [`stability`] with the eigensolver chosen.
+pub fn stability_with(s: &Scenario, path: SpectrumPath) -> Result<StabilityReport, ModelError> {
+    let probe = Drillstring::new(s)?;
+    let observer_fed = {
+        let init = probe.initial_state()?;
+        drive_for(&probe, &init)?.reads_observer()
+    };
+    let sparse = match path {
+        SpectrumPath::Auto => !observer_fed && probe.n_states() > DENSE_STABILITY_STATES,
+        SpectrumPath::Dense => false,
+        SpectrumPath::Sparse if observer_fed => {
+            return Err(ModelError::Unsupported(
+                "the sparse spectrum of an observer-fed loop: use the dense path".into(),
+            ))
+        }
+        SpectrumPath::Sparse => true,
+    };
+    if sparse {
+        return stability_sparse(s);
+    }
     let (jac, m, xz) = linearise(s, 1e-6)?;
     let n = jac.nrows();
     // Similarity-scale by the states' nominal sizes, D⁻¹ J D: same eigenvalues, balanced
@@ -135,47 +192,92 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     let err = |e| ModelError::Eigen(format!("{e:?}"));
     let eig = jac.eigen().map_err(err)?;
     let (vals, vecs) = (eig.S(), eig.U());
+    let found = (0..n)
+        .map(|k| {
+            let l = vals[k];
+            Found {
+                re: l.re,
+                im: l.im,
+                magnitudes: (l.re > 0.0 && l.im >= 0.0).then(|| {
+                    (0..n)
+                        .map(|i| {
+                            let c = vecs[(i, k)];
+                            (c.re * c.re + c.im * c.im).sqrt()
+                        })
+                        .collect()
+                }),
+            }
+        })
+        .collect();
+    let sampled = if n > m.n_states() {
+        sampled_loop_at(s, &m, &xz)?
+    } else {
+        None
+    };
+    Ok(report(
+        s,
+        &m,
+        &d,
+        norm,
+        found,
+        n - m.n_states(),
+        sampled,
+        format!("all {n} eigenvalues (dense)"),
+    ))
+}
+
+/// The report from the eigenvalues found: neutral ones counted, the rest listed in the
+/// upper half plane, the unstable ones with their node-speed shapes.
+#[allow(clippy::too_many_arguments)]
+fn report(
+    s: &Scenario,
+    m: &Drillstring,
+    d: &[f64],
+    norm: f64,
+    found: Vec<Found>,
+    observer_states: usize,
+    sampled: Option<SampledLoop>,
+    search: String,
+) -> StabilityReport {
     let mut eigenvalues = vec![];
     let mut unstable = vec![];
     let mut neutral = 0;
     let mut growth = f64::NEG_INFINITY;
     let st = |e: usize| m.plan().state_index(e).unwrap();
-    for k in 0..n {
-        let l = vals[k];
-        let mag = (l.re * l.re + l.im * l.im).sqrt();
+    for f in found {
+        let mag = (f.re * f.re + f.im * f.im).sqrt();
         if mag <= 1e-9 * norm {
             neutral += 1;
             continue;
         }
-        growth = growth.max(l.re);
-        if l.im < 0.0 {
+        growth = growth.max(f.re);
+        if f.im < 0.0 {
             continue; // its conjugate is listed
         }
         let ev = Eigenvalue {
-            re: l.re,
-            im: l.im,
-            damping_ratio: -l.re / mag,
+            re: f.re,
+            im: f.im,
+            damping_ratio: -f.re / mag,
         };
-        if l.re > 0.0 {
-            let shape = |inertias: &[usize]| -> Vec<f64> {
-                let v: Vec<f64> = inertias
-                    .iter()
-                    .map(|&e| {
-                        let c = vecs[(st(e), k)];
-                        // Back to momentum, then to speed.
-                        (c.re * c.re + c.im * c.im).sqrt()
-                            * d[st(e)]
-                            * m.speed(&unit(m.n_states(), st(e)), st(e))
-                    })
-                    .collect();
-                let big = v.iter().copied().fold(0.0, f64::max).max(1e-300);
-                v.iter().map(|x| x / big).collect()
-            };
-            unstable.push(UnstableMode {
-                eigenvalue: ev.clone(),
-                torsional_speed_shape: shape(&m.handles().torsional_inertia),
-                axial_speed_shape: shape(&m.handles().axial_mass),
-            });
+        if f.re > 0.0 {
+            if let Some(mags) = &f.magnitudes {
+                let shape = |inertias: &[usize]| -> Vec<f64> {
+                    let v: Vec<f64> = inertias
+                        .iter()
+                        .map(|&e| {
+                            // Back to momentum, then to speed.
+                            mags[st(e)] * d[st(e)] * m.speed(&unit(m.n_states(), st(e)), st(e))
+                        })
+                        .collect();
+                    let big = v.iter().copied().fold(0.0, f64::max).max(1e-300);
+                    v.iter().map(|x| x / big).collect()
+                };
+                unstable.push(UnstableMode {
+                    eigenvalue: ev.clone(),
+                    torsional_speed_shape: shape(&m.handles().torsional_inertia),
+                    axial_speed_shape: shape(&m.handles().axial_mass),
+                });
+            }
         }
         eigenvalues.push(ev);
     }
@@ -183,22 +285,124 @@ pub fn stability(s: &Scenario) -> Result<StabilityReport, ModelError> {
     unstable.sort_by(|a, b| b.eigenvalue.re.total_cmp(&a.eigenvalue.re));
     let mut depth: Vec<f64> = m.segments().iter().map(|g| g.top_m).collect();
     depth.push(m.segments().last().map_or(0.0, |g| g.top_m + g.length_m));
-    Ok(StabilityReport {
+    StabilityReport {
         rotary_speed_rad_s: s.operation.rotary_speed_rad_s,
         wob_n: s.operation.wob_n,
         stable: growth < 0.0,
-        observer_states: n - m.n_states(),
-        sampled: if n > m.n_states() {
-            sampled_loop_at(s, &m, &xz)?
-        } else {
-            None
-        },
+        observer_states,
+        sampled,
         max_growth_rate: growth,
         neutral,
         eigenvalues,
         unstable,
         node_depth_m: depth,
+        eigenvalue_search: search,
+    }
+}
+
+/// The sparse path: the plant-and-drive Jacobian over its pattern, balanced by the nominal
+/// scales, and the eigenvalues nearest [`SHIFT`] by shift-invert Arnoldi; each one kept is
+/// checked against the Jacobian itself (residual ≤ 1e-8 of |λ| + σ).
+fn stability_sparse(s: &Scenario) -> Result<StabilityReport, ModelError> {
+    use crate::solver::jacobian::{central_differences, detect_pattern, BandJacobian};
+    let mut s = s.clone();
+    s.initial.state = InitialKind::Steady;
+    let m = Drillstring::new(&s)?;
+    let init = m.initial_state()?;
+    let mut drive = drive_for(&m, &init)?;
+    drive.switch_on();
+    let x = start_state(&m, &init, &drive);
+    let mut sim = Simulation::new(&m, drive, false)?;
+    sim.set_profile(false);
+    let n = x.len();
+    let scales = m.nominal_scales();
+    let mut f0 = vec![0.0; n];
+    sim.rhs(0.0, &x, &mut f0);
+    let mut pattern = detect_pattern(&x, &scales, &f0, |x, dx| sim.rhs(0.0, x, dx));
+    for (row, extra) in pattern.iter_mut().zip(m.plan().state_dependencies()) {
+        row.extend(extra);
+        row.sort_unstable();
+        row.dedup();
+    }
+    let rows = central_differences(&x, &scales, 1e-6, &pattern, |x, dx| sim.rhs(0.0, x, dx));
+    // D⁻¹ J D, as the dense path.
+    let scaled: Vec<Vec<(usize, f64)>> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.iter()
+                .map(|&(j, v)| (j, v * scales[j] / scales[i]))
+                .collect()
+        })
+        .collect();
+    let mut col_sum = vec![0.0; n];
+    for r in &scaled {
+        for &(j, v) in r {
+            col_sum[j] += v.abs();
+        }
+    }
+    let norm = col_sum.iter().copied().fold(0.0, f64::max);
+    let mut band = BandJacobian::from_rows(&scaled, &vec![1.0; n]);
+    if band.dropped() > 0 {
+        return Err(ModelError::Unsupported(format!(
+            "{} Jacobian entries couple states too far apart for the banded shift-invert \
+             (a drive reading the whole string?); use a shorter string for the dense path",
+            band.dropped()
+        )));
+    }
+    band.factor(SHIFT)
+        .map_err(|e| ModelError::Eigen(format!("σI − J is singular at σ = {SHIFT}: {e}")))?;
+    let pairs = crate::linalg::arnoldi::shift_invert(n, SHIFT, KRYLOV, |v, out| {
+        out.copy_from_slice(v);
+        band.solve(out);
     })
+    .map_err(ModelError::Eigen)?;
+    let apply = |v: &[f64], out: &mut [f64]| {
+        for (i, r) in scaled.iter().enumerate() {
+            out[i] = r.iter().map(|&(j, a)| a * v[j]).sum();
+        }
+    };
+    let (mut jr, mut ji) = (vec![0.0; n], vec![0.0; n]);
+    let mut found = vec![];
+    for p in pairs {
+        apply(&p.vec_re, &mut jr);
+        apply(&p.vec_im, &mut ji);
+        // ‖J x − λ x‖ with x = xr + i xi, λ = a + ib.
+        let res: f64 = (0..n)
+            .map(|i| {
+                let r = jr[i] - (p.re * p.vec_re[i] - p.im * p.vec_im[i]);
+                let q = ji[i] - (p.re * p.vec_im[i] + p.im * p.vec_re[i]);
+                r * r + q * q
+            })
+            .sum::<f64>()
+            .sqrt();
+        let mag = (p.re * p.re + p.im * p.im).sqrt();
+        if res <= 1e-8 * (mag + SHIFT) {
+            let magnitudes = (p.re > 0.0 && p.im >= 0.0).then(|| {
+                (0..n)
+                    .map(|i| (p.vec_re[i].powi(2) + p.vec_im[i].powi(2)).sqrt())
+                    .collect()
+            });
+            found.push(Found {
+                re: p.re,
+                im: p.im,
+                magnitudes,
+            });
+        }
+    }
+    let count = found.len();
+    Ok(report(
+        &s,
+        &m,
+        &scales,
+        norm,
+        found,
+        0,
+        None,
+        format!(
+            "the {count} eigenvalues nearest σ = {SHIFT} 1/s that converged (shift-invert Arnoldi, {KRYLOV} Krylov vectors, each checked to 1e-8 against J) of {n}"
+        ),
+    ))
 }
 
 /// The observer-fed loop as it runs: the observer sampled at its rate, its channels'

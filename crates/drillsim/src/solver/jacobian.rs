@@ -178,6 +178,25 @@ impl BandJacobian {
         }
     }
 
+    /// The band of a given sparse matrix (rows of (column, value), sorted by column), for
+    /// solves with `d·I − A`; `dropped()` tells whether all of it fit.
+    pub fn from_rows(rows: &[Vec<(usize, f64)>], scale: &[f64]) -> Self {
+        let pattern: Pattern = rows
+            .iter()
+            .map(|r| r.iter().map(|e| e.0).collect())
+            .collect();
+        let mut jac = Self::new(&pattern, None, scale);
+        for j in 0..jac.n {
+            for k in jac.ptr[j]..jac.ptr[j + 1] {
+                let r = &rows[jac.rows[k]];
+                jac.values[k] = r
+                    .binary_search_by_key(&j, |e| e.0)
+                    .map_or(0.0, |at| r[at].1);
+            }
+        }
+        jac
+    }
+
     /// Sub- and superdiagonals of the band.
     pub fn bandwidths(&self) -> (usize, usize) {
         self.lu.bandwidths()
