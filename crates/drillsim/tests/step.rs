@@ -162,3 +162,38 @@ fn a_failing_controller_stops_the_run_at_its_time() {
         other => panic!("expected the controller's failure, got {other:?}"),
     }
 }
+
+/// The implicit method through the step API: advanced in 200 short intervals it finds the
+/// Jacobian's pattern once (the cache), and the trajectory is one run's within tolerance.
+/// At 60 rad/s steady drilling is stable (docs/analysis.md), so differences at the
+/// tolerance's level stay there instead of growing into a different stick-slip phase.
+#[test]
+fn the_implicit_method_advanced_in_short_intervals_matches_one_run() {
+    let text = "[operation]\nrotary_speed_rad_s = 60.0\n[simulation]\nmethod = \"ros34pw2\"\nduration_s = 20.0\nmetrics_window_s = 5.0\n";
+    let s = scenario(text);
+    let m = Drillstring::new(&s).unwrap();
+    let whole = drillsim::sim::run(&m, |_| {}).unwrap();
+    let mut stepper = Stepper::new(&m).unwrap();
+    for k in 1..=200 {
+        stepper.advance_to(0.1 * k as f64, |_| {}).unwrap();
+    }
+    let parts = stepper.finish();
+    let n = m.n_states() as u64;
+    // One pattern search (n evaluations) for the 200 calls, not 200.
+    assert!(
+        parts.solver.rhs_evals < whole.solver.rhs_evals + 2 * n + 200 * 20,
+        "{} evaluations in parts vs {} whole",
+        parts.solver.rhs_evals,
+        whole.solver.rhs_evals
+    );
+    // One row per output time, none doubled at the 200 seams.
+    assert_eq!(whole.rows.len(), parts.rows.len());
+    let w = column("bit_speed_rad_s");
+    let worst = whole
+        .rows
+        .iter()
+        .zip(&parts.rows)
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[w] - b[w]).abs()))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "time or bit speed differs by {worst}");
+}

@@ -724,8 +724,10 @@ impl HybridSystem for Simulation {
 
     fn output(&mut self, t: f64, x: &[f64]) {
         // A continued run (`Stepper::advance_to`) starts its output at its start time,
-        // which the last piece wrote already.
-        if self.rows.last().is_some_and(|r| t <= r[0]) {
+        // which the last piece wrote already — or wrote a rounding before it (0.39999…
+        // for 0.4): within a millionth of the output interval it is the same row.
+        let tol = 1e-6 * self.model.scenario().simulation.output_interval_s;
+        if self.rows.last().is_some_and(|r| t <= r[0] + tol) {
             return;
         }
         self.evaluate(t, x);
@@ -924,6 +926,8 @@ pub struct Stepper {
     x: Vec<f64>,
     t: f64,
     opts: Options,
+    /// The implicit method's set-up, kept across `advance_to` calls.
+    cache: solver::SolverCache,
     stats: Stats,
     wall: std::time::Duration,
     steady: SteadyDrilling,
@@ -963,6 +967,7 @@ impl Stepper {
             x,
             t: 0.0,
             opts,
+            cache: solver::SolverCache::default(),
             stats: Stats::default(),
             wall: start.elapsed(),
             steady: init.steady,
@@ -990,7 +995,15 @@ impl Stepper {
             return Ok(());
         }
         let start = std::time::Instant::now();
-        let st = solver::integrate(&mut self.sim, self.t, &mut self.x, t, &self.opts, progress)?;
+        let st = solver::integrate_with(
+            &mut self.sim,
+            self.t,
+            &mut self.x,
+            t,
+            &self.opts,
+            &mut self.cache,
+            progress,
+        )?;
         self.wall += start.elapsed();
         self.stats.steps += st.steps;
         self.stats.rejected += st.rejected;

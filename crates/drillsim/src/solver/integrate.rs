@@ -237,6 +237,37 @@ pub fn integrate<S: HybridSystem>(
     x: &mut [f64],
     t_end: f64,
     opts: &Options,
+    progress: impl FnMut(f64),
+) -> Result<Stats, SolveError> {
+    integrate_with(
+        sys,
+        t0,
+        x,
+        t_end,
+        opts,
+        &mut SolverCache::default(),
+        progress,
+    )
+}
+
+/// What the implicit method keeps between calls of [`integrate_with`] on one system: the
+/// Jacobian's pattern, order, band and column groups, found once (n evaluations) instead
+/// of at every call — a step API advanced in short intervals would pay them each time.
+#[derive(Default)]
+pub struct SolverCache {
+    implicit: Option<Implicit>,
+}
+
+/// [`integrate`], keeping the implicit method's set-up in `cache` for the next call on the
+/// same system. The Jacobian itself is taken afresh at each call's start (the caller may
+/// have changed the system in between).
+pub fn integrate_with<S: HybridSystem>(
+    sys: &mut S,
+    t0: f64,
+    x: &mut [f64],
+    t_end: f64,
+    opts: &Options,
+    cache: &mut SolverCache,
     mut progress: impl FnMut(f64),
 ) -> Result<Stats, SolveError> {
     let n = sys.dim();
@@ -281,17 +312,19 @@ pub fn integrate<S: HybridSystem>(
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
     st.rhs_evals += 1;
-    let mut implicit = if rosw {
+    if rosw && cache.implicit.as_ref().is_none_or(|imp| imp.dim() != n) {
         // The sparsity: what differences see here, and the system's own structure.
         let seen = detect_pattern(&y, &opts.abs_scale, &k1, |x, dx| sys.rhs(t, x, dx));
         st.rhs_evals += n as u64;
         let structure = sys.jacobian_structure();
         let jac = BandJacobian::new(&seen, structure.as_ref(), &opts.abs_scale);
-        st.bandwidth = jac.bandwidths();
-        Some(Implicit::new(jac, n))
-    } else {
-        None
-    };
+        cache.implicit = Some(Implicit::new(jac, n));
+    }
+    let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
+    if let Some(imp) = implicit.as_mut() {
+        imp.stale = true;
+        st.bandwidth = imp.jac.bandwidths();
+    }
     sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;

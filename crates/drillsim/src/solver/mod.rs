@@ -1,23 +1,25 @@
 //! Time integration of hybrid (switching) systems.
 //!
 //! The drillstring is a hybrid system: the stick state changes the vector field and
-//! resets the bit's momentum, and the rock contact switches on and off. The integrators are
-//! explicit embedded Runge–Kutta pairs, Bogacki–Shampine 3(2) (the default) and
-//! Dormand–Prince 5(4), with dense output, PI step-size control, and event location on the
-//! dense output. They are written here rather than taken from diffsol because the event
+//! resets the bit's momentum, and the rock contact switches on and off. One step loop
+//! (`integrate.rs`: dense output, PI step control, event location on the dense output)
+//! drives three methods: the explicit pairs Bogacki–Shampine 3(2) and Dormand–Prince 5(4),
+//! and the Rosenbrock–W method ROS34PW2 (`rosw.rs`) on a banded difference Jacobian
+//! (`jacobian.rs`). They are written here rather than taken from diffsol because the event
 //! handling must (a) stop exactly at each switch, (b) let the system change its mode and
 //! state there and restart, and (c) keep the step loop free of allocation and dynamic
 //! dispatch; diffsol's root finding stops but does not switch vector fields, and its 0.x
-//! API changes between minors. Why explicit: once the stick band removes the steep friction
-//! branch the model is only moderately stiff (|λ| ≈ 4.6e3 s⁻¹, the bit on the rock spring),
-//! so a stability-limited explicit step is cheaper than implicit solves; and why BS3: its
-//! stability region per evaluation is the larger (docs/solver.md, measured).
+//! API changes between minors. Which method when (docs/solver.md, measured): at 1/10/10 the
+//! model is only moderately stiff (|λ| ≈ 4.6e3 s⁻¹, the bit on the rock spring) and BS3's
+//! stability-bound step costs what ROS34PW2's accuracy-bound one does; finer strings are
+//! stiff (the damping's eigenvalues grow like N²) and ROS34PW2's cost grows linearly with
+//! the segment count. `Method::Auto` picks by the state count.
 
 mod integrate;
 pub mod jacobian;
 mod rosw;
 
-pub use integrate::{integrate, Method, Options, SolveError, Stats};
+pub use integrate::{integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats};
 
 /// Direction of the zero crossing that triggers an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -144,6 +144,11 @@ impl Implicit {
         }
     }
 
+    /// Order of the system.
+    pub(super) fn dim(&self) -> usize {
+        self.u[0].len()
+    }
+
     /// One step of size h from (t, y) with f0 = f(t, y): the solution into `ynew`, the
     /// error estimate into `err`, f(t + h, ynew) into `f1`. `ystage` and `fstage` are scratch.
     #[allow(clippy::too_many_arguments)]
