@@ -552,6 +552,12 @@ impl HybridSystem for Simulation {
         Some(self.model.plan().state_dependencies())
     }
 
+    fn changes_structure(&self, i: usize) -> bool {
+        // The drive's switch-on (conventional → LQR) and a schedule entry (which may switch
+        // drives) bring a new law's couplings.
+        matches!(i, EV_SWITCH | EV_SCHEDULE)
+    }
+
     fn changes_jacobian(&self, i: usize) -> bool {
         // The clocks of sampled drives, channels and the observer only change held inputs.
         !matches!(i, EV_SAMPLE | EV_CHANNEL | EV_OBSERVER)

@@ -313,12 +313,10 @@ pub fn integrate_with<S: HybridSystem>(
     sys.rhs(t, &y, &mut k1);
     st.rhs_evals += 1;
     if rosw && cache.implicit.as_ref().is_none_or(|imp| imp.dim() != n) {
-        // The sparsity: what differences see here, and the system's own structure.
-        let seen = detect_pattern(&y, &opts.abs_scale, &k1, |x, dx| sys.rhs(t, x, dx));
-        st.rhs_evals += n as u64;
-        let structure = sys.jacobian_structure();
-        let jac = BandJacobian::new(&seen, structure.as_ref(), &opts.abs_scale);
-        cache.implicit = Some(Implicit::new(jac, n));
+        cache.implicit = Some(Implicit::new(
+            set_up_jacobian(sys, t, &y, &k1, opts, &mut st),
+            n,
+        ));
     }
     let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
     if let Some(imp) = implicit.as_mut() {
@@ -514,6 +512,7 @@ pub fn integrate_with<S: HybridSystem>(
                     sys.handle_event(i, t, &mut y);
                     st.events += 1;
                     let mut switched = sys.changes_jacobian(i);
+                    let mut restructured = sys.changes_structure(i);
                     // Events due at the same time (two clocks ticking together): each is
                     // handled now, else its function would restart at zero and never cross.
                     let tol = 2e-12 * te.abs().max(1.0);
@@ -522,6 +521,7 @@ pub fn integrate_with<S: HybridSystem>(
                             sys.handle_event(j, t, &mut y);
                             st.events += 1;
                             switched |= sys.changes_jacobian(j);
+                            restructured |= sys.changes_structure(j);
                         }
                     }
                     if let Some(imp) = implicit.as_mut() {
@@ -529,6 +529,15 @@ pub fn integrate_with<S: HybridSystem>(
                     }
                     sys.rhs(t, &y, &mut k1);
                     st.rhs_evals += 1;
+                    if restructured {
+                        if let Some(imp) = implicit.as_mut() {
+                            // A rare event (a drive switching its law): the one place the
+                            // loop allocates, to find the new pattern and band.
+                            imp.jac = set_up_jacobian(sys, t, &y, &k1, opts, &mut st);
+                            imp.stale = true;
+                            st.bandwidth = imp.jac.bandwidths();
+                        }
+                    }
                     sys.events(t, &y, &mut g_old, true);
                 }
                 None => {
@@ -604,6 +613,22 @@ pub fn integrate_with<S: HybridSystem>(
     x.copy_from_slice(&y);
     progress(t);
     Ok(with_work(st, work))
+}
+
+/// The implicit method's Jacobian set-up at (t, y), f(t, y) = f0: the pattern by
+/// differences (n evaluations) joined with the system's structure, ordered and banded.
+fn set_up_jacobian<S: HybridSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    f0: &[f64],
+    opts: &Options,
+    st: &mut Stats,
+) -> BandJacobian {
+    let seen = detect_pattern(y, &opts.abs_scale, f0, |x, dx| sys.rhs(t, x, dx));
+    st.rhs_evals += y.len() as u64;
+    let structure = sys.jacobian_structure();
+    BandJacobian::new(&seen, structure.as_ref(), &opts.abs_scale)
 }
 
 fn with_work(mut st: Stats, work: Work) -> Stats {

@@ -96,11 +96,9 @@ impl BandJacobian {
         let keep = |i: usize, j: usize| !dense_row[i] && !dense_col[j];
         let mut by_col = vec![Vec::new(); n];
         let mut adj = vec![Vec::new(); n];
-        let mut dropped = 0;
         for (i, cols) in pattern.iter().enumerate() {
             for &j in cols {
                 if !keep(i, j) {
-                    dropped += 1;
                     continue;
                 }
                 by_col[j].push(i);
@@ -138,29 +136,58 @@ impl BandJacobian {
                 ku = ku.max(pj.saturating_sub(pi));
             }
         }
-        if let Some(st) = structure {
-            for (i, cols) in st.iter().enumerate() {
-                for &j in cols {
-                    let (pi, pj) = (position[i], position[j]);
-                    if keep(i, j) && pi <= pj + kl && pj <= pi + ku {
-                        by_col[j].push(i);
-                    } else if !seen[i].contains(&j) {
-                        dropped += 1;
-                    }
+        // Inside the band: the structure's entries (a contact open at the start), and the
+        // dense rows' and columns' near ones — a controller's stiff local loop (the motor
+        // current on the table speed) stays implicit while its reach along the string does not.
+        let in_band = |i: usize, j: usize| {
+            let (pi, pj) = (position[i], position[j]);
+            pi <= pj + kl && pj <= pi + ku
+        };
+        for (i, cols) in pattern.iter().enumerate() {
+            for &j in cols {
+                if in_band(i, j) && (!keep(i, j) || !seen[i].contains(&j)) {
+                    by_col[j].push(i);
                 }
             }
         }
         let mut ptr = vec![0];
         let mut rows = vec![];
-        for col in by_col.iter_mut() {
+        let mut kept_of_row: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (j, col) in by_col.iter_mut().enumerate() {
             col.sort_unstable();
             col.dedup();
+            for &i in col.iter() {
+                kept_of_row[i].push(j);
+            }
             rows.extend_from_slice(col);
             ptr.push(rows.len());
         }
-        // Column groups in band order: two columns conflict when a read row holds both
-        // (in the full pattern: a left-out entry would still spoil the difference).
-        let groups = column_groups(pattern, &order, &dense_row, &dense_col);
+        let total: usize = pattern.iter().map(Vec::len).sum();
+        let dropped = total - rows.len();
+        // Column groups in band order. A column read in a row conflicts with every other
+        // column that row depends on (in the full pattern: a left-out entry would still
+        // spoil the difference). A dense row is read at its in-band columns only; a dense
+        // column is perturbed alone.
+        let readers: Vec<Vec<usize>> = (0..n)
+            .map(|i| {
+                let cols = if dense_row[i] {
+                    &kept_of_row[i]
+                } else {
+                    &pattern[i]
+                };
+                cols.iter().copied().filter(|&j| !dense_col[j]).collect()
+            })
+            .collect();
+        let touching: Vec<Vec<usize>> = pattern
+            .iter()
+            .map(|cols| cols.iter().copied().filter(|&j| !dense_col[j]).collect())
+            .collect();
+        let mut groups = greedy_groups(&order, &readers, &touching, &dense_col);
+        for &j in &order {
+            if dense_col[j] && !by_col[j].is_empty() {
+                groups.push(vec![j]);
+            }
+        }
         BandJacobian {
             n,
             order,
@@ -282,28 +309,58 @@ pub fn column_groups(
     skip_row: &[bool],
     skip_col: &[bool],
 ) -> Vec<Vec<usize>> {
-    let n = pattern.len();
-    let mut cols_of_row: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (i, cols) in pattern.iter().enumerate() {
-        if !skip_row[i] {
-            cols_of_row[i] = cols.iter().copied().filter(|&j| !skip_col[j]).collect();
+    let rows: Vec<Vec<usize>> = pattern
+        .iter()
+        .enumerate()
+        .map(|(i, cols)| {
+            if skip_row[i] {
+                vec![]
+            } else {
+                cols.iter().copied().filter(|&j| !skip_col[j]).collect()
+            }
+        })
+        .collect();
+    greedy_groups(order, &rows, &rows, skip_col)
+}
+
+/// Greedy groups where row i is read at the columns `readers[i]` and depends on the
+/// columns `touching[i]` (readers ⊆ touching): a reader may share its group with no other
+/// column the row depends on.
+fn greedy_groups(
+    order: &[usize],
+    readers: &[Vec<usize>],
+    touching: &[Vec<usize>],
+    skip_col: &[bool],
+) -> Vec<Vec<usize>> {
+    let n = readers.len();
+    let mut reads: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut touches: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for i in 0..n {
+        for &j in &readers[i] {
+            reads[j].push(i);
         }
-    }
-    let mut rows_of_col: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (i, cols) in cols_of_row.iter().enumerate() {
-        for &j in cols {
-            rows_of_col[j].push(i);
+        for &j in &touching[i] {
+            touches[j].push(i);
         }
     }
     let mut color = vec![usize::MAX; n];
     let mut groups: Vec<Vec<usize>> = vec![];
     let mut taken = vec![usize::MAX; n + 1];
     for &j in order {
-        if skip_col[j] || rows_of_col[j].is_empty() {
+        if skip_col[j] || (reads[j].is_empty() && touches[j].is_empty()) {
             continue;
         }
-        for &i in &rows_of_col[j] {
-            for &c in &cols_of_row[i] {
+        // j read in row i: no other column of row i beside it; j touching row i: no
+        // reader of row i beside it.
+        for &i in &reads[j] {
+            for &c in &touching[i] {
+                if color[c] != usize::MAX {
+                    taken[color[c]] = j;
+                }
+            }
+        }
+        for &i in &touches[j] {
+            for &c in &readers[i] {
                 if color[c] != usize::MAX {
                     taken[color[c]] = j;
                 }
@@ -484,7 +541,8 @@ mod tests {
         pattern[0] = (0..n).collect();
         let jac = BandJacobian::new(&pattern, None, &vec![1.0; n]);
         assert_eq!(jac.bandwidths(), (1, 1));
-        assert_eq!(jac.dropped(), n);
+        // Its two entries inside the band stay.
+        assert_eq!(jac.dropped(), n - 2);
         assert_eq!(jac.groups(), 3);
     }
 }

@@ -65,6 +65,12 @@ pub trait HybridSystem {
     fn changes_jacobian(&self, _i: usize) -> bool {
         true
     }
+    /// Whether event i may change which states the derivatives depend on (a drive switching
+    /// its law): the implicit method then finds the pattern anew (n evaluations), since
+    /// the old one would miss the new law's couplings.
+    fn changes_structure(&self, _i: usize) -> bool {
+        false
+    }
     /// Name of state i, for error messages.
     fn state_name(&self, i: usize) -> String {
         format!("state {i}")

@@ -1,0 +1,103 @@
+//! ROS34PW2 on the drillstring: the Fig. 10 metrics as BS3 gives them, a drive that switches
+//! its law mid-run (the LQR of Fig. 11), and the step count's independence of the segment
+//! count.
+
+use drillsim::model::Drillstring;
+use drillsim::scenario::Scenario;
+use drillsim::sim::{run, RunResult};
+
+fn run_with(mut s: Scenario, method: &str) -> RunResult {
+    s.set(&format!("simulation.method={method}")).unwrap();
+    run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap()
+}
+
+fn fig(name: &str) -> Scenario {
+    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    Scenario::from_file(std::path::Path::new(&path)).unwrap()
+}
+
+/// Every metric of the convergence band within 0.5 % of BS3's (docs/solver.md).
+#[test]
+fn fig10_metrics_match_bs3() {
+    let (a, b) = (
+        run_with(Scenario::default(), "bs3"),
+        run_with(Scenario::default(), "ros34pw2"),
+    );
+    let (ma, mb) = (&a.metrics, &b.metrics);
+    assert_eq!(ma.stick_slip, mb.stick_slip);
+    assert_eq!(ma.bit_bounce, mb.bit_bounce);
+    for (name, x, y) in [
+        ("ssi", ma.ssi, mb.ssi),
+        ("stuck fraction", ma.stuck_fraction, mb.stuck_fraction),
+        (
+            "bit speed min",
+            ma.bit_speed_min_rad_s,
+            mb.bit_speed_min_rad_s,
+        ),
+        (
+            "bit speed max",
+            ma.bit_speed_max_rad_s,
+            mb.bit_speed_max_rad_s,
+        ),
+        (
+            "bit speed mean",
+            ma.bit_speed_mean_rad_s,
+            mb.bit_speed_mean_rad_s,
+        ),
+        ("mean ROP", ma.mean_rop_m_h, mb.mean_rop_m_h),
+    ] {
+        assert!(
+            (x - y).abs() <= 5e-3 * x.abs(),
+            "{name}: bs3 {x} vs ros34pw2 {y}"
+        );
+    }
+    // The work is the stability limit's, not the method's: far fewer steps.
+    assert!(
+        b.solver.steps * 3 < a.solver.steps,
+        "{} vs {}",
+        b.solver.steps,
+        a.solver.steps
+    );
+}
+
+/// The LQR switched on at 40 s reads states the conventional drive did not: the pattern is
+/// found anew at the switch, else the new feedback is explicit and the step collapses
+/// (685 337 steps before this was done, against BS3's 182 760).
+#[test]
+fn a_drive_switching_its_law_keeps_the_step() {
+    let (a, b) = (
+        run_with(fig("fig11"), "bs3"),
+        run_with(fig("fig11"), "ros34pw2"),
+    );
+    assert!(
+        b.solver.steps < a.solver.steps / 3,
+        "{} vs {}",
+        b.solver.steps,
+        a.solver.steps
+    );
+    assert!(!b.metrics.stick_slip && !b.metrics.bit_bounce);
+    assert!((a.metrics.ssi - b.metrics.ssi).abs() < 0.02 * a.metrics.ssi);
+}
+
+/// At 1/50/50 BS3's step shrinks with the segments; ROS34PW2's does not.
+#[test]
+fn the_step_count_does_not_grow_with_the_segments() {
+    let at = |segments: u32, method: &str| {
+        let mut s = Scenario::default();
+        s.string.pipe.segments = segments;
+        s.string.collar.segments = segments;
+        s.simulation.duration_s = 20.0;
+        s.simulation.metrics_window_s = 5.0;
+        run_with(s, method).solver.steps
+    };
+    let (r10, r50) = (at(10, "ros34pw2"), at(50, "ros34pw2"));
+    assert!(
+        r50 < r10 + r10 / 4,
+        "ros34pw2: {r10} steps at 1/10/10, {r50} at 1/50/50"
+    );
+    let b50 = at(50, "bs3");
+    assert!(
+        b50 > 10 * r50,
+        "bs3 {b50} vs ros34pw2 {r50} steps at 1/50/50"
+    );
+}
