@@ -541,8 +541,9 @@ mod tests {
         pattern[0] = (0..n).collect();
         let jac = BandJacobian::new(&pattern, None, &vec![1.0; n]);
         assert_eq!(jac.bandwidths(), (1, 1));
-        // Its two entries inside the band stay.
+        // Its two entries inside the band stay; the two columns they are read at go in
+        // groups of their own (every other column also moves the full row).
         assert_eq!(jac.dropped(), n - 2);
-        assert_eq!(jac.groups(), 3);
+        assert_eq!(jac.groups(), 5);
     }
 }
