@@ -207,3 +207,30 @@ fn mutated_scenarios_give_named_errors_or_finite_runs() {
     println!("{cases} cases: {tally:?}");
     assert!(tally.parse_errors + tally.invalid > cases / 4, "{tally:?}");
 }
+
+/// A field of the wrong type names its dotted path and its real line, in a nested table, in
+/// an array of tables, and in the drive (whose kind decides its fields).
+#[test]
+fn parse_errors_name_the_dotted_path_and_the_line() {
+    for (text, path, line) in [
+        (
+            "[string.collar]\nlength_m = 200.0\nouter_diameter_m = \"x\"\n",
+            "string.collar.outer_diameter_m",
+            "line 3",
+        ),
+        (
+            "[[schedule]]\nat_s = 1.0\n[[schedule]]\nat_s = \"later\"\n",
+            "schedule[1].at_s",
+            "line 4",
+        ),
+        (
+            "[drive]\nkind = \"strs\"\nstiffness_n_m_rad = \"stiff\"\n",
+            "drive.stiffness_n_m_rad",
+            "line 3",
+        ),
+    ] {
+        let e = Scenario::from_toml(text, "case").unwrap_err().to_string();
+        assert!(e.contains(path), "no '{path}' in: {e}");
+        assert!(e.contains(line), "no '{line}' in: {e}");
+    }
+}

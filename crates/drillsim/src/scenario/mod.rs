@@ -1007,15 +1007,9 @@ impl Scenario {
 
     /// Parses a scenario from TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        parse_toml(text).map_err(|message| ScenarioError::Parse {
             path: origin.into(),
-            // The parser quotes the offending line: a 100 000-element list is cut short.
-            message: e
-                .to_string()
-                .lines()
-                .map(clip)
-                .collect::<Vec<_>>()
-                .join("\n"),
+            message,
         })
     }
 
@@ -1285,4 +1279,27 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
     };
     *node = value;
     Ok(())
+}
+
+/// Deserializes a TOML document; the error names the dotted path of the field that failed
+/// (serde_path_to_error: the TOML error alone gives only its line) and quotes the line,
+/// clipped (a 100 000-element list is cut short).
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    let clipped = |e: &toml::de::Error| {
+        e.to_string()
+            .lines()
+            .map(clip)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| clipped(&e))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let field = e.path().to_string();
+        let inner = e.into_inner();
+        if field.is_empty() || field == "." {
+            clipped(&inner)
+        } else {
+            format!("field {field}: {}", clipped(&inner))
+        }
+    })
 }

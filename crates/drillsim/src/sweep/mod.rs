@@ -216,9 +216,9 @@ pub const MAX_CASES: usize = 10_000_000;
 impl Sweep {
     /// Parses a sweep file's text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, SweepError> {
-        toml::from_str(text).map_err(|e| SweepError::Parse {
+        crate::scenario::parse_toml(text).map_err(|message| SweepError::Parse {
             path: origin.into(),
-            message: e.to_string(),
+            message,
         })
     }
 
