@@ -23,8 +23,8 @@ fn cpu_seconds() -> f64 {
 }
 
 pub fn run(quick: bool) -> anyhow::Result<()> {
-    println!("| preset | states | nonlinear laws | nonzeros per RHS | ns per RHS | Fig. 10 wall (s) | Fig. 10 CPU (s) | steps | RHS evals | real-time factor | stick-slip | bit-bounce | SSI |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| preset | states | nonlinear laws | nonzeros per RHS | ns per RHS | Fig. 10 wall (s) | Fig. 10 CPU (s) | method | steps | RHS evals | real-time factor | stick-slip | bit-bounce | SSI |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for preset in ["paper-text", "paper-frequencies"] {
         let mut s = Scenario::default();
         s.apply_preset(preset)?;
@@ -59,11 +59,12 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         let (r, cpu) = best.expect("at least one run");
         let (sv, m) = (&r.solver, &r.metrics);
         println!(
-            "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {cpu:.3} | {} | {} | {:.0}× | {} | {} | {:.2} |",
+            "| {preset} | {} | {} | {} | {ns:.0} | {:.3} | {cpu:.3} | {} | {} | {} | {:.0}× | {} | {} | {:.2} |",
             model.n_states(),
             model.plan().n_nonlinear(),
             model.plan().nnz_per_evaluation(),
             sv.wall_s,
+            sv.method.split(' ').next().unwrap_or(""),
             sv.steps,
             sv.rhs_evals,
             sv.real_time_factor,
