@@ -61,6 +61,26 @@ pub struct StabilityReport {
     pub eigenvalue_search: String,
 }
 
+/// Steady drilling under the drive's law in force after any switch-on (the LQR of Fig. 11
+/// from 40 s, not the conventional drive before it; its angle reference starts at the table
+/// angle), the rock profile off: the scenario, model, simulation and state to linearise at,
+/// and whether the drive reads the observer.
+fn steady_system(
+    s: &Scenario,
+) -> Result<(Scenario, Drillstring, Simulation, Vec<f64>, bool), ModelError> {
+    let mut s = s.clone();
+    s.initial.state = InitialKind::Steady;
+    let m = Drillstring::new(&s)?;
+    let init = m.initial_state()?;
+    let mut drive = drive_for(&m, &init)?;
+    drive.switch_on();
+    let x = start_state(&m, &init, &drive);
+    let reads_observer = drive.reads_observer();
+    let mut sim = Simulation::new(&m, drive, false)?;
+    sim.set_profile(false);
+    Ok((s, m, sim, x, reads_observer))
+}
+
 /// The closed-loop Jacobian at steady drilling, and the model and state it was taken at.
 ///
 /// With an observer-fed drive (`feedback = "observer"`) the closed loop is plant, observer
@@ -71,18 +91,7 @@ pub fn linearise(
     s: &Scenario,
     rel_step: f64,
 ) -> Result<(faer::Mat<f64>, Drillstring, Vec<f64>), ModelError> {
-    let mut s = s.clone();
-    s.initial.state = InitialKind::Steady;
-    let m = Drillstring::new(&s)?;
-    let init = m.initial_state()?;
-    let mut drive = drive_for(&m, &init)?;
-    // The law in force after a switch-on (the LQR of Fig. 11 from 40 s), not the
-    // conventional drive before it; its angle reference starts at the table angle.
-    drive.switch_on();
-    let x = start_state(&m, &init, &drive);
-    let reads_observer = drive.reads_observer();
-    let mut sim = Simulation::new(&m, drive, false)?;
-    sim.set_profile(false);
+    let (s, m, mut sim, x, reads_observer) = steady_system(s)?;
     if !reads_observer {
         let jac = jacobian_of(&x, &m.nominal_scales(), rel_step, |x, dx| {
             sim.rhs(0.0, x, dx)
@@ -305,15 +314,7 @@ fn report(
 /// checked against the Jacobian itself (residual ≤ 1e-8 of |λ| + σ).
 fn stability_sparse(s: &Scenario) -> Result<StabilityReport, ModelError> {
     use crate::solver::jacobian::{central_differences, detect_pattern, BandJacobian};
-    let mut s = s.clone();
-    s.initial.state = InitialKind::Steady;
-    let m = Drillstring::new(&s)?;
-    let init = m.initial_state()?;
-    let mut drive = drive_for(&m, &init)?;
-    drive.switch_on();
-    let x = start_state(&m, &init, &drive);
-    let mut sim = Simulation::new(&m, drive, false)?;
-    sim.set_profile(false);
+    let (s, m, mut sim, x, _) = steady_system(s)?;
     let n = x.len();
     let scales = m.nominal_scales();
     let mut f0 = vec![0.0; n];
