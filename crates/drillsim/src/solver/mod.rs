@@ -19,7 +19,10 @@ mod integrate;
 pub mod jacobian;
 mod rosw;
 
-pub use integrate::{integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats};
+pub use integrate::{
+    integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats,
+    AUTO_IMPLICIT_STATES,
+};
 
 /// Direction of the zero crossing that triggers an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
