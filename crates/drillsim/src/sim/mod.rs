@@ -110,6 +110,9 @@ pub struct Simulation {
     pub(crate) observer: Option<Observer>,
     pub(crate) events: Vec<Event>,
     top_inertia: f64,
+    /// Each momentum state and the size beyond which it has diverged: 10⁶ times its nominal
+    /// size (a node at 10⁵ m/s, a rotation at 10⁶ ω_d), far past anything physical.
+    momentum_limits: Vec<(usize, f64)>,
     bit_inertia: f64,
     inductance: f64,
     middle: Option<MiddleProbe>,
@@ -227,6 +230,18 @@ impl Simulation {
             observer: None,
             events: vec![],
             top_inertia: model.top_inertia(),
+            momentum_limits: {
+                let scale = model.nominal_scales();
+                (0..model.n_states())
+                    .filter(|&i| {
+                        matches!(
+                            model.graph().elements[model.plan().state_element(i)].kind,
+                            crate::bondgraph::Kind::I { .. }
+                        )
+                    })
+                    .map(|i| (i, 1e6 * scale[i]))
+                    .collect()
+            },
             bit_inertia,
             inductance: s.motor.inductance_h,
             drive_period: period(s.measurement.drive_rate_hz),
@@ -717,7 +732,7 @@ impl HybridSystem for Simulation {
                 x[i.bit_momentum] / self.bit_inertia,
             ),
         ];
-        speeds.iter().find(|s| s.2.abs() > RUNAWAY_SPEED).map(|(name, k, w)| {
+        if let Some(e) = speeds.iter().find(|s| s.2.abs() > RUNAWAY_SPEED).map(|(name, k, w)| {
             SolveError::Runaway {
                 t,
                 what: format!(
@@ -725,7 +740,22 @@ impl HybridSystem for Simulation {
                     self.model.plan().state_name(*k)
                 ),
             }
-        })
+        }) {
+            return Some(e);
+        }
+        // Any other node diverging (an axial mode, the motor current) before it overflows.
+        self.momentum_limits
+            .iter()
+            .find(|&&(k, limit)| x[k].abs() > limit)
+            .map(|&(k, limit)| SolveError::Runaway {
+                t,
+                what: format!(
+                    "state '{}' is {:.3e}, beyond {:.1e} (10⁶ times its nominal size): the model diverged there",
+                    self.model.plan().state_name(k),
+                    x[k],
+                    limit
+                ),
+            })
     }
 
     fn output(&mut self, t: f64, x: &[f64]) {
@@ -1103,5 +1133,29 @@ impl Stepper {
             },
             steady: self.steady,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A node far beyond any physical speed stops the run with its name and the time, before
+    /// it overflows; a state within bounds does not.
+    #[test]
+    fn a_diverging_node_is_named() {
+        let m = Drillstring::new(&crate::scenario::Scenario::default()).unwrap();
+        let init = m.initial_state().unwrap();
+        let drive = drive_for(&m, &init).unwrap();
+        let x0 = start_state(&m, &init, &drive);
+        let sim = Simulation::new(&m, drive, false).unwrap();
+        assert!(sim.halt(1.0, &x0).is_none());
+        let k = m.plan().state_index(m.handles().axial_mass[5]).unwrap();
+        let mut x = x0.clone();
+        x[k] = 1e7 * m.nominal_scales()[k];
+        let e = sim.halt(2.5, &x).expect("a runaway");
+        let text = e.to_string();
+        assert!(text.contains("t = 2.5"), "{text}");
+        assert!(text.contains(m.plan().state_name(k)), "{text}");
     }
 }
