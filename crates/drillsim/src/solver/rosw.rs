@@ -150,7 +150,7 @@ impl Implicit {
     }
 
     /// One step of size h from (t, y) with f0 = f(t, y): the solution into `ynew`, the
-    /// error estimate into `err`, f(t + h, ynew) into `f1`. `ystage` and `fstage` are scratch.
+    /// error estimate into `err`, f(t + h, ynew) into `f1`; `ystage` is scratch.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn step<S: HybridSystem>(
         &mut self,
