@@ -43,20 +43,23 @@ pub fn eigenpairs(d: &[f64], e: &[f64]) -> Vec<(f64, Vec<f64>)> {
         .into_iter()
         .map(|guess| {
             let v = eigenvector(d, e, guess, &mut lu);
-            let mut rq = 0.0;
-            for i in 0..n {
-                let mut tv = d[i] * v[i];
-                if i > 0 {
-                    tv += e[i - 1] * v[i - 1];
-                }
-                if i + 1 < n {
-                    tv += e[i] * v[i + 1];
-                }
-                rq += v[i] * tv;
-            }
+            let rq = (0..n).map(|i| v[i] * row_times(d, e, &v, i)).sum();
             (rq, v)
         })
         .collect()
+}
+
+/// (T v)_i.
+#[inline]
+fn row_times(d: &[f64], e: &[f64], v: &[f64], i: usize) -> f64 {
+    let mut tv = d[i] * v[i];
+    if i > 0 {
+        tv += e[i - 1] * v[i - 1];
+    }
+    if i + 1 < v.len() {
+        tv += e[i] * v[i + 1];
+    }
+    tv
 }
 
 /// Bisection of every eigenvalue until its bracket is `rel` of its size (or a few ε‖T‖).
@@ -200,17 +203,9 @@ mod tests {
         for k in [0, 1, 7, n / 2, n - 1] {
             let v = eigenvector(&d, &e, vals[k], &mut lu);
             // Residual of T v = λ v, and the same vector as the dense one up to sign.
-            let mut r: f64 = 0.0;
-            for i in 0..n {
-                let mut tv = d[i] * v[i];
-                if i > 0 {
-                    tv += e[i - 1] * v[i - 1];
-                }
-                if i + 1 < n {
-                    tv += e[i] * v[i + 1];
-                }
-                r = r.max((tv - vals[k] * v[i]).abs());
-            }
+            let r = (0..n)
+                .map(|i| (row_times(&d, &e, &v, i) - vals[k] * v[i]).abs())
+                .fold(0.0, f64::max);
             assert!(r < 1e-10 * norm, "mode {k}: residual {r:e}");
             let dot: f64 = (0..n).map(|i| v[i] * eig.U()[(i, k)]).sum();
             assert!(
