@@ -10,6 +10,10 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // SIGINT and SIGTERM remove unfinished output before the program ends (output::atomic).
+    if let Err(e) = output::atomic::install_signal_cleanup() {
+        eprintln!("warning: cannot install the signal handler: {e}");
+    }
     if let Err(e) = cli::main() {
         eprintln!("error: {e:#}");
         std::process::exit(1);

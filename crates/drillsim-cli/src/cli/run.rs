@@ -14,7 +14,10 @@ pub fn run(args: &ScenarioArgs, out: Option<PathBuf>, quiet: bool) -> anyhow::Re
     let made = !dir.exists();
     std::fs::create_dir_all(&dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    // A signal during the run removes the folder this run made (output::atomic).
+    let guard = made.then(|| crate::output::atomic::FolderGuard::new(&dir));
     let result = run_into(&s, &model, &dir, quiet);
+    drop(guard);
     if result.is_err() && made {
         let _ = std::fs::remove_dir(&dir);
     }

@@ -161,8 +161,7 @@ pub fn run(l: &Loaded, o: &SweepOptions) -> anyhow::Result<Vec<Value>> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             let mut text = serde_json::to_vec_pretty(&manifest)?;
             text.push(b'\n');
-            write_atomic(&manifest_path, &text)
-                .with_context(|| format!("cannot write '{}'", manifest_path.display()))?;
+            write_atomic(&manifest_path, &text)?;
         }
         Err(e) => bail!("cannot read '{}': {e}", manifest_path.display()),
     }
@@ -224,7 +223,7 @@ pub fn run(l: &Loaded, o: &SweepOptions) -> anyhow::Result<Vec<Value>> {
                 write_error
                     .lock()
                     .expect("no poisoned lock")
-                    .get_or_insert(anyhow::anyhow!("cannot write '{}': {e}", path.display()));
+                    .get_or_insert(e);
             }
         }
         let mut line = serde_json::to_string(&row(c, &outcome)).expect("a row serialises");
@@ -468,15 +467,15 @@ fn write_tables(out: &Path, rows: &[Value], fields: &[String]) -> anyhow::Result
     }
     let csv = csv.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
     let parquet = parquet_bytes(rows, &columns)?;
-    for (name, bytes) in [
-        ("results.csv", csv),
-        ("results.parquet", parquet),
-        ("results.jsonl", jsonl),
-    ] {
-        let p = out.join(name);
-        write_atomic(&p, &bytes).with_context(|| format!("cannot write '{}'", p.display()))?;
-    }
-    Ok(())
+    // One set: the three tables always describe the same cases.
+    output::atomic::write_set(
+        &[
+            (out.join("results.csv"), &csv[..]),
+            (out.join("results.parquet"), &parquet[..]),
+            (out.join("results.jsonl"), &jsonl[..]),
+        ],
+        &[],
+    )
 }
 
 fn columns(fields: &[String]) -> Vec<String> {

@@ -1,45 +1,47 @@
 //! Results on disk: the time series (CSV), the summary (JSON) and the overview plots
-//! (PNG, SVG). Every file is written to a temporary name and renamed into place, so a
-//! failed run never leaves a half-written file.
+//! (PNG, SVG). Each command's files are written as one set ([`atomic`]): a failed or
+//! interrupted run leaves the previous set or none, never a half-written file.
 
+pub mod atomic;
 pub mod plot;
+
+pub use atomic::write_atomic;
 
 use drillsim::scenario::Scenario;
 use drillsim::sim::{RunResult, COLUMNS};
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` through a temporary file in the same directory.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
-}
-
-/// Creates `dir` and writes each (name, bytes) into it atomically; returns the paths.
+/// Creates `dir` and writes each (name, bytes) into it as one set ([`atomic::write_set`]);
+/// returns the paths.
 pub fn write_files<N: AsRef<str>>(
     dir: &Path,
     files: impl IntoIterator<Item = (N, Vec<u8>)>,
 ) -> anyhow::Result<Vec<PathBuf>> {
+    write_files_replacing(dir, files, &[])
+}
+
+/// [`write_files`], also removing the files named in `stale` (those of an older set that this
+/// one does not have, so that the folder never holds a mix of two runs).
+pub fn write_files_replacing<N: AsRef<str>>(
+    dir: &Path,
+    files: impl IntoIterator<Item = (N, Vec<u8>)>,
+    stale: &[&str],
+) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
-    let mut out = vec![];
-    for (name, bytes) in files {
-        let p = dir.join(name.as_ref());
-        write_atomic(&p, &bytes)
-            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", p.display()))?;
-        out.push(p);
-    }
-    Ok(out)
+    let files: Vec<(PathBuf, Vec<u8>)> = files
+        .into_iter()
+        .map(|(n, b)| (dir.join(n.as_ref()), b))
+        .collect();
+    let set: Vec<(PathBuf, &[u8])> = files.iter().map(|(p, b)| (p.clone(), &b[..])).collect();
+    let stale: Vec<PathBuf> = stale
+        .iter()
+        .map(|n| dir.join(n))
+        .filter(|p| !files.iter().any(|(q, _)| q == p))
+        .collect();
+    atomic::write_set(&set, &stale)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
 /// The time series as CSV text, one header row with units in the names.
@@ -322,7 +324,8 @@ pub fn write_stability(
         files.push(("unstable_modes.svg".into(), svg.into_bytes()));
         files.push(("unstable_modes.png".into(), png));
     }
-    write_files(dir, files)
+    // A stable point has no mode picture: an older run's must not stay beside its report.
+    write_files_replacing(dir, files, &["unstable_modes.svg", "unstable_modes.png"])
 }
 
 /// Writes compare.csv and compare.json (one row of metrics per run) and compare.png/svg
