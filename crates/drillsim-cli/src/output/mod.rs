@@ -155,7 +155,39 @@ pub fn write_run(
             },
         })
         .collect();
-    let (svg, png) = plot::overview_files(&result.rows, &title, &marks, result.observer.is_some())?;
+    let rows = &result.rows;
+    let span = (
+        rows.first().map_or(0.0, |r| r[0]),
+        rows.last().map_or(0.0, |r| r[0]),
+    );
+    // About 3 pixels of the picture's time axis.
+    let gap = 3e-3 * (span.1 - span.0);
+    let first = |col: &str| rows.first().map_or(0.0, |r| r[drillsim::sim::column(col)]);
+    let stuck = plot::intervals(
+        &result.events,
+        "stick",
+        "slip",
+        first("stuck") > 0.5,
+        span,
+        gap,
+    );
+    let off_bottom = plot::intervals(
+        &result.events,
+        "lift-off",
+        "touch-down",
+        first("wob_n") <= 0.0,
+        span,
+        gap,
+    );
+    let (svg, png) = plot::overview_files(&plot::Overview {
+        rows,
+        title: &title,
+        marks: &marks,
+        observer: result.observer.is_some(),
+        window: (result.metrics.window_start_s, result.metrics.window_end_s),
+        stuck: &stuck,
+        off_bottom: &off_bottom,
+    })?;
     let files = [
         ("timeseries.csv", csv),
         ("events.csv", events_csv(result)),

@@ -67,10 +67,20 @@ fn draw_mesh<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    let xr = chart.plotting_area().get_x_range();
+    let yr = chart.plotting_area().get_y_range();
+    let (xd, yd) = (
+        tick_decimals(xr.end - xr.start),
+        tick_decimals(yr.end - yr.start),
+    );
+    let x_fmt = move |v: &f64| tick_label(*v, xd);
+    let y_fmt = move |v: &f64| tick_label(*v, yd);
     chart
         .configure_mesh()
         .x_desc(x)
         .y_desc(y)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 12))
         .axis_desc_style(("sans-serif", 13))
         .light_line_style(RGBColor(235, 235, 235))
@@ -78,10 +88,62 @@ where
         .map_err(|e| anyhow::anyhow!("plot: {e:?}"))
 }
 
+/// Decimals that tell ticks apart on an axis spanning `span`: plotters puts at most ten ticks
+/// on an axis, at steps of 1, 2 or 5 (or 2.5) times a power of ten, so one digit below the
+/// tenth of the span is enough.
+fn tick_decimals(span: f64) -> usize {
+    let step = (span.abs() / 10.0).max(1e-12);
+    (1.0 - step.log10().floor()).clamp(0.0, 12.0) as usize
+}
+
+/// A tick label with at most `decimals` digits, trailing zeros dropped; never "-0" (a tick
+/// at zero that rounding left negative).
+fn tick_label(v: f64, decimals: usize) -> String {
+    let mut text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.truncate(text.trim_end_matches('0').trim_end_matches('.').len());
+    }
+    match text.strip_prefix('-') {
+        Some(rest) if rest == "0" => rest.to_string(),
+        _ => text,
+    }
+}
+
+/// What the overview figure draws: the time series, the marked events, the metrics window
+/// and the shaded intervals.
+pub struct Overview<'a> {
+    /// Output rows (`sim::COLUMNS`).
+    pub rows: &'a [[f64; NCOL]],
+    /// Figure title.
+    pub title: &'a str,
+    /// Dashed lines at schedule changes, layer changes, drive switches and stalls.
+    pub marks: &'a [Mark],
+    /// Whether the observer's columns are drawn (a fifth panel).
+    pub observer: bool,
+    /// The metrics window (start, end), s.
+    pub window: (f64, f64),
+    /// Intervals with the bit stuck (start, end), s: shaded in the speed panels.
+    pub stuck: &'a [(f64, f64)],
+    /// Intervals with the bit off bottom (start, end), s: shaded in the WOB and TOB panels.
+    pub off_bottom: &'a [(f64, f64)],
+}
+
+/// Which intervals a panel shades.
+#[derive(Clone, Copy, PartialEq)]
+enum Shade {
+    Stuck,
+    OffBottom,
+}
+
+const STUCK_SHADE: RGBColor = RGBColor(214, 39, 40);
+const OFF_BOTTOM_SHADE: RGBColor = RGBColor(148, 103, 189);
+const WINDOW_SHADE: RGBColor = RGBColor(120, 120, 120);
+
 /// One panel: a y-axis label and its curves (column, legend, scale, colour), and the
 /// curves drawn only where their column varies (the set points of an operation).
 struct Panel {
     ylabel: &'static str,
+    shade: Shade,
     curves: Vec<(&'static str, &'static str, f64, RGBColor)>,
     optional: Vec<(&'static str, &'static str, f64, RGBColor)>,
 }
@@ -97,6 +159,7 @@ fn panels(observer: bool) -> Vec<Panel> {
     let mut v = vec![
         Panel {
             ylabel: "speed (rad/s)",
+            shade: Shade::Stuck,
             curves: vec![
                 (
                     "table_speed_rad_s",
@@ -115,6 +178,7 @@ fn panels(observer: bool) -> Vec<Panel> {
         },
         Panel {
             ylabel: "surface torque (kN m)",
+            shade: Shade::Stuck,
             curves: vec![(
                 "surface_torque_n_m",
                 "surface torque",
@@ -125,6 +189,7 @@ fn panels(observer: bool) -> Vec<Panel> {
         },
         Panel {
             ylabel: "WOB (kN)",
+            shade: Shade::OffBottom,
             curves: vec![("wob_n", "weight on bit", 1e-3, RGBColor(148, 103, 189))],
             optional: vec![(
                 "indicated_wob_n",
@@ -135,6 +200,7 @@ fn panels(observer: bool) -> Vec<Panel> {
         },
         Panel {
             ylabel: "TOB (kN m)",
+            shade: Shade::OffBottom,
             curves: vec![("tob_n_m", "torque on bit", 1e-3, RGBColor(255, 127, 14))],
             optional: vec![],
         },
@@ -142,6 +208,7 @@ fn panels(observer: bool) -> Vec<Panel> {
     if observer {
         v.push(Panel {
             ylabel: "bit speed (rad/s): estimated vs true",
+            shade: Shade::Stuck,
             curves: vec![
                 ("bit_speed_rad_s", "true", 1.0, RGBColor(214, 39, 40)),
                 (
@@ -157,19 +224,14 @@ fn panels(observer: bool) -> Vec<Panel> {
     v
 }
 
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    rows: &[[f64; NCOL]],
-    title: &str,
-    marks: &[Mark],
-    observer: bool,
-) -> anyhow::Result<()>
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, o: &Overview) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    let root = canvas(root, title)?;
-    let panels = panels(observer);
+    let (rows, marks) = (o.rows, o.marks);
+    let root = canvas(root, o.title)?;
+    let panels = panels(o.observer);
     let areas = root.split_evenly((panels.len(), 1));
     let t0 = rows.first().map_or(0.0, |r| r[0]);
     let t1 = rows.last().map_or(1.0, |r| r[0]).max(t0 + 1e-9);
@@ -207,8 +269,39 @@ where
             .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
             .map_err(err)?;
         draw_mesh(&mut chart, "time (s)", panel.ylabel)?;
+        let (y0, y1) = (lo - pad, hi + pad);
+        // Behind the curves: the metrics window, then the stuck or off-bottom intervals.
+        let band = |(a, b): (f64, f64), color: RGBColor, alpha: f64| {
+            Rectangle::new(
+                [(a.max(t0), y0), (b.min(t1), y1)],
+                color.mix(alpha).filled(),
+            )
+        };
+        let window = chart
+            .draw_series([band(o.window, WINDOW_SHADE, 0.08)])
+            .map_err(err)?;
+        if k == 0 {
+            window.label("metrics window").legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 5), (x + 18, y + 5)],
+                    WINDOW_SHADE.mix(0.3).filled(),
+                )
+            });
+        }
+        let (intervals, color, alpha, what) = match panel.shade {
+            Shade::Stuck => (o.stuck, STUCK_SHADE, 0.15, "bit stuck"),
+            Shade::OffBottom => (o.off_bottom, OFF_BOTTOM_SHADE, 0.3, "bit off bottom"),
+        };
+        if !intervals.is_empty() {
+            chart
+                .draw_series(intervals.iter().map(|&i| band(i, color, alpha)))
+                .map_err(err)?
+                .label(what)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.4).filled())
+                });
+        }
         for (i, m) in marks.iter().enumerate() {
-            let (y0, y1) = (lo - pad, hi + pad);
             chart
                 .draw_series(DashedLineSeries::new(
                     [(m.time_s, y0), (m.time_s, y1)],
@@ -269,18 +362,48 @@ macro_rules! svg_and_png {
 }
 
 /// The overview figure as (SVG text, PNG bytes).
-pub fn overview_files(
-    rows: &[[f64; NCOL]],
-    title: &str,
-    marks: &[Mark],
-    observer: bool,
-) -> anyhow::Result<(String, Vec<u8>)> {
-    let size = if observer {
+pub fn overview_files(o: &Overview) -> anyhow::Result<(String, Vec<u8>)> {
+    let size = if o.observer {
         (SIZE.0, SIZE.1 * 5 / 4)
     } else {
         SIZE
     };
-    svg_and_png!(size, |root| draw(root, rows, title, marks, observer))
+    svg_and_png!(size, |root| draw(root, o))
+}
+
+/// The intervals in which a state holds, from the events that switch it on and off, merged
+/// where they are closer than `gap`, and at least `gap` wide: a lift-off of a millisecond
+/// stays visible on a picture of minutes.
+pub fn intervals(
+    events: &[drillsim::sim::Event],
+    on: &str,
+    off: &str,
+    initially: bool,
+    (t0, t1): (f64, f64),
+    gap: f64,
+) -> Vec<(f64, f64)> {
+    let mut v: Vec<(f64, f64)> = vec![];
+    let mut since = initially.then_some(t0);
+    let close = |a: f64, b: f64, v: &mut Vec<(f64, f64)>| {
+        let b = b.max(a + gap);
+        match v.last_mut() {
+            Some(last) if a - last.1 < gap => last.1 = last.1.max(b),
+            _ => v.push((a, b)),
+        }
+    };
+    for e in events {
+        if e.kind == on && since.is_none() {
+            since = Some(e.time_s);
+        } else if e.kind == off {
+            if let Some(a) = since.take() {
+                close(a, e.time_s, &mut v);
+            }
+        }
+    }
+    if let Some(a) = since {
+        close(a, t1, &mut v);
+    }
+    v
 }
 
 /// Encodes an RGB buffer as PNG with the `image` crate that plotters already builds.
@@ -306,8 +429,8 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
     let root = canvas(root, title)?;
-    let count = shapes.len().min(8);
-    let areas = root.split_evenly((2, 4));
+    let count = shapes.len().min(MODE_PANELS);
+    let areas = root.split_evenly(mode_grid(count));
     let dmax = depth.last().copied().unwrap_or(1.0).max(1e-9);
     for (k, area) in areas.iter().enumerate().take(count) {
         let mut chart = ChartBuilder::on(area)
@@ -347,7 +470,17 @@ where
     Ok(())
 }
 
-/// Mode-shape figure as (SVG text, PNG bytes).
+/// At most this many mode panels in one figure (the first modes).
+const MODE_PANELS: usize = 8;
+
+/// Rows and columns of panels for `count` modes: up to four in a row, so that one or two
+/// unstable modes fill their picture rather than a corner of a 2 × 4 grid.
+fn mode_grid(count: usize) -> (usize, usize) {
+    let columns = count.clamp(1, 4);
+    (count.max(1).div_ceil(columns), columns)
+}
+
+/// Mode-shape figure as (SVG text, PNG bytes), sized to its panels (400 × 500 px each).
 pub fn mode_shapes_files(
     title: &str,
     depth: &[f64],
@@ -355,7 +488,9 @@ pub fn mode_shapes_files(
     shapes: &[Vec<f64>],
     xlabel: &str,
 ) -> anyhow::Result<(String, Vec<u8>)> {
-    svg_and_png!((1600, 1000), |root| mode_shapes(
+    let (rows, columns) = mode_grid(shapes.len().min(MODE_PANELS));
+    let size = ((400 * columns).max(800) as u32, (500 * rows + 60) as u32);
+    svg_and_png!(size, |root| mode_shapes(
         root, title, depth, omega, shapes, xlabel
     ))
 }
@@ -392,10 +527,27 @@ where
     for (k, area) in areas.iter().enumerate() {
         let lo = gains.iter().map(|g| g[k]).fold(f64::INFINITY, f64::min);
         let hi = gains.iter().map(|g| g[k]).fold(f64::NEG_INFINITY, f64::max);
-        let pad = 0.1 * (hi - lo).max(1e-3 * hi.abs().max(1e-12));
+        // A gain that varies by less than 1 % of its size is drawn on a ±10 % axis and says
+        // so: a flat line on an axis of 4.5879–4.5887 reads as a variation that is not there.
+        let size = hi.abs().max(lo.abs()).max(1e-12);
+        let flat = hi - lo < 0.01 * size;
+        let pad = if flat { 0.1 * size } else { 0.1 * (hi - lo) };
         let mut chart = ChartBuilder::on(area)
             .margin(6)
             .margin_right(28)
+            .caption(
+                if flat {
+                    format!(
+                        "{} constant within 1 %: {:.5} … {:.5}",
+                        &units[k][..2],
+                        lo,
+                        hi
+                    )
+                } else {
+                    String::new()
+                },
+                ("sans-serif", 13),
+            )
             .x_label_area_size(30)
             .y_label_area_size(70)
             .build_cartesian_2d(d0..d1, (lo - pad)..(hi + pad))
@@ -441,7 +593,7 @@ where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
-    let root = canvas(root, "bit speed (red) and rotary table speed (blue)")?;
+    let root = canvas(root, "bit and rotary table speed")?;
     let areas = root.split_evenly((runs.len().max(1), 1));
     let (cb, ct) = (column("bit_speed_rad_s"), column("table_speed_rad_s"));
     let lo = runs
@@ -465,18 +617,22 @@ where
             .build_cartesian_2d(0.0..t1, lo..hi)
             .map_err(err)?;
         draw_mesh(&mut chart, "time (s)", "speed (rad/s)")?;
-        chart
-            .draw_series(LineSeries::new(
-                rows.iter().map(|r| (r[0], r[ct])),
-                RGBColor(31, 119, 180).stroke_width(1),
-            ))
-            .map_err(err)?;
-        chart
-            .draw_series(LineSeries::new(
-                rows.iter().map(|r| (r[0], r[cb])),
-                RGBColor(214, 39, 40).stroke_width(1),
-            ))
-            .map_err(err)?;
+        for (col, label, color) in [
+            (ct, "rotary table", RGBColor(31, 119, 180)),
+            (cb, "bit", RGBColor(214, 39, 40)),
+        ] {
+            chart
+                .draw_series(LineSeries::new(
+                    rows.iter().map(|r| (r[0], r[col])),
+                    color.stroke_width(1),
+                ))
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -827,4 +983,98 @@ pub fn lines_files(
     svg_and_png!((1000, 700), |root| lines_against(
         root, title, x_label, y_label, series
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_have_no_negative_zero_and_enough_digits() {
+        assert_eq!(tick_label(-1e-17, tick_decimals(2.0)), "0");
+        assert_eq!(tick_label(-0.0, 0), "0");
+        assert_eq!(tick_label(-0.5, tick_decimals(2.0)), "-0.5");
+        assert_eq!(tick_label(0.25, tick_decimals(2.5)), "0.25");
+        assert_eq!(tick_label(15.0, tick_decimals(20.0)), "15");
+        assert_eq!(tick_label(120.0, tick_decimals(400.0)), "120");
+        assert_eq!(tick_label(4.5883, tick_decimals(1.0)), "4.59");
+    }
+
+    fn event(time_s: f64, kind: &'static str) -> drillsim::sim::Event {
+        drillsim::sim::Event {
+            time_s,
+            kind,
+            detail: String::new(),
+        }
+    }
+
+    #[test]
+    fn intervals_follow_their_events_merge_and_stay_visible() {
+        let ev = [
+            event(1.0, "stick"),
+            event(2.0, "slip"),
+            event(2.05, "stick"),
+            event(3.0, "slip"),
+            event(5.0, "lift-off"),
+            event(5.001, "touch-down"),
+            event(8.0, "stick"),
+        ];
+        // Merged across the 0.05 s gap, open at the end.
+        assert_eq!(
+            intervals(&ev, "stick", "slip", false, (0.0, 10.0), 0.1),
+            [(1.0, 3.0), (8.0, 10.0)]
+        );
+        // Stuck from the start; a slip first closes it.
+        assert_eq!(
+            intervals(&ev[1..2], "stick", "slip", true, (0.0, 10.0), 0.1),
+            [(0.0, 2.0)]
+        );
+        // A millisecond off bottom is drawn `gap` wide.
+        assert_eq!(
+            intervals(&ev, "lift-off", "touch-down", false, (0.0, 10.0), 0.1),
+            [(5.0, 5.1)]
+        );
+    }
+
+    #[test]
+    fn mode_pictures_have_as_many_panels_as_modes() {
+        assert_eq!(mode_grid(1), (1, 1));
+        assert_eq!(mode_grid(2), (1, 2));
+        assert_eq!(mode_grid(4), (1, 4));
+        assert_eq!(mode_grid(5), (2, 4));
+        assert_eq!(mode_grid(8), (2, 4));
+    }
+
+    #[test]
+    fn the_overview_shows_the_window_and_the_intervals() {
+        // Speeds through zero, so that a careless axis would print "-0".
+        let rows: Vec<[f64; NCOL]> = (0..=200)
+            .map(|i| {
+                let mut r = [0.0; NCOL];
+                r[0] = 0.05 * i as f64;
+                r[column("bit_speed_rad_s")] = (0.3 * i as f64).sin();
+                r[column("table_speed_rad_s")] = 0.5;
+                r[column("wob_n")] = 1e3 * (0.1 * i as f64).cos();
+                r
+            })
+            .collect();
+        let o = Overview {
+            rows: &rows,
+            title: "test",
+            marks: &[],
+            observer: false,
+            window: (5.0, 10.0),
+            stuck: &[(1.0, 2.0)],
+            off_bottom: &[(3.0, 3.5)],
+        };
+        let (svg, png) = overview_files(&o).unwrap();
+        for label in ["metrics window", "bit stuck", "bit off bottom"] {
+            assert!(svg.contains(label), "no '{label}' in the picture");
+        }
+        assert!(
+            !svg.contains(">-0<") && !svg.contains(">-0.0<"),
+            "a -0 tick"
+        );
+        assert!(png.starts_with(b"\x89PNG"));
+    }
 }
