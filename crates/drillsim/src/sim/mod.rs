@@ -112,7 +112,7 @@ pub struct Simulation {
     top_inertia: f64,
     /// Each momentum state and the size beyond which it has diverged: 10⁶ times its nominal
     /// size (a node at 10⁵ m/s, a rotation at 10⁶ ω_d), far past anything physical.
-    momentum_limits: Vec<(usize, f64)>,
+    state_limits: Vec<(usize, f64)>,
     bit_inertia: f64,
     inductance: f64,
     middle: Option<MiddleProbe>,
@@ -230,13 +230,17 @@ impl Simulation {
             observer: None,
             events: vec![],
             top_inertia: model.top_inertia(),
-            momentum_limits: {
+            state_limits: {
                 let scale = model.nominal_scales();
                 (0..model.n_states())
                     .filter(|&i| {
+                        // Momenta and spring deflections; not the integrated angles and
+                        // positions (bit angle, drilled depth), which grow without bound,
+                        // nor the rock contact's, which off bottom is a gap of any size.
                         matches!(
                             model.graph().elements[model.plan().state_element(i)].kind,
                             crate::bondgraph::Kind::I { .. }
+                                | crate::bondgraph::Kind::C(crate::bondgraph::CLaw::Linear { .. })
                         )
                     })
                     .map(|i| (i, 1e6 * scale[i]))
@@ -743,8 +747,9 @@ impl HybridSystem for Simulation {
         }) {
             return Some(e);
         }
-        // Any other node diverging (an axial mode, the motor current) before it overflows.
-        self.momentum_limits
+        // Any other momentum or deflection diverging (an axial mode, the motor current, a
+        // spring's stretch) before it overflows.
+        self.state_limits
             .iter()
             .find(|&&(k, limit)| x[k].abs() > limit)
             .map(|&(k, limit)| SolveError::Runaway {
@@ -1156,6 +1161,16 @@ mod tests {
         let e = sim.halt(2.5, &x).expect("a runaway");
         let text = e.to_string();
         assert!(text.contains("t = 2.5"), "{text}");
+        assert!(text.contains(m.plan().state_name(k)), "{text}");
+        // A spring's deflection likewise.
+        let k = m
+            .plan()
+            .state_index(m.handles().torsional_spring[3])
+            .unwrap();
+        let mut x = x0.clone();
+        x[k] = -1e7 * m.nominal_scales()[k];
+        let text = sim.halt(3.0, &x).expect("a runaway").to_string();
+        assert!(text.contains("t = 3"), "{text}");
         assert!(text.contains(m.plan().state_name(k)), "{text}");
     }
 }
