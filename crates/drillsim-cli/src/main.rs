@@ -15,7 +15,7 @@ fn main() {
         eprintln!("warning: cannot install the signal handler: {e}");
     }
     if let Err(e) = cli::main() {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", cli::shorten(&format!("{e:#}")));
         std::process::exit(1);
     }
 }

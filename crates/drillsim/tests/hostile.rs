@@ -4,8 +4,9 @@
 //! a model whose short run holds only finite numbers; never a panic.
 //!
 //! `cargo test --release --test hostile` runs 400 cases drawn with a fixed seed;
-//! `DRILLSIM_HOSTILE_CASES=100000 cargo test --release --test hostile -- --nocapture` is the
-//! campaign of docs/hostile-input.md (it prints the counts per outcome).
+//! `scripts/hostile-campaign.sh --cases N` (`DRILLSIM_HOSTILE_CASES=N`, and
+//! `DRILLSIM_HOSTILE_SEED`) is the campaign of docs/hostile-input.md (it prints the counts
+//! per outcome).
 
 use drillsim::model::{Drillstring, Params};
 use drillsim::scenario::Scenario;
@@ -172,7 +173,11 @@ fn mutated_scenarios_give_named_errors_or_finite_runs() {
             (name.clone(), v, out)
         })
         .collect();
-    let mut rng = SplitMix64::new(20261215);
+    let seed = std::env::var("DRILLSIM_HOSTILE_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20261215);
+    let mut rng = SplitMix64::new(seed);
     let mut tally = Tally::default();
     let mut done = 0;
     while done < cases {
@@ -232,5 +237,54 @@ fn parse_errors_name_the_dotted_path_and_the_line() {
         let e = Scenario::from_toml(text, "case").unwrap_err().to_string();
         assert!(e.contains(path), "no '{path}' in: {e}");
         assert!(e.contains(line), "no '{line}' in: {e}");
+    }
+}
+
+/// A number or a list for a field of named choices names the field and its choices (serde
+/// alone says "invalid type: unit variant, expected string only").
+#[test]
+fn a_choice_field_given_a_number_lists_its_choices() {
+    for (arg, needles) in [
+        (
+            "initial.state=1",
+            &["initial.state", "`steady`", "`off-bottom`"][..],
+        ),
+        (
+            "simulation.method=[1]",
+            &["simulation.method", "`ros34pw2`"][..],
+        ),
+    ] {
+        let e = Scenario::default().set(arg).unwrap_err().to_string();
+        for n in needles {
+            assert!(e.contains(n), "{arg}: no '{n}' in: {e}");
+        }
+    }
+}
+
+/// A section the run does not use is still checked: no NaN or inf is accepted anywhere, and
+/// the observer's ranges hold while it is off (both found by the command-line campaign).
+#[test]
+fn unused_sections_are_checked_too() {
+    for (arg, needle) in [
+        (
+            "initial.off_bottom_m=inf",
+            "initial.off_bottom_m = inf: must be a finite number",
+        ),
+        (
+            "observer.measurement.hook_load.delay_s=nan",
+            "observer.measurement.hook_load.delay_s",
+        ),
+        (
+            "observer.rate_hz=-5",
+            "observer.rate_hz = -5: must lie in [1, 10000]",
+        ),
+    ] {
+        let mut s = Scenario::default();
+        assert!(
+            !s.observer.enabled && s.initial.state != drillsim::scenario::InitialKind::OffBottom
+        );
+        s.set(arg).unwrap();
+        let e = drillsim::error_chain(&Params::new(s).unwrap_err());
+        assert!(e.contains(needle), "{arg}: no '{needle}' in: {e}");
     }
 }

@@ -367,7 +367,17 @@ pub enum Command {
 }
 
 pub fn main() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Help and version go to stdout as clap prints them.
+        Err(e) if !e.use_stderr() => e.exit(),
+        // A usage error echoes the argument: cut, so a 100 000-character one is not echoed whole.
+        Err(e) => {
+            let text = e.render().to_string();
+            eprint!("{}", shorten(&text));
+            std::process::exit(e.exit_code());
+        }
+    };
     match cli.command {
         Command::Run {
             scenario,
@@ -499,6 +509,36 @@ pub fn main() -> anyhow::Result<()> {
         Command::Observe { quick, design, out } => observe::observe(quick, &design, &out),
     }
 }
+
+/// A message with every overlong word (a path or an argument of more than
+/// [`LONGEST_WORD`] characters) cut to its start and its length.
+pub fn shorten(message: &str) -> String {
+    let mut out = String::with_capacity(message.len().min(8192));
+    let mut word = String::new();
+    let flush = |word: &mut String, out: &mut String| {
+        let n = word.chars().count();
+        if n > LONGEST_WORD {
+            out.extend(word.chars().take(100));
+            out.push_str(&format!("… ({n} characters)"));
+        } else {
+            out.push_str(word);
+        }
+        word.clear();
+    };
+    for c in message.chars() {
+        if c.is_whitespace() {
+            flush(&mut word, &mut out);
+            out.push(c);
+        } else {
+            word.push(c);
+        }
+    }
+    flush(&mut word, &mut out);
+    out
+}
+
+/// Longest word of a message printed whole (see [`shorten`]).
+pub const LONGEST_WORD: usize = 200;
 
 pub(crate) fn yes(b: bool) -> &'static str {
     if b {

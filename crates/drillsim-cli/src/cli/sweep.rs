@@ -52,17 +52,29 @@ pub struct Loaded {
 /// Reads, expands and validates a sweep file: one bad case value fails here, before any
 /// case runs, naming the case and the field.
 pub fn load(file: &Path) -> anyhow::Result<Loaded> {
-    let len = std::fs::metadata(file)
-        .with_context(|| format!("cannot read sweep file '{}'", file.display()))?
-        .len();
-    if len > MAX_SWEEP_FILE_BYTES {
+    // Read through a cap, not by the size the file claims: /dev/zero claims 0 bytes.
+    let mut bytes = vec![];
+    std::fs::File::open(file)
+        .and_then(|f| {
+            std::io::Read::read_to_end(
+                &mut std::io::Read::take(f, MAX_SWEEP_FILE_BYTES + 1),
+                &mut bytes,
+            )
+        })
+        .with_context(|| format!("cannot read sweep file '{}'", file.display()))?;
+    if bytes.len() as u64 > MAX_SWEEP_FILE_BYTES {
         bail!(
-            "sweep file '{}' is {len} bytes; a sweep file is at most {MAX_SWEEP_FILE_BYTES}",
+            "sweep file '{}' is larger than {MAX_SWEEP_FILE_BYTES} bytes; a sweep file is a short TOML file",
             file.display()
         );
     }
-    let text = std::fs::read_to_string(file)
-        .with_context(|| format!("cannot read sweep file '{}'", file.display()))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        anyhow::anyhow!(
+            "sweep file '{}' is not UTF-8 text (invalid byte at offset {})",
+            file.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })?;
     let sweep = Sweep::from_toml(&text, &file.display().to_string())?;
     prepare(sweep, file.parent().unwrap_or(Path::new(".")))
 }
@@ -132,6 +144,12 @@ pub fn sweep(o: &SweepOptions) -> anyhow::Result<()> {
 /// Runs a loaded sweep (resuming what its folder holds); returns every row, sorted by case.
 pub fn run(l: &Loaded, o: &SweepOptions) -> anyhow::Result<Vec<Value>> {
     let shard = o.shard.as_deref().map(parse_shard).transpose()?;
+    // Every option is checked before the output folder is made.
+    let jobs = match o.jobs {
+        Some(0) => bail!("--jobs 0: give at least one job"),
+        Some(j) => j.min(1024),
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
     let out = o.out.clone().unwrap_or_else(|| {
         let mut p = PathBuf::from("out/sweeps").join(&l.sweep.name);
         if let Some((k, n)) = shard {
@@ -178,11 +196,6 @@ pub fn run(l: &Loaded, o: &SweepOptions) -> anyhow::Result<Vec<Value>> {
         .copied()
         .filter(|c| !finished.contains(&c.index))
         .collect();
-    let jobs = match o.jobs {
-        Some(0) => bail!("--jobs 0: give at least one job"),
-        Some(j) => j.min(1024),
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
     if !o.quiet && !done.is_empty() {
         eprintln!(
             "resuming '{}': {} of {} cases already done",

@@ -1038,20 +1038,23 @@ impl Scenario {
             arg: String::new(),
             message: e.to_string(),
         })?;
+        let mut assignments = vec![];
         for arg in args {
             let arg = arg.as_ref();
             let (path, value) = parse_assignment(arg)?;
-            apply(&mut root, &path, value).map_err(|message| ScenarioError::Set {
+            apply(&mut root, &path, value.clone()).map_err(|message| ScenarioError::Set {
                 arg: clip(arg),
                 message,
             })?;
+            assignments.push((path, value));
         }
         let all: Vec<&str> = args.iter().map(|a| a.as_ref()).collect();
         *self = root
+            .clone()
             .try_into()
             .map_err(|e: toml::de::Error| ScenarioError::Set {
                 arg: clip(&all.join(" ")),
-                message: e.message().to_string(),
+                message: explain_choice(&root, &assignments, e.message()),
             })?;
         Ok(())
     }
@@ -1078,10 +1081,11 @@ impl Scenario {
             })?;
         }
         *self = root
+            .clone()
             .try_into()
             .map_err(|e: toml::de::Error| ScenarioError::Set {
                 arg: describe(),
-                message: e.message().to_string(),
+                message: explain_choice(&root, values, e.message()),
             })?;
         Ok(())
     }
@@ -1096,10 +1100,14 @@ impl Scenario {
             message,
         };
         let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
-        apply(&mut root, path, value).map_err(err)?;
-        *self = root
-            .try_into()
-            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        apply(&mut root, path, value.clone()).map_err(err)?;
+        *self = root.clone().try_into().map_err(|e: toml::de::Error| {
+            err(explain_choice(
+                &root,
+                &[(path.to_string(), value)],
+                e.message(),
+            ))
+        })?;
         Ok(())
     }
 
@@ -1177,6 +1185,32 @@ impl Scenario {
 }
 
 /// `path=value` from a `--set` argument: the value read as TOML (a bare word is a string).
+/// serde's message for a number or a list given to a field of named choices
+/// (`initial.state = [1]`: "invalid type: unit variant, expected string only") names neither
+/// the field nor the choices. This finds the assignment at fault and asks the field for its
+/// choices by trying a name that is none of them.
+fn explain_choice(
+    root: &toml::Value,
+    assignments: &[(String, toml::Value)],
+    message: &str,
+) -> String {
+    if !message.contains("variant") {
+        return message.to_string();
+    }
+    for (path, _) in assignments.iter().filter(|(_, v)| !v.is_str()) {
+        let mut probe = root.clone();
+        if apply(&mut probe, path, toml::Value::String("?".into())).is_err() {
+            continue;
+        }
+        if let Err(e) = probe.try_into::<Scenario>() {
+            if let Some(i) = e.message().find("expected one of") {
+                return format!("{path} takes a name: {}", &e.message()[i..]);
+            }
+        }
+    }
+    message.to_string()
+}
+
 fn parse_assignment(arg: &str) -> Result<(String, toml::Value), ScenarioError> {
     let err = |message: String| ScenarioError::Set {
         arg: clip(arg),

@@ -256,25 +256,60 @@ fn check_measurement(c: &mut Checker, p: &str, ms: &super::Measurement) {
     }
 }
 
+/// Every number of the scenario finite, also in a section that the run does not use (a
+/// disabled observer, `initial.off_bottom_m` when starting on bottom): the specific checks
+/// look at what is used, this one at everything, so no NaN or inf is ever accepted.
+fn check_all_finite(c: &mut Checker, s: &Scenario) {
+    fn walk(c: &mut Checker, v: &toml::Value, at: &str) {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => {
+                let named = |p: &ScenarioError| matches!(p, ScenarioError::Invalid { field, .. } if field == at);
+                if !c.0.iter().any(named) {
+                    c.fail(at, echo(*x), "must be a finite number");
+                }
+            }
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    let path = if at.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{at}.{k}")
+                    };
+                    walk(c, x, &path);
+                }
+            }
+            toml::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    walk(c, x, &format!("{at}[{i}]"));
+                }
+            }
+            _ => {}
+        }
+    }
+    if let Ok(tree) = toml::Value::try_from(s) {
+        walk(c, &tree, "");
+    }
+}
+
 /// The observer: surface channels only, and its tuning in range.
 fn check_observer(c: &mut Checker, s: &Scenario) {
     let o = &s.observer;
     let observer_fed = |d: &DriveSpec| matches!(d, DriveSpec::Lqr { feedback, .. } if *feedback == super::Feedback::Observer);
-    if !o.enabled {
-        if observer_fed(&s.drive)
+    if !o.enabled
+        && (observer_fed(&s.drive)
             || s.schedule
                 .iter()
-                .any(|e| e.drive.as_ref().is_some_and(observer_fed))
-        {
-            c.fail(
-                "drive.feedback",
-                "observer",
-                "needs the observer: set observer.enabled = true",
-            );
-        }
-        return;
+                .any(|e| e.drive.as_ref().is_some_and(observer_fed)))
+    {
+        c.fail(
+            "drive.feedback",
+            "observer",
+            "needs the observer: set observer.enabled = true",
+        );
     }
-    if !s.drive.uses_motor() {
+    // The ranges below hold whether or not the observer runs: a value out of range is a
+    // mistake in the file either way, and would surprise once the observer is switched on.
+    if o.enabled && !s.drive.uses_motor() {
         c.fail(
             "observer.enabled",
             true,
@@ -801,6 +836,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             ),
         );
     }
+    check_all_finite(&mut c, s);
     let mut problems = c.0;
     match problems.len() {
         0 => Ok(()),
