@@ -31,7 +31,7 @@ for n in "${counts[@]}"; do
     read -r wall user sys rss < "$tmp/time"
     # The state count and the method, from the run's summary.
     states=$(grep -o '"states": [0-9]*' "$tmp/run-$n/summary.json" | grep -o '[0-9]*$')
-    method=$(grep -o '"method": "[a-z0-9]*"' "$tmp/run-$n/summary.json" | cut -d'"' -f4)
+    method=$(grep -o '"method": "[a-z0-9]* (' "$tmp/run-$n/summary.json" | cut -d'"' -f4 | cut -d' ' -f1)
     what=$cmd
     [ "$cmd" = run ] && what="run, 20 s ($method)"
     awk -v n="$n" -v st="$states" -v c="$what" -v w="$wall" -v u="$user" -v s="$sys" -v m="$rss" \
