@@ -1,6 +1,6 @@
 //! ROS34PW2 on the drillstring: the Fig. 10 metrics as BS3 gives them, a drive that switches
-//! its law mid-run (the LQR of Fig. 11), and the step count's independence of the segment
-//! count.
+//! its law mid-run (the LQR of Fig. 11), the step count's independence of the segment
+//! count, and what `auto` takes on a stiff model of few states.
 
 use drillsim::model::Drillstring;
 use drillsim::scenario::Scenario;
@@ -16,13 +16,8 @@ fn fig(name: &str) -> Scenario {
     Scenario::from_file(std::path::Path::new(&path)).unwrap()
 }
 
-/// Every metric of the convergence band within 0.5 % of BS3's (docs/solver.md).
-#[test]
-fn fig10_metrics_match_bs3() {
-    let (a, b) = (
-        run_with(Scenario::default(), "bs3"),
-        run_with(Scenario::default(), "ros34pw2"),
-    );
+/// The metrics of the convergence band within 0.5 % of each other (docs/solver.md).
+fn assert_same_metrics(a: &RunResult, b: &RunResult) {
     let (ma, mb) = (&a.metrics, &b.metrics);
     assert_eq!(ma.stick_slip, mb.stick_slip);
     assert_eq!(ma.bit_bounce, mb.bit_bounce);
@@ -48,9 +43,21 @@ fn fig10_metrics_match_bs3() {
     ] {
         assert!(
             (x - y).abs() <= 5e-3 * x.abs(),
-            "{name}: bs3 {x} vs ros34pw2 {y}"
+            "{name}: {} {x} vs {} {y}",
+            a.solver.method,
+            b.solver.method
         );
     }
+}
+
+/// Every metric of the convergence band within 0.5 % of BS3's (docs/solver.md).
+#[test]
+fn fig10_metrics_match_bs3() {
+    let (a, b) = (
+        run_with(Scenario::default(), "bs3"),
+        run_with(Scenario::default(), "ros34pw2"),
+    );
+    assert_same_metrics(&a, &b);
     // The work is the stability limit's, not the method's: far fewer steps.
     assert!(
         b.solver.steps * 3 < a.solver.steps,
@@ -99,5 +106,48 @@ fn the_step_count_does_not_grow_with_the_segments() {
     assert!(
         b50 > 10 * r50,
         "bs3 {b50} vs ros34pw2 {r50} steps at 1/50/50"
+    );
+}
+
+/// `auto` judges a small model by its fastest rate too: Fig. 10 at 1/10/10 (|λ| ≈ 4600 1/s,
+/// docs/solver.md) stays on BS3, while the same 95 states over a 201 m well — a drill pipe
+/// of about one metre in ten segments — take ROS34PW2, whose metrics there are BS3's.
+#[test]
+fn auto_takes_the_implicit_method_on_a_stiff_small_model() {
+    let short = |extra: &[&str]| {
+        let mut s = Scenario::default();
+        for a in [
+            "simulation.duration_s=0.3",
+            "simulation.metrics_window_s=0.2",
+        ]
+        .iter()
+        .chain(extra)
+        {
+            s.set(a).unwrap();
+        }
+        s
+    };
+    let fig10 = run_with(short(&[]), "auto");
+    assert!(
+        fig10.solver.method.starts_with("bs3"),
+        "{}",
+        fig10.solver.method
+    );
+    let stiff = short(&["string.depth_m=201"]);
+    let auto = run_with(stiff.clone(), "auto");
+    assert_eq!(auto.solver.states, fig10.solver.states);
+    assert!(
+        auto.solver.method.starts_with("ros34pw2"),
+        "{}",
+        auto.solver.method
+    );
+    let bs3 = run_with(stiff, "bs3");
+    assert_same_metrics(&bs3, &auto);
+    // BS3 is held to its stability limit there: hundreds of times the steps.
+    assert!(
+        auto.solver.steps * 100 < bs3.solver.steps,
+        "{} vs {}",
+        auto.solver.steps,
+        bs3.solver.steps
     );
 }

@@ -810,8 +810,9 @@ impl InitialKind {
 pub struct Simulation {
     /// Simulated time (s).
     pub duration_s: f64,
-    /// Integration method: "auto" (the default: bs3 up to 120 states, ros34pw2 above; see
-    /// docs/solver.md), "bs3", "dopri5" or "ros34pw2".
+    /// Integration method: "auto" (the default: bs3 up to 120 states unless the Jacobian's
+    /// fastest rate exceeds 2e4 1/s, ros34pw2 otherwise; see docs/solver.md), "bs3",
+    /// "dopri5" or "ros34pw2".
     pub method: crate::solver::Method,
     /// Interval of the rows of timeseries.csv (s).
     pub output_interval_s: f64,
@@ -824,14 +825,6 @@ pub struct Simulation {
     pub max_step_s: Option<f64>,
     /// Metrics are evaluated over the last `metrics_window_s` of the run.
     pub metrics_window_s: f64,
-}
-
-impl Simulation {
-    /// The largest step on a model of n states: `max_step_s`, or the method's default.
-    pub fn max_step(&self, n_states: usize) -> f64 {
-        self.max_step_s
-            .unwrap_or_else(|| self.method.resolve(n_states).default_max_step())
-    }
 }
 
 impl Default for Simulation {

@@ -992,14 +992,20 @@ impl Stepper {
         if s.observer.enabled {
             sim.start_observer(Observer::new(s)?, 0.0, &x);
         }
-        let method = s.simulation.method.resolve(model.n_states());
+        let scales = model.nominal_scales();
+        let method = s.simulation.method.resolve_with_rate(model.n_states(), || {
+            solver::jacobian::fastest_rate(&x, &scales, |x, dx| sim.rhs(0.0, x, dx)).unwrap_or(0.0)
+        });
         let opts = Options {
             method,
             rtol: s.simulation.rtol,
             atol: s.simulation.atol,
-            abs_scale: model.nominal_scales(),
+            abs_scale: scales,
             h0: 1e-5,
-            h_max: s.simulation.max_step(model.n_states()),
+            h_max: s
+                .simulation
+                .max_step_s
+                .unwrap_or_else(|| method.default_max_step()),
             max_steps: 200_000_000,
             output_interval: s.simulation.output_interval_s,
         };

@@ -49,7 +49,8 @@ const D7: f64 = 69997945.0 / 29380423.0;
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// `bs3` up to [`AUTO_IMPLICIT_STATES`] states, `ros34pw2` above: the faster of the two
-    /// on Fig. 10 at each segment count (docs/solver.md, measured).
+    /// on Fig. 10 at each segment count (docs/solver.md, measured); `ros34pw2` also on a
+    /// smaller model whose fastest rate exceeds [`AUTO_IMPLICIT_RATE`].
     #[default]
     Auto,
     /// Dormand–Prince 5(4), 6 evaluations a step, 4th-order dense output.
@@ -68,12 +69,33 @@ pub enum Method {
 /// segment count (docs/solver.md).
 pub const AUTO_IMPLICIT_STATES: usize = 120;
 
+/// Up to [`AUTO_IMPLICIT_STATES`] states `auto` still takes the implicit method when the
+/// Jacobian's largest eigenvalue modulus exceeds this (1/s). BS3 is stable for |hλ| up to
+/// about 2.5 on the negative real axis, so at this rate its step is held below about
+/// 0.12 ms: over four times the steps of Fig. 10 at 1/10/10 (|λ| ≈ 4600 1/s), where the two
+/// methods cost the same and ROS34PW2's step, set by accuracy, hardly depends on |λ|. Very
+/// short segments (a drill pipe of a few metres in ten segments) reach 10⁶ 1/s.
+pub const AUTO_IMPLICIT_RATE: f64 = 2e4;
+
 impl Method {
-    /// The method `auto` stands for on a system of n states; any other method itself.
+    /// The method `auto` stands for on a system of n states, judged by the state count
+    /// alone; any other method itself.
     pub fn resolve(self, n: usize) -> Method {
         match self {
             Method::Auto if n > AUTO_IMPLICIT_STATES => Method::Ros34pw2,
             Method::Auto => Method::Bs3,
+            m => m,
+        }
+    }
+
+    /// The method `auto` stands for on a system of n states whose fastest rate (the largest
+    /// eigenvalue modulus of its Jacobian, 1/s) `fastest_rate` gives; it is asked only for
+    /// `auto` on at most [`AUTO_IMPLICIT_STATES`] states. Any other method itself.
+    pub fn resolve_with_rate(self, n: usize, fastest_rate: impl FnOnce() -> f64) -> Method {
+        match self.resolve(n) {
+            Method::Bs3 if self == Method::Auto && fastest_rate() > AUTO_IMPLICIT_RATE => {
+                Method::Ros34pw2
+            }
             m => m,
         }
     }
@@ -92,7 +114,9 @@ impl Method {
     /// The method in words.
     pub fn describe(self) -> &'static str {
         match self {
-            Method::Auto => "auto (bs3 up to 120 states, ros34pw2 above)",
+            Method::Auto => {
+                "auto (bs3 up to 120 states and a fastest rate up to 2e4 1/s, ros34pw2 otherwise)"
+            }
             Method::Dopri5 => "dopri5 (Dormand–Prince 5(4), dense output, event location)",
             Method::Bs3 => "bs3 (Bogacki–Shampine 3(2), Hermite dense output, event location)",
             Method::Ros34pw2 => {

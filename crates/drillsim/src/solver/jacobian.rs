@@ -483,6 +483,30 @@ fn reverse_cuthill_mckee(adj: &[Vec<usize>]) -> Vec<usize> {
     order
 }
 
+/// The largest eigenvalue modulus of ∂f/∂x at x (1/s): the rate that bounds an explicit
+/// step. The Jacobian is dense, by central differences (2n evaluations), and
+/// similarity-scaled by `scale` (D⁻¹ J D: the same eigenvalues, balanced entries), so this
+/// is for the small systems `Method::Auto` judges by it. None when the eigensolver fails or
+/// the result is not finite.
+pub fn fastest_rate(x: &[f64], scale: &[f64], f: impl FnMut(&[f64], &mut [f64])) -> Option<f64> {
+    let n = x.len();
+    let every: Pattern = vec![(0..n).collect(); n];
+    let rows = central_differences(x, scale, 1e-6, &every, f);
+    let mut jac = faer::Mat::<f64>::zeros(n, n);
+    for (i, row) in rows.iter().enumerate() {
+        for &(j, v) in row {
+            jac[(i, j)] = v * scale[j] / scale[i];
+        }
+    }
+    let rate = jac
+        .eigenvalues()
+        .ok()?
+        .iter()
+        .map(|l| l.re.hypot(l.im))
+        .fold(0.0, f64::max);
+    rate.is_finite().then_some(rate)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -545,5 +569,19 @@ mod tests {
         // groups of their own (every other column also moves the full row).
         assert_eq!(jac.dropped(), n - 2);
         assert_eq!(jac.groups(), 5);
+    }
+
+    #[test]
+    fn fastest_rate_of_a_damped_oscillator_is_its_eigenvalue_modulus() {
+        // ẍ + 2ζω ẋ + ω² x = 0 as (x, v): λ = −ζω ± iω√(1 − ζ²), |λ| = ω, whatever the
+        // scales; a decoupled slow state (rate 3) does not change it.
+        let (w, z) = (5000.0, 0.3);
+        let f = |x: &[f64], dx: &mut [f64]| {
+            dx[0] = x[1];
+            dx[1] = -w * w * x[0] - 2.0 * z * w * x[1];
+            dx[2] = -3.0 * x[2];
+        };
+        let rate = fastest_rate(&[1e-3, 0.5, 2.0], &[1e-4, 1.0, 1.0], f).unwrap();
+        assert!((rate - w).abs() < 1e-6 * w, "{rate}");
     }
 }

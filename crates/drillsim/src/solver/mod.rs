@@ -13,14 +13,15 @@
 //! model is only moderately stiff (|λ| ≈ 4.6e3 s⁻¹, the bit on the rock spring) and BS3's
 //! stability-bound step costs what ROS34PW2's accuracy-bound one does; finer strings are
 //! stiff (the damping's eigenvalues grow like N²) and ROS34PW2's cost grows linearly with
-//! the segment count. `Method::Auto` picks by the state count.
+//! the segment count. `Method::Auto` picks by the state count and, on small models, by the
+//! fastest rate of the Jacobian.
 
 mod integrate;
 pub mod jacobian;
 mod rosw;
 
 pub use integrate::{
-    integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats,
+    integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats, AUTO_IMPLICIT_RATE,
     AUTO_IMPLICIT_STATES,
 };
 
