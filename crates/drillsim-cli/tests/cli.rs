@@ -349,6 +349,15 @@ fn scan_and_compare_commands() {
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("has more than"));
     let o = drillsim()
+        .args(["lqr", "--depths", "1000:2000:1e-300"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("1.000e303 points; at most 10000") && err.len() < 200,
+        "{err}"
+    );
+    let o = drillsim()
         .args(["scan", "no.such.field", "1,2"])
         .output()
         .unwrap();
@@ -529,7 +538,7 @@ fn hostile_inputs_get_named_errors_and_leave_nothing() {
         &["string.kelly.outer_diameter_m = 10.5", "at most 1 m"],
     );
     // What the model cannot represent: a WOB above the hanging weight, no gravity,
-    // negative friction shape parameters.
+    // negative friction shape parameters, a stick band wider than any rotary speed.
     rejects(
         &["--set", "operation.wob_n=2e6"],
         &[
@@ -548,6 +557,22 @@ fn hostile_inputs_get_named_errors_and_leave_nothing() {
     rejects(
         &["--set", "rock.friction_nu=-0.1"],
         &["rock.friction_nu = -0.1"],
+    );
+    // A stick band of 10⁶ rad/s (the bit ran away at 25 µs).
+    rejects(
+        &["--set", "rock.rop_c1=1e-12"],
+        &[
+            "rock.rop_c1 = 1e-12",
+            "4.715e6 rad/s",
+            "C1 must be at least 2 |C2| / (WOB √200) = 1.535e-10",
+        ],
+    );
+    rejects(
+        &["--set", "rock.stick_speed_rad_s=1e6"],
+        &[
+            "rock.stick_speed_rad_s = 1000000",
+            "must be at most 200 rad/s",
+        ],
     );
     // A 30 000-element list (an argument near the OS limit) is not echoed whole.
     let huge = format!("operation.wob_n=[{}]", vec!["1"; 30_000].join(","));

@@ -446,6 +446,12 @@ fn one_drive_rule_for_files_and_set_in_any_order() {
             damping_n_m_s_rad: 700.0
         }
     );
+    // An optional field, absent while unset, takes --set like any other.
+    let mut c = Scenario::default();
+    c.set("simulation.max_step_s=2e-3").unwrap();
+    assert_eq!(c.simulation.max_step_s, Some(2e-3));
+    c.set("simulation.max_step_s=1e-4").unwrap();
+    assert_eq!(c.simulation.max_step_s, Some(1e-4));
     // A typo is reported at its own line, not at the table's.
     let e = Scenario::from_toml("[drive]\nkind = \"strs\"\n\nstifness_n_m_rad = 5.0\n", "t")
         .unwrap_err()

@@ -360,7 +360,7 @@ pub fn parse_values(text: &str) -> anyhow::Result<Vec<f64>> {
             let span = ((b - a) / st + 1e-9).floor();
             anyhow::ensure!(
                 span < 10_000.0,
-                "values {text}: {} points; at most 10000",
+                "values {text}: {:.3e} points; at most 10000",
                 span + 1.0
             );
             let n = span as usize + 1;

@@ -1230,6 +1230,10 @@ fn parse_assignment(arg: &str) -> Result<(String, toml::Value), ScenarioError> {
     Ok((path.to_string(), value))
 }
 
+/// The fields outside arrays and drives that a scenario may leave unset (`Option`): absent
+/// from its TOML tree until set.
+const OPTIONAL_FIELDS: &[&str] = &["simulation.max_step_s"];
+
 /// Sets `path` in the scenario's TOML tree to `value`; the path must name an existing field
 /// (or an optional one: of an array entry, or of a drive). The rotary speed may be given in
 /// rpm (`operation.rotary_speed_rpm`), as in a file.
@@ -1274,7 +1278,10 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
             // So are array-entry fields, and the fields of a drive kind that a later
             // `--set drive.kind=…` chooses (the order of --set does not matter).
             let drive_field = i == 1 && keys[0] == "drive" && keys.len() == 2;
-            if (in_array_entry || drive_field) && index.is_none() && i + 1 == keys.len() {
+            // Optional fields are absent while unset.
+            let optional = OPTIONAL_FIELDS.contains(&path);
+            if (in_array_entry || drive_field || optional) && index.is_none() && i + 1 == keys.len()
+            {
                 table.insert(name.to_string(), toml::Value::Float(0.0));
             } else {
                 let mut known: Vec<&String> = table.keys().collect();

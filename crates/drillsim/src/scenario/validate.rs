@@ -29,7 +29,7 @@ impl Checker {
         let value = value.to_string();
         // A number that prints long (1e308 as 309 digits) is echoed in exponent form.
         let value = match value.parse::<f64>() {
-            Ok(x) if value.len() > 20 => echo(x),
+            Ok(x) if value.len() > 12 => echo(x),
             _ => super::clip(&value),
         };
         self.0.push(ScenarioError::Invalid {
@@ -100,6 +100,8 @@ const MAX_MU0: f64 = 2.0;
 const MAX_DRIVE_STIFFNESS: f64 = 1e7;
 const MAX_DRIVE_DAMPING: f64 = 1e6;
 const MAX_ALPHA: f64 = 100.0;
+/// The largest rotary speed set point (rad/s), about 1900 rpm: beyond any top drive.
+const MAX_ROTARY_SPEED: f64 = 200.0;
 /// The integrator's step limit (`sim::Stepper`): a run that needs more steps is refused
 /// before it starts.
 const MAX_STEPS: f64 = 2e8;
@@ -122,7 +124,7 @@ fn hanging_weight(s: &Scenario) -> Option<f64> {
     w.is_finite().then_some(w)
 }
 
-fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
+fn check_rock(c: &mut Checker, p: &str, r: &super::Rock, operation: &super::Operation) {
     c.range(
         &format!("{p}.contact_stiffness_n_m"),
         r.contact_stiffness_n_m,
@@ -158,6 +160,40 @@ fn check_rock(c: &mut Checker, p: &str, r: &super::Rock) {
         );
     }
     c.positive(&format!("{p}.stick_speed_rad_s"), r.stick_speed_rad_s);
+    check_stick_band(c, p, r, operation);
+}
+
+/// The stick band at the operating WOB, ω_band = max(ω_stick, 4 (C_2 / (C_1 WOB))²)
+/// (SPEC §4), must lie within the speeds a drillstring turns (up to
+/// [`MAX_ROTARY_SPEED`]): a slipping bit meets the sliding law at the band's edge, and
+/// C_1 = 1e-12 put that at 4.7·10⁶ rad/s, where the friction torque ran the bit away. (A
+/// band wider than the set speed is fine: a slowly turned bit sticks and slips in it.)
+fn check_stick_band(c: &mut Checker, p: &str, r: &super::Rock, operation: &super::Operation) {
+    if r.stick_speed_rad_s.is_finite() && r.stick_speed_rad_s > MAX_ROTARY_SPEED {
+        c.fail(
+            &format!("{p}.stick_speed_rad_s"),
+            r.stick_speed_rad_s,
+            &format!("must be at most {MAX_ROTARY_SPEED} rad/s, the largest rotary speed: a slipping bit meets the sliding law at the stick band's edge"),
+        );
+    }
+    let wob = operation.wob_n;
+    let usable = |x: f64| x.is_finite() && x > 0.0;
+    if !(usable(wob) && usable(r.rop_c1) && r.rop_c2.is_finite()) || wob <= r.threshold_force_n {
+        return; // their own checks report them, or the bit does not cut
+    }
+    let ratio = r.rop_c2 / (r.rop_c1 * wob);
+    let peak = 4.0 * ratio * ratio;
+    if peak > MAX_ROTARY_SPEED {
+        c.fail(
+            &format!("{p}.rop_c1"),
+            r.rop_c1,
+            &format!(
+                "with rop_c2 = {} at the WOB of {wob} N the cutting torque peaks at 4 (C2 / (C1 WOB))² = {peak:.3e} rad/s, and the stick band reaches that far, beyond the largest rotary speed ({MAX_ROTARY_SPEED} rad/s): the bit would slip at an absurd speed; C1 must be at least 2 |C2| / (WOB √{MAX_ROTARY_SPEED}) = {:.3e}",
+                r.rop_c2,
+                2.0 * r.rop_c2.abs() / (wob * MAX_ROTARY_SPEED.sqrt()),
+            ),
+        );
+    }
 }
 
 /// The virtual spring–damper of the STRS drives.
@@ -486,8 +522,12 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
             busy[j] = (e.at_s + e.ramp_s, k);
         }
         if let Some(w) = e.rotary_speed_rad_s {
-            if !(w.is_finite() && w > 0.0 && w <= 200.0) {
-                c.fail(&f("rotary_speed_rad_s"), w, "must lie in (0, 200]");
+            if !(w.is_finite() && w > 0.0 && w <= MAX_ROTARY_SPEED) {
+                c.fail(
+                    &f("rotary_speed_rad_s"),
+                    w,
+                    &format!("must lie in (0, {MAX_ROTARY_SPEED}]"),
+                );
             }
         }
         if let Some(w) = e.wob_n {
@@ -572,7 +612,7 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
         }
         last = v;
         match s.layer_rock(k) {
-            Ok(rock) => check_rock(c, &format!("rock.layer[{k}]"), &rock),
+            Ok(rock) => check_rock(c, &format!("rock.layer[{k}]"), &rock, &s.operation),
             Err(e) => c.0.push(e),
         }
     }
@@ -678,7 +718,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         1e4,
     );
     c.range("bit.mud_torque_n_m_s", s.bit.mud_torque_n_m_s, 0.0, 1e6);
-    check_rock(&mut c, "rock", &s.rock);
+    check_rock(&mut c, "rock", &s.rock, &s.operation);
     let m = &s.mud;
     c.non_negative("mud.density_kg_m3", m.density_kg_m3);
     if m.density_kg_m3.is_finite()
@@ -731,11 +771,11 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         1e7,
     );
     let w = s.operation.rotary_speed_rad_s;
-    if !(w.is_finite() && w > 0.0 && w <= 200.0) {
+    if !(w.is_finite() && w > 0.0 && w <= MAX_ROTARY_SPEED) {
         c.fail(
             "operation.rotary_speed_rad_s",
             w,
-            "must lie in (0, 200]: steady drilling needs a positive rotary speed",
+            &format!("must lie in (0, {MAX_ROTARY_SPEED}]: steady drilling needs a positive rotary speed"),
         );
     }
     c.positive("operation.wob_n", s.operation.wob_n);
