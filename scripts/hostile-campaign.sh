@@ -6,8 +6,8 @@
 #
 #   scripts/hostile-campaign.sh [--cases N] [--cli-cases M] [--seed S]
 #
-# Defaults: 100000 scenario cases (about 3 minutes on 2 cores) and 100000 command lines
-# (about 7 minutes). `cargo test` runs 400 and 150 of them.
+# Defaults: 100000 scenario cases (about 4 minutes on 2 cores) and 100000 command lines
+# (about 8 minutes). `cargo test` runs 400 and 150 of them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cases=100000
