@@ -993,9 +993,12 @@ impl Stepper {
             sim.start_observer(Observer::new(s)?, 0.0, &x);
         }
         let scales = model.nominal_scales();
-        let method = s.simulation.method.resolve_with_rate(model.n_states(), || {
-            solver::jacobian::fastest_rate(&x, &scales, |x, dx| sim.rhs(0.0, x, dx)).unwrap_or(0.0)
-        });
+        let method = s
+            .simulation
+            .method
+            .resolve_with_rate(model.n_states(), |limit| {
+                solver::jacobian::rate_exceeds(&x, &scales, limit, |x, dx| sim.rhs(0.0, x, dx))
+            });
         let opts = Options {
             method,
             rtol: s.simulation.rtol,

@@ -88,12 +88,13 @@ impl Method {
         }
     }
 
-    /// The method `auto` stands for on a system of n states whose fastest rate (the largest
-    /// eigenvalue modulus of its Jacobian, 1/s) `fastest_rate` gives; it is asked only for
-    /// `auto` on at most [`AUTO_IMPLICIT_STATES`] states. Any other method itself.
-    pub fn resolve_with_rate(self, n: usize, fastest_rate: impl FnOnce() -> f64) -> Method {
+    /// The method `auto` stands for on a system of n states; `rate_exceeds(limit)` says
+    /// whether the system's fastest rate (the largest eigenvalue modulus of its Jacobian,
+    /// 1/s) exceeds `limit`, and is asked only for `auto` on at most
+    /// [`AUTO_IMPLICIT_STATES`] states. Any other method itself.
+    pub fn resolve_with_rate(self, n: usize, rate_exceeds: impl FnOnce(f64) -> bool) -> Method {
         match self.resolve(n) {
-            Method::Bs3 if self == Method::Auto && fastest_rate() > AUTO_IMPLICIT_RATE => {
+            Method::Bs3 if self == Method::Auto && rate_exceeds(AUTO_IMPLICIT_RATE) => {
                 Method::Ros34pw2
             }
             m => m,

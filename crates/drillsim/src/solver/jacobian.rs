@@ -483,28 +483,104 @@ fn reverse_cuthill_mckee(adj: &[Vec<usize>]) -> Vec<usize> {
     order
 }
 
-/// The largest eigenvalue modulus of ∂f/∂x at x (1/s): the rate that bounds an explicit
-/// step. The Jacobian is dense, by central differences (2n evaluations), and
-/// similarity-scaled by `scale` (D⁻¹ J D: the same eigenvalues, balanced entries), so this
-/// is for the small systems `Method::Auto` judges by it. None when the eigensolver fails or
-/// the result is not finite.
-pub fn fastest_rate(x: &[f64], scale: &[f64], f: impl FnMut(&[f64], &mut [f64])) -> Option<f64> {
+/// ∂f/∂x at x, dense, by central differences with steps `rel · max(|x_j|, scale_j)`: 2n
+/// evaluations. (The linear analyses' Jacobian, and `auto`'s.)
+pub fn dense_differences(
+    x: &[f64],
+    scale: &[f64],
+    rel: f64,
+    mut f: impl FnMut(&[f64], &mut [f64]),
+) -> faer::Mat<f64> {
     let n = x.len();
-    let every: Pattern = vec![(0..n).collect(); n];
-    let rows = central_differences(x, scale, 1e-6, &every, f);
+    let mut xp = x.to_vec();
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
     let mut jac = faer::Mat::<f64>::zeros(n, n);
-    for (i, row) in rows.iter().enumerate() {
-        for &(j, v) in row {
-            jac[(i, j)] = v * scale[j] / scale[i];
+    for j in 0..n {
+        let h = rel * x[j].abs().max(scale[j]);
+        xp[j] = x[j] + h;
+        f(&xp, &mut fp);
+        xp[j] = x[j] - h;
+        f(&xp, &mut fm);
+        xp[j] = x[j];
+        for i in 0..n {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
         }
     }
-    let rate = jac
+    jac
+}
+
+/// ∂f/∂x at x, dense, similarity-scaled by `scale`: D⁻¹ J D has J's eigenvalues and
+/// entries of comparable size.
+fn scaled_dense_jacobian(
+    x: &[f64],
+    scale: &[f64],
+    f: impl FnMut(&[f64], &mut [f64]),
+) -> faer::Mat<f64> {
+    let jac = dense_differences(x, scale, 1e-6, f);
+    faer::Mat::<f64>::from_fn(x.len(), x.len(), |i, j| jac[(i, j)] * scale[j] / scale[i])
+}
+
+/// The largest eigenvalue modulus of `a` (1/s); None when the eigensolver fails or the
+/// result is not finite.
+fn spectral_radius(a: &faer::Mat<f64>) -> Option<f64> {
+    let rate = a
         .eigenvalues()
         .ok()?
         .iter()
         .map(|l| l.re.hypot(l.im))
         .fold(0.0, f64::max);
     rate.is_finite().then_some(rate)
+}
+
+/// An upper bound of the spectral radius of `a`: its largest absolute row sum after a few
+/// sweeps of Osborne's diagonal balancing (each a similarity, so the eigenvalues stay and
+/// every induced norm bounds them). On Fig. 10 at 1/10/10 it is 1.13·10⁴ against a radius of
+/// 4 575, so it settles most models without an eigensolve. `a` is rebalanced in place.
+fn balanced_row_sum_bound(a: &mut faer::Mat<f64>) -> f64 {
+    let n = a.nrows();
+    for _sweep in 0..3 {
+        for i in 0..n {
+            let (mut col, mut row) = (0.0, 0.0);
+            for k in (0..n).filter(|&k| k != i) {
+                col += a[(k, i)].abs();
+                row += a[(i, k)].abs();
+            }
+            if col > 0.0 && row > 0.0 {
+                let g = (row / col).sqrt();
+                for k in 0..n {
+                    a[(k, i)] *= g;
+                    a[(i, k)] /= g;
+                }
+            }
+        }
+    }
+    (0..n)
+        .map(|i| (0..n).map(|k| a[(i, k)].abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// The largest eigenvalue modulus of ∂f/∂x at x (1/s): the rate that bounds an explicit
+/// step. The Jacobian is dense (2n evaluations and an n × n eigensolve), so this is for
+/// small systems. None when the eigensolver fails or the result is not finite.
+pub fn fastest_rate(x: &[f64], scale: &[f64], f: impl FnMut(&[f64], &mut [f64])) -> Option<f64> {
+    spectral_radius(&scaled_dense_jacobian(x, scale, f))
+}
+
+/// Whether the fastest rate of ∂f/∂x at x exceeds `limit` (1/s), as [`fastest_rate`] would
+/// say, but with the eigensolve only when a cheap upper bound (the balanced row sums) does
+/// not settle it: 0.2 ms instead of 2 ms on Fig. 10 at 1/10/10, which matters to sweeps of
+/// short runs. A failed eigensolve counts as not exceeding.
+pub fn rate_exceeds(
+    x: &[f64],
+    scale: &[f64],
+    limit: f64,
+    f: impl FnMut(&[f64], &mut [f64]),
+) -> bool {
+    let mut a = scaled_dense_jacobian(x, scale, f);
+    if balanced_row_sum_bound(&mut a) <= limit {
+        return false;
+    }
+    spectral_radius(&a).is_some_and(|rate| rate > limit)
 }
 
 #[cfg(test)]
@@ -581,7 +657,41 @@ mod tests {
             dx[1] = -w * w * x[0] - 2.0 * z * w * x[1];
             dx[2] = -3.0 * x[2];
         };
-        let rate = fastest_rate(&[1e-3, 0.5, 2.0], &[1e-4, 1.0, 1.0], f).unwrap();
+        let (x, scale) = ([1e-3, 0.5, 2.0], [1e-4, 1.0, 1.0]);
+        let rate = fastest_rate(&x, &scale, f).unwrap();
         assert!((rate - w).abs() < 1e-6 * w, "{rate}");
+        // The shortcut agrees on either side of the rate, whether the bound settles it or
+        // the eigensolve has to.
+        assert!(rate_exceeds(&x, &scale, 0.99 * w, f));
+        assert!(!rate_exceeds(&x, &scale, 1.01 * w, f));
+        assert!(!rate_exceeds(&x, &scale, 1e3 * w, f));
+    }
+
+    #[test]
+    fn the_balanced_row_sums_bound_the_spectral_radius() {
+        // Random dense matrices with badly scaled rows and columns: the bound holds and,
+        // after balancing, is within a small factor of the radius.
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [2, 5, 20, 60] {
+            let d: Vec<f64> = (0..n).map(|_| 10f64.powf(6.0 * next())).collect();
+            let mut a = faer::Mat::<f64>::from_fn(n, n, |i, j| next() * d[i] / d[j]);
+            let radius = spectral_radius(&a).unwrap();
+            let bound = balanced_row_sum_bound(&mut a);
+            // Balancing is a similarity: the radius is unchanged (to the eigensolver's
+            // accuracy on the unbalanced matrix, about 1e-7 here).
+            let after = spectral_radius(&a).unwrap();
+            assert!(
+                (after - radius).abs() < 1e-6 * radius,
+                "{after} vs {radius}"
+            );
+            assert!(bound >= after * (1.0 - 1e-12), "n = {n}: {bound} < {after}");
+            assert!(bound < 20.0 * after, "n = {n}: {bound} against {after}");
+        }
     }
 }
