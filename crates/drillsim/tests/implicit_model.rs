@@ -151,3 +151,36 @@ fn auto_takes_the_implicit_method_on_a_stiff_small_model() {
         bs3.solver.steps
     );
 }
+
+/// An explicit method forced on that stiff model is refused at once when its stability
+/// alone needs more steps than the limit (300 s at ~1 µs a step), instead of running into
+/// the limit after many minutes; the message names the rate and the way out.
+#[test]
+fn an_explicit_run_that_cannot_finish_is_refused_before_it_starts() {
+    let mut s = Scenario::default();
+    for a in [
+        "string.depth_m=201",
+        "simulation.duration_s=300",
+        "simulation.method=bs3",
+    ] {
+        s.set(a).unwrap();
+    }
+    let started = std::time::Instant::now();
+    let e = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        matches!(e, drillsim::sim::SimError::TooMuchWork(_))
+            && text.contains("fastest rate, 2.524e6 1/s")
+            && text.contains("at least 3.0e8 steps")
+            && text.contains("method = \"auto\""),
+        "{text}"
+    );
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "refused only after {:?}",
+        started.elapsed()
+    );
+    // The same run under auto is accepted (ROS34PW2); the refusal is the method's.
+    s.set("simulation.method=auto").unwrap();
+    assert!(drillsim::sim::Stepper::new(&Drillstring::new(&s).unwrap()).is_ok());
+}

@@ -916,6 +916,49 @@ pub enum SimError {
     #[error("controller: {0}")]
     /// A controller of the user's failed.
     Controller(String),
+    #[error("{0}")]
+    /// The run would need more steps than the integrator's limit: refused before it starts.
+    TooMuchWork(String),
+}
+
+/// The integrator's step limit of a run.
+const MAX_STEPS: u64 = 200_000_000;
+
+/// An explicit method chosen on a stiff model takes the steps its stability allows,
+/// whatever the tolerance: at least `duration · rate / ρ_max` of them, with ρ_max its
+/// stability interval on the negative real axis (2.51 for BS3, 3.31 for Dopri5; complex
+/// eigenvalues allow less). A run that would need more than the step limit is refused
+/// here, before minutes of integration end in it. Judged on small models only (a dense
+/// Jacobian: 2 ms at 95 states); `auto` never chooses an explicit method on a stiff one.
+fn check_explicit_work(
+    model: &Drillstring,
+    method: solver::Method,
+    x: &[f64],
+    scales: &[f64],
+    f: impl FnMut(&[f64], &mut [f64]),
+) -> Result<(), SimError> {
+    let interval = match method {
+        solver::Method::Bs3 => 2.51,
+        solver::Method::Dopri5 => 3.31,
+        _ => return Ok(()),
+    };
+    if model.n_states() > solver::AUTO_IMPLICIT_STATES {
+        return Ok(());
+    }
+    let Some(rate) = solver::jacobian::fastest_rate(x, scales, f) else {
+        return Ok(());
+    };
+    let duration = model.scenario().simulation.duration_s;
+    let steps = duration * rate / interval;
+    if steps > MAX_STEPS as f64 {
+        return Err(SimError::TooMuchWork(format!(
+            "simulation.method = \"{}\": the model's fastest rate, {rate:.3e} 1/s, holds the explicit step below {:.1e} s, so {duration} s simulated need at least {steps:.1e} steps, beyond the limit of {:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run",
+            method.name(),
+            interval / rate,
+            MAX_STEPS as f64
+        )));
+    }
+    Ok(())
 }
 
 /// The state a run starts from: the model's initial state with the controllers' states
@@ -999,6 +1042,7 @@ impl Stepper {
             .resolve_with_rate(model.n_states(), |limit| {
                 solver::jacobian::rate_exceeds(&x, &scales, limit, |x, dx| sim.rhs(0.0, x, dx))
             });
+        check_explicit_work(model, method, &x, &scales, |x, dx| sim.rhs(0.0, x, dx))?;
         let opts = Options {
             method,
             rtol: s.simulation.rtol,
@@ -1009,7 +1053,7 @@ impl Stepper {
                 .simulation
                 .max_step_s
                 .unwrap_or_else(|| method.default_max_step()),
-            max_steps: 200_000_000,
+            max_steps: MAX_STEPS,
             output_interval: s.simulation.output_interval_s,
         };
         Ok(Stepper {

@@ -112,6 +112,16 @@ impl Method {
         }
     }
 
+    /// The method's name in a scenario file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Auto => "auto",
+            Method::Dopri5 => "dopri5",
+            Method::Bs3 => "bs3",
+            Method::Ros34pw2 => "ros34pw2",
+        }
+    }
+
     /// The method in words.
     pub fn describe(self) -> &'static str {
         match self {
@@ -710,4 +720,17 @@ fn locate<S: HybridSystem>(
         }
     }
     tb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_are_the_scenario_keys() {
+        for m in [Method::Auto, Method::Dopri5, Method::Bs3, Method::Ros34pw2] {
+            let v = toml::Value::try_from(m).unwrap();
+            assert_eq!(v.as_str(), Some(m.name()));
+        }
+    }
 }
