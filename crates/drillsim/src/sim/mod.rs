@@ -929,7 +929,7 @@ const MAX_STEPS: u64 = 200_000_000;
 /// stability interval on the negative real axis (2.51 for BS3, 3.31 for Dopri5; complex
 /// eigenvalues allow less). A run that would need more than the step limit is refused
 /// here, before minutes of integration end in it. Judged on small models only (a dense
-/// Jacobian: 2 ms at 95 states); `auto` never chooses an explicit method on a stiff one.
+/// Jacobian, 0.2 ms at 95 states); `auto` never chooses an explicit method on a stiff one.
 fn check_explicit_work(
     model: &Drillstring,
     method: solver::Method,
@@ -945,12 +945,10 @@ fn check_explicit_work(
     if model.n_states() > solver::AUTO_IMPLICIT_STATES {
         return Ok(());
     }
-    let Some(rate) = solver::jacobian::fastest_rate(x, scales, f) else {
-        return Ok(());
-    };
     let duration = model.scenario().simulation.duration_s;
-    let steps = duration * rate / interval;
-    if steps > MAX_STEPS as f64 {
+    let limit = MAX_STEPS as f64 * interval / duration;
+    if let Some(rate) = solver::jacobian::rate_above(x, scales, limit, f) {
+        let steps = duration * rate / interval;
         return Err(SimError::TooMuchWork(format!(
             "simulation.method = \"{}\": the model's fastest rate, {rate:.3e} 1/s, holds the explicit step below {:.1e} s, so {duration} s simulated need at least {steps:.1e} steps, beyond the limit of {:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run",
             method.name(),
@@ -1040,7 +1038,8 @@ impl Stepper {
             .simulation
             .method
             .resolve_with_rate(model.n_states(), |limit| {
-                solver::jacobian::rate_exceeds(&x, &scales, limit, |x, dx| sim.rhs(0.0, x, dx))
+                solver::jacobian::rate_above(&x, &scales, limit, |x, dx| sim.rhs(0.0, x, dx))
+                    .is_some()
             });
         check_explicit_work(model, method, &x, &scales, |x, dx| sim.rhs(0.0, x, dx))?;
         let opts = Options {

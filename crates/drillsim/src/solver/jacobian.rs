@@ -566,21 +566,21 @@ pub fn fastest_rate(x: &[f64], scale: &[f64], f: impl FnMut(&[f64], &mut [f64]))
     spectral_radius(&scaled_dense_jacobian(x, scale, f))
 }
 
-/// Whether the fastest rate of ∂f/∂x at x exceeds `limit` (1/s), as [`fastest_rate`] would
-/// say, but with the eigensolve only when a cheap upper bound (the balanced row sums) does
+/// The fastest rate of ∂f/∂x at x (1/s, as [`fastest_rate`]) if it exceeds `limit`, else
+/// None — with the eigensolve only when a cheap upper bound (the balanced row sums) does
 /// not settle it: 0.2 ms instead of 2 ms on Fig. 10 at 1/10/10, which matters to sweeps of
 /// short runs. A failed eigensolve counts as not exceeding.
-pub fn rate_exceeds(
+pub fn rate_above(
     x: &[f64],
     scale: &[f64],
     limit: f64,
     f: impl FnMut(&[f64], &mut [f64]),
-) -> bool {
+) -> Option<f64> {
     let mut a = scaled_dense_jacobian(x, scale, f);
     if balanced_row_sum_bound(&mut a) <= limit {
-        return false;
+        return None;
     }
-    spectral_radius(&a).is_some_and(|rate| rate > limit)
+    spectral_radius(&a).filter(|&rate| rate > limit)
 }
 
 #[cfg(test)]
@@ -662,9 +662,9 @@ mod tests {
         assert!((rate - w).abs() < 1e-6 * w, "{rate}");
         // The shortcut agrees on either side of the rate, whether the bound settles it or
         // the eigensolve has to.
-        assert!(rate_exceeds(&x, &scale, 0.99 * w, f));
-        assert!(!rate_exceeds(&x, &scale, 1.01 * w, f));
-        assert!(!rate_exceeds(&x, &scale, 1e3 * w, f));
+        assert_eq!(rate_above(&x, &scale, 0.99 * w, f), Some(rate));
+        assert_eq!(rate_above(&x, &scale, 1.01 * w, f), None);
+        assert_eq!(rate_above(&x, &scale, 1e3 * w, f), None);
     }
 
     #[test]
