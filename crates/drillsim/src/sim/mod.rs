@@ -924,39 +924,48 @@ pub enum SimError {
 /// The integrator's step limit of a run.
 const MAX_STEPS: u64 = 200_000_000;
 
-/// An explicit method chosen on a stiff model takes the steps its stability allows,
-/// whatever the tolerance: at least `duration · rate / ρ_max` of them, with ρ_max its
-/// stability interval on the negative real axis (2.51 for BS3, 3.31 for Dopri5; complex
-/// eigenvalues allow less). A run that would need more than the step limit is refused
-/// here, before minutes of integration end in it. Judged on small models only (a dense
-/// Jacobian, 0.2 ms at 95 states); `auto` never chooses an explicit method on a stiff one.
-fn check_explicit_work(
+/// The method of a run on `model` from `x`. `auto` is BS3 up to
+/// [`solver::AUTO_IMPLICIT_STATES`] states unless the fastest rate (the largest eigenvalue
+/// modulus of the Jacobian, `f`'s at `x`) exceeds [`solver::AUTO_IMPLICIT_RATE`], and
+/// ROS34PW2 otherwise. An explicit method takes the steps its stability allows whatever the
+/// tolerance, at least `duration · rate / ρ` (`Method::stability_interval`): one set by hand
+/// that would need more than the step limit is refused here, before minutes of integration
+/// end in it (and `auto` takes ROS34PW2 there too). Small models only are judged (one dense
+/// Jacobian, 0.2 ms at 95 states).
+fn choose_method(
     model: &Drillstring,
-    method: solver::Method,
     x: &[f64],
     scales: &[f64],
     f: impl FnMut(&[f64], &mut [f64]),
-) -> Result<(), SimError> {
-    let interval = match method {
-        solver::Method::Bs3 => 2.51,
-        solver::Method::Dopri5 => 3.31,
-        _ => return Ok(()),
+) -> Result<solver::Method, SimError> {
+    use solver::Method;
+    let sim = &model.scenario().simulation;
+    let n = model.n_states();
+    let candidate = sim.method.resolve(n);
+    let Some(interval) = candidate.stability_interval() else {
+        return Ok(candidate);
     };
-    if model.n_states() > solver::AUTO_IMPLICIT_STATES {
-        return Ok(());
+    if n > solver::AUTO_IMPLICIT_STATES {
+        return Ok(candidate);
     }
-    let duration = model.scenario().simulation.duration_s;
-    let limit = MAX_STEPS as f64 * interval / duration;
-    if let Some(rate) = solver::jacobian::rate_above(x, scales, limit, f) {
-        let steps = duration * rate / interval;
-        return Err(SimError::TooMuchWork(format!(
-            "simulation.method = \"{}\": the model's fastest rate, {rate:.3e} 1/s, holds the explicit step below {:.1e} s, so {duration} s simulated need at least {steps:.1e} steps, beyond the limit of {:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run",
-            method.name(),
+    let work_limit = MAX_STEPS as f64 * interval / sim.duration_s;
+    let limit = if sim.method == Method::Auto {
+        work_limit.min(solver::AUTO_IMPLICIT_RATE)
+    } else {
+        work_limit
+    };
+    match solver::jacobian::rate_above(x, scales, limit, f) {
+        None => Ok(candidate),
+        Some(_) if sim.method == Method::Auto => Ok(Method::Ros34pw2),
+        Some(rate) => Err(SimError::TooMuchWork(format!(
+            "simulation.method = \"{}\": the model's fastest rate, {rate:.3e} 1/s, holds the explicit step below {:.1e} s, so {} s simulated need at least {:.1e} steps, beyond the limit of {:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run",
+            candidate.name(),
             interval / rate,
+            sim.duration_s,
+            sim.duration_s * rate / interval,
             MAX_STEPS as f64
-        )));
+        ))),
     }
-    Ok(())
 }
 
 /// The state a run starts from: the model's initial state with the controllers' states
@@ -1034,14 +1043,7 @@ impl Stepper {
             sim.start_observer(Observer::new(s)?, 0.0, &x);
         }
         let scales = model.nominal_scales();
-        let method = s
-            .simulation
-            .method
-            .resolve_with_rate(model.n_states(), |limit| {
-                solver::jacobian::rate_above(&x, &scales, limit, |x, dx| sim.rhs(0.0, x, dx))
-                    .is_some()
-            });
-        check_explicit_work(model, method, &x, &scales, |x, dx| sim.rhs(0.0, x, dx))?;
+        let method = choose_method(model, &x, &scales, |x, dx| sim.rhs(0.0, x, dx))?;
         let opts = Options {
             method,
             rtol: s.simulation.rtol,

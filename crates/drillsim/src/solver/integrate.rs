@@ -50,7 +50,8 @@ const D7: f64 = 69997945.0 / 29380423.0;
 pub enum Method {
     /// `bs3` up to [`AUTO_IMPLICIT_STATES`] states, `ros34pw2` above: the faster of the two
     /// on Fig. 10 at each segment count (docs/solver.md, measured); `ros34pw2` also on a
-    /// smaller model whose fastest rate exceeds [`AUTO_IMPLICIT_RATE`].
+    /// smaller model whose fastest rate exceeds [`AUTO_IMPLICIT_RATE`] (`sim::Stepper`
+    /// judges it).
     #[default]
     Auto,
     /// Dormand–Prince 5(4), 6 evaluations a step, 4th-order dense output.
@@ -88,16 +89,15 @@ impl Method {
         }
     }
 
-    /// The method `auto` stands for on a system of n states; `rate_exceeds(limit)` says
-    /// whether the system's fastest rate (the largest eigenvalue modulus of its Jacobian,
-    /// 1/s) exceeds `limit`, and is asked only for `auto` on at most
-    /// [`AUTO_IMPLICIT_STATES`] states. Any other method itself.
-    pub fn resolve_with_rate(self, n: usize, rate_exceeds: impl FnOnce(f64) -> bool) -> Method {
-        match self.resolve(n) {
-            Method::Bs3 if self == Method::Auto && rate_exceeds(AUTO_IMPLICIT_RATE) => {
-                Method::Ros34pw2
-            }
-            m => m,
+    /// The stability interval on the negative real axis of an explicit method, the ρ in
+    /// `h |λ| ≤ ρ` (its stability polynomial's real root): 2.51 for BS3 (every 3-stage
+    /// order-3 method), 3.31 for Dopri5. None for the others. A step on a stiff system is
+    /// held to ρ / |λ|_max at best (complex eigenvalues allow less).
+    pub fn stability_interval(self) -> Option<f64> {
+        match self {
+            Method::Bs3 => Some(2.51),
+            Method::Dopri5 => Some(3.31),
+            _ => None,
         }
     }
 
@@ -725,6 +725,29 @@ fn locate<S: HybridSystem>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stability_intervals_are_the_real_roots_of_the_stability_polynomials() {
+        // R(z) = 1 + z + z²/2 + z³/6 for BS3; Dopri5's R(z) = Σ_{k≤5} z^k/k! + z⁶/600.
+        let bs3 = |z: f64| 1.0 + z + z * z / 2.0 + z.powi(3) / 6.0;
+        let dopri5 = |z: f64| {
+            (0..=5)
+                .map(|k| z.powi(k) / (1..=k).product::<i32>() as f64)
+                .sum::<f64>()
+                + z.powi(6) / 600.0
+        };
+        for (m, r) in [
+            (Method::Bs3, &bs3 as &dyn Fn(f64) -> f64),
+            (Method::Dopri5, &dopri5),
+        ] {
+            let rho = m.stability_interval().unwrap();
+            assert!(
+                r(-rho + 0.01).abs() < 1.0 && r(-rho - 0.01).abs() > 1.0,
+                "{m:?}"
+            );
+        }
+        assert_eq!(Method::Ros34pw2.stability_interval(), None);
+    }
 
     #[test]
     fn method_names_are_the_scenario_keys() {
