@@ -102,9 +102,8 @@ const MAX_DRIVE_DAMPING: f64 = 1e6;
 const MAX_ALPHA: f64 = 100.0;
 /// The largest rotary speed set point (rad/s), about 1900 rpm: beyond any top drive.
 const MAX_ROTARY_SPEED: f64 = 200.0;
-/// The integrator's step limit (`sim::Stepper`): a run that needs more steps is refused
-/// before it starts.
-const MAX_STEPS: f64 = 2e8;
+/// The integrator's step limit: a run that needs more steps is refused before it starts.
+const MAX_STEPS: f64 = crate::solver::MAX_RUN_STEPS as f64;
 
 /// The weight of the string below the hook (N): the kelly in air, pipe, collars and bit
 /// buoyed in the mud. None while an input is not a finite number.

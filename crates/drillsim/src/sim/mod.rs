@@ -921,9 +921,6 @@ pub enum SimError {
     TooMuchWork(String),
 }
 
-/// The integrator's step limit of a run.
-const MAX_STEPS: u64 = 200_000_000;
-
 /// The method of a run on `model` from `x`. `auto` is BS3 up to
 /// [`solver::AUTO_IMPLICIT_STATES`] states unless the fastest rate (the largest eigenvalue
 /// modulus of the Jacobian, `f`'s at `x`) exceeds [`solver::AUTO_IMPLICIT_RATE`], and
@@ -948,7 +945,7 @@ fn choose_method(
     if n > solver::AUTO_IMPLICIT_STATES {
         return Ok(candidate);
     }
-    let work_limit = MAX_STEPS as f64 * interval / sim.duration_s;
+    let work_limit = solver::MAX_RUN_STEPS as f64 * interval / sim.duration_s;
     let limit = if sim.method == Method::Auto {
         work_limit.min(solver::AUTO_IMPLICIT_RATE)
     } else {
@@ -963,7 +960,7 @@ fn choose_method(
             interval / rate,
             sim.duration_s,
             sim.duration_s * rate / interval,
-            MAX_STEPS as f64
+            solver::MAX_RUN_STEPS as f64
         ))),
     }
 }
@@ -1054,7 +1051,7 @@ impl Stepper {
                 .simulation
                 .max_step_s
                 .unwrap_or_else(|| method.default_max_step()),
-            max_steps: MAX_STEPS,
+            max_steps: solver::MAX_RUN_STEPS,
             output_interval: s.simulation.output_interval_s,
         };
         Ok(Stepper {

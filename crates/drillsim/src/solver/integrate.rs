@@ -70,6 +70,10 @@ pub enum Method {
 /// segment count (docs/solver.md).
 pub const AUTO_IMPLICIT_STATES: usize = 120;
 
+/// The step limit of a run (`sim::Stepper`); the scenario's validation and the method
+/// choice refuse a run that would need more before it starts.
+pub const MAX_RUN_STEPS: u64 = 200_000_000;
+
 /// Up to [`AUTO_IMPLICIT_STATES`] states `auto` still takes the implicit method when the
 /// Jacobian's largest eigenvalue modulus exceeds this (1/s). BS3 is stable for |hλ| up to
 /// about 2.5 on the negative real axis, so at this rate its step is held below about

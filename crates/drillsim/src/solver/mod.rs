@@ -22,7 +22,7 @@ mod rosw;
 
 pub use integrate::{
     integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats, AUTO_IMPLICIT_RATE,
-    AUTO_IMPLICIT_STATES,
+    AUTO_IMPLICIT_STATES, MAX_RUN_STEPS,
 };
 
 /// Direction of the zero crossing that triggers an event.
