@@ -146,6 +146,27 @@ fn an_unstable_uncontrollable_mode_is_an_error() {
 }
 
 #[test]
+fn the_readme_gains_hold_to_their_printed_digits() {
+    // README.md: "at 4200 m K = [0.02645, 4.5883, 0.9626, 22.591, 11.795]", each to half a
+    // unit of its last printed digit.
+    let d = design(&params(&Scenario::default()), &Weights::default()).unwrap();
+    let printed = [
+        (0.02645, 5e-6),
+        (4.5883, 5e-5),
+        (0.9626, 5e-5),
+        (22.591, 5e-4),
+        (11.795, 5e-4),
+    ];
+    for (k, (got, (want, half_unit))) in d.gains.iter().zip(printed).enumerate() {
+        assert!(
+            (got - want).abs() <= half_unit,
+            "K{}: {got}, README says {want}",
+            k + 1
+        );
+    }
+}
+
+#[test]
 fn paper_gains_at_4200_and_2200_m() {
     let w = Weights::default();
     for (depth, reference) in [

@@ -39,10 +39,22 @@ fn fig10_steady_drilling_is_unstable_in_the_first_torsional_mode() {
         r.unstable.iter().map(|u| &u.eigenvalue).collect::<Vec<_>>()
     );
     let u = &r.unstable[0];
+    // README.md: "λ = 0.135 ± 0.747i 1/s", each to half a unit of its last printed digit.
     assert!(
-        u.eigenvalue.re > 0.05 && u.eigenvalue.im > 0.5 && u.eigenvalue.im < 1.0,
+        (u.eigenvalue.re - 0.135).abs() <= 5e-4 && (u.eigenvalue.im - 0.747).abs() <= 5e-4,
         "{:?}",
         u.eigenvalue
+    );
+    // README.md and docs/solver.md: the eigenvalue of largest modulus is the bit on the rock
+    // spring, −2422 ± 3895i 1/s.
+    let fastest = r
+        .eigenvalues
+        .iter()
+        .max_by(|a, b| a.re.hypot(a.im).total_cmp(&b.re.hypot(b.im)))
+        .unwrap();
+    assert!(
+        (fastest.re + 2422.0).abs() <= 0.5 && (fastest.im - 3895.0).abs() <= 0.5,
+        "{fastest:?}"
     );
     // The bit end moves most; the heavy top barely.
     assert!(u.torsional_speed_shape.last().unwrap() > &0.99 && u.torsional_speed_shape[0] < 0.05);

@@ -59,6 +59,22 @@ fn drives_order_as_in_the_paper_and_the_lqr_gains_with_wob() {
             lqr < strs && strs < conv,
             "{wob} N: lqr {lqr}, strs {strs}, conventional {conv}"
         );
+        if wob == 175e3 {
+            // README.md: "at 4200 m and 175 kN, 44.4 / 22.6 / 18.2 / 12.3 rad/s", to the
+            // search's 0.05 rad/s and half a unit of the printed digit.
+            let soft = linear("soft-speed", wob);
+            for (name, got, printed) in [
+                ("conventional", conv, 44.4),
+                ("strs", strs, 22.6),
+                ("soft-speed", soft, 18.2),
+                ("lqr", lqr, 12.3),
+            ] {
+                assert!(
+                    (got - printed).abs() <= 0.1,
+                    "{name}: {got}, README says {printed}"
+                );
+            }
+        }
         gaps.push(strs - lqr);
     }
     assert!(gaps[0] < gaps[1] && gaps[1] < gaps[2], "{gaps:?}");
