@@ -11,16 +11,9 @@ pub fn jacobian<L: Law>(plan: &Plan<L>, t: f64, x: &[f64], u: &[f64], scale: &[f
     jacobian_of(x, scale, 1e-6, |x, dx| plan.rhs(t, x, u, &mut ws, dx))
 }
 
-/// ∂f/∂x at x by central differences with steps `rel · max(|x_j|, scale_j)`
-/// ([`crate::solver::jacobian::dense_differences`]).
-pub fn jacobian_of(
-    x: &[f64],
-    scale: &[f64],
-    rel: f64,
-    f: impl FnMut(&[f64], &mut [f64]),
-) -> Mat<f64> {
-    crate::solver::jacobian::dense_differences(x, scale, rel, f)
-}
+/// ∂f/∂x at x by central differences with steps `rel · max(|x_j|, scale_j)`: the solver's
+/// dense difference Jacobian, under the name the analyses use.
+pub use crate::solver::jacobian::dense_differences as jacobian_of;
 
 /// A Jacobian by rows of (column, value), the nonzeros only: what the analyses of long
 /// strings read (a 1/1000/1000 string has 8000 states; dense, its Jacobian is 512 MB).
