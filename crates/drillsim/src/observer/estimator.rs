@@ -130,6 +130,14 @@ impl FrictionEstimator {
         self.law.rop(wob, w)
     }
 
+    /// The law with the fitted μ₀ and α (the real-time predictor's).
+    pub fn fitted_law(&self) -> BitRock {
+        let mut law = self.law;
+        law.mu0 = self.mu0();
+        law.alpha = self.alpha();
+        law
+    }
+
     /// The current estimate of μ₀.
     pub fn mu0(&self) -> f64 {
         self.theta[0]

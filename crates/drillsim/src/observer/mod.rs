@@ -10,8 +10,12 @@
 //! 2. an axial observer on the axial chain with the derrick spring ([`chain::axial`]), the
 //!    WOB as its unknown input, reading the hook load, driven by the block speed and the
 //!    pump's pulsation;
-//! 3. a least-squares estimator of μ₀ and α (Eq. 8) on the estimated bit speed, torque and
-//!    WOB ([`estimator`]).
+//! 3. the bit one wave travel time ago, reconstructed from the surface channels by the
+//!    travelling waves ([`lagged`], [`wave`]): the *lagged* estimates;
+//! 4. a least-squares estimator of μ₀ and α (Eq. 8) on the lagged bit speed, torque and
+//!    WOB ([`estimator`]);
+//! 5. the bit *now*: the collars and bit driven by the wave arriving at the pipe's bottom,
+//!    with the fitted law ([`predictor`]): the real-time estimates.
 //!
 //! Both linear observers have the stationary Kalman–Bucy gain (the dual CARE, solved by
 //! `linalg::care`) and are discretised exactly at their sample period (`linalg::expm`), so
@@ -20,8 +24,11 @@
 pub mod chain;
 pub mod estimator;
 pub mod kalman;
+pub mod lagged;
+pub mod predictor;
 pub mod score;
 pub mod suite;
+pub mod wave;
 
 use crate::controllers::Measurements;
 use crate::linalg::care::{self, CareError};
@@ -174,8 +181,11 @@ impl LinearObserver {
 /// What the observer knows at its last update.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Estimates {
-    /// Bit speed (rad/s).
+    /// Bit speed now (rad/s): the adaptive design's predictor, or the Kalman filter's.
     pub bit_speed_rad_s: f64,
+    /// The bit speed an observer-fed drive reads: the torsional chain observer's (or the
+    /// Kalman filter's), the estimate `analysis::stability` linearises.
+    pub feedback_bit_speed_rad_s: f64,
     /// Table angle − bit angle (rad).
     pub twist_rad: f64,
     /// Torque on bit (N m).
@@ -197,6 +207,8 @@ pub struct Estimates {
     pub middle_speed_rad_s: f64,
     /// Twist from the table to the pipe's middle (rad).
     pub middle_twist_rad: f64,
+    /// The bit one travel time ago, from the surface data up to now.
+    pub lagged: lagged::Lagged,
 }
 
 /// The observer of a run: both linear observers, the estimator, the detectors.
@@ -235,6 +247,18 @@ pub struct Observer {
     /// The Kalman baseline, when `observer.design = "kalman"`: it replaces the torsional
     /// observers and the parameter fit (the axial observer is shared).
     kalman: Option<kalman::KalmanFilter>,
+    /// The lagged reconstruction (both designs).
+    pub reconstruction: lagged::Reconstruction,
+    /// The real-time predictor of the bit (the adaptive design's bit speed now).
+    pub predictor: predictor::BitPredictor,
+    /// The lagged releases' torque over the law's capacity (exponentially averaged over the
+    /// releases seen; 1 before the first).
+    pub release_ratio: f64,
+    releases: u32,
+    /// The lagged stick phase under way: its start, the peak of the lagged torque on bit
+    /// averaged over 0.2 s, and the lagged WOB then.
+    stick_run: Option<(f64, f64, f64)>,
+    tob_average: f64,
 }
 
 /// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s). Loose enough
@@ -298,6 +322,50 @@ impl Observer {
             kalman::KalmanFilter::new(&tm, &noise_t, law, o.stick_speed_rad_s, period)
         });
         let (mu0, alpha) = (mu0_start, alpha_start);
+        let segments = chain::observer_segments(s);
+        let delay = |c: &crate::scenario::Channel| {
+            if c.sample_rate_hz > 0.0 {
+                c.delay_s
+            } else {
+                0.0
+            }
+        };
+        let reconstruction = lagged::Reconstruction::new(
+            &lagged::Setup {
+                segments: &segments,
+                period,
+                smoothing_s: o.lagged_smoothing_s,
+                rate_window_s: o.lagged_rate_window_s,
+                torque_sub: surface_torque,
+                torque_per_amp: s.motor.gear_ratio * s.motor.torque_constant_n_m_a,
+                derrick_stiffness: s.rig.derrick_stiffness_n_m,
+                pulsation: if s.mud.flow_mean_m3_s > 0.0 {
+                    (s.mud.flow_amplitude_m3_s, s.mud.flow_frequency_rad_s)
+                } else {
+                    (0.0, 0.0)
+                },
+                delays: (delay(&ms.table_speed), delay(&ms.hook_load)),
+                stick_speed: o.stick_speed_rad_s,
+                bounce_wob: o.bounce_lagged_wob_fraction * s.operation.wob_n,
+            },
+            &tm,
+            &am,
+        );
+        // The BHA the predictor turns: the collars' nodes and the bit (the chain's last).
+        let collar_nodes: Vec<usize> = segments
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.section == crate::model::geometry::SectionKind::Collar)
+            .map(|(i, _)| i)
+            .chain(std::iter::once(tm.inertia.len() - 1))
+            .collect();
+        let predictor = predictor::BitPredictor::new(
+            collar_nodes.iter().map(|&i| tm.inertia[i]).sum(),
+            collar_nodes.iter().map(|&i| tm.ground[i]).sum(),
+            reconstruction.pipe_impedance,
+            period,
+            s.operation.rotary_speed_rad_s,
+        );
         Ok(Observer {
             torsional,
             torsional_stuck,
@@ -324,8 +392,14 @@ impl Observer {
             uy_t: [0.0; 6],
 
             uy_a: [0.0; 4],
-            middle: crate::model::geometry::middle_of_pipe(&chain::observer_segments(s)),
+            middle: crate::model::geometry::middle_of_pipe(&segments),
             kalman,
+            reconstruction,
+            predictor,
+            release_ratio: 1.0,
+            releases: 0,
+            stick_run: None,
+            tob_average: 0.0,
         })
     }
 
@@ -380,6 +454,10 @@ impl Observer {
         self.axial.update(&self.uy_a);
         self.next_update = m.t + self.period;
         self.read_out();
+        self.reconstruction.update(m, block_speed, self.period);
+        let lagged = self.reconstruction.out;
+        self.learn_release(&lagged);
+        self.estimates.lagged = lagged;
         if let Some(k) = &self.kalman {
             self.estimates.stuck = k.stuck;
             self.estimates.friction_mu0 = k.mu0();
@@ -412,9 +490,62 @@ impl Observer {
             self.torsional.set_state(load, restart);
         }
         self.estimates.stuck = self.stuck_mode;
-        self.estimator.update(e.bit_speed_rad_s, e.tob_n_m, e.wob_n);
+        // The friction fit on the lagged loop: the pairs (TOB, ω_b) the surface data
+        // determine (docs/observer.md).
+        if lagged.valid {
+            self.estimator
+                .update(lagged.bit_speed_rad_s, lagged.tob_n_m, lagged.wob_n);
+        }
         self.estimates.friction_mu0 = self.estimator.mu0();
         self.estimates.friction_alpha = self.estimator.alpha();
+        // The bit now: predicted from the wave arriving at the pipe's bottom.
+        let alpha = self.reconstruction.incoming(m.t);
+        self.predictor.step(
+            alpha,
+            e.wob_n,
+            &self.estimator.fitted_law(),
+            self.release_ratio,
+        );
+        self.estimates.bit_speed_rad_s = self.predictor.omega;
+        self.estimates.tob_n_m = self.predictor.tob;
+    }
+
+    /// The releases seen at lag: the torque the rock held the bit against at the end of
+    /// each stick phase of at least 1 s, over the law's capacity at the lagged WOB. A phase
+    /// ends when the lagged bit speed passes half the set speed (the lagged speed's noise
+    /// crosses the stick threshold inside a stick phase); the torque is averaged over
+    /// 0.2 s (its noise through the collars' impedance is kilonewton-metres) and its peak
+    /// over the phase taken.
+    fn learn_release(&mut self, now: &lagged::Lagged) {
+        if !now.valid {
+            return;
+        }
+        let a = (self.period / 0.2).min(1.0);
+        self.tob_average += a * (now.tob_n_m - self.tob_average);
+        let slipping = now.bit_speed_rad_s > 0.5 * self.restart_speed;
+        match self.stick_run {
+            None if now.stuck => self.stick_run = Some((now.time_s, self.tob_average, now.wob_n)),
+            Some((t0, peak, wob)) if !slipping => {
+                if self.tob_average > peak {
+                    self.stick_run = Some((t0, self.tob_average, now.wob_n));
+                } else {
+                    self.stick_run = Some((t0, peak, wob));
+                }
+            }
+            Some((t0, peak, wob)) => {
+                self.stick_run = None;
+                if now.time_s - t0 >= 1.0 && wob > 0.0 {
+                    let cap = self.estimator.fitted_law().capacity(wob, peak);
+                    if cap > 0.0 {
+                        let ratio = (peak / cap).clamp(0.5, 1.5);
+                        self.releases += 1;
+                        let gain = if self.releases == 1 { 1.0 } else { 0.5 };
+                        self.release_ratio += gain * (ratio - self.release_ratio);
+                    }
+                }
+            }
+            None => {}
+        }
     }
 
     fn read_out(&mut self) {
@@ -437,10 +568,12 @@ impl Observer {
         e.middle_speed_rad_s = (1.0 - f) * get(iw + k) + f * get(iw + k + 1);
         e.middle_twist_rad = (0..k).map(|j| get(it + j)).sum::<f64>() + f * get(it + k);
         if let Some(k) = &self.kalman {
+            e.feedback_bit_speed_rad_s = k.bit_speed();
             e.bit_speed_rad_s = k.bit_speed();
             e.twist_rad = k.twist();
             e.tob_n_m = k.tob;
         } else {
+            e.feedback_bit_speed_rad_s = t.get(tm.bit_speed);
             e.bit_speed_rad_s = t.get(tm.bit_speed);
             e.twist_rad = tm.twists.clone().map(|i| t.get(i)).sum();
             e.tob_n_m = tm.load.iter().map(|&(i, k)| k * t.get(i)).sum::<f64>();

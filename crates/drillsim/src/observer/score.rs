@@ -54,6 +54,66 @@ pub struct Detection {
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// The lagged estimates' RMS errors against the truth at the same (lagged) time.
+pub struct LaggedRms {
+    /// Bit speed (rad/s).
+    pub bit_speed_rad_s: f64,
+    /// The bit speed's RMS error over the rotary speed set point.
+    pub bit_speed_over_omega_d: f64,
+    /// Torque on bit (N m).
+    pub tob_n_m: f64,
+    /// Weight on bit (N).
+    pub wob_n: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// The slip phases' peak bit speeds, estimated against true.
+pub struct Peaks {
+    /// Complete slip phases (between two stick phases) in the scored span.
+    pub count: usize,
+    /// Mean of |estimated peak − true peak| / true peak.
+    pub mean_relative_error: Option<f64>,
+    /// Largest of |estimated peak − true peak| / true peak.
+    pub max_relative_error: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// Stick phases' starts or ends, detected against true (the detected edge nearest the
+/// true one within ±0.5 s).
+pub struct Edges {
+    /// True edges in the scored span.
+    pub count: usize,
+    /// True edges with no detected edge within ±0.5 s.
+    pub missed: usize,
+    /// Mean of detected − true (s).
+    pub mean_error_s: Option<f64>,
+    /// Largest |detected − true| (s).
+    pub max_abs_error_s: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// The lagged estimates (the bit one travel time ago) scored against the truth at the time
+/// they are of: the rows whose lagged time falls in the metrics window.
+pub struct LaggedScore {
+    /// Mean torsional lag (s): channel delay, smoothing and travel time to the bit.
+    pub lag_s: f64,
+    /// Mean axial lag (s).
+    pub axial_lag_s: f64,
+    /// RMS errors.
+    pub rms: LaggedRms,
+    /// Slip phases' peak bit speeds.
+    pub slip_peaks: Peaks,
+    /// Stick phases' starts.
+    pub stick_starts: Edges,
+    /// Stick phases' ends.
+    pub stick_ends: Edges,
+    /// The lagged stick state, sample-wise.
+    pub stick: Detection,
+    /// Bounce episodes (slip phases in which the bit leaves the rock), from the lagged WOB.
+    pub bounce: Detection,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
 /// How well the observer did over the metrics window.
 pub struct ObserverScore {
     /// Start of the window (s).
@@ -70,6 +130,198 @@ pub struct ObserverScore {
     pub stick: Detection,
     /// The bounce detector.
     pub bounce: Detection,
+    /// The lagged estimates.
+    pub lagged: LaggedScore,
+}
+
+/// Column `col` of the rows at time `t`, linearly interpolated (clamped to the run).
+fn at_time(rows: &[[f64; NCOL]], col: usize, t: f64) -> f64 {
+    let k = rows.partition_point(|r| r[0] < t);
+    if k == 0 {
+        return rows.first().map_or(0.0, |r| r[col]);
+    }
+    if k >= rows.len() {
+        return rows.last().map_or(0.0, |r| r[col]);
+    }
+    let (a, b) = (&rows[k - 1], &rows[k]);
+    let f = if b[0] > a[0] {
+        (t - a[0]) / (b[0] - a[0])
+    } else {
+        0.0
+    };
+    a[col] + f * (b[col] - a[col])
+}
+
+/// Fills the columns of the truth at each row's lag: the bit speed and torque on bit at
+/// t − lag_s, the WOB at t − axial_lag_s (linear interpolation of the rows).
+pub fn fill_truth_at_lag(rows: &mut [[f64; NCOL]]) {
+    let c = |name| column(name);
+    let pairs = [
+        ("bit_speed_rad_s", "bit_speed_at_lag_rad_s", "lag_s"),
+        ("tob_n_m", "tob_at_lag_n_m", "lag_s"),
+        ("wob_n", "wob_at_lag_n", "axial_lag_s"),
+    ];
+    for (truth, shifted, lag) in pairs {
+        let values: Vec<f64> = rows
+            .iter()
+            .map(|r| at_time(rows, c(truth), r[0] - r[c(lag)]))
+            .collect();
+        for (r, v) in rows.iter_mut().zip(values) {
+            r[c(shifted)] = v;
+        }
+    }
+}
+
+/// Runs of `flag` over the samples: (start index, end index exclusive, value).
+fn runs(flag: &[bool]) -> Vec<(usize, usize, bool)> {
+    let mut out = vec![];
+    let mut start = 0;
+    for k in 1..=flag.len() {
+        if k == flag.len() || flag[k] != flag[start] {
+            out.push((start, k, flag[start]));
+            start = k;
+        }
+    }
+    out
+}
+
+/// Edges of a flag (indices where it turns to `to`).
+fn edges(flag: &[bool], to: bool) -> Vec<usize> {
+    (1..flag.len())
+        .filter(|&k| flag[k] == to && flag[k - 1] != to)
+        .collect()
+}
+
+fn edge_score(times: &[f64], truth: &[bool], est: &[bool], to: bool) -> Edges {
+    let true_edges = edges(truth, to);
+    let est_edges: Vec<f64> = edges(est, to).iter().map(|&k| times[k]).collect();
+    let mut errors = vec![];
+    let mut missed = 0;
+    for &k in &true_edges {
+        let t = times[k];
+        let nearest = est_edges
+            .iter()
+            .map(|&te| te - t)
+            .filter(|d| d.abs() <= 0.5)
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        match nearest {
+            Some(d) => errors.push(d),
+            None => missed += 1,
+        }
+    }
+    Edges {
+        count: true_edges.len(),
+        missed,
+        mean_error_s: (!errors.is_empty())
+            .then(|| errors.iter().sum::<f64>() / errors.len() as f64),
+        max_abs_error_s: errors.iter().map(|d| d.abs()).reduce(f64::max),
+    }
+}
+
+/// Scores the lagged estimates: rows whose lagged time is in the window, against the truth
+/// at that time.
+fn score_lagged(rows: &[[f64; NCOL]], events: &[Event], window_start: f64) -> LaggedScore {
+    let c = |name| column(name);
+    let win: Vec<&[f64; NCOL]> = rows
+        .iter()
+        .filter(|r| r[0] - r[c("lag_s")] >= window_start)
+        .collect();
+    if win.is_empty() {
+        return LaggedScore::default();
+    }
+    let n = win.len() as f64;
+    let mean = |col: usize| win.iter().map(|r| r[col]).sum::<f64>() / n;
+    let rms = |truth: usize, est: usize| {
+        (win.iter().map(|r| (r[est] - r[truth]).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let omega = mean(c("rotary_speed_set_rad_s"));
+    let bit = rms(c("bit_speed_at_lag_rad_s"), c("bit_speed_lagged_rad_s"));
+    let times: Vec<f64> = win.iter().map(|r| r[0] - r[c("lag_s")]).collect();
+    let truth_stuck: Vec<bool> = times
+        .iter()
+        .map(|&t| at_time(rows, c("stuck"), t) > 0.5)
+        .collect();
+    let est_stuck: Vec<bool> = win.iter().map(|r| r[c("stuck_lagged")] > 0.5).collect();
+    let tp = truth_stuck
+        .iter()
+        .zip(&est_stuck)
+        .filter(|(a, b)| **a && **b)
+        .count();
+    let actual = truth_stuck.iter().filter(|a| **a).count();
+    let predicted = est_stuck.iter().filter(|a| **a).count();
+    let (precision, recall, f1) = scored(tp, predicted, actual);
+    // Slip phases at the lagged time: complete ones for the peaks, all for bounce.
+    let phases: Vec<(usize, usize)> = runs(&truth_stuck)
+        .into_iter()
+        .filter(|&(_, _, stuck)| !stuck)
+        .map(|(a, b, _)| (a, b))
+        .collect();
+    let mut peak_errors = vec![];
+    for &(a, b) in &phases {
+        if a == 0 || b == win.len() {
+            continue;
+        }
+        let peak = |col: usize| win[a..b].iter().map(|r| r[col]).fold(f64::MIN, f64::max);
+        let truth = peak(c("bit_speed_at_lag_rad_s"));
+        let est = peak(c("bit_speed_lagged_rad_s"));
+        if truth > 0.0 {
+            peak_errors.push(((est - truth) / truth).abs());
+        }
+    }
+    let lift_offs: Vec<f64> = events
+        .iter()
+        .filter(|e| e.kind == "lift-off")
+        .map(|e| e.time_s)
+        .collect();
+    let axial_times: Vec<f64> = win.iter().map(|r| r[0] - r[c("axial_lag_s")]).collect();
+    let (mut truth_eps, mut said_eps, mut hits) = (0, 0, 0);
+    for &(a, b) in &phases {
+        let (t0, t1) = (times[a], times[b - 1]);
+        let inside = |t: f64| t >= t0 && t <= t1;
+        let truly = lift_offs.iter().any(|&t| inside(t));
+        let said = win
+            .iter()
+            .zip(&axial_times)
+            .any(|(r, &t)| inside(t) && r[c("bouncing_lagged")] > 0.5);
+        truth_eps += truly as usize;
+        said_eps += said as usize;
+        hits += (truly && said) as usize;
+    }
+    let (bp, br, bf) = scored(hits, said_eps, truth_eps);
+    LaggedScore {
+        lag_s: mean(c("lag_s")),
+        axial_lag_s: mean(c("axial_lag_s")),
+        rms: LaggedRms {
+            bit_speed_rad_s: bit,
+            bit_speed_over_omega_d: bit / omega.max(1e-9),
+            tob_n_m: rms(c("tob_at_lag_n_m"), c("tob_lagged_n_m")),
+            wob_n: rms(c("wob_at_lag_n"), c("wob_lagged_n")),
+        },
+        slip_peaks: Peaks {
+            count: peak_errors.len(),
+            mean_relative_error: (!peak_errors.is_empty())
+                .then(|| peak_errors.iter().sum::<f64>() / peak_errors.len() as f64),
+            max_relative_error: peak_errors.iter().copied().reduce(f64::max),
+        },
+        stick_starts: edge_score(&times, &truth_stuck, &est_stuck, true),
+        stick_ends: edge_score(&times, &truth_stuck, &est_stuck, false),
+        stick: Detection {
+            precision,
+            recall,
+            f1,
+            mean_delay_s: None,
+            true_count: actual,
+            detected_count: predicted,
+        },
+        bounce: Detection {
+            precision: bp,
+            recall: br,
+            f1: bf,
+            mean_delay_s: None,
+            true_count: truth_eps,
+            detected_count: said_eps,
+        },
+    }
 }
 
 fn ratio(a: usize, b: usize) -> Option<f64> {
@@ -217,5 +469,6 @@ pub fn score(
             true_count: truth_eps,
             detected_count: predicted_eps,
         },
+        lagged: score_lagged(rows, events, window_start),
     }
 }

@@ -71,6 +71,17 @@ pub struct ObserverSpec {
     pub stick_speed_rad_s: f64,
     /// Bouncing while the estimated WOB is below this fraction of the applied WOB.
     pub bounce_wob_fraction: f64,
+    /// The lagged reconstruction: the half-width of its centred smoothing filter (s; it
+    /// adds to the lag), and the fraction of the applied WOB below which the lagged WOB
+    /// flags a bounce (the lagged WOB is the hook load's view of the WOB: it does not
+    /// follow a 10–30 ms lift-off to zero).
+    pub lagged_smoothing_s: f64,
+    /// Half-width of the filter that differentiates the table speed and the hook load (s):
+    /// the top drive's acceleration times its inertia is part of the surface torque, and
+    /// over the pipe's small impedance its noise is amplified (docs/observer.md, measured).
+    pub lagged_rate_window_s: f64,
+    /// Bouncing (lagged) while the lagged WOB is below this fraction of the applied WOB.
+    pub bounce_lagged_wob_fraction: f64,
     /// The observer's own view of the channels (noise, sample rate, delay per channel),
     /// separate from the drive's `[measurement]`: a drive's inner loops read fast local
     /// sensors, an observer the rig's logged or transmitted data.
@@ -96,6 +107,9 @@ impl Default for ObserverSpec {
             memory_s: 20.0,
             stick_speed_rad_s: 1.0,
             bounce_wob_fraction: 0.05,
+            lagged_smoothing_s: 0.05,
+            lagged_rate_window_s: 0.4,
+            bounce_lagged_wob_fraction: 0.5,
             measurement: super::Measurement::default(),
         }
     }

@@ -413,6 +413,24 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
     );
     c.range("observer.memory_s", o.memory_s, 0.1, 1e5);
     c.range(
+        "observer.lagged_smoothing_s",
+        o.lagged_smoothing_s,
+        0.0,
+        1.0,
+    );
+    c.range(
+        "observer.lagged_rate_window_s",
+        o.lagged_rate_window_s,
+        0.0,
+        2.0,
+    );
+    c.range(
+        "observer.bounce_lagged_wob_fraction",
+        o.bounce_lagged_wob_fraction,
+        0.0,
+        1.0,
+    );
+    c.range(
         "observer.stick_speed_rad_s",
         o.stick_speed_rad_s,
         1e-3,

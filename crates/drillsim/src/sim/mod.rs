@@ -52,9 +52,19 @@ pub const COLUMNS: &[&str] = &[
     "friction_alpha_est",
     "stuck_est",
     "bouncing_est",
+    "bit_speed_lagged_rad_s",
+    "tob_lagged_n_m",
+    "wob_lagged_n",
+    "lag_s",
+    "axial_lag_s",
+    "stuck_lagged",
+    "bouncing_lagged",
+    "bit_speed_at_lag_rad_s",
+    "tob_at_lag_n_m",
+    "wob_at_lag_n",
 ];
 /// Number of time-series columns (`COLUMNS`).
-pub const NCOL: usize = 35;
+pub const NCOL: usize = 45;
 /// A table or bit speed beyond this (rad/s, ≈ 9500 rpm) is no drilling: the run has run
 /// away, and stops with an error rather than crawl on at ever smaller steps.
 const RUNAWAY_SPEED: f64 = 1000.0;
@@ -439,7 +449,7 @@ impl Simulation {
     #[inline]
     fn observer_feedback(&self, m: &mut Measurements) {
         if let (Some(o), true) = (&self.observer, self.drive.reads_observer()) {
-            m.bit_speed = o.estimates.bit_speed_rad_s;
+            m.bit_speed = o.estimates.feedback_bit_speed_rad_s;
             m.bit_angle = m.table_angle - o.estimates.twist_rad;
             m.middle_speed = o.estimates.middle_speed_rad_s;
             m.middle_angle = m.table_angle - o.estimates.middle_twist_rad;
@@ -496,6 +506,33 @@ impl Simulation {
                 "bounce-cleared"
             };
             self.log(t, kind, String::new());
+        }
+        let (lb, la) = (before.lagged, after.lagged);
+        if la.valid && la.stuck != lb.stuck {
+            let kind = if la.stuck {
+                "stick-detected-lagged"
+            } else {
+                "stick-cleared-lagged"
+            };
+            let detail = format!(
+                "of the bit at {:.3} s (lag {:.3} s)",
+                la.time_s,
+                t - la.time_s
+            );
+            self.log(t, kind, detail);
+        }
+        if la.valid && la.bouncing != lb.bouncing {
+            let kind = if la.bouncing {
+                "bounce-detected-lagged"
+            } else {
+                "bounce-cleared-lagged"
+            };
+            let detail = format!(
+                "of the bit at {:.3} s (lag {:.3} s)",
+                la.axial_time_s,
+                t - la.axial_time_s
+            );
+            self.log(t, kind, detail);
         }
     }
 
@@ -822,6 +859,16 @@ impl HybridSystem for Simulation {
             0.0,
             0.0,
             0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
         ];
         let mut row = row;
         if let Some(o) = &self.observer {
@@ -836,6 +883,17 @@ impl HybridSystem for Simulation {
                 e.friction_alpha,
                 if e.stuck { 1.0 } else { 0.0 },
                 if e.bouncing { 1.0 } else { 0.0 },
+                e.lagged.bit_speed_rad_s,
+                e.lagged.tob_n_m,
+                e.lagged.wob_n,
+                t - e.lagged.time_s,
+                t - e.lagged.axial_time_s,
+                if e.lagged.stuck { 1.0 } else { 0.0 },
+                if e.lagged.bouncing { 1.0 } else { 0.0 },
+                // The truth at the lag: filled in when the run ends (`fill_truth_at_lag`).
+                0.0,
+                0.0,
+                0.0,
             ]);
         }
         self.acc.sample(&row);
@@ -1154,6 +1212,9 @@ impl Stepper {
         }
         let model = self.sim.model.clone();
         let s = model.params();
+        if self.sim.observer.is_some() {
+            crate::observer::score::fill_truth_at_lag(&mut self.sim.rows);
+        }
         let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
         let observer = self.sim.observer.as_ref().map(|_| {
             crate::observer::score::score(

@@ -1,0 +1,128 @@
+//! The real-time bit speed: a prediction across the wave's travel time
+//! (docs/observer.md, "The bit now").
+//!
+//! The bottom-hole assembly (collars and bit, rigid: the collars' travel time is 60 ms and
+//! their impedance 16 times the pipe's) hangs on the pipe's bottom, which a downgoing
+//! wave α reaches one travel time after it left the surface. The wave arriving now is
+//! known ([`super::lagged::Reconstruction::incoming`]); with the pipe's impedance Z the
+//! torque the pipe gives a BHA turning at ω is Z (α − ω) (the upgoing wave it sends back
+//! is what the surface sees later). So
+//!
+//!   J_bha ω̇ = Z (α − ω) − c_bha ω − TOB(ω, W),
+//!
+//! with the bit–rock law (SPEC §4, its stick state included) at the friction parameters
+//! fitted on the lagged (TOB, ω_b) pairs. Only the bit's load is predicted; the radiation
+//! damping Z / J_bha (≈ 30 1/s at 4200 m) forgets an error in ω within a tenth of a second.
+
+use crate::model::bit_rock::BitRock;
+
+/// Substeps per observer period: the semi-implicit step below stays accurate through the
+/// law's velocity weakening at 2.5 ms.
+const SUBSTEPS: usize = 4;
+
+/// The predictor of the BHA's speed.
+#[derive(Clone, Debug)]
+pub struct BitPredictor {
+    inertia: f64,
+    impedance: f64,
+    ground: f64,
+    dt: f64,
+    /// Predicted bit speed (rad/s).
+    pub omega: f64,
+    /// Predicted stick state.
+    pub stuck: bool,
+    /// Predicted torque on bit (N m).
+    pub tob: f64,
+}
+
+impl BitPredictor {
+    /// A predictor of a BHA of inertia `inertia` and mud damping `ground` on a pipe of
+    /// impedance `impedance`, updated every `period` seconds, starting at `omega`.
+    pub fn new(inertia: f64, ground: f64, impedance: f64, period: f64, omega: f64) -> Self {
+        BitPredictor {
+            inertia,
+            impedance,
+            ground,
+            dt: period / SUBSTEPS as f64,
+            omega,
+            stuck: false,
+            tob: 0.0,
+        }
+    }
+
+    /// One period with the incoming wave `alpha` (rad/s) and WOB `wob` (N) held, on the
+    /// law `law`, whose capacity to hold a stuck bit is scaled by `release` (the ratio of
+    /// the lagged releases' torque to the law's capacity, learnt from the cycles seen).
+    pub fn step(&mut self, alpha: f64, wob: f64, law: &BitRock, release: f64) {
+        let wob = wob.max(0.0);
+        let z = self.impedance;
+        // The torque the pipe gives a BHA at rest.
+        let drive = z * alpha;
+        let capacity = release * law.capacity(wob, drive);
+        let band = law.band(wob);
+        let m = self.inertia / self.dt;
+        for _ in 0..SUBSTEPS {
+            if self.stuck {
+                if drive.abs() > capacity {
+                    self.stuck = false;
+                } else {
+                    self.omega = 0.0;
+                    self.tob = drive;
+                    continue;
+                }
+            }
+            let t_str = z * (alpha - self.omega);
+            let tob = law.slipping(wob, self.omega, t_str).total;
+            // Implicit in the linear terms, explicit in the law.
+            let next = (m * self.omega + drive - tob) / (m + z + self.ground);
+            self.tob = tob;
+            let crossed = next * self.omega <= 0.0 || next.abs() < band;
+            if crossed && drive.abs() <= capacity && wob > 0.0 {
+                self.stuck = true;
+                self.omega = 0.0;
+                self.tob = drive;
+            } else {
+                self.omega = next;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law() -> BitRock {
+        let s = crate::scenario::Scenario::default();
+        crate::model::bit_rock_of(&s.rock, &s.bit)
+    }
+
+    #[test]
+    fn a_steady_wave_settles_the_bha_where_the_pipe_torque_meets_the_law() {
+        // α constant: ω* solves Z (α − ω) = c ω + TOB(ω).
+        let law = law();
+        let (z, c, wob) = (4000.0, 50.0, 1e5);
+        let mut p = BitPredictor::new(130.0, c, z, 0.01, 15.0);
+        let alpha = 15.0 + (c * 15.0 + law.sliding(wob, 15.0).total) / z;
+        for _ in 0..500 {
+            p.step(alpha, wob, &law, 1.0);
+        }
+        assert!((p.omega - 15.0).abs() < 1e-6, "{}", p.omega);
+        assert!(!p.stuck);
+    }
+
+    #[test]
+    fn a_weak_wave_sticks_the_bit_and_a_strong_one_frees_it() {
+        let law = law();
+        let (z, wob) = (4000.0, 1e5);
+        let mut p = BitPredictor::new(130.0, 0.0, z, 0.01, 1.0);
+        let cap = law.capacity(wob, 1.0);
+        for _ in 0..200 {
+            p.step(0.5 * cap / z, wob, &law, 1.0);
+        }
+        assert!(p.stuck && p.omega == 0.0);
+        assert!((p.tob - 0.5 * cap).abs() < 1e-9);
+        p.step(1.1 * cap / z, wob, &law, 1.0);
+        assert!(!p.stuck && p.omega > 0.0);
+    }
+}

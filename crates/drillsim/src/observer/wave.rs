@@ -1,0 +1,377 @@
+//! Travelling waves on the string (d'Alembert): the machinery of the lagged reconstruction
+//! (docs/observer.md, "The bit at lag").
+//!
+//! On a uniform lossless line of impedance Z (torsion Z = J_p G / c = √(ρ G) J_p, axial
+//! Z = √(ρ E) A) the Riemann invariants α = v + F/Z (travelling down) and β = v − F/Z
+//! (travelling up) are carried unchanged across the line's travel time τ, with v the speed
+//! and F the load the part above applies to the part below (string torque, or compression).
+//! So the bottom's state at t' follows from the top's at t' − τ and t' + τ:
+//!
+//!   v(L, t') = ½[v(0, t'−τ) + v(0, t'+τ)] + (1/2Z)[F(0, t'−τ) − F(0, t'+τ)],
+//!   F(L, t') = ½[F(0, t'−τ) + F(0, t'+τ)] + (Z/2)[v(0, t'−τ) − v(0, t'+τ)].
+//!
+//! A [`Line`] is a cascade of such cells, each followed by a junction that carries the
+//! ground loads of its length lumped (mud damping, weight and mud drag): each level of the
+//! cascade is the state one cell further down, one cell's travel time further in the past,
+//! kept in a short [`History`]. Crossing an impedance step (pipe to collars) is a change of
+//! Z between cells. Nothing allocates after construction.
+
+/// A history of (speed, load) pairs at a fixed period, newest last.
+#[derive(Clone, Debug)]
+pub struct History {
+    period: f64,
+    data: Vec<[f64; 2]>,
+    /// Index of the newest entry.
+    head: usize,
+    filled: usize,
+    newest_time: f64,
+}
+
+impl History {
+    /// A history holding at least `span_s` seconds at `period`.
+    pub fn new(period: f64, span_s: f64) -> Self {
+        let n = (span_s / period).ceil() as usize + 3;
+        History {
+            period,
+            data: vec![[0.0; 2]; n],
+            head: 0,
+            filled: 0,
+            newest_time: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Appends the value at time `t` (one period after the last).
+    #[inline]
+    pub fn push(&mut self, t: f64, v: [f64; 2]) {
+        if self.filled == 0 {
+            // The state before the first sample is taken as the first sample's: the run
+            // starts from a steady state.
+            self.data.fill(v);
+            self.filled = self.data.len();
+        }
+        self.head = (self.head + 1) % self.data.len();
+        self.data[self.head] = v;
+        self.newest_time = t;
+    }
+
+    /// Time of the newest entry.
+    pub fn newest_time(&self) -> f64 {
+        self.newest_time
+    }
+
+    /// The newest entry.
+    #[inline]
+    pub fn newest(&self) -> [f64; 2] {
+        self.data[self.head]
+    }
+
+    /// The value `back_s` seconds before the newest, linearly interpolated (clamped to the
+    /// span held).
+    #[inline]
+    pub fn back(&self, back_s: f64) -> [f64; 2] {
+        let n = self.data.len();
+        let x = (back_s / self.period).clamp(0.0, (n - 2) as f64);
+        let k = x.floor();
+        let f = x - k;
+        let i0 = (self.head + n - k as usize) % n;
+        let i1 = (i0 + n - 1) % n;
+        let (a, b) = (self.data[i0], self.data[i1]);
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+    }
+
+    /// The value at time `t` (at most the newest).
+    #[inline]
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        self.back((self.newest_time - t).max(0.0))
+    }
+}
+
+/// One cell of a line: a uniform lossless stretch and, at its bottom, the ground loads of
+/// its length lumped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cell {
+    /// Travel time (s).
+    pub tau: f64,
+    /// Impedance (N m s/rad, or N s/m).
+    pub z: f64,
+    /// Ground damping at the junction (load per speed).
+    pub ground: f64,
+    /// Constant load added at the junction (weight less the mud drag at rest; 0 in torsion).
+    pub load: f64,
+    /// Load per unit of the pump's flow pulsation δQ (axial mud drag).
+    pub pulse: f64,
+}
+
+/// Splits a uniform section of travel time `tau`, impedance `z` and lumped totals into cells
+/// of whole sample periods where it can: cells of 2τ a multiple of `period` need no
+/// interpolation (which would smooth the waves); one remainder cell takes the rest.
+pub fn cells_of_section(
+    tau: f64,
+    z: f64,
+    ground: f64,
+    load: f64,
+    pulse: f64,
+    cells: usize,
+    period: f64,
+) -> Vec<Cell> {
+    let cells = cells.max(1);
+    let whole = ((2.0 * tau / cells as f64) / period).floor();
+    let mut taus = vec![];
+    if whole >= 1.0 && cells > 1 {
+        let t_cell = 0.5 * whole * period;
+        for _ in 0..cells - 1 {
+            taus.push(t_cell);
+        }
+        taus.push(tau - t_cell * (cells - 1) as f64);
+    } else {
+        taus.push(tau);
+    }
+    taus.iter()
+        .map(|&t| {
+            let share = t / tau;
+            Cell {
+                tau: t,
+                z,
+                ground: ground * share,
+                load: load * share,
+                pulse: pulse * share,
+            }
+        })
+        .collect()
+}
+
+/// A cascade of cells with the history of each level (level 0 the top, level k below cell
+/// k − 1, lagged by the travel time above it).
+#[derive(Clone, Debug)]
+pub struct Line {
+    cells: Vec<Cell>,
+    levels: Vec<History>,
+    /// The pump's flow pulsation δQ(t) = amplitude · sin(ω t): (amplitude, ω).
+    pulsation: (f64, f64),
+}
+
+impl Line {
+    /// A line of `cells` read at `period`.
+    pub fn new(cells: Vec<Cell>, period: f64, pulsation: (f64, f64)) -> Self {
+        // Each level spans its cell's two travel times (the cascade) and the whole line's
+        // travel time (what `incoming` looks back).
+        let total: f64 = cells.iter().map(|c| c.tau).sum();
+        let mut levels = Vec::with_capacity(cells.len() + 1);
+        for c in &cells {
+            levels.push(History::new(period, (2.0 * c.tau).max(total) + period));
+        }
+        levels.push(History::new(period, total + 4.0 * period));
+        Line {
+            cells,
+            levels,
+            pulsation,
+        }
+    }
+
+    /// The travel time from the top to the bottom (s).
+    pub fn travel_time(&self) -> f64 {
+        self.cells.iter().map(|c| c.tau).sum()
+    }
+
+    /// The cells.
+    pub fn cells(&self) -> &[Cell] {
+        &self.cells
+    }
+
+    /// The top's state at `t` (speed, load): returns the bottom's state and its time,
+    /// t less the travel time.
+    #[inline]
+    pub fn push(&mut self, t: f64, top: [f64; 2]) -> (f64, [f64; 2]) {
+        self.levels[0].push(t, top);
+        let mut a = top;
+        let mut tj = t;
+        let (amp, w) = self.pulsation;
+        for (j, c) in self.cells.iter().enumerate() {
+            let b = self.levels[j].back(2.0 * c.tau);
+            let alpha = b[0] + b[1] / c.z;
+            let beta = a[0] - a[1] / c.z;
+            let v = 0.5 * (alpha + beta);
+            tj -= c.tau;
+            let mut f = 0.5 * c.z * (alpha - beta);
+            f += c.load - c.ground * v;
+            if c.pulse != 0.0 {
+                f += c.pulse * amp * (w * tj).sin();
+            }
+            a = [v, f];
+            self.levels[j + 1].push(tj, a);
+        }
+        (tj, a)
+    }
+
+    /// The downgoing invariant α arriving at the bottom of the first `cells` cells at time
+    /// `t` (at most one travel time after the newest top sample): the top's α one travel
+    /// time before, less the ground losses met on the way (each junction's speed taken at
+    /// the latest time its level knows, up to the time the wave passes it). What a
+    /// real-time predictor of the bottom knows at t.
+    pub fn incoming(&self, cells: usize, t: f64) -> f64 {
+        let down: f64 = self.cells[..cells].iter().map(|c| c.tau).sum();
+        let z0 = self.cells[0].z;
+        let top = self.levels[0].at(t - down);
+        let mut alpha = top[0] + top[1] / z0;
+        let mut passed = 0.0;
+        let (amp, w) = self.pulsation;
+        for (j, c) in self.cells[..cells].iter().enumerate() {
+            passed += c.tau;
+            let at = t - down + passed;
+            let v = self.levels[j + 1].at(at)[0];
+            let mut df = c.load - c.ground * v;
+            if c.pulse != 0.0 {
+                df += c.pulse * amp * (w * at).sin();
+            }
+            alpha += df / c.z;
+        }
+        alpha
+    }
+}
+
+/// Centred Savitzky–Golay filters (quadratic fits) sharing one window: the value over
+/// 2 w_v + 1 samples, the first and second derivatives over 2 w_d + 1, all at the same
+/// sample, max(w_v, w_d) behind the newest. Two widths because the derivatives need the
+/// wider window: the top drive's inertia times the table's acceleration enters the surface
+/// torque, and over the pipe's impedance (128 N m s at 4000 m) a 2400 kg m² top drive
+/// turns 0.15 rad/s of speed noise into tens of rad/s unless the acceleration is averaged
+/// over a few tenths of a second. The lag it adds is max(w_v, w_d) periods.
+#[derive(Clone, Debug)]
+pub struct Smoother {
+    w: usize,
+    raw: Vec<f64>,
+    head: usize,
+    started: bool,
+    c0: Vec<f64>,
+    c1: Vec<f64>,
+    c2: Vec<f64>,
+}
+
+/// Quadratic-fit coefficients over k = −w … w: value, first and second derivative.
+fn savitzky_golay(w: usize, period: f64) -> [Vec<f64>; 3] {
+    if w == 0 {
+        return [vec![1.0], vec![0.0], vec![0.0]];
+    }
+    let n = 2 * w + 1;
+    let nf = n as f64;
+    let ks: Vec<f64> = (0..n).map(|i| i as f64 - w as f64).collect();
+    let s2: f64 = ks.iter().map(|k| k * k).sum();
+    let s4: f64 = ks.iter().map(|k| k.powi(4)).sum();
+    let den = s4 - s2 * s2 / nf;
+    // y ≈ a k² + b k + c: c at k = 0, b / h, 2 a / h².
+    [
+        ks.iter()
+            .map(|k| (s4 - s2 * k * k) / (nf * s4 - s2 * s2))
+            .collect(),
+        ks.iter().map(|k| k / (s2 * period)).collect(),
+        ks.iter()
+            .map(|k| 2.0 * (k * k - s2 / nf) / (den * period * period))
+            .collect(),
+    ]
+}
+
+impl Smoother {
+    /// Filters of half-widths `w_value` (the value) and `w_rate` (the derivatives), in
+    /// samples at `period`.
+    pub fn new(w_value: usize, w_rate: usize, period: f64) -> Self {
+        let w = w_value.max(w_rate);
+        let n = 2 * w + 1;
+        // Each filter centred in the common window, zeros outside its own.
+        let pad = |c: &[f64], wc: usize| -> Vec<f64> {
+            let mut out = vec![0.0; n];
+            out[w - wc..w + wc + 1].copy_from_slice(c);
+            out
+        };
+        let [v, _, _] = savitzky_golay(w_value, period);
+        let [_, d1, d2] = savitzky_golay(w_rate, period);
+        Smoother {
+            w,
+            raw: vec![0.0; n],
+            head: 0,
+            started: false,
+            c0: pad(&v, w_value),
+            c1: pad(&d1, w_rate),
+            c2: pad(&d2, w_rate),
+        }
+    }
+
+    /// The delay it adds, in samples.
+    pub fn half_width(&self) -> usize {
+        self.w
+    }
+
+    /// Takes a sample; returns (value, first derivative, second derivative) w samples ago.
+    #[inline]
+    pub fn push(&mut self, y: f64) -> [f64; 3] {
+        let n = self.raw.len();
+        if !self.started {
+            self.raw.fill(y);
+            self.started = true;
+        }
+        self.head = (self.head + 1) % n;
+        self.raw[self.head] = y;
+        let mut out = [0.0; 3];
+        // Oldest first: index (head + 1 + i) mod n holds sample k = i − w.
+        for i in 0..n {
+            let v = self.raw[(self.head + 1 + i) % n];
+            out[0] += self.c0[i] * v;
+            out[1] += self.c1[i] * v;
+            out[2] += self.c2[i] * v;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn savitzky_golay_is_exact_on_a_parabola() {
+        let h = 0.01;
+        let mut s = Smoother::new(3, 5, h);
+        let f = |t: f64| 3.0 + 2.0 * t - 7.0 * t * t;
+        let mut last = [0.0; 3];
+        for k in 0..40 {
+            last = s.push(f(k as f64 * h));
+        }
+        let t = (39 - 5) as f64 * h;
+        assert!((last[0] - f(t)).abs() < 1e-9, "{last:?}");
+        assert!((last[1] - (2.0 - 14.0 * t)).abs() < 1e-8, "{last:?}");
+        assert!((last[2] + 14.0).abs() < 1e-6, "{last:?}");
+    }
+
+    #[test]
+    fn history_interpolates_between_samples() {
+        let mut h = History::new(0.1, 1.0);
+        for k in 0..20 {
+            let t = k as f64 * 0.1;
+            h.push(t, [t, -t]);
+        }
+        let v = h.back(0.25);
+        assert!((v[0] - 1.65).abs() < 1e-12 && (v[1] + 1.65).abs() < 1e-12);
+        assert!((h.at(1.0)[0] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_lossless_line_carries_a_downgoing_wave_to_the_bottom() {
+        // A wave v = g(t − x/c), F = Z g travels down: the bottom sees the top's speed one
+        // travel time late, whatever the cell split.
+        let h = 0.01;
+        let g = |t: f64| (-(t - 2.0).powi(2) * 4.0).exp();
+        let cells = cells_of_section(1.234, 50.0, 0.0, 0.0, 0.0, 7, h);
+        assert!((cells.iter().map(|c| c.tau).sum::<f64>() - 1.234).abs() < 1e-12);
+        let mut line = Line::new(cells, h, (0.0, 0.0));
+        let mut worst: f64 = 0.0;
+        for k in 0..600 {
+            let t = k as f64 * h;
+            // Top: the downgoing wave plus an upgoing one leaving the bottom at t − τ.
+            let (tb, bottom) = line.push(t, [g(t), 50.0 * g(t)]);
+            if tb > 0.0 {
+                worst = worst.max((bottom[0] - g(tb - 1.234)).abs());
+            }
+        }
+        // Only the remainder cell interpolates: its error is O(h² g'').
+        assert!(worst < 1e-3, "{worst}");
+    }
+}
