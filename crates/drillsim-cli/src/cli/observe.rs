@@ -46,9 +46,15 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
         "bounce_recall",
         "friction_mu0_error",
         "friction_alpha_error",
+        "lag_s",
+        "bit_speed_lagged_rms_over_omega_d",
+        "tob_lagged_rms_n_m",
+        "stick_lagged_f1",
+        "bounce_lagged_precision",
+        "bounce_lagged_recall",
     ])?;
     let mut table = String::from(
-        "| depth (m) | WOB (kN) | ω_d (rad/s) | drive | noise | design | stick-slip | bounce | bit speed RMS / ω_d | stick F1 | stick delay (s) | bounce recall | μ₀ error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| depth (m) | WOB (kN) | ω_d (rad/s) | drive | noise | design | stick-slip | bounce | bit speed RMS / ω_d: now | at lag | stick F1 | stick delay (s) | bounce recall: now | at lag | μ₀ error | α error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         let (c, s) = (&r.case, &r.score);
@@ -74,9 +80,15 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
             f(s.bounce.recall),
             format!("{}", s.friction_mu0.error),
             format!("{}", s.friction_alpha.error),
+            format!("{}", s.lagged.lag_s),
+            format!("{}", s.lagged.rms.bit_speed_over_omega_d),
+            format!("{}", s.lagged.rms.tob_n_m),
+            f(s.lagged.stick.f1),
+            f(s.lagged.bounce.precision),
+            f(s.lagged.bounce.recall),
         ])?;
         table.push_str(&format!(
-            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {:+.2} |\n",
+            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {} | {:+.2} | {:+.2} |\n",
             c.depth_m,
             c.wob_n * 1e-3,
             c.rotary_speed_rad_s,
@@ -86,10 +98,13 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
             super::yes(r.stick_slip),
             super::yes(r.bit_bounce),
             s.rms.bit_speed_over_omega_d,
+            s.lagged.rms.bit_speed_over_omega_d,
             md(s.stick.f1),
             md(s.stick.mean_delay_s),
             md(s.bounce.recall),
-            s.friction_mu0.error
+            md(s.lagged.bounce.recall),
+            s.friction_mu0.error,
+            s.friction_alpha.error
         ));
     }
     print!("{table}");

@@ -69,7 +69,8 @@ pub struct LaggedRms {
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 /// The slip phases' peak bit speeds, estimated against true.
 pub struct Peaks {
-    /// Complete slip phases (between two stick phases) in the scored span.
+    /// Slip phases (runs of the true bit speed above half the set speed) the scored span
+    /// holds whole.
     pub count: usize,
     /// Mean of |estimated peak − true peak| / true peak.
     pub mean_relative_error: Option<f64>,
@@ -256,14 +257,29 @@ fn score_lagged(rows: &[[f64; NCOL]], events: &[Event], window_start: f64) -> La
         .filter(|&(_, _, stuck)| !stuck)
         .map(|(a, b, _)| (a, b))
         .collect();
+    // Slip phases' peaks: runs of the true bit speed above half the set speed that the
+    // scored span holds whole (a slip phase's backswing and the stuck flag's chatter at
+    // stick entry make no phase of their own); the estimate's peak within 0.3 s of the run.
+    let fast: Vec<bool> = win
+        .iter()
+        .map(|r| r[c("bit_speed_at_lag_rad_s")] > 0.5 * r[c("rotary_speed_set_rad_s")])
+        .collect();
     let mut peak_errors = vec![];
-    for &(a, b) in &phases {
-        if a == 0 || b == win.len() {
+    for (a, b, is_fast) in runs(&fast) {
+        if !is_fast || a == 0 || b == win.len() {
             continue;
         }
-        let peak = |col: usize| win[a..b].iter().map(|r| r[col]).fold(f64::MIN, f64::max);
-        let truth = peak(c("bit_speed_at_lag_rad_s"));
-        let est = peak(c("bit_speed_lagged_rad_s"));
+        let truth = win[a..b]
+            .iter()
+            .map(|r| r[c("bit_speed_at_lag_rad_s")])
+            .fold(f64::MIN, f64::max);
+        let (t0, t1) = (times[a] - 0.3, times[b - 1] + 0.3);
+        let est = win
+            .iter()
+            .zip(&times)
+            .filter(|(_, &t)| t >= t0 && t <= t1)
+            .map(|(r, _)| r[c("bit_speed_lagged_rad_s")])
+            .fold(f64::MIN, f64::max);
         if truth > 0.0 {
             peak_errors.push(((est - truth) / truth).abs());
         }

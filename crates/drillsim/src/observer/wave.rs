@@ -374,4 +374,104 @@ mod tests {
         // Only the remainder cell interpolates: its error is O(h² g'').
         assert!(worst < 1e-3, "{worst}");
     }
+
+    /// A uniform lossless lumped chain (J = Z τ, K = Z / τ in n segments) turned at a constant
+    /// speed at the top while its bottom is driven through a prescribed speed pulse: the
+    /// surface speed and torque, reconstructed down one line of travel time τ, give the
+    /// bottom's speed and torque one travel time late, to the lumping's dispersion.
+    fn chain_error(n: usize) -> (f64, f64) {
+        let (tau, z) = (1.0, 100.0);
+        let (j, k) = (z * tau / n as f64, z / tau * n as f64);
+        let bit = |t: f64| 1.0 + 2.0 * (-((t - 2.5) / 0.3f64).powi(2)).exp();
+        let top = 1.0;
+        // States: twists q_0 … q_{n−1}, node speeds ω_1 … ω_{n−1} (node 0 is the top).
+        let rate = |t: f64, x: &[f64], dx: &mut [f64]| {
+            let w = |i: usize| {
+                if i == 0 {
+                    top
+                } else if i == n {
+                    bit(t)
+                } else {
+                    x[n + i - 1]
+                }
+            };
+            for i in 0..n {
+                dx[i] = w(i) - w(i + 1);
+            }
+            for i in 1..n {
+                dx[n + i - 1] = k * (x[i - 1] - x[i]) / j;
+            }
+        };
+        let m = 2 * n - 1;
+        let mut x = vec![0.0; m];
+        x[n..].fill(1.0);
+        let (dt, every) = (2e-4, 50);
+        let h = dt * every as f64;
+        let mut line = Line::new(
+            vec![Cell {
+                tau,
+                z,
+                ground: 0.0,
+                load: 0.0,
+                pulse: 0.0,
+            }],
+            h,
+            (0.0, 0.0),
+        );
+        let mut bottom_torque = History::new(h, 10.0);
+        let (mut k1, mut k2, mut k3, mut k4, mut y) = (
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+        );
+        let (mut speed_err, mut torque_err): (f64, f64) = (0.0, 0.0);
+        for step in 0..30_000 {
+            let t = step as f64 * dt;
+            if step % every == 0 {
+                bottom_torque.push(t, [k * x[n - 1], 0.0]);
+                let (tb, est) = line.push(t, [top, k * x[0]]);
+                if (1.0..4.0).contains(&tb) {
+                    speed_err = speed_err.max((est[0] - bit(tb)).abs());
+                    torque_err = torque_err.max((est[1] - bottom_torque.at(tb)[0]).abs());
+                }
+            }
+            rate(t, &x, &mut k1);
+            y.iter_mut()
+                .zip(&x)
+                .zip(&k1)
+                .for_each(|((y, x), k)| *y = x + 0.5 * dt * k);
+            rate(t + 0.5 * dt, &y, &mut k2);
+            y.iter_mut()
+                .zip(&x)
+                .zip(&k2)
+                .for_each(|((y, x), k)| *y = x + 0.5 * dt * k);
+            rate(t + 0.5 * dt, &y, &mut k3);
+            y.iter_mut()
+                .zip(&x)
+                .zip(&k3)
+                .for_each(|((y, x), k)| *y = x + dt * k);
+            rate(t + dt, &y, &mut k4);
+            for i in 0..m {
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        (speed_err, torque_err)
+    }
+
+    #[test]
+    fn the_lagged_reconstruction_of_a_lumped_chain_converges_to_the_prescribed_bit() {
+        let (coarse, coarse_t) = chain_error(25);
+        let (fine, fine_t) = chain_error(100);
+        // A pulse of 2 rad/s (and the torque it makes, Z · 2 = 200 N m).
+        assert!(fine < 0.02 * 2.0, "speed error {fine} at 100 segments");
+        assert!(
+            fine_t < 0.04 * 200.0,
+            "torque error {fine_t} at 100 segments"
+        );
+        // The lumping's dispersion: the error falls as the segments shorten.
+        assert!(fine < 0.5 * coarse, "{coarse} → {fine}");
+        assert!(fine_t < 0.5 * coarse_t, "{coarse_t} → {fine_t}");
+    }
 }
