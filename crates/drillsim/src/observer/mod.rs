@@ -251,14 +251,6 @@ pub struct Observer {
     pub reconstruction: lagged::Reconstruction,
     /// The real-time predictor of the bit (the adaptive design's bit speed now).
     pub predictor: predictor::BitPredictor,
-    /// The lagged releases' torque over the law's capacity (exponentially averaged over the
-    /// releases seen; 1 before the first).
-    pub release_ratio: f64,
-    releases: u32,
-    /// The lagged stick phase under way: its start, the peak of the lagged torque on bit
-    /// averaged over 0.2 s, and the lagged WOB then.
-    stick_run: Option<(f64, f64, f64)>,
-    tob_average: f64,
 }
 
 /// The stuck bit's speed as a pseudo-measurement: 0, trusted to this (rad/s). Loose enough
@@ -396,10 +388,6 @@ impl Observer {
             kalman,
             reconstruction,
             predictor,
-            release_ratio: 1.0,
-            releases: 0,
-            stick_run: None,
-            tob_average: 0.0,
         })
     }
 
@@ -456,7 +444,6 @@ impl Observer {
         self.read_out();
         self.reconstruction.update(m, block_speed, self.period);
         let lagged = self.reconstruction.out;
-        self.learn_release(&lagged);
         self.estimates.lagged = lagged;
         if let Some(k) = &self.kalman {
             self.estimates.stuck = k.stuck;
@@ -508,44 +495,6 @@ impl Observer {
         );
         self.estimates.bit_speed_rad_s = self.predictor.omega;
         self.estimates.tob_n_m = self.predictor.tob;
-    }
-
-    /// The releases seen at lag: the torque the rock held the bit against at the end of
-    /// each stick phase of at least 1 s, over the law's capacity at the lagged WOB. A phase
-    /// ends when the lagged bit speed passes half the set speed (the lagged speed's noise
-    /// crosses the stick threshold inside a stick phase); the torque is averaged over
-    /// 0.2 s (its noise through the collars' impedance is kilonewton-metres) and its peak
-    /// over the phase taken.
-    fn learn_release(&mut self, now: &lagged::Lagged) {
-        if !now.valid {
-            return;
-        }
-        let a = (self.period / 0.2).min(1.0);
-        self.tob_average += a * (now.tob_n_m - self.tob_average);
-        let slipping = now.bit_speed_rad_s > 0.5 * self.restart_speed;
-        match self.stick_run {
-            None if now.stuck => self.stick_run = Some((now.time_s, self.tob_average, now.wob_n)),
-            Some((t0, peak, wob)) if !slipping => {
-                if self.tob_average > peak {
-                    self.stick_run = Some((t0, self.tob_average, now.wob_n));
-                } else {
-                    self.stick_run = Some((t0, peak, wob));
-                }
-            }
-            Some((t0, peak, wob)) => {
-                self.stick_run = None;
-                if now.time_s - t0 >= 1.0 && wob > 0.0 {
-                    let cap = self.estimator.fitted_law().capacity(wob, peak);
-                    if cap > 0.0 {
-                        let ratio = (peak / cap).clamp(0.5, 1.5);
-                        self.releases += 1;
-                        let gain = if self.releases == 1 { 1.0 } else { 0.5 };
-                        self.release_ratio += gain * (ratio - self.release_ratio);
-                    }
-                }
-            }
-            None => {}
-        }
     }
 
     fn read_out(&mut self) {

@@ -51,14 +51,13 @@ impl BitPredictor {
     }
 
     /// One period with the incoming wave `alpha` (rad/s) and WOB `wob` (N) held, on the
-    /// law `law`, whose capacity to hold a stuck bit is scaled by `release` (the ratio of
-    /// the lagged releases' torque to the law's capacity, learnt from the cycles seen).
-    pub fn step(&mut self, alpha: f64, wob: f64, law: &BitRock, release: f64) {
+    /// law `law`.
+    pub fn step(&mut self, alpha: f64, wob: f64, law: &BitRock) {
         let wob = wob.max(0.0);
         let z = self.impedance;
         // The torque the pipe gives a BHA at rest.
         let drive = z * alpha;
-        let capacity = release * law.capacity(wob, drive);
+        let capacity = law.capacity(wob, drive);
         let band = law.band(wob);
         let m = self.inertia / self.dt;
         for _ in 0..SUBSTEPS {
@@ -105,7 +104,7 @@ mod tests {
         let mut p = BitPredictor::new(130.0, c, z, 0.01, 15.0);
         let alpha = 15.0 + (c * 15.0 + law.sliding(wob, 15.0).total) / z;
         for _ in 0..500 {
-            p.step(alpha, wob, &law, 1.0);
+            p.step(alpha, wob, &law);
         }
         assert!((p.omega - 15.0).abs() < 1e-6, "{}", p.omega);
         assert!(!p.stuck);
@@ -118,11 +117,11 @@ mod tests {
         let mut p = BitPredictor::new(130.0, 0.0, z, 0.01, 1.0);
         let cap = law.capacity(wob, 1.0);
         for _ in 0..200 {
-            p.step(0.5 * cap / z, wob, &law, 1.0);
+            p.step(0.5 * cap / z, wob, &law);
         }
         assert!(p.stuck && p.omega == 0.0);
         assert!((p.tob - 0.5 * cap).abs() < 1e-9);
-        p.step(1.1 * cap / z, wob, &law, 1.0);
+        p.step(1.1 * cap / z, wob, &law);
         assert!(!p.stuck && p.omega > 0.0);
     }
 }

@@ -186,6 +186,22 @@ fn runs(flag: &[bool]) -> Vec<(usize, usize, bool)> {
     out
 }
 
+/// The true stick state as a driller counts stick phases: a slip of less than 0.3 s inside
+/// a stick phase (the bit's chatter as it sticks) is filled, and a stick of less than 0.3 s
+/// inside a slip phase dropped.
+fn settled(times: &[f64], flag: &[bool]) -> Vec<bool> {
+    let mut out = flag.to_vec();
+    for want in [false, true] {
+        for (a, b, v) in runs(&out.clone()) {
+            let inner = a > 0 && b < out.len();
+            if v == want && inner && times[b - 1] - times[a] < 0.3 {
+                out[a..b].fill(!want);
+            }
+        }
+    }
+    out
+}
+
 /// Edges of a flag (indices where it turns to `to`).
 fn edges(flag: &[bool], to: bool) -> Vec<usize> {
     (1..flag.len())
@@ -238,10 +254,13 @@ fn score_lagged(rows: &[[f64; NCOL]], events: &[Event], window_start: f64) -> La
     let omega = mean(c("rotary_speed_set_rad_s"));
     let bit = rms(c("bit_speed_at_lag_rad_s"), c("bit_speed_lagged_rad_s"));
     let times: Vec<f64> = win.iter().map(|r| r[0] - r[c("lag_s")]).collect();
-    let truth_stuck: Vec<bool> = times
-        .iter()
-        .map(|&t| at_time(rows, c("stuck"), t) > 0.5)
-        .collect();
+    let truth_stuck = settled(
+        &times,
+        &times
+            .iter()
+            .map(|&t| at_time(rows, c("stuck"), t) > 0.5)
+            .collect::<Vec<_>>(),
+    );
     let est_stuck: Vec<bool> = win.iter().map(|r| r[c("stuck_lagged")] > 0.5).collect();
     let tp = truth_stuck
         .iter()
