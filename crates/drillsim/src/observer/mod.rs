@@ -487,12 +487,8 @@ impl Observer {
         self.estimates.friction_alpha = self.estimator.alpha();
         // The bit now: predicted from the wave arriving at the pipe's bottom.
         let alpha = self.reconstruction.incoming(m.t);
-        self.predictor.step(
-            alpha,
-            e.wob_n,
-            &self.estimator.fitted_law(),
-            self.release_ratio,
-        );
+        self.predictor
+            .step(alpha, e.wob_n, &self.estimator.fitted_law());
         self.estimates.bit_speed_rad_s = self.predictor.omega;
         self.estimates.tob_n_m = self.predictor.tob;
     }
