@@ -4,7 +4,7 @@
 //! data up to now hold the whole answer for the bit one travel time ago. Torsion: the string
 //! torque at the surface (the torque sub's reading, or the motor's torque n K_m I less the
 //! top drive's inertia times its acceleration and the table's damping) and the table speed
-//! go down the pipe and the collars as travelling waves ([`wave::Line`]), with the mud
+//! go down the pipe and the collars as travelling waves ([`super::wave::Line`]), with the mud
 //! torque of each stretch lumped; the bit takes the collars' bottom torque less its own mud
 //! torque. Axial: the force into the pipe's top (the top mass's weight less the hook load
 //! and its inertia force, its velocity the block's plus the derrick spring's rate) goes
@@ -13,7 +13,7 @@
 //! differentiated by a centred Savitzky–Golay filter, whose half-width adds to the lag.
 //!
 //! The same lines give the real-time predictor its input: the downgoing wave arriving at the
-//! bottom of the pipe now ([`wave::Line::incoming`]).
+//! bottom of the pipe now ([`super::wave::Line::incoming`]).
 
 use super::chain::LinearModel;
 use super::wave::{cells_of_section, Cell, Line, Smoother};

@@ -395,8 +395,8 @@ mod tests {
                     x[n + i - 1]
                 }
             };
-            for i in 0..n {
-                dx[i] = w(i) - w(i + 1);
+            for (i, d) in dx.iter_mut().enumerate().take(n) {
+                *d = w(i) - w(i + 1);
             }
             for i in 1..n {
                 dx[n + i - 1] = k * (x[i - 1] - x[i]) / j;
