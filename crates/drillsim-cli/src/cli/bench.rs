@@ -168,6 +168,23 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         }
         let update_us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
         println!("| {label} | {design_ms:.1} | {update_us:.2} |");
+        if design == drillsim::scenario::ObserverDesign::Adaptive {
+            // The lagged reconstruction (both lines and the smoothers) and the predictor,
+            // alone: their part of the update above.
+            let law = obs.estimator.fitted_law();
+            let t0 = Instant::now();
+            for k in 0..reps {
+                let mut m = m0;
+                m.t = (reps + k) as f64 * 0.01;
+                m.table_speed = 15.0 + 0.1 * (0.3 * m.t).sin();
+                obs.reconstruction.update(&m, 0.0, 0.01);
+                let alpha = obs.reconstruction.incoming(m.t);
+                obs.predictor.step(alpha, 175e3, &law);
+                std::hint::black_box(&obs.reconstruction.out);
+            }
+            let us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
+            println!("| of which the lagged reconstruction and the predictor | — | {us:.2} |");
+        }
     }
     Ok(())
 }

@@ -277,12 +277,14 @@ fn score_lagged(rows: &[[f64; NCOL]], events: &[Event], window_start: f64) -> La
         .map(|(a, b, _)| (a, b))
         .collect();
     // Slip phases' peaks: runs of the true bit speed above half the set speed that the
-    // scored span holds whole (a slip phase's backswing and the stuck flag's chatter at
-    // stick entry make no phase of their own); the estimate's peak within 0.3 s of the run.
-    let fast: Vec<bool> = win
-        .iter()
-        .map(|r| r[c("bit_speed_at_lag_rad_s")] > 0.5 * r[c("rotary_speed_set_rad_s")])
-        .collect();
+    // scored span holds whole, settled like the stick phases (the bit's chatter crossing
+    // the level makes no phase of its own); the estimate's peak within 0.3 s of the run.
+    let fast = settled(
+        &times,
+        &win.iter()
+            .map(|r| r[c("bit_speed_at_lag_rad_s")] > 0.5 * r[c("rotary_speed_set_rad_s")])
+            .collect::<Vec<_>>(),
+    );
     let mut peak_errors = vec![];
     for (a, b, is_fast) in runs(&fast) {
         if !is_fast || a == 0 || b == win.len() {
