@@ -213,9 +213,15 @@ fn panels(observer: bool) -> Vec<Panel> {
                 ("bit_speed_rad_s", "true", 1.0, RGBColor(214, 39, 40)),
                 (
                     "bit_speed_est_rad_s",
-                    "observer",
+                    "observer, now",
                     1.0,
                     RGBColor(31, 119, 180),
+                ),
+                (
+                    "bit_speed_lagged_rad_s",
+                    "observer, at lag (drawn at the bit's time)",
+                    1.0,
+                    RGBColor(44, 160, 44),
                 ),
             ],
             optional: vec![],
@@ -324,9 +330,13 @@ where
         }
         for &(col, name, scale, color) in &panel.curves {
             let c = column(col);
+            // A lagged estimate is of the bit one lag before its row: drawn at that time.
+            let lag = (col == "bit_speed_lagged_rad_s").then(|| column("lag_s"));
             chart
                 .draw_series(LineSeries::new(
-                    rows.iter().map(|r| (r[0], r[c] * scale)),
+                    rows.iter()
+                        .map(|r| (r[0] - lag.map_or(0.0, |l| r[l]), r[c] * scale))
+                        .filter(|&(t, _)| t >= t0),
                     color.stroke_width(1),
                 ))
                 .map_err(err)?
