@@ -25,6 +25,11 @@ use crate::model::geometry::{SectionKind, Segment};
 const PIPE_CELLS: usize = 8;
 /// The collars' cells.
 const COLLAR_CELLS: usize = 2;
+/// The lagged stick state's thresholds, in multiples of `observer.stick_speed_rad_s`.
+const STICK_IN: f64 = 3.0;
+const STICK_OUT: f64 = 4.0;
+/// Half-width of the lagged stick state's majority vote, in samples.
+const STICK_VOTE_SAMPLES: usize = 5;
 
 /// What the surface data say of the bit one travel time ago.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -39,8 +44,9 @@ pub struct Lagged {
     pub tob_n_m: f64,
     /// Weight on bit (N).
     pub wob_n: f64,
-    /// Stuck, by the lagged bit speed (with hysteresis: in below the stick threshold, out
-    /// above twice it).
+    /// Stuck, by the lagged bit speed (with hysteresis: in below three times the stick
+    /// threshold, out above four times it; and a majority vote over ±5 samples, ±50 ms at
+    /// 100 Hz).
     pub stuck: bool,
     /// Off bottom or nearly, by the lagged WOB.
     pub bouncing: bool,
@@ -89,6 +95,11 @@ pub struct Reconstruction {
     stick_speed: f64,
     bounce_wob: f64,
     started: Option<f64>,
+    raw_stuck: bool,
+    /// The last 2 `vote` + 1 lagged estimates (a ring): the stick state's majority vote.
+    recent: Vec<Lagged>,
+    recent_head: usize,
+    vote: usize,
     /// The pipe's impedance (the predictor's).
     pub pipe_impedance: f64,
     /// The latest lagged estimates.
@@ -190,19 +201,28 @@ impl Reconstruction {
             stick_speed: setup.stick_speed,
             bounce_wob: setup.bounce_wob,
             started: None,
+            raw_stuck: false,
+            recent: vec![Lagged::default(); 2 * STICK_VOTE_SAMPLES.max(1) + 1],
+            recent_head: 0,
+            vote: STICK_VOTE_SAMPLES.max(1),
             pipe_impedance,
             out: Lagged::default(),
         }
     }
 
-    /// The torsional lag (s): channel delay, smoothing and the travel time to the bit.
+    /// The torsional lag (s): channel delay, smoothing, the stick vote's wait and the
+    /// travel time to the bit.
     pub fn torsional_lag(&self, period: f64) -> f64 {
-        self.torsional_delay + self.speed.half_width() as f64 * period + self.torsion.travel_time()
+        self.torsional_delay
+            + (self.speed.half_width() + self.vote) as f64 * period
+            + self.torsion.travel_time()
     }
 
     /// The axial lag (s).
     pub fn axial_lag(&self, period: f64) -> f64 {
-        self.axial_delay + self.hook.half_width() as f64 * period + self.axial.travel_time()
+        self.axial_delay
+            + (self.hook.half_width() + self.vote) as f64 * period
+            + self.axial.travel_time()
     }
 
     /// One sample of the surface channels `m` (held values, taken one channel delay before
@@ -229,21 +249,39 @@ impl Reconstruction {
         let f_top = self.top_force - hl - self.top_mass * d2hl / k - self.top_axial_damping * v_top;
         let t_ax = m.t - self.axial_delay - lag_w;
         let (ta, bottom_a) = self.axial.push(t_ax, [v_top, f_top]);
-        let o = &mut self.out;
-        o.time_s = tb;
-        o.axial_time_s = ta;
-        o.bit_speed_rad_s = bottom[0];
-        o.tob_n_m = bottom[1] - self.bit_mud_torque * bottom[0];
-        o.wob_n = bottom_a[1] + self.bit_weight;
-        if o.stuck {
-            o.stuck = o.bit_speed_rad_s.abs() < 2.0 * self.stick_speed;
+        let w_bit = bottom[0];
+        // The stick state at lag, with hysteresis: in below STICK_IN, out above STICK_OUT
+        // times the stick threshold. Higher than the real-time detector's: the string blurs
+        // the bit's speed by about 0.2 s, so at a stick's start or end the lagged speed is
+        // still a few rad/s where the true one has its kink (docs/observer.md, measured).
+        self.raw_stuck = if self.raw_stuck {
+            w_bit.abs() < STICK_OUT * self.stick_speed
         } else {
-            o.stuck = o.bit_speed_rad_s.abs() < self.stick_speed;
-        }
-        o.bouncing = o.wob_n < self.bounce_wob;
-        // Past the start-up: the bottom's estimates rest on data, not on the histories'
-        // constant start.
-        o.valid = tb >= start && ta >= start;
+            w_bit.abs() < STICK_IN * self.stick_speed
+        };
+        let raw = Lagged {
+            time_s: tb,
+            axial_time_s: ta,
+            bit_speed_rad_s: w_bit,
+            tob_n_m: bottom[1] - self.bit_mud_torque * w_bit,
+            wob_n: bottom_a[1] + self.bit_weight,
+            stuck: self.raw_stuck,
+            bouncing: bottom_a[1] + self.bit_weight < self.bounce_wob,
+            // Past the start-up: the bottom's estimates rest on data, not on the histories'
+            // constant start.
+            valid: tb >= start && ta >= start,
+        };
+        // The estimates leave `vote` samples later, their stick state the majority of the
+        // samples within `vote` either side: a stick or slip shorter than that is the lagged
+        // speed's noise, and the lag has room for the wait.
+        let n = self.recent.len();
+        self.recent_head = (self.recent_head + 1) % n;
+        self.recent[self.recent_head] = raw;
+        let mut out = self.recent[(self.recent_head + n - self.vote) % n];
+        let stuck_votes = self.recent.iter().filter(|l| l.stuck).count();
+        out.stuck = stuck_votes > self.vote;
+        out.valid &= self.recent.iter().all(|l| l.valid);
+        self.out = out;
     }
 
     /// The downgoing torsional invariant arriving at the pipe's bottom at `t` (rad/s; with
