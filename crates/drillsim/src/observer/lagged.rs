@@ -16,7 +16,7 @@
 //! bottom of the pipe now ([`super::wave::Line::incoming`]).
 
 use super::chain::LinearModel;
-use super::wave::{cells_of_section, Cell, Line, Smoother};
+use super::wave::{cells_of_section, gaussian_kernel, Cell, Line, Smoother};
 use crate::controllers::Measurements;
 use crate::model::geometry::{SectionKind, Segment};
 
@@ -81,6 +81,8 @@ pub struct Reconstruction {
     torque: Smoother,
     hook: Smoother,
     torque_sub: bool,
+    /// The incoming wave's spread by the pipe's material damping (the predictor's input).
+    kernel: Vec<(f64, f64)>,
     torque_per_amp: f64,
     top_inertia: f64,
     top_damping: f64,
@@ -149,6 +151,7 @@ impl Reconstruction {
         let mut axial_cells: Vec<Cell> = vec![];
         let mut pipe_cells = 0;
         let mut pipe_impedance = 1.0;
+
         for (is_pipe, section, count) in [(true, &pipe, PIPE_CELLS), (false, &collar, COLLAR_CELLS)]
         {
             if section.is_empty() {
@@ -159,7 +162,10 @@ impl Reconstruction {
                 section_line(&gs, |g| g.inertia_kg_m2, |g| g.torsional_stiffness_n_m_rad);
             // The chains' ground terms of these nodes (the kelly is node 0).
             let ground: f64 = section.iter().map(|(i, _)| tm.ground[*i]).sum();
-            let cells = cells_of_section(tau, z, ground, 0.0, 0.0, count, h);
+            // The material damping's time c/k, the same for every segment of a section
+            // whatever their count.
+            let spread = gs[0].torsional_damping_n_m_s_rad / gs[0].torsional_stiffness_n_m_rad;
+            let cells = cells_of_section(tau, z, ground, 0.0, 0.0, spread, count, h);
             if is_pipe {
                 pipe_cells = cells.len();
                 pipe_impedance = z;
@@ -172,16 +178,27 @@ impl Reconstruction {
                 .iter()
                 .map(|(i, _)| am.b[(*i, 1)] * am.inertia[*i])
                 .sum();
+            let spread_a = gs[0].axial_damping_n_s_m / gs[0].axial_stiffness_n_m;
             axial_cells.extend(cells_of_section(
-                tau_a, z_a, ground_a, load, pulse, count, h,
+                tau_a, z_a, ground_a, load, pulse, spread_a, count, h,
             ));
         }
+        // The predictor's incoming wave, spread by the pipe's material damping on its way
+        // down.
+        let pipe_spread = (torsion_cells[..pipe_cells]
+            .iter()
+            .map(|c| c.spread * c.tau)
+            .sum::<f64>())
+        .sqrt();
+        let kernel = gaussian_kernel(pipe_spread, h);
+        let reach = kernel.first().map_or(0.0, |k| -k.0);
         let w = (setup.smoothing_s / h).round() as usize;
         let wd = (setup.rate_window_s / h).round() as usize;
         let n = am.inertia.len();
         Reconstruction {
-            torsion: Line::new(torsion_cells, h, (0.0, 0.0)),
-            axial: Line::new(axial_cells, h, setup.pulsation),
+            torsion: Line::new(torsion_cells, h, (0.0, 0.0), reach),
+            axial: Line::new(axial_cells, h, setup.pulsation, 0.0),
+            kernel,
             pipe_cells,
             speed: Smoother::new(w, wd, h),
             torque: Smoother::new(w, wd, h),
@@ -287,6 +304,6 @@ impl Reconstruction {
     /// The downgoing torsional invariant arriving at the pipe's bottom at `t` (rad/s; with
     /// the pipe's impedance): what the predictor of the collars and bit is driven by.
     pub fn incoming(&self, t: f64) -> f64 {
-        self.torsion.incoming(self.pipe_cells, t)
+        self.torsion.incoming(self.pipe_cells, t, &self.kernel)
     }
 }

@@ -100,17 +100,22 @@ pub struct Cell {
     pub load: f64,
     /// Load per unit of the pump's flow pulsation δQ (axial mud drag).
     pub pulse: f64,
+    /// The material damping's time c/k (s): a wave crossing the cell is spread into a
+    /// Gaussian of variance (c/k) τ ([`gaussian_kernel`]).
+    pub spread: f64,
 }
 
 /// Splits a uniform section of travel time `tau`, impedance `z` and lumped totals into cells
 /// of whole sample periods where it can: cells of 2τ a multiple of `period` need no
 /// interpolation (which would smooth the waves); one remainder cell takes the rest.
+#[allow(clippy::too_many_arguments)]
 pub fn cells_of_section(
     tau: f64,
     z: f64,
     ground: f64,
     load: f64,
     pulse: f64,
+    spread: f64,
     cells: usize,
     period: f64,
 ) -> Vec<Cell> {
@@ -135,6 +140,7 @@ pub fn cells_of_section(
                 ground: ground * share,
                 load: load * share,
                 pulse: pulse * share,
+                spread,
             }
         })
         .collect()
@@ -145,24 +151,46 @@ pub fn cells_of_section(
 #[derive(Clone, Debug)]
 pub struct Line {
     cells: Vec<Cell>,
+    /// Each cell's spread of the downgoing wave (the upgoing one reaches the surface spread
+    /// already, and cannot be sharpened without amplifying the noise).
+    kernels: Vec<Vec<(f64, f64)>>,
     levels: Vec<History>,
     /// The pump's flow pulsation δQ(t) = amplitude · sin(ω t): (amplitude, ω).
     pulsation: (f64, f64),
 }
 
 impl Line {
-    /// A line of `cells` read at `period`.
-    pub fn new(cells: Vec<Cell>, period: f64, pulsation: (f64, f64)) -> Self {
+    /// A line of `cells` read at `period`; `reach_s` more history is kept for a kernel
+    /// around the incoming wave's time ([`Line::incoming`]).
+    pub fn new(cells: Vec<Cell>, period: f64, pulsation: (f64, f64), reach_s: f64) -> Self {
         // Each level spans its cell's two travel times (the cascade) and the whole line's
-        // travel time (what `incoming` looks back).
-        let total: f64 = cells.iter().map(|c| c.tau).sum();
+        // travel time and the reach (what `incoming` looks back).
+        let total: f64 = cells.iter().map(|c| c.tau).sum::<f64>() + reach_s.max(0.0);
+        let kernels: Vec<Vec<(f64, f64)>> = cells
+            .iter()
+            .map(|c| {
+                // At most 2τ ahead of the older sample: the newer one bounds what is known.
+                let k = gaussian_kernel((c.spread * c.tau).sqrt(), period);
+                let reach = k.last().map_or(0.0, |p| p.0);
+                if reach <= 2.0 * c.tau {
+                    k
+                } else {
+                    vec![(0.0, 1.0)]
+                }
+            })
+            .collect();
         let mut levels = Vec::with_capacity(cells.len() + 1);
-        for c in &cells {
-            levels.push(History::new(period, (2.0 * c.tau).max(total) + period));
+        for (c, k) in cells.iter().zip(&kernels) {
+            let back = k.last().map_or(0.0, |p| p.0);
+            levels.push(History::new(
+                period,
+                (2.0 * c.tau + back).max(total) + period,
+            ));
         }
         levels.push(History::new(period, total + 4.0 * period));
         Line {
             cells,
+            kernels,
             levels,
             pulsation,
         }
@@ -178,6 +206,16 @@ impl Line {
         &self.cells
     }
 
+    /// The spread (s, a standard deviation) the material damping gives a wave crossing the
+    /// first `cells` cells.
+    pub fn spread(&self, cells: usize) -> f64 {
+        self.cells[..cells]
+            .iter()
+            .map(|c| c.spread * c.tau)
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// The top's state at `t` (speed, load): returns the bottom's state and its time,
     /// t less the travel time.
     #[inline]
@@ -186,9 +224,16 @@ impl Line {
         let mut a = top;
         let mut tj = t;
         let (amp, w) = self.pulsation;
-        for (j, c) in self.cells.iter().enumerate() {
-            let b = self.levels[j].back(2.0 * c.tau);
-            let alpha = b[0] + b[1] / c.z;
+        for (j, (c, kernel)) in self.cells.iter().zip(&self.kernels).enumerate() {
+            // The downgoing wave that left the cell's top 2τ before, spread as the material
+            // damping spreads it on the way down.
+            let alpha: f64 = kernel
+                .iter()
+                .map(|&(dt, w)| {
+                    let b = self.levels[j].back(2.0 * c.tau - dt);
+                    w * (b[0] + b[1] / c.z)
+                })
+                .sum();
             let beta = a[0] - a[1] / c.z;
             let v = 0.5 * (alpha + beta);
             tj -= c.tau;
@@ -205,14 +250,21 @@ impl Line {
 
     /// The downgoing invariant α arriving at the bottom of the first `cells` cells at time
     /// `t` (at most one travel time after the newest top sample): the top's α one travel
-    /// time before, less the ground losses met on the way (each junction's speed taken at
-    /// the latest time its level knows, up to the time the wave passes it). What a
-    /// real-time predictor of the bottom knows at t.
-    pub fn incoming(&self, cells: usize, t: f64) -> f64 {
+    /// time before, averaged over `kernel` ((time offset, weight) pairs, weights summing to
+    /// 1: the spread the material damping gives a wave on its way down), less the ground
+    /// losses met on the way (each junction's speed taken at the latest time its level
+    /// knows, up to the time the wave passes it). What a real-time predictor of the bottom
+    /// knows at t.
+    pub fn incoming(&self, cells: usize, t: f64, kernel: &[(f64, f64)]) -> f64 {
         let down: f64 = self.cells[..cells].iter().map(|c| c.tau).sum();
         let z0 = self.cells[0].z;
-        let top = self.levels[0].at(t - down);
-        let mut alpha = top[0] + top[1] / z0;
+        let mut alpha: f64 = kernel
+            .iter()
+            .map(|&(dt, w)| {
+                let top = self.levels[0].at(t - down + dt);
+                w * (top[0] + top[1] / z0)
+            })
+            .sum();
         let mut passed = 0.0;
         let (amp, w) = self.pulsation;
         for (j, c) in self.cells[..cells].iter().enumerate() {
@@ -227,6 +279,27 @@ impl Line {
         }
         alpha
     }
+}
+
+/// A Gaussian kernel of standard deviation `sigma` (s) sampled at `period` over ±3σ, as
+/// (time offset, weight) pairs with weights summing to 1; a single tap at 0 for σ below a
+/// period. The material damping (Kelvin–Voigt, T = k q + c q̇) spreads a wave travelling a
+/// time τ into such a Gaussian of variance (c/k) τ: the wave number of ρφ_tt = Gφ_xx + ηφ_xxt
+/// is (ω/c)(1 + iηω/2G) to first order, an amplitude exp(−ω² (η/G) τ / 2) over τ.
+pub fn gaussian_kernel(sigma: f64, period: f64) -> Vec<(f64, f64)> {
+    if sigma < period {
+        return vec![(0.0, 1.0)];
+    }
+    let n = (3.0 * sigma / period).ceil() as i64;
+    let mut k: Vec<(f64, f64)> = (-n..=n)
+        .map(|i| {
+            let dt = i as f64 * period;
+            (dt, (-0.5 * (dt / sigma).powi(2)).exp())
+        })
+        .collect();
+    let total: f64 = k.iter().map(|p| p.1).sum();
+    k.iter_mut().for_each(|p| p.1 /= total);
+    k
 }
 
 /// Centred Savitzky–Golay filters (quadratic fits) sharing one window: the value over
@@ -359,9 +432,9 @@ mod tests {
         // travel time late, whatever the cell split.
         let h = 0.01;
         let g = |t: f64| (-(t - 2.0).powi(2) * 4.0).exp();
-        let cells = cells_of_section(1.234, 50.0, 0.0, 0.0, 0.0, 7, h);
+        let cells = cells_of_section(1.234, 50.0, 0.0, 0.0, 0.0, 0.0, 7, h);
         assert!((cells.iter().map(|c| c.tau).sum::<f64>() - 1.234).abs() < 1e-12);
-        let mut line = Line::new(cells, h, (0.0, 0.0));
+        let mut line = Line::new(cells, h, (0.0, 0.0), 0.0);
         let mut worst: f64 = 0.0;
         for k in 0..600 {
             let t = k as f64 * h;
