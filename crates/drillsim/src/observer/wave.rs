@@ -453,8 +453,23 @@ mod tests {
     /// surface speed and torque, reconstructed down one line of travel time τ, give the
     /// bottom's speed and torque one travel time late, to the lumping's dispersion.
     fn chain_error(n: usize) -> (f64, f64) {
+        damped_chain_error(n, 0.0, 0.0, (1.0, 4.0))
+    }
+
+    /// The same chain with Kelvin–Voigt dampers c = `spread` · k in its springs, the
+    /// reconstruction's cell taking `model_spread` as its c/k; the largest errors over the
+    /// bit times `window` (s; the pulse's reflection from the top reaches the bit again at
+    /// 4.5 s).
+    fn damped_chain_error(
+        n: usize,
+        spread: f64,
+        model_spread: f64,
+        window: (f64, f64),
+    ) -> (f64, f64) {
+        let (from, until) = window;
         let (tau, z) = (1.0, 100.0);
         let (j, k) = (z * tau / n as f64, z / tau * n as f64);
+        let c = spread * k;
         let bit = |t: f64| 1.0 + 2.0 * (-((t - 2.5) / 0.3f64).powi(2)).exp();
         let top = 1.0;
         // States: twists q_0 … q_{n−1}, node speeds ω_1 … ω_{n−1} (node 0 is the top).
@@ -471,8 +486,9 @@ mod tests {
             for (i, d) in dx.iter_mut().enumerate().take(n) {
                 *d = w(i) - w(i + 1);
             }
+            let torque = |i: usize| k * x[i] + c * (w(i) - w(i + 1));
             for i in 1..n {
-                dx[n + i - 1] = k * (x[i - 1] - x[i]) / j;
+                dx[n + i - 1] = (torque(i - 1) - torque(i)) / j;
             }
         };
         let m = 2 * n - 1;
@@ -487,9 +503,11 @@ mod tests {
                 ground: 0.0,
                 load: 0.0,
                 pulse: 0.0,
+                spread: model_spread,
             }],
             h,
             (0.0, 0.0),
+            0.0,
         );
         let mut bottom_torque = History::new(h, 10.0);
         let (mut k1, mut k2, mut k3, mut k4, mut y) = (
@@ -500,12 +518,14 @@ mod tests {
             vec![0.0; m],
         );
         let (mut speed_err, mut torque_err): (f64, f64) = (0.0, 0.0);
-        for step in 0..30_000 {
+        for step in 0..((until + 2.0) / dt) as usize {
             let t = step as f64 * dt;
             if step % every == 0 {
-                bottom_torque.push(t, [k * x[n - 1], 0.0]);
-                let (tb, est) = line.push(t, [top, k * x[0]]);
-                if (1.0..4.0).contains(&tb) {
+                let w1 = if n > 1 { x[n] } else { bit(t) };
+                let wn = if n > 1 { x[2 * n - 2] } else { top };
+                bottom_torque.push(t, [k * x[n - 1] + c * (wn - bit(t)), 0.0]);
+                let (tb, est) = line.push(t, [top, k * x[0] + c * (top - w1)]);
+                if (from..until).contains(&tb) {
                     speed_err = speed_err.max((est[0] - bit(tb)).abs());
                     torque_err = torque_err.max((est[1] - bottom_torque.at(tb)[0]).abs());
                 }
@@ -546,5 +566,28 @@ mod tests {
         // The lumping's dispersion: the error falls as the segments shorten.
         assert!(fine < 0.5 * coarse, "{coarse} → {fine}");
         assert!(fine_t < 0.5 * coarse_t, "{coarse_t} → {fine_t}");
+    }
+
+    #[test]
+    fn the_spread_of_the_downgoing_wave_follows_the_material_damping() {
+        // A Gaussian kernel adds its variance to a pulse's and keeps its area.
+        let k = gaussian_kernel(0.15, 0.01);
+        let (sum, mean, var) = k.iter().fold((0.0, 0.0, 0.0), |(s, m, v), &(t, w)| {
+            (s + w, m + w * t, v + w * t * t)
+        });
+        assert!((sum - 1.0).abs() < 1e-12 && mean.abs() < 1e-12);
+        // (cut at ±3σ, its standard deviation is 1.4 % short)
+        assert!((var.sqrt() - 0.15).abs() < 0.15 * 0.02, "{}", var.sqrt());
+        // On a chain with Kelvin–Voigt dampers (c/k = 0.02 s, so a pulse spreads by
+        // σ = 0.14 s over τ = 1 s) the reconstruction that spreads the downgoing wave finds
+        // the bit's speed better than the one that does not, once the pulse's reflection
+        // from the top comes down again (the upgoing wave arrives spread, and is left so).
+        // At this bit, whose speed is imposed, the torque is the other way round: unspread,
+        // the two waves' errors cancel to second order (measured: 6.3 against 14.6 N m on a
+        // 200 N m pulse); on the Fig. 10 case the spread lowers the lagged TOB's RMS error
+        // too (docs/observer.md).
+        let (plain, _) = damped_chain_error(100, 0.02, 0.0, (4.0, 6.5));
+        let (spread, _) = damped_chain_error(100, 0.02, 0.02, (4.0, 6.5));
+        assert!(spread < 0.8 * plain, "speed error {plain} → {spread}");
     }
 }
