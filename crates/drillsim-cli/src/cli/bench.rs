@@ -179,7 +179,7 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
                 m.table_speed = 15.0 + 0.1 * (0.3 * m.t).sin();
                 obs.reconstruction.update(&m, 0.0, 0.01);
                 let alpha = obs.reconstruction.incoming(m.t);
-                obs.predictor.step(alpha, 175e3, &law);
+                obs.predictor.step(m.t, alpha, 175e3, &law);
                 std::hint::black_box(&obs.reconstruction.out);
             }
             let us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;

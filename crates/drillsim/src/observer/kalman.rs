@@ -12,11 +12,26 @@
 //! capacity at θ̂; then the torque on bit is what keeps the bit at rest, the bit speed is
 //! held at 0 and the parameters are not excited. Written by hand: 26 states, one update a
 //! few dense products, no allocation; no crate provides a hybrid EKF of this kind.
+//!
+//! The covariance's step P ← F P Fᵀ + Q is most of an update's cost (2 × 26³ products). It
+//! is done in register blocks (below, [`block`]) with each entry summed over k in the same
+//! order as the plain triple loop, so the results are the plain loop's to the last bit. That
+//! matters beyond tidiness: this filter's trajectory on the Fig. 10 scenario is sensitive to
+//! round-off (its mode switches amplify it); computing the mathematically equal upper
+//! triangle of F P Fᵀ instead of the lower one moves the summary's RMS bit-speed error by
+//! 13 % (measured). Keeping entries out of F by a size threshold, or reordering the sums,
+//! would do as much, and could not be told from a change of the filter.
 
 use super::chain::LinearModel;
 use super::estimator;
 use crate::model::bit_rock::BitRock;
 use faer::Mat;
+
+/// The register block of the covariance products: `BR` rows × `BC` columns of accumulators
+/// (4 × 8 doubles: sixteen 128-bit or eight 256-bit registers), the rows and the columns
+/// padded to multiples of these.
+const BR: usize = 4;
+const BC: usize = 8;
 
 /// Random walk of the friction parameters, relative to their start value per √s: a change
 /// of ±10 % in about 10 s is what a formation change asks the filter to follow.
@@ -35,19 +50,32 @@ pub struct KalmanFilter {
     n: usize,
     nt: usize,
     ny: usize,
-    phi: Vec<f64>,
+    /// The row length of `p`, `fp` and `ft`: `nt` padded to a multiple of [`BC`] with zeros.
+    ld: usize,
+    /// The chain's step Φ, transposed (row j is Φ's column j, n × n).
+    phi_t: Vec<f64>,
     /// The voltage's column and the held torque on bit's column over one period (scaled).
     g_u: Vec<f64>,
     g_t: Vec<f64>,
     c: Vec<f64>,
     /// The torque on bit that holds the bit node at rest, as a row on the scaled chain.
     stuck_row: Vec<f64>,
+    /// The measurement rows' nonzero entries (each reads one or two states).
+    c_nz: Vec<Vec<usize>>,
     x: Vec<f64>,
+    /// The covariance's lower triangle P_ij, j ≤ i (P is exactly symmetric: the plain
+    /// loops mirrored it), row-major with rows of `ld`, rows up to `nt` padded to a
+    /// multiple of [`BR`]; the padding stays 0, above the diagonal is scratch.
     p: Vec<f64>,
     q: Vec<f64>,
     r: Vec<f64>,
-    f: Vec<f64>,
-    fp: Vec<f64>,
+    /// Fᵀ at the current linearisation (nt rows of `ld`) and (F P)ᵀ (as `p`).
+    ft: Vec<f64>,
+    /// The rows of `ft` that differ from Φ's columns (the Jacobian's), of capacity n.
+    ft_patched: Vec<usize>,
+    /// The states the stuck torque reads (its row's nonzero entries).
+    stuck_reads: Vec<usize>,
+    fp_t: Vec<f64>,
     ph: Vec<f64>,
     next: Vec<f64>,
     scale: Vec<f64>,
@@ -56,6 +84,8 @@ pub struct KalmanFilter {
     twists: std::ops::Range<usize>,
     law: BitRock,
     stick_speed: f64,
+    /// Whether the CPU has AVX2 (the same arithmetic in 256-bit registers).
+    avx2: bool,
     /// Whether the filter holds the bit in the stick state.
     pub stuck: bool,
     /// The torque on bit of the last update (N m).
@@ -86,7 +116,7 @@ impl KalmanFilter {
         let (phi, gamma) = crate::linalg::expm::zoh(&a, &inputs, h);
         let b = tm.bit_speed;
         // ω̇_b = Σ A_bj z_j + A_b,ib T = 0  ⇒  T = −Σ A_bj z_j / A_b,ib.
-        let stuck_row = (0..n)
+        let stuck_row: Vec<f64> = (0..n)
             .map(|j| {
                 if j == b {
                     0.0
@@ -102,11 +132,30 @@ impl KalmanFilter {
         }
         q[n] = PARAMETER_WALK * PARAMETER_WALK * h;
         q[n + 1] = q[n];
-        let mut p = vec![0.0; nt * nt];
+        let ld = nt.div_ceil(BC) * BC;
+        let rows = nt.div_ceil(BR) * BR;
+        let mut p = vec![0.0; rows * ld];
         for i in 0..nt {
             let s = if i < n { START_STATE } else { START_PARAMETER };
-            p[i * nt + i] = s * s;
+            p[i * ld + i] = s * s;
         }
+        // Fᵀ's columns n, n + 1 (F's parameter rows) are the identity's; the rest is set at
+        // each update.
+        let mut ft = vec![0.0; nt * ld];
+        for k in 0..n {
+            for i in 0..n {
+                ft[k * ld + i] = phi[(i, k)];
+            }
+        }
+        ft[n * ld + n] = 1.0;
+        ft[(n + 1) * ld + n + 1] = 1.0;
+        let stuck_reads = (0..n).filter(|&j| stuck_row[j] != 0.0).collect();
+        let c: Vec<f64> = (0..ny * n)
+            .map(|k| tm.c[(k / n, k % n)] * d[k % n])
+            .collect();
+        let c_nz = (0..ny)
+            .map(|m| (0..n).filter(|&j| c[m * n + j] != 0.0).collect())
+            .collect();
         let mut x = vec![0.0; nt];
         x[n] = 1.0;
         x[n + 1] = law.mu0 * law.alpha / theta0[1];
@@ -114,19 +163,21 @@ impl KalmanFilter {
             n,
             nt,
             ny,
-            phi: (0..n * n).map(|k| phi[(k / n, k % n)]).collect(),
+            ld,
+            phi_t: (0..n * n).map(|k| phi[(k % n, k / n)]).collect(),
             g_u: (0..n).map(|i| gamma[(i, 0)]).collect(),
             g_t: (0..n).map(|i| gamma[(i, 1)]).collect(),
-            c: (0..ny * n)
-                .map(|k| tm.c[(k / n, k % n)] * d[k % n])
-                .collect(),
+            c,
             stuck_row,
+            c_nz,
             x,
             p,
             q,
             r: noise.iter().map(|s| s * s).collect(),
-            f: vec![0.0; nt * nt],
-            fp: vec![0.0; nt * nt],
+            ft,
+            ft_patched: Vec::with_capacity(n),
+            stuck_reads,
+            fp_t: vec![0.0; rows * ld],
             ph: vec![0.0; nt],
             next: vec![0.0; n],
             scale: d[..n].to_vec(),
@@ -135,6 +186,7 @@ impl KalmanFilter {
             twists: tm.twists.clone(),
             law,
             stick_speed,
+            avx2: has_avx2(),
             stuck: false,
             tob: 0.0,
         }
@@ -177,6 +229,25 @@ impl KalmanFilter {
     /// torque)), then the prediction over the period with the voltage `u` and the WOB
     /// estimate `wob` held.
     pub fn update(&mut self, u: f64, y: &[f64], wob: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 (`has_avx2`).
+            unsafe { self.update_avx2(u, y, wob) };
+            return;
+        }
+        self.update_any(u, y, wob);
+    }
+
+    /// [`Self::update`] compiled for AVX2: the same operations in the same order (no fused
+    /// multiply–add), so the same results, with twice the lanes.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn update_avx2(&mut self, u: f64, y: &[f64], wob: f64) {
+        self.update_any(u, y, wob);
+    }
+
+    #[inline(always)]
+    fn update_any(&mut self, u: f64, y: &[f64], wob: f64) {
         self.correct(y);
         self.mode(wob);
         self.tob = if self.stuck {
@@ -196,14 +267,7 @@ impl KalmanFilter {
         } else {
             self.sliding(wob, self.bit_speed())
         };
-        let n = self.n;
-        for i in 0..n {
-            let row = &self.phi[i * n..(i + 1) * n];
-            self.next[i] = row.iter().zip(&self.x).map(|(a, b)| a * b).sum::<f64>()
-                + self.g_u[i] * u
-                + self.g_t[i] * self.tob;
-        }
-        self.x[..n].copy_from_slice(&self.next);
+        self.step_state(u);
         if self.stuck {
             self.x[self.bit_speed] = 0.0;
         }
@@ -215,6 +279,25 @@ impl KalmanFilter {
         for (m, v) in y.iter_mut().enumerate().take(self.ny) {
             *v = (0..n).map(|j| self.c[m * n + j] * self.x[j]).sum();
         }
+    }
+
+    /// The chain's exact step with the voltage and the torque on bit held: x ← Φ x + g_u u +
+    /// g_t T. Φ x as a sum of Φ's columns (contiguous in `phi_t`, so it vectorises), each
+    /// entry summed over j in a row's order from −0 as `Iterator::sum` does: the same sums.
+    #[inline(always)]
+    fn step_state(&mut self, u: f64) {
+        let n = self.n;
+        let next = &mut self.next;
+        next.fill(-0.0);
+        for (col, &xj) in self.phi_t.chunks_exact(n).zip(&self.x[..n]) {
+            for (v, a) in next.iter_mut().zip(col) {
+                *v += a * xj;
+            }
+        }
+        for ((v, gu), gt) in next.iter_mut().zip(&self.g_u).zip(&self.g_t) {
+            *v = *v + gu * u + gt * self.tob;
+        }
+        self.x[..n].copy_from_slice(next);
     }
 
     fn law_at(&self) -> BitRock {
@@ -250,31 +333,36 @@ impl KalmanFilter {
 
     /// A stuck bit's speed is 0, and known to be.
     fn hold_bit(&mut self) {
-        let (b, nt) = (self.bit_speed, self.nt);
+        let (b, nt, ld) = (self.bit_speed, self.nt, self.ld);
         self.x[b] = 0.0;
-        for k in 0..nt {
-            self.p[b * nt + k] = 0.0;
-            self.p[k * nt + b] = 0.0;
+        self.p[b * ld..b * ld + b].fill(0.0);
+        for k in b..nt {
+            self.p[k * ld + b] = 0.0;
         }
     }
 
+    #[inline(always)]
     fn correct(&mut self, y: &[f64]) {
-        let (n, nt, ny) = (self.n, self.nt, self.ny);
+        let (n, ny, ld) = (self.n, self.ny, self.ld);
         // One measurement at a time (the noises are independent): K = P hᵀ / (h P hᵀ + r).
-        let ph = &mut self.ph;
+        // h selects a state or two: its sums run over its nonzero entries only (the others
+        // add exact zeros).
+        // P_ij for j > i is read as P_ji, and only j ≤ i is updated (the same numbers).
+        let (p, ph) = (&mut self.p, &mut self.ph);
         for (m, &ym) in y.iter().enumerate().take(ny) {
             let h = &self.c[m * n..(m + 1) * n];
-            for (i, phi) in ph.iter_mut().enumerate().take(nt) {
-                *phi = (0..n).map(|j| self.p[i * nt + j] * h[j]).sum();
+            let nz = &self.c_nz[m];
+            for (i, phi) in ph.iter_mut().enumerate() {
+                *phi = nz.iter().map(|&j| p[i.max(j) * ld + i.min(j)] * h[j]).sum();
             }
-            let s = (0..n).map(|j| h[j] * ph[j]).sum::<f64>() + self.r[m];
-            let innovation = ym - (0..n).map(|j| h[j] * self.x[j]).sum::<f64>();
+            let s = nz.iter().map(|&j| h[j] * ph[j]).sum::<f64>() + self.r[m];
+            let innovation = ym - nz.iter().map(|&j| h[j] * self.x[j]).sum::<f64>();
             for (x, p) in self.x.iter_mut().zip(ph.iter()) {
                 *x += p * innovation / s;
             }
-            for i in 0..nt {
-                for j in 0..nt {
-                    self.p[i * nt + j] -= ph[i] * ph[j] / s;
+            for (i, (row, &phi)) in p.chunks_exact_mut(ld).zip(ph.iter()).enumerate() {
+                for (p, &phj) in row[..=i].iter_mut().zip(ph.iter()) {
+                    *p -= phi * phj / s;
                 }
             }
         }
@@ -289,6 +377,7 @@ impl KalmanFilter {
         self.x[n + 1] = mu0 * alpha / self.theta0[1];
     }
 
+    #[inline(always)]
     fn predict(&mut self, u: f64, wob: f64) {
         let (n, nt) = (self.n, self.nt);
         // F = [Φ + g_t ∂T/∂z, g_t ∂T/∂θ; 0, I].
@@ -306,55 +395,124 @@ impl KalmanFilter {
                 [phi[0] * self.theta0[0], phi[1] * self.theta0[1]],
             )
         };
-        self.f.fill(0.0);
-        for i in 0..n {
-            self.f[i * nt..i * nt + n].copy_from_slice(&self.phi[i * n..(i + 1) * n]);
-            let g = self.g_t[i];
-            if self.stuck {
-                for j in 0..n {
-                    self.f[i * nt + j] += g * self.stuck_row[j];
-                }
-            } else if let Some(s) = dz {
-                self.f[i * nt + self.bit_speed] += g * s;
-            }
-            self.f[i * nt + n] = g * dtheta[0];
-            self.f[i * nt + n + 1] = g * dtheta[1];
+        // Fᵀ: row k < n is Φ's column k plus g_t times the Jacobian's entry k; rows n, n + 1
+        // are g_t ∂T/∂θ (F's columns of the parameters). Φ's columns stay from update to
+        // update; the rows the Jacobian touched are restored, then the new ones patched
+        // (the bit speed's, or the states the stuck torque reads: elsewhere it adds g_t · 0).
+        let ld = self.ld;
+        for &k in &self.ft_patched {
+            self.ft[k * ld..k * ld + n].copy_from_slice(&self.phi_t[k * n..(k + 1) * n]);
         }
-        for i in n..nt {
-            self.f[i * nt + i] = 1.0;
+        self.ft_patched.clear();
+        if self.stuck {
+            self.ft_patched.extend_from_slice(&self.stuck_reads);
+        } else if dz.is_some() {
+            self.ft_patched.push(self.bit_speed);
+        }
+        for &k in &self.ft_patched {
+            let s = if self.stuck {
+                self.stuck_row[k]
+            } else {
+                dz.unwrap_or(0.0)
+            };
+            for (f, g) in self.ft[k * ld..k * ld + n].iter_mut().zip(&self.g_t) {
+                *f += g * s;
+            }
+        }
+        for (l, dt) in dtheta.iter().enumerate() {
+            let row = &mut self.ft[(n + l) * ld..(n + l) * ld + n];
+            for (f, g) in row.iter_mut().zip(&self.g_t) {
+                *f = g * dt;
+            }
         }
         // The state: the chain's exact step with the torque held.
-        let next = &mut self.next;
-        for (i, v) in next.iter_mut().enumerate() {
-            let row = &self.phi[i * n..(i + 1) * n];
-            *v = row.iter().zip(&self.x).map(|(a, b)| a * b).sum::<f64>()
-                + self.g_u[i] * u
-                + self.g_t[i] * self.tob;
-        }
-        self.x[..n].copy_from_slice(next);
-        // P ← F P Fᵀ + Q.
-        for i in 0..nt {
-            for j in 0..nt {
-                let mut s = 0.0;
-                for k in 0..nt {
-                    s += self.f[i * nt + k] * self.p[k * nt + j];
+        self.step_state(u);
+        // P ← F P Fᵀ + Q, each entry a sum over k = 0.. in order, as the plain loops:
+        // (F P)_ik = Σ_l F_il P_lk, then (F P Fᵀ)_ij = Σ_k (F P)_ik F_jk for j ≤ i. Both as
+        // blocks of Aᵀ B (A, B row-major): (F P)ᵀ = Pᵀ Fᵀ, then (F P) Fᵀ = ((F P)ᵀ)ᵀ Fᵀ.
+        let (p, fp_t, ft) = (&mut self.p, &mut self.fp_t, &self.ft);
+        // (F P)ᵀ's columns i ≥ n are P's rows (F's rows are the identity's there).
+        for kb in (0..nt).step_by(BR) {
+            let ends = (kb, (kb + BR).min(nt));
+            for ib in (0..n).step_by(BC) {
+                // P's columns kb.. from the lower triangle: along rows kb + r up to the
+                // diagonal block, the diagonal block entry by entry, then down the columns.
+                let b = |row: &[f64]| -> [f64; BC] { row[ib..ib + BC].try_into().expect("padded") };
+                let mut acc = [[0.0; BC]; BR];
+                let along: [&[f64]; BR] = std::array::from_fn(|r| &p[(kb + r) * ld..][..kb]);
+                for (l, f) in ft.chunks_exact(ld).take(kb).enumerate() {
+                    accumulate(&mut acc, std::array::from_fn(|r| along[r][l]), b(f));
                 }
-                self.fp[i * nt + j] = s;
+                for l in ends.0..ends.1 {
+                    let a = std::array::from_fn(|r| {
+                        let k = kb + r;
+                        p[l.max(k) * ld + l.min(k)]
+                    });
+                    accumulate(&mut acc, a, b(&ft[l * ld..(l + 1) * ld]));
+                }
+                let down = p.chunks_exact(ld).zip(ft.chunks_exact(ld));
+                for (row, f) in down.take(nt).skip(ends.1) {
+                    let a = row[kb..kb + BR].try_into().expect("padded");
+                    accumulate(&mut acc, a, b(f));
+                }
+                for (r, a) in acc.iter().enumerate() {
+                    fp_t[(kb + r) * ld + ib..][..BC].copy_from_slice(a);
+                }
             }
         }
-        for i in 0..nt {
-            for j in 0..=i {
-                let mut s = 0.0;
-                for k in 0..nt {
-                    s += self.fp[i * nt + k] * self.f[j * nt + k];
-                }
-                self.p[i * nt + j] = s;
-                self.p[j * nt + i] = s;
+        for k in 0..nt {
+            for i in n..nt {
+                fp_t[k * ld + i] = p[i.max(k) * ld + i.min(k)];
             }
-            self.p[i * nt + i] += self.q[i];
+        }
+        // (F P) Fᵀ, the blocks that hold the lower triangle (whole blocks are stored:
+        // above the diagonal is scratch, the padding gets zeros); its columns j ≥ n are
+        // (F P)'s (F's rows are the identity's there).
+        for ib in (0..nt).step_by(BR) {
+            for jb in (0..n).step_by(BC).take_while(|&jb| jb < ib + BR) {
+                let mut acc = [[0.0; BC]; BR];
+                for (t, f) in fp_t.chunks_exact(ld).zip(ft.chunks_exact(ld)).take(nt) {
+                    let a = t[ib..ib + BR].try_into().expect("padded");
+                    accumulate(&mut acc, a, f[jb..jb + BC].try_into().expect("padded"));
+                }
+                for (r, a) in acc.iter().enumerate() {
+                    p[(ib + r) * ld + jb..][..BC].copy_from_slice(a);
+                }
+            }
+        }
+        for j in n..nt {
+            for i in j..nt {
+                p[i * ld + j] = fp_t[j * ld + i];
+            }
+        }
+        for (i, q) in self.q.iter().enumerate() {
+            p[i * ld + i] += q;
         }
         if self.stuck {
             self.hold_bit();
         }
+    }
+}
+
+/// One step of a register block of Aᵀ B: acc[r][c] += a[r] b[c], `a` and `b` A's and B's row
+/// l at the block's rows and columns.
+#[inline(always)]
+fn accumulate(acc: &mut [[f64; BC]; BR], a: [f64; BR], b: [f64; BC]) {
+    for (acc, a) in acc.iter_mut().zip(a) {
+        for (s, b) in acc.iter_mut().zip(b) {
+            *s += a * b;
+        }
+    }
+}
+
+/// Whether the CPU has AVX2 (tested once per filter).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }

@@ -487,8 +487,12 @@ impl Observer {
         self.estimates.friction_alpha = self.estimator.alpha();
         // The bit now: predicted from the wave arriving at the pipe's bottom.
         let alpha = self.reconstruction.incoming(m.t);
+        if lagged.valid {
+            self.predictor
+                .correct(lagged.time_s, lagged.stuck, lagged.bit_speed_rad_s);
+        }
         self.predictor
-            .step(alpha, e.wob_n, &self.estimator.fitted_law());
+            .step(m.t, alpha, e.wob_n, &self.estimator.fitted_law());
         self.estimates.bit_speed_rad_s = self.predictor.omega;
         self.estimates.tob_n_m = self.predictor.tob;
     }

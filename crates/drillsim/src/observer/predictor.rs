@@ -33,6 +33,8 @@ pub struct BitPredictor {
     pub stuck: bool,
     /// Predicted torque on bit (N m).
     pub tob: f64,
+    /// When the predicted stick began (s).
+    stuck_since: f64,
 }
 
 impl BitPredictor {
@@ -47,12 +49,26 @@ impl BitPredictor {
             omega,
             stuck: false,
             tob: 0.0,
+            stuck_since: f64::INFINITY,
         }
     }
 
-    /// One period with the incoming wave `alpha` (rad/s) and WOB `wob` (N) held, on the
-    /// law `law`.
-    pub fn step(&mut self, alpha: f64, wob: f64, law: &BitRock) {
+    /// The lagged estimate corrects the predicted stick state: a stick predicted since
+    /// before `lagged_time` while the bit was then slipping (`lagged_stuck` false) is
+    /// false, and the bit slips on at the lagged speed. Without this, a predicted stick is
+    /// kept by any drive below the capacity, which holds in steady drilling too (the stuck
+    /// bit and the sliding one are both equilibria of the law).
+    pub fn correct(&mut self, lagged_time: f64, lagged_stuck: bool, lagged_speed: f64) {
+        if self.stuck && self.stuck_since < lagged_time && !lagged_stuck {
+            self.stuck = false;
+            self.stuck_since = f64::INFINITY;
+            self.omega = lagged_speed;
+        }
+    }
+
+    /// One period ending at `t` with the incoming wave `alpha` (rad/s) and WOB `wob` (N)
+    /// held, on the law `law`.
+    pub fn step(&mut self, t: f64, alpha: f64, wob: f64, law: &BitRock) {
         let wob = wob.max(0.0);
         let z = self.impedance;
         // The torque the pipe gives a BHA at rest.
@@ -64,6 +80,7 @@ impl BitPredictor {
             if self.stuck {
                 if drive.abs() > capacity {
                     self.stuck = false;
+                    self.stuck_since = f64::INFINITY;
                 } else {
                     self.omega = 0.0;
                     self.tob = drive;
@@ -78,6 +95,7 @@ impl BitPredictor {
             let crossed = next * self.omega <= 0.0 || next.abs() < band;
             if crossed && drive.abs() <= capacity && wob > 0.0 {
                 self.stuck = true;
+                self.stuck_since = t;
                 self.omega = 0.0;
                 self.tob = drive;
             } else {
@@ -104,7 +122,7 @@ mod tests {
         let mut p = BitPredictor::new(130.0, c, z, 0.01, 15.0);
         let alpha = 15.0 + (c * 15.0 + law.sliding(wob, 15.0).total) / z;
         for _ in 0..500 {
-            p.step(alpha, wob, &law);
+            p.step(0.0, alpha, wob, &law);
         }
         assert!((p.omega - 15.0).abs() < 1e-6, "{}", p.omega);
         assert!(!p.stuck);
@@ -117,11 +135,29 @@ mod tests {
         let mut p = BitPredictor::new(130.0, 0.0, z, 0.01, 1.0);
         let cap = law.capacity(wob, 1.0);
         for _ in 0..200 {
-            p.step(0.5 * cap / z, wob, &law);
+            p.step(0.0, 0.5 * cap / z, wob, &law);
         }
         assert!(p.stuck && p.omega == 0.0);
         assert!((p.tob - 0.5 * cap).abs() < 1e-9);
-        p.step(1.1 * cap / z, wob, &law);
+        p.step(0.0, 1.1 * cap / z, wob, &law);
         assert!(!p.stuck && p.omega > 0.0);
+    }
+
+    #[test]
+    fn a_false_predicted_stick_is_released_by_the_lagged_estimate() {
+        // A drive below the capacity holds a predicted stick for ever; the lagged estimate
+        // saying the bit was slipping after the stick began releases it.
+        let law = law();
+        let (z, wob) = (4000.0, 1e5);
+        let mut p = BitPredictor::new(130.0, 0.0, z, 0.01, 0.0);
+        let cap = law.capacity(wob, 1.0);
+        for k in 0..100 {
+            p.step(k as f64 * 0.01, 0.5 * cap / z, wob, &law);
+        }
+        assert!(p.stuck);
+        p.correct(0.5, true, 0.0);
+        assert!(p.stuck, "the lagged bit was stuck too");
+        p.correct(0.5, false, 12.0);
+        assert!(!p.stuck && p.omega == 12.0);
     }
 }
