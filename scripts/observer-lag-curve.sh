@@ -58,7 +58,7 @@ svg.append('<polyline points="' + ' '.join(f'{X(x)},{Y(y)}' for x, y in pts) + '
 for x, y in pts:
     svg.append(f'<circle cx="{X(x)}" cy="{Y(y)}" r="3.5" fill="#2ca02c"/>')
 svg.append(f'<text x="{X(pts[-1][0])}" y="{Y(pts[-1][1])-10}" fill="#2ca02c" text-anchor="end">lagged (both designs), rate filter ±0.05 … ±0.8 s</text>')
-svg.append(f'<line x1="{X(tau)}" x2="{X(tau)}" y1="{T}" y2="{H-B}" stroke="#555" stroke-dasharray="4,4"/><text x="{X(tau)-4}" y="{T+14}" text-anchor="end" fill="#555">wave travel time + channel delay {tau:.2f} s</text>')
+svg.append(f'<line x1="{X(tau)}" x2="{X(tau)}" y1="{T}" y2="{H-B}" stroke="#555" stroke-dasharray="4,4"/><text x="{X(tau)-4}" y="{T+14}" text-anchor="end" fill="#555">least lag: travel time, channel delay, vote and hold, {tau:.2f} s</text>')
 svg.append(f'<line x1="{L}" x2="{W-R}" y1="{Y(0.1)}" y2="{Y(0.1)}" stroke="#d62728" stroke-dasharray="3,3"/><text x="{W-R-4}" y="{Y(0.1)-4}" text-anchor="end" fill="#d62728">target at lag: 0.10</text>')
 svg.append(f'<line x1="{L}" x2="{W-R}" y1="{Y(0.25)}" y2="{Y(0.25)}" stroke="#9467bd" stroke-dasharray="3,3"/><text x="{W-R-4}" y="{Y(0.25)-4}" text-anchor="end" fill="#9467bd">target now: 0.25</text>')
 svg.append('</svg>')
