@@ -13,14 +13,19 @@
 //! held at 0 and the parameters are not excited. Written by hand: 26 states, one update a
 //! few dense products, no allocation; no crate provides a hybrid EKF of this kind.
 //!
-//! The covariance's step P ← F P Fᵀ + Q is most of an update's cost (2 × 26³ products). It
-//! is done in register blocks (below, [`block`]) with each entry summed over k in the same
-//! order as the plain triple loop, so the results are the plain loop's to the last bit. That
-//! matters beyond tidiness: this filter's trajectory on the Fig. 10 scenario is sensitive to
-//! round-off (its mode switches amplify it); computing the mathematically equal upper
-//! triangle of F P Fᵀ instead of the lower one moves the summary's RMS bit-speed error by
-//! 13 % (measured). Keeping entries out of F by a size threshold, or reordering the sums,
-//! would do as much, and could not be told from a change of the filter.
+//! The covariance's step P ← F P Fᵀ + Q is most of an update's cost (2 × 26³ multiply–adds
+//! as plain loops). It is done in register blocks of 4 × 8 entries (`accumulate`), on the
+//! lower triangle of P only, each entry summed over k in the plain loops' order: the same
+//! operations on the same numbers, so the results are the plain loops' to the last bit.
+//! That matters: on the Fig. 10 scenario this filter's trajectory amplifies round-off (its
+//! mode switches), so any other order of the sums changes the run, not only its last digits.
+//! Measured on fig10-observer: computing the (mathematically equal) upper triangle of
+//! F P Fᵀ instead of the lower one moves the summary's RMS bit-speed error by 13 % and μ₀ by
+//! 4 %; dropping F's entries below 1e-13 of their row's largest (a third of them: Φ is a
+//! chain's step, its far couplings fall to 1e-26) moves them by 1 % and 8 %. Neither can be
+//! told from a change of the filter by its results, so neither is done; the blocks, AVX2
+//! where the CPU has it, and no allocation bring an update from about 45 µs to about 5 µs
+//! (measured, `drillsim bench`'s loop, the filter alone).
 
 use super::chain::LinearModel;
 use super::estimator;
@@ -50,7 +55,7 @@ pub struct KalmanFilter {
     n: usize,
     nt: usize,
     ny: usize,
-    /// The row length of `p`, `fp` and `ft`: `nt` padded to a multiple of [`BC`] with zeros.
+    /// The row length of `p`, `fp_t` and `ft`: `nt` padded to a multiple of [`BC`] (zeros).
     ld: usize,
     /// The chain's step Φ, transposed (row j is Φ's column j, n × n).
     phi_t: Vec<f64>,
@@ -60,7 +65,7 @@ pub struct KalmanFilter {
     c: Vec<f64>,
     /// The torque on bit that holds the bit node at rest, as a row on the scaled chain.
     stuck_row: Vec<f64>,
-    /// The measurement rows' nonzero entries (each reads one or two states).
+    /// The measurement rows' nonzero entries (on the Fig. 10 model each reads one state).
     c_nz: Vec<Vec<usize>>,
     x: Vec<f64>,
     /// The covariance's lower triangle P_ij, j ≤ i (P is exactly symmetric: the plain
@@ -69,12 +74,13 @@ pub struct KalmanFilter {
     p: Vec<f64>,
     q: Vec<f64>,
     r: Vec<f64>,
-    /// Fᵀ at the current linearisation (nt rows of `ld`) and (F P)ᵀ (as `p`).
+    /// Fᵀ at the current linearisation, nt rows of `ld`.
     ft: Vec<f64>,
     /// The rows of `ft` that differ from Φ's columns (the Jacobian's), of capacity n.
     ft_patched: Vec<usize>,
     /// The states the stuck torque reads (its row's nonzero entries).
     stuck_reads: Vec<usize>,
+    /// (F P)ᵀ, laid out as `p` (all of it: F P is not symmetric).
     fp_t: Vec<f64>,
     ph: Vec<f64>,
     next: Vec<f64>,
@@ -84,7 +90,8 @@ pub struct KalmanFilter {
     twists: std::ops::Range<usize>,
     law: BitRock,
     stick_speed: f64,
-    /// Whether the CPU has AVX2 (the same arithmetic in 256-bit registers).
+    /// Whether the CPU has AVX2: then the update runs compiled for it (the same operations
+    /// four lanes wide instead of two; measured 1.4 × faster).
     avx2: bool,
     /// Whether the filter holds the bit in the stick state.
     pub stuck: bool,
@@ -345,9 +352,8 @@ impl KalmanFilter {
     fn correct(&mut self, y: &[f64]) {
         let (n, ny, ld) = (self.n, self.ny, self.ld);
         // One measurement at a time (the noises are independent): K = P hᵀ / (h P hᵀ + r).
-        // h selects a state or two: its sums run over its nonzero entries only (the others
-        // add exact zeros).
-        // P_ij for j > i is read as P_ji, and only j ≤ i is updated (the same numbers).
+        // h's sums run over its nonzero entries only (the others add exact zeros). P_ij for
+        // j > i is read as P_ji, and only j ≤ i is updated (the same numbers: P is symmetric).
         let (p, ph) = (&mut self.p, &mut self.ph);
         for (m, &ym) in y.iter().enumerate().take(ny) {
             let h = &self.c[m * n..(m + 1) * n];
@@ -429,7 +435,8 @@ impl KalmanFilter {
         self.step_state(u);
         // P ← F P Fᵀ + Q, each entry a sum over k = 0.. in order, as the plain loops:
         // (F P)_ik = Σ_l F_il P_lk, then (F P Fᵀ)_ij = Σ_k (F P)_ik F_jk for j ≤ i. Both as
-        // blocks of Aᵀ B (A, B row-major): (F P)ᵀ = Pᵀ Fᵀ, then (F P) Fᵀ = ((F P)ᵀ)ᵀ Fᵀ.
+        // blocks of Aᵀ B (A, B row-major, so a block reads rows of both): (F P)ᵀ = Pᵀ Fᵀ,
+        // then (F P) Fᵀ = ((F P)ᵀ)ᵀ Fᵀ. A block's 4 × 8 sums stay in registers over k.
         let (p, fp_t, ft) = (&mut self.p, &mut self.fp_t, &self.ft);
         // (F P)ᵀ's columns i ≥ n are P's rows (F's rows are the identity's there).
         for kb in (0..nt).step_by(BR) {
@@ -494,8 +501,9 @@ impl KalmanFilter {
     }
 }
 
-/// One step of a register block of Aᵀ B: acc[r][c] += a[r] b[c], `a` and `b` A's and B's row
-/// l at the block's rows and columns.
+/// One step of a register block of Aᵀ B: acc[r][c] += a[r] b[c], with `a` and `b` A's and B's
+/// row l at the block's rows and columns (a multiply and an add: no fused multiply–add, which
+/// would round differently).
 #[inline(always)]
 fn accumulate(acc: &mut [[f64; BC]; BR], a: [f64; BR], b: [f64; BC]) {
     for (acc, a) in acc.iter_mut().zip(a) {
