@@ -114,9 +114,12 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> Vec<u8> {
         scenario,
         derived: Derived {
             pipe_length_m: scenario.string.pipe_length_m(),
-            segments: (scenario.string.kelly.segments
-                + scenario.string.pipe.segments
-                + scenario.string.collar.segments) as usize,
+            segments: scenario
+                .string
+                .sections(&scenario.material)
+                .iter()
+                .map(|g| g.segments as usize)
+                .sum(),
             steady_drilling: result.steady,
         },
         metrics: &result.metrics,

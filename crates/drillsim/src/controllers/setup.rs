@@ -175,10 +175,13 @@ pub fn soft_speed_gains(s: &crate::model::Params) -> (f64, f64) {
     (impedance, omega_s2 * r.top_inertia)
 }
 
-/// The drill pipe's torsional characteristic impedance J_p √(G ρ) (N m s/rad).
+/// The drill pipe's torsional characteristic impedance J_p √(G ρ) (N m s/rad): the top
+/// pipe section's, the line the surface drives.
 pub fn pipe_impedance(s: &crate::model::Params) -> f64 {
-    let p = &s.string.pipe;
-    let jp =
-        std::f64::consts::PI / 32.0 * (p.outer_diameter_m.powi(4) - p.inner_diameter_m.powi(4));
-    jp * (s.material.shear_modulus_pa * s.material.density_kg_m3).sqrt()
+    let top = s
+        .segments()
+        .iter()
+        .find(|g| g.section == crate::model::geometry::SectionKind::Pipe)
+        .expect("a validated string has a pipe section");
+    top.polar_moment_m4 * (top.shear_modulus_pa * top.density_kg_m3).sqrt()
 }

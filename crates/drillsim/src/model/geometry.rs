@@ -5,45 +5,15 @@ use crate::scenario::Scenario;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-/// The sections of a string, top to bottom.
-pub enum SectionKind {
-    /// The kelly, above the rotary table.
-    Kelly,
-    /// The drill pipe.
-    Pipe,
-    /// The drill collars (bottom-hole assembly).
-    Collar,
-}
-
-impl SectionKind {
-    /// The section's name as the scenario spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            SectionKind::Kelly => "kelly",
-            SectionKind::Pipe => "pipe",
-            SectionKind::Collar => "collar",
-        }
-    }
-    /// Segments of the `paper-text` lumping on which the material damping is defined.
-    fn reference_segments(self) -> f64 {
-        match self {
-            SectionKind::Kelly => 1.0,
-            _ => 10.0,
-        }
-    }
-    /// The kelly is in the rig, above the rotary table: no annulus, no mud torque, no buoyancy.
-    pub fn in_hole(self) -> bool {
-        self != SectionKind::Kelly
-    }
-}
+pub use crate::scenario::SectionKind;
 
 /// One lumped segment: its mass and inertia sit at its top node, its compliance below.
 #[derive(Clone, Debug, Serialize)]
 pub struct Segment {
-    /// The section the segment belongs to.
+    /// What the segment's section is (kelly, pipe, collar).
     pub section: SectionKind,
+    /// The section's name (`pipe`, `collar`, or a listed section's own).
+    pub section_name: String,
     /// 1-based index within its section.
     pub index: usize,
     /// Distance of the segment's top below the top of the kelly (m).
@@ -54,6 +24,14 @@ pub struct Segment {
     pub outer_radius_m: f64,
     /// Inner radius (m).
     pub inner_radius_m: f64,
+    /// Radius at which the segment touches the wall (m): its tool joints', else its body's.
+    pub contact_radius_m: f64,
+    /// Young's modulus of its material (Pa).
+    pub youngs_modulus_pa: f64,
+    /// Shear modulus of its material (Pa).
+    pub shear_modulus_pa: f64,
+    /// Density of its material (kg/m³).
+    pub density_kg_m3: f64,
     /// Steel cross section (m²).
     pub area_m2: f64,
     /// Polar moment of area J (m⁴).
@@ -87,72 +65,62 @@ pub struct Segment {
 impl Segment {
     /// "kelly 1", "pipe 3", ...: the name in element and state names.
     pub fn label(&self) -> String {
-        format!("{} {}", self.section.name(), self.index)
+        format!("{} {}", self.section_name, self.index)
     }
 }
 
-/// The string as lumped segments, top to bottom.
+/// The string as lumped segments, top to bottom: each section of
+/// [`crate::scenario::StringSpec::sections`] cut into its segment count.
 pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
     let m = &s.material;
-    let buoyancy = 1.0 - s.mud.density_kg_m3 / m.density_kg_m3;
     let rw = 0.5 * s.well.wellbore_diameter_m;
-    let st = &s.string;
-    let sections = [
-        (
-            SectionKind::Kelly,
-            st.kelly.length_m,
-            st.kelly.outer_diameter_m,
-            st.kelly.inner_diameter_m,
-            st.kelly.segments,
-        ),
-        (
-            SectionKind::Pipe,
-            st.pipe_length_m(),
-            st.pipe.outer_diameter_m,
-            st.pipe.inner_diameter_m,
-            st.pipe.segments,
-        ),
-        (
-            SectionKind::Collar,
-            st.collar.length_m,
-            st.collar.outer_diameter_m,
-            st.collar.inner_diameter_m,
-            st.collar.segments,
-        ),
-    ];
     let mut out = vec![];
     let mut top = 0.0;
-    for (kind, length, od, id, n) in sections {
+    for sec in s.string.sections(m) {
+        let kind = sec.kind;
+        let (length, od, id, n) = (
+            sec.length_m,
+            sec.outer_diameter_m,
+            sec.inner_diameter_m,
+            sec.segments,
+        );
+        let (e, g_mod, rho) = (
+            sec.youngs_modulus_pa,
+            sec.shear_modulus_pa,
+            sec.density_kg_m3,
+        );
+        let buoyancy = 1.0 - s.mud.density_kg_m3 / rho;
         let (ro, ri) = (0.5 * od, 0.5 * id);
         let area = PI / 4.0 * (od * od - id * id);
         let jp = PI / 32.0 * (od.powi(4) - id.powi(4));
         let dx = length / n as f64;
-        let dx_ref = length / kind.reference_segments();
+        let dx_ref = length / sec.reference_segments;
         // c = 2ζ√(k m) on the reference segment, scaled so the section's total damping
         // does not change with the segment count (SPEC §3).
-        let c_ax =
-            2.0 * m.damping_ratio * area * (m.youngs_modulus_pa * m.density_kg_m3).sqrt() * dx_ref
-                / dx;
-        let c_tor =
-            2.0 * m.damping_ratio * jp * (m.shear_modulus_pa * m.density_kg_m3).sqrt() * dx_ref
-                / dx;
+        let c_ax = 2.0 * m.damping_ratio * area * (e * rho).sqrt() * dx_ref / dx;
+        let c_tor = 2.0 * m.damping_ratio * jp * (g_mod * rho).sqrt() * dx_ref / dx;
         for j in 0..n as usize {
-            let mass = m.density_kg_m3 * area * dx;
+            let mass = rho * area * dx;
             let g = s.well.gravity_m_s2;
             let mud = &s.mud;
             out.push(Segment {
                 section: kind,
+                section_name: sec.name.clone(),
                 index: j + 1,
                 top_m: top,
                 length_m: dx,
                 outer_radius_m: ro,
                 inner_radius_m: ri,
+                contact_radius_m: 0.5 * sec.contact_diameter_m,
+                youngs_modulus_pa: e,
+                shear_modulus_pa: g_mod,
+                density_kg_m3: rho,
                 area_m2: area,
                 polar_moment_m4: jp,
                 mass_kg: mass,
-                inertia_kg_m2: m.density_kg_m3 * jp * dx,
-                axial_stiffness_n_m: m.youngs_modulus_pa * area / dx,
-                torsional_stiffness_n_m_rad: m.shear_modulus_pa * jp / dx,
+                inertia_kg_m2: rho * jp * dx,
+                axial_stiffness_n_m: e * area / dx,
+                torsional_stiffness_n_m_rad: g_mod * jp / dx,
                 axial_damping_n_s_m: c_ax,
                 torsional_damping_n_m_s_rad: c_tor,
                 weight_n: mass * g * if kind.in_hole() { buoyancy } else { 1.0 },

@@ -110,6 +110,11 @@ pub fn observer_segments(s: &Params) -> Vec<Segment> {
     o.string.kelly.segments = 1;
     o.string.pipe.segments = s.observer.pipe_segments;
     o.string.collar.segments = s.observer.collar_segments;
+    distribute_segments(
+        &mut o.string,
+        s.observer.pipe_segments,
+        s.observer.collar_segments,
+    );
     let mut segs = segments(&o);
     for g in &mut segs {
         g.inertia_kg_m2 *= s.observer.inertia_scale;
@@ -118,6 +123,27 @@ pub fn observer_segments(s: &Params) -> Vec<Segment> {
         g.axial_stiffness_n_m *= s.observer.stiffness_scale;
     }
     segs
+}
+
+/// A listed string's observer chain: each kind's segments shared among its sections by
+/// length (at least one each), so the pipe gets about `pipe` segments and the BHA `collar`.
+fn distribute_segments(st: &mut crate::scenario::StringSpec, pipe: u32, collar: u32) {
+    use crate::scenario::SectionKind;
+    let lengths: Vec<f64> = (0..st.section.len())
+        .map(|k| st.listed_length_m(k))
+        .collect();
+    for (kind, count) in [(SectionKind::Pipe, pipe), (SectionKind::Collar, collar)] {
+        let total: f64 = (0..lengths.len())
+            .filter(|&k| st.section[k].kind == kind)
+            .map(|k| lengths[k])
+            .sum();
+        for (k, sec) in st.section.iter_mut().enumerate() {
+            if sec.kind == kind {
+                sec.segments = Some(((count as f64 * lengths[k] / total).round() as u32).max(1));
+                sec.segment_length_m = None;
+            }
+        }
+    }
 }
 
 /// Torsional chain with the motor: z = [I, ω_0 … ω_{n−1}, θ_0 … θ_{n−2}, T_b]; u = \[V\];

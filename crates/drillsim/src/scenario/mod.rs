@@ -5,12 +5,16 @@
 
 mod observer;
 mod operations;
+mod string;
 mod validate;
 
 pub use observer::{ObserverDesign, ObserverSpec, SURFACE_CHANNELS};
 pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+pub use string::{
+    MaterialName, PipeSection, ResolvedSection, Section, SectionKind, StringSection, StringSpec,
+};
 
 pub use validate::validate;
 
@@ -58,139 +62,6 @@ pub enum ScenarioError {
     /// Every problem `validate` found, when there is more than one.
     #[error("{} problems in the scenario:{}", .0.len(), .0.iter().map(|e| format!("\n  - {e}")).collect::<String>())]
     Problems(Vec<ScenarioError>),
-}
-
-/// One section of the string (kelly or collar): length, diameters and segment count.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Section {
-    /// Length (m).
-    pub length_m: f64,
-    /// Outer diameter (m).
-    pub outer_diameter_m: f64,
-    /// Inner diameter (m).
-    pub inner_diameter_m: f64,
-    /// Number of lumped segments (≥ 1).
-    pub segments: u32,
-}
-
-/// The drill pipe: its length follows from the depth.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PipeSection {
-    /// Outer diameter (m).
-    pub outer_diameter_m: f64,
-    /// Inner diameter (m).
-    pub inner_diameter_m: f64,
-    /// Number of lumped segments (≥ 1).
-    pub segments: u32,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-/// The string: kelly, drill pipe and drill collars, top to bottom.
-pub struct StringSpec {
-    /// Measured depth of the bit = pipe length + collar length (m); sets the pipe length.
-    pub depth_m: f64,
-    /// The kelly.
-    #[serde(deserialize_with = "partial::kelly")]
-    pub kelly: Section,
-    /// The drill pipe.
-    #[serde(deserialize_with = "partial::pipe")]
-    pub pipe: PipeSection,
-    /// The drill collars.
-    #[serde(deserialize_with = "partial::collar")]
-    pub collar: Section,
-}
-
-/// The string's sections accept partial tables: a `[string.collar]` with only `length_m`
-/// keeps the default diameters and segment count (every table of a scenario is optional
-/// field by field).
-mod partial {
-    use super::{PipeSection, Section, StringSpec};
-    use serde::{Deserialize, Deserializer};
-
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct PartialSection {
-        length_m: Option<f64>,
-        outer_diameter_m: Option<f64>,
-        inner_diameter_m: Option<f64>,
-        segments: Option<u32>,
-    }
-
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct PartialPipe {
-        outer_diameter_m: Option<f64>,
-        inner_diameter_m: Option<f64>,
-        segments: Option<u32>,
-    }
-
-    fn merge(p: PartialSection, d: Section) -> Section {
-        Section {
-            length_m: p.length_m.unwrap_or(d.length_m),
-            outer_diameter_m: p.outer_diameter_m.unwrap_or(d.outer_diameter_m),
-            inner_diameter_m: p.inner_diameter_m.unwrap_or(d.inner_diameter_m),
-            segments: p.segments.unwrap_or(d.segments),
-        }
-    }
-
-    pub fn kelly<'de, D: Deserializer<'de>>(d: D) -> Result<Section, D::Error> {
-        Ok(merge(
-            PartialSection::deserialize(d)?,
-            StringSpec::default().kelly,
-        ))
-    }
-
-    pub fn collar<'de, D: Deserializer<'de>>(d: D) -> Result<Section, D::Error> {
-        Ok(merge(
-            PartialSection::deserialize(d)?,
-            StringSpec::default().collar,
-        ))
-    }
-
-    pub fn pipe<'de, D: Deserializer<'de>>(d: D) -> Result<PipeSection, D::Error> {
-        let p = PartialPipe::deserialize(d)?;
-        let def = StringSpec::default().pipe;
-        Ok(PipeSection {
-            outer_diameter_m: p.outer_diameter_m.unwrap_or(def.outer_diameter_m),
-            inner_diameter_m: p.inner_diameter_m.unwrap_or(def.inner_diameter_m),
-            segments: p.segments.unwrap_or(def.segments),
-        })
-    }
-}
-
-impl Default for StringSpec {
-    fn default() -> Self {
-        StringSpec {
-            depth_m: 4200.0,
-            kelly: Section {
-                length_m: 15.0,
-                outer_diameter_m: 0.379,
-                inner_diameter_m: 0.0825,
-                segments: 1,
-            },
-            pipe: PipeSection {
-                outer_diameter_m: 0.101,
-                inner_diameter_m: 0.0848,
-                segments: 10,
-            },
-            collar: Section {
-                length_m: 200.0,
-                outer_diameter_m: 0.171,
-                inner_diameter_m: 0.0571,
-                segments: 10,
-            },
-        }
-    }
-}
-
-impl StringSpec {
-    /// The pipe's length: the depth less the collars (m).
-    pub fn pipe_length_m(&self) -> f64 {
-        self.depth_m - self.collar.length_m
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -100,29 +100,15 @@ fn check_mud_speeds(c: &mut Checker, s: &Scenario) {
     if !(q.is_finite() && q > 0.0) {
         return;
     }
-    let st = &s.string;
     let dw = s.well.wellbore_diameter_m;
     let quarter_pi = std::f64::consts::PI / 4.0;
-    for (name, od, id, annulus) in [
-        (
-            "string.kelly",
-            st.kelly.outer_diameter_m,
-            st.kelly.inner_diameter_m,
-            false,
-        ),
-        (
-            "string.pipe",
-            st.pipe.outer_diameter_m,
-            st.pipe.inner_diameter_m,
-            true,
-        ),
-        (
-            "string.collar",
-            st.collar.outer_diameter_m,
-            st.collar.inner_diameter_m,
-            true,
-        ),
-    ] {
+    for sec in s.string.sections(&s.material) {
+        let (name, od, id, annulus) = (
+            sec.field.as_str(),
+            sec.outer_diameter_m,
+            sec.inner_diameter_m,
+            sec.kind.in_hole(),
+        );
         if id.is_finite() && id > 0.0 {
             let v = q / (quarter_pi * id * id);
             if v > MAX_MUD_SPEED_M_S {
@@ -158,20 +144,25 @@ const MAX_ROTARY_SPEED: f64 = 200.0;
 /// The integrator's step limit: a run that needs more steps is refused before it starts.
 const MAX_STEPS: f64 = crate::solver::MAX_RUN_STEPS as f64;
 
-/// The weight of the string below the hook (N): the kelly in air, pipe, collars and bit
-/// buoyed in the mud. None while an input is not a finite number.
+/// The weight of the string below the hook (N): the kelly in air, the sections in the
+/// hole and the bit buoyed in the mud. None while an input is not a finite number.
 fn hanging_weight(s: &Scenario) -> Option<f64> {
-    let st = &s.string;
     let area = |od: f64, id: f64| std::f64::consts::PI / 4.0 * (od * od - id * id);
     let rho = s.material.density_kg_m3;
     let buoyed = rho - s.mud.density_kg_m3;
     let g = s.well.gravity_m_s2;
+    let sections = s.string.sections(&s.material);
+    let (kelly, hole) = sections.split_first()?;
+    let mass_in_hole: f64 = hole
+        .iter()
+        .map(|k| {
+            (k.density_kg_m3 - s.mud.density_kg_m3)
+                * (area(k.outer_diameter_m, k.inner_diameter_m) * k.length_m)
+        })
+        .sum();
     let w = g
-        * (rho * area(st.kelly.outer_diameter_m, st.kelly.inner_diameter_m) * st.kelly.length_m
-            + buoyed
-                * (area(st.pipe.outer_diameter_m, st.pipe.inner_diameter_m) * st.pipe_length_m()
-                    + area(st.collar.outer_diameter_m, st.collar.inner_diameter_m)
-                        * st.collar.length_m)
+        * (rho * area(kelly.outer_diameter_m, kelly.inner_diameter_m) * kelly.length_m
+            + mass_in_hole
             + s.bit.mass_kg * buoyed / rho);
     w.is_finite().then_some(w)
 }
@@ -725,12 +716,14 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
     }
 }
 
-/// Checks every field of `s`; returns the first problem found.
-pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
-    let mut c = Checker(vec![]);
+/// The string: the kelly, the depth, and either the shorthand's pipe and collars or the
+/// listed sections.
+fn check_string(c: &mut Checker, s: &Scenario) {
     let st = &s.string;
     c.range("string.kelly.length_m", st.kelly.length_m, 1e-3, 100.0);
-    c.positive("string.collar.length_m", st.collar.length_m);
+    if !st.is_listed() {
+        c.positive("string.collar.length_m", st.collar.length_m);
+    }
     c.positive("string.depth_m", st.depth_m);
     if st.depth_m.is_finite() && st.depth_m > MAX_DEPTH_M {
         c.fail(
@@ -739,7 +732,11 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             &format!("must be at most {MAX_DEPTH_M} m (the deepest wells are about 12 km)"),
         );
     }
-    if st.depth_m.is_finite() && st.collar.length_m.is_finite() && st.depth_m <= st.collar.length_m
+    if st.is_listed() {
+        check_listed_sections(c, s);
+    } else if st.depth_m.is_finite()
+        && st.collar.length_m.is_finite()
+        && st.depth_m <= st.collar.length_m
     {
         c.fail(
             "string.depth_m",
@@ -750,34 +747,36 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             ),
         );
     }
-    c.tube(
-        "string.kelly",
-        st.kelly.outer_diameter_m,
-        st.kelly.inner_diameter_m,
-    );
-    c.tube(
-        "string.pipe",
-        st.pipe.outer_diameter_m,
-        st.pipe.inner_diameter_m,
-    );
-    c.tube(
-        "string.collar",
-        st.collar.outer_diameter_m,
-        st.collar.inner_diameter_m,
-    );
-    check_mud_speeds(&mut c, s);
-    c.segments("string.kelly.segments", st.kelly.segments);
-    c.segments("string.pipe.segments", st.pipe.segments);
-    c.segments("string.collar.segments", st.collar.segments);
+    let sections = st.sections(&s.material);
+    for sec in &sections {
+        c.tube(&sec.field, sec.outer_diameter_m, sec.inner_diameter_m);
+    }
+    check_mud_speeds(c, s);
+    for sec in &sections {
+        if sec.field.starts_with("string.section") {
+            let n = sec.segments;
+            if !(1..=2000).contains(&n) {
+                c.fail(
+                    &format!("{}.segments", sec.field),
+                    n,
+                    &format!("must be a whole number from 1 to 2000 (from segment_length_m, {} segments)", n),
+                );
+            }
+        } else {
+            c.segments(&format!("{}.segments", sec.field), sec.segments);
+        }
+    }
     let dw = s.well.wellbore_diameter_m;
     c.range("well.wellbore_diameter_m", dw, 1e-3, 2.0);
-    for (name, od) in [
-        ("string.pipe", st.pipe.outer_diameter_m),
-        ("string.collar", st.collar.outer_diameter_m),
-    ] {
+    for sec in sections.iter().filter(|k| k.kind.in_hole()) {
+        let (field, od) = if sec.contact_diameter_m != sec.outer_diameter_m {
+            ("tool_joint_diameter_m", sec.contact_diameter_m)
+        } else {
+            ("outer_diameter_m", sec.outer_diameter_m)
+        };
         if od.is_finite() && dw.is_finite() && od >= dw {
             c.fail(
-                &format!("{name}.outer_diameter_m"),
+                &format!("{}.{field}", sec.field),
                 od,
                 &format!(
                     "must be less than well.wellbore_diameter_m ({dw}): the annulus must be open"
@@ -785,6 +784,142 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             );
         }
     }
+}
+
+/// `[[string.section]]`: names, kinds in order, lengths that add up to the depth, materials
+/// and segmenting.
+fn check_listed_sections(c: &mut Checker, s: &Scenario) {
+    let st = &s.string;
+    let defaults = super::StringSpec::default();
+    if st.pipe != defaults.pipe || st.collar != defaults.collar {
+        c.fail(
+            "string.section",
+            format!("{} sections", st.section.len()),
+            "replaces [string.pipe] and [string.collar]: describe the pipe and collars as sections of the list, or remove the list (a preset that sets string.pipe or string.collar applies to the shorthand only)",
+        );
+    }
+    let mut seen_collar: Option<usize> = None;
+    let mut without_length = vec![];
+    for (k, sec) in st.section.iter().enumerate() {
+        let f = |name: &str| format!("string.section[{k}].{name}");
+        if sec.name.trim().is_empty() {
+            c.fail(
+                &f("name"),
+                "\"\"",
+                "must name the section (a word such as \"hwdp\" or \"jar\")",
+            );
+        } else if let Some(j) = st.section[..k].iter().position(|o| o.name == sec.name) {
+            c.fail(
+                &f("name"),
+                &sec.name,
+                &format!("must be unique: string.section[{j}] has the same name"),
+            );
+        }
+        match sec.kind {
+            super::SectionKind::Kelly => c.fail(
+                &f("kind"),
+                "kelly",
+                "must be \"pipe\" or \"collar\": the kelly is [string.kelly], above the rotary table",
+            ),
+            super::SectionKind::Collar => {
+                seen_collar.get_or_insert(k);
+            }
+            super::SectionKind::Pipe => {
+                if let Some(j) = seen_collar {
+                    c.fail(
+                        &f("kind"),
+                        "pipe",
+                        &format!("must lie above every collar section (string.section[{j}] is a collar): the pipe sections come first, the BHA below them"),
+                    );
+                }
+            }
+        }
+        match sec.length_m {
+            Some(l) => c.range(&f("length_m"), l, 1e-3, MAX_DEPTH_M),
+            None => without_length.push(k),
+        }
+        if let Some(tj) = sec.tool_joint_diameter_m {
+            let od = sec.outer_diameter_m;
+            if !(tj.is_finite() && tj >= od && tj <= MAX_DIAMETER_M) {
+                c.fail(
+                    &f("tool_joint_diameter_m"),
+                    echo(tj),
+                    &format!("must lie in [outer_diameter_m = {od}, {MAX_DIAMETER_M}] m"),
+                );
+            }
+        }
+        let (e, g, rho) = sec.moduli(&s.material);
+        for (name, v, lo, hi) in [
+            ("youngs_modulus_pa", e, 1e8, 1e12),
+            ("shear_modulus_pa", g, 1e8, 1e12),
+            ("density_kg_m3", rho, 100.0, 3e4),
+        ] {
+            match v {
+                Some(v) => c.range(&f(name), v, lo, hi),
+                None => c.fail(
+                    &f(name),
+                    "(none)",
+                    "is needed: material = \"custom\" takes E, G and ρ from the section (youngs_modulus_pa, shear_modulus_pa, density_kg_m3)",
+                ),
+            }
+        }
+        match (sec.segments, sec.segment_length_m) {
+            (Some(_), Some(dx)) => c.fail(
+                &f("segment_length_m"),
+                echo(dx),
+                "give segments or segment_length_m, not both",
+            ),
+            (None, Some(dx)) => c.range(&f("segment_length_m"), dx, 1e-3, MAX_DEPTH_M),
+            _ => {}
+        }
+    }
+    if !st
+        .section
+        .iter()
+        .any(|k| k.kind == super::SectionKind::Pipe)
+    {
+        c.fail(
+            "string.section",
+            format!("{} sections", st.section.len()),
+            "must hold at least one section of kind \"pipe\": the line between the surface and the BHA",
+        );
+    }
+    let given: f64 = st.section.iter().filter_map(|k| k.length_m).sum();
+    let depth = st.depth_m;
+    if !(given.is_finite() && depth.is_finite()) {
+        return;
+    }
+    match without_length[..] {
+        [] => {
+            if (given - depth).abs() > 1e-3 {
+                c.fail(
+                    "string.depth_m",
+                    depth,
+                    &format!("must equal the listed sections' total length ({given} m): give every section but one a length (that one fills the string to the depth), or make the lengths add up to the depth"),
+                );
+            }
+        }
+        [k] => {
+            if depth - given <= 0.0 {
+                c.fail(
+                    &format!("string.section[{k}].length_m"),
+                    "(none)",
+                    &format!("fills the string to string.depth_m = {depth} m, but the other sections already take {given} m: shorten them or deepen the string"),
+                );
+            }
+        }
+        [first, second, ..] => c.fail(
+            &format!("string.section[{second}].length_m"),
+            "(none)",
+            &format!("is needed: only one section may leave out its length (string.section[{first}] does; it fills the string to the depth)"),
+        ),
+    }
+}
+
+/// Checks every field of `s`; returns the first problem found.
+pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
+    let mut c = Checker(vec![]);
+    check_string(&mut c, s);
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
     c.range(
         "material.youngs_modulus_pa",
