@@ -35,6 +35,7 @@ pub mod scenario;
 pub mod sim;
 pub mod solver;
 pub mod sweep;
+pub mod well;
 
 /// An error and its sources, one after another (as the CLI prints them): library errors
 /// keep the field and the cause in their chain, not only in the top message.

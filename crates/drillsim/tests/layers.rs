@@ -11,7 +11,7 @@ use std::path::Path;
 /// The same table as "Layers of the library" in docs/architecture.md (checked below).
 const LAYERS: &[&[&str]] = &[
     &["lib", "linalg", "bondgraph"],
-    &["solver", "drives", "bitlaws"],
+    &["solver", "drives", "bitlaws", "well"],
     &["scenario"],
     &["model"],
     &["controllers", "operations"],
