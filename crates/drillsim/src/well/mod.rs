@@ -1,6 +1,7 @@
 //! The well path and the string's statics in it: survey stations and their validation,
 //! the minimum-curvature path between them ([`survey`]), and the soft-string torque &
-//! drag of Johancsik, Friesen & Dawson (SPE 11380, 1984) in vector form ([`soft_string`]).
+//! drag of Johancsik, Friesen & Dawson (SPE 11380, 1984) in vector form
+//! ([`mod@soft_string`]).
 //!
 //! Pure geometry and statics: this module uses no other drillsim module and sits in layer 1
 //! beside the solver, the drives and the bit–rock laws (docs/architecture.md). The

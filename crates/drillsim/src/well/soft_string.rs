@@ -12,7 +12,7 @@
 //!
 //! in the vertical plane |T dθ/ds − w sin θ| (Johancsik's
 //! F_n = [(T Δφ sin θ̄)² + (T Δθ + W sin θ̄)²]^½ per length, with his sign of Δθ). Friction
-//! μ N' opposes the contact point's sliding velocity (u = v t + ω r_c × circumferential):
+//! μ N' opposes the contact point's sliding velocity u (axial speed v, circumferential ω r_c):
 //! its axial part μ N' v/|u| enters the tension, its circumferential part μ N' ω r_c/|u|
 //! the torque. Along the tangent and about it:
 //!
@@ -72,7 +72,8 @@ pub enum Operation {
     TrippingOut,
     /// Moving and rotating off bottom at once (reaming in, back-reaming out): T = 0,
     /// M = 0 at the bit; friction is split between drag and torque in proportion to the
-    /// contact point's axial speed v and circumferential speed ω r_c.
+    /// contact point's axial speed v and circumferential speed ω r_c. Both zero: the
+    /// string is at rest, static friction is undetermined and left out (μ acts as 0).
     Reaming {
         /// Axial speed (m/s), positive down-hole (reaming in), negative pulling out.
         axial_speed_m_s: f64,

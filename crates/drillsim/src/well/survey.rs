@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 /// The largest dog-leg severity a survey may have, in degrees per 30 m.
 ///
-/// The soft-string model ([`super::soft_string`]) ignores the string's bending stiffness:
+/// The soft-string model ([`mod@super::soft_string`]) ignores the string's bending stiffness:
 /// it is a cable that follows the hole's centre line. That holds while the hole's radius
 /// of curvature is long against the pipe's bending length; at 30°/30 m (a radius of about
 /// 57 m) drill pipe is already far from a cable, so sharper doglegs are refused rather
