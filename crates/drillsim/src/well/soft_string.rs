@@ -680,6 +680,64 @@ mod tests {
         assert!(sides.iter().any(|&g| g > 0.0) && sides.iter().any(|&g| g < 0.0));
     }
 
+    /// Johancsik's own cell recursion (SPE 11380: ΔT = W cos θ̄ ± μ F_n, ΔM = μ F_n r,
+    /// F_n = [(T Δφ sin θ̄)² + (T Δθ + W sin θ̄)²]^½) on a path that builds and turns at
+    /// once: the vector form's N' is his F_n per length, azimuth term included. His
+    /// recursion is first order in the cell length, so the gap must fall about 4× with 4×
+    /// the cells, not only be small.
+    #[test]
+    fn agrees_with_the_johancsik_cell_recursion_in_a_build_and_turn() {
+        let path = WellPath::new(&[
+            st(0.0, 0.0, 0.0),
+            st(300.0, 0.0, 60.0),
+            st(900.0, 40.0, 60.0),
+            st(1500.0, 60.0, 120.0),
+            st(2100.0, 60.0, 120.0),
+        ])
+        .unwrap();
+        let (w, r, mu) = (350.0, 0.09, 0.25);
+        let string = [el(2100.0, w, r, mu)];
+        // (hook load, surface torque) by the cell recursion; `out`: pulling out, else rotating.
+        let cells = |n: usize, out: bool| {
+            let ds = 2100.0 / n as f64;
+            let (mut t, mut m) = (0.0, 0.0);
+            for i in (0..n).rev() {
+                let (up, low) = (path.at(i as f64 * ds), path.at((i + 1) as f64 * ds));
+                let theta = 0.5 * (up.inclination_rad + low.inclination_rad);
+                let d_theta = up.inclination_rad - low.inclination_rad;
+                let d_phi = up.azimuth_rad - low.azimuth_rad;
+                let weight = w * ds;
+                let f_n = ((t * d_phi * theta.sin()).powi(2)
+                    + (t * d_theta + weight * theta.sin()).powi(2))
+                .sqrt();
+                t += weight * theta.cos();
+                if out {
+                    t += mu * f_n;
+                } else {
+                    m += mu * f_n * r;
+                }
+            }
+            (t, m)
+        };
+        let out = soft_string(&path, &string, 0.0, Operation::TrippingOut, 64).unwrap();
+        let rot = soft_string(&path, &string, 0.0, Operation::RotatingOffBottom, 64).unwrap();
+        let gaps = |n| {
+            let ((t_out, _), (t_rot, m_rot)) = (cells(n, true), cells(n, false));
+            [
+                rel(out.hook_load_n(), t_out),
+                rel(rot.hook_load_n(), t_rot),
+                rel(rot.surface_torque_n_m(), m_rot),
+            ]
+        };
+        let (coarse, fine) = (gaps(4200), gaps(16800));
+        for i in 0..3 {
+            assert!(
+                fine[i] < 1e-4 && fine[i] < coarse[i] / 3.0,
+                "{coarse:?} {fine:?}"
+            );
+        }
+    }
+
     #[test]
     fn bad_inputs_are_refused_by_name() {
         let path = build_path();
