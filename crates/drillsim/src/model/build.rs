@@ -120,6 +120,11 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         let m = g.inertia(format!("mass [{label}]"), mass);
         g.bond(node, m);
         h.axial_mass.push(m);
+        // Along the hole only the weight's axial part pulls (cos θ); the part across it
+        // presses on the wall (`wall_contact`).
+        if seg.section.in_hole() {
+            weight *= p.well_path().at(p.segment_mid_md_m(i)).tangent[2];
+        }
         let w = g.se(format!("buoyed weight [{label}]"), Source::Constant(weight));
         g.bond(w, node);
         if seg.bore_drag > 0.0 && seg.bore_area_m2 > 0.0 {
@@ -161,7 +166,12 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     let buoy = 1.0 - mud.density_kg_m3 / s.material.density_kg_m3;
     let bit_w = g.se(
         "buoyed weight [bit]",
-        Source::Constant(s.bit.mass_kg * s.well.gravity_m_s2 * buoy),
+        Source::Constant(
+            s.bit.mass_kg
+                * s.well.gravity_m_s2
+                * buoy
+                * p.well_path().at(s.string.depth_m).tangent[2],
+        ),
     );
     g.bond(bit_w, bit_node);
     ax_nodes.push(bit_node);
@@ -472,6 +482,70 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
             )
         })
         .collect();
+    if !p.well_path().is_vertical() {
+        wall_contact(p, &mut g, &h, &ax_nodes, &tor_nodes);
+    }
     debug_assert_eq!(tor_nodes.len(), n + 1);
     (g, h)
+}
+
+/// Along-string friction in an inclined or curved hole (docs/model.md "Along-string
+/// friction"): on each segment in the hole, a torque R on its torsional node and a drag R
+/// on its axial node, both reading the segment's normal force from its spring's tension
+/// and the path's geometry at its middle. A vertical hole has none (the graph is the
+/// paper's).
+fn wall_contact(
+    p: &Params,
+    g: &mut Graph<DrillLaw>,
+    h: &Handles,
+    ax_nodes: &[ElemId],
+    tor_nodes: &[ElemId],
+) {
+    let well = &p.well;
+    for (i, seg) in p.segments().iter().enumerate() {
+        if !seg.section.in_hole() {
+            continue;
+        }
+        let md = p.segment_mid_md_m(i);
+        let at = p.well_path().at(md);
+        let (t, kappa) = (at.tangent, at.curvature);
+        // The weight's part across the hole, W⊥ = W (ẑ − t_z t).
+        let w = seg.weight_n;
+        let w_perp = [-w * t[2] * t[0], -w * t[2] * t[1], w * (1.0 - t[2] * t[2])];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let k = seg.axial_stiffness_n_m;
+        let dx = seg.length_m;
+        let hole = well.hole_at(md);
+        let contact = super::laws::WallContact {
+            a: (k * dx).powi(2) * dot(kappa, kappa),
+            b: -2.0 * k * dx * dot(kappa, w_perp),
+            c: dot(w_perp, w_perp),
+            radius: seg.contact_radius_m,
+            kinetic: hole.friction_factor,
+            excess: hole.static_friction_factor - hole.friction_factor,
+            stribeck: well.stribeck_velocity_m_s,
+            regularisation: well.friction_regularisation_m_s,
+        };
+        let label = seg.label();
+        let axial_flow = Signal::Flow(g.bonds_of(h.axial_mass[i])[0]);
+        let spin = Signal::Flow(g.bonds_of(h.torsional_inertia[i])[0]);
+        let spring = Signal::State(h.axial_spring[i]);
+        let frame = Signal::Block(h.rop);
+        let torque = g.add(
+            format!("wall friction torque [{label}]"),
+            Kind::R(RLaw::Law(
+                DrillLaw::WallTorque(contact.clone()),
+                vec![axial_flow, spring, frame],
+            )),
+        );
+        g.bond(tor_nodes[i], torque);
+        let drag = g.add(
+            format!("wall friction drag [{label}]"),
+            Kind::R(RLaw::Law(
+                DrillLaw::WallDrag(contact),
+                vec![spin, spring, frame],
+            )),
+        );
+        g.bond(ax_nodes[i], drag);
+    }
 }

@@ -73,9 +73,9 @@ impl Segment {
 /// [`crate::scenario::StringSpec::sections`] cut into its segment count.
 pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
     let m = &s.material;
-    let rw = 0.5 * s.well.wellbore_diameter_m;
     let mut out = vec![];
     let mut top = 0.0;
+    let kelly = s.string.kelly.length_m;
     for sec in s.string.sections(m) {
         let kind = sec.kind;
         let (length, od, id, n) = (
@@ -100,6 +100,13 @@ pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
         let c_ax = 2.0 * m.damping_ratio * area * (e * rho).sqrt() * dx_ref / dx;
         let c_tor = 2.0 * m.damping_ratio * jp * (g_mod * rho).sqrt() * dx_ref / dx;
         for j in 0..n as usize {
+            // The hole around the segment's middle (measured depth from the rotary table).
+            let rw = 0.5
+                * if kind.in_hole() {
+                    s.well.hole_at(top - kelly + 0.5 * dx).diameter_m
+                } else {
+                    s.well.wellbore_diameter_m
+                };
             let mass = rho * area * dx;
             let g = s.well.gravity_m_s2;
             let mud = &s.mud;

@@ -106,6 +106,60 @@ pub enum DrillLaw {
     /// Hook velocity relative to the hole bottom: the commanded rate, less the rate of
     /// penetration while the hook is free; signals [rate, free, ROP].
     HookRate,
+    /// The wall's friction torque on a segment's node in a curved or inclined hole; input
+    /// the node's ω, signals [the node's axial velocity in the frame, its spring's
+    /// compression, ROP].
+    WallTorque(WallContact),
+    /// The wall's axial friction on a segment's node; input its axial velocity in the
+    /// frame, signals [the node's ω, its spring's compression, ROP].
+    WallDrag(WallContact),
+}
+
+/// Soft-string wall contact of one segment (Johancsik et al. 1984, vector form;
+/// docs/model.md "Along-string friction"). The normal force is
+/// N = |T κ + w⊥| dx with the tension T = −k q read from the segment's spring, so
+/// N² = a q² + b q + c with the path's curvature κ and the weight's part w⊥ across the
+/// hole fixed by the geometry. The friction μ N opposes the contact point's sliding
+/// velocity (v_axial, ω r_c), regularised below `regularisation`:
+/// f = μ(|v|) N v / √(|v|² + v_ε²), μ(|v|) = μ_k + (μ_s − μ_k) e^{−|v|/v_s}.
+#[derive(Clone, Debug)]
+pub struct WallContact {
+    /// a = (k |κ| dx)² (N²/m²).
+    pub a: f64,
+    /// b = −2 k (κ·w⊥) dx² (N²/m).
+    pub b: f64,
+    /// c = (|w⊥| dx)² (N²).
+    pub c: f64,
+    /// Contact radius r_c (m).
+    pub radius: f64,
+    /// Dynamic friction factor μ_k.
+    pub kinetic: f64,
+    /// Static less dynamic friction factor μ_s − μ_k.
+    pub excess: f64,
+    /// Stribeck velocity v_s (m/s).
+    pub stribeck: f64,
+    /// Regularisation velocity v_ε (m/s).
+    pub regularisation: f64,
+}
+
+impl WallContact {
+    /// Normal force N (N) at spring compression `q`.
+    #[inline]
+    pub fn normal_force(&self, q: f64) -> f64 {
+        (self.a * q * q + self.b * q + self.c).max(0.0).sqrt()
+    }
+
+    /// The friction force's factor μ(|v|) N / √(|v|² + v_ε²) at axial velocity `v`
+    /// (ground frame) and spin `omega`: times a velocity component, that component's
+    /// friction.
+    #[inline]
+    pub fn factor(&self, v: f64, omega: f64, q: f64) -> f64 {
+        let vt = omega * self.radius;
+        let speed2 = v * v + vt * vt;
+        let speed = speed2.sqrt();
+        let mu = self.kinetic + self.excess * (-speed / self.stribeck).exp();
+        mu * self.normal_force(q) / (speed2 + self.regularisation * self.regularisation).sqrt()
+    }
 }
 
 impl Law for DrillLaw {
@@ -157,6 +211,14 @@ impl Law for DrillLaw {
                     + s[2] * s0 * b * (b * s[7]).cos() * s[1]
             }
             DrillLaw::HookRate => s[0] - s[1] * s[2],
+            DrillLaw::WallTorque(w) => {
+                let f = w.factor(s[0] + s[2], input, s[1]);
+                f * input * w.radius * w.radius
+            }
+            DrillLaw::WallDrag(w) => {
+                let v = input + s[2];
+                w.factor(v, s[0], s[1]) * v
+            }
         }
     }
 }

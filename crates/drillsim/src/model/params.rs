@@ -19,6 +19,7 @@ pub struct Params {
     layers: Vec<Layer>,
     top_node_inertia_kg_m2: f64,
     surface_inertia_kg_m2: f64,
+    well_path: crate::well::WellPath,
 }
 
 impl Params {
@@ -29,6 +30,7 @@ impl Params {
         crate::scenario::validate(&scenario)?;
         let segments = geometry::segments(&scenario);
         let layers = layers_of(&scenario)?;
+        let well_path = scenario.well.path()?;
         let drive = scenario.motor.drive_inertia();
         let top_node_inertia_kg_m2 = segments[0].inertia_kg_m2 + drive;
         let surface_inertia_kg_m2 = segments
@@ -43,6 +45,7 @@ impl Params {
             layers,
             top_node_inertia_kg_m2,
             surface_inertia_kg_m2,
+            well_path,
         })
     }
 
@@ -65,6 +68,18 @@ impl Params {
     /// table and the motor's rotor through the gear (J_r + n² J_m) (kg m²).
     pub fn top_node_inertia_kg_m2(&self) -> f64 {
         self.top_node_inertia_kg_m2
+    }
+
+    /// The well path (vertical unless the scenario gives a survey).
+    pub fn well_path(&self) -> &crate::well::WellPath {
+        &self.well_path
+    }
+
+    /// Measured depth in the hole (from the rotary table) of the middle of segment `k`
+    /// (m); negative for the kelly, above the table.
+    pub fn segment_mid_md_m(&self, k: usize) -> f64 {
+        let g = &self.segments[k];
+        g.top_m - self.scenario.string.kelly.length_m + 0.5 * g.length_m
     }
 
     /// The surface as one body for the reduced models of the LQR: every kelly segment,

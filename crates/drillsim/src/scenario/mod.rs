@@ -7,6 +7,7 @@ mod observer;
 mod operations;
 mod string;
 mod validate;
+mod well;
 
 pub use observer::{ObserverDesign, ObserverSpec, SURFACE_CHANNELS};
 pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
@@ -17,6 +18,7 @@ pub use string::{
 };
 
 pub use validate::validate;
+pub use well::{HoleSection, Well};
 
 /// Errors of scenario loading; each names the field and what is allowed.
 #[derive(Debug, thiserror::Error)]
@@ -85,25 +87,6 @@ impl Default for Material {
             shear_modulus_pa: 80e9,
             density_kg_m3: 7800.0,
             damping_ratio: 0.1,
-        }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-/// The well.
-pub struct Well {
-    /// Wellbore diameter (m).
-    pub wellbore_diameter_m: f64,
-    /// Gravitational acceleration g (m/s²).
-    pub gravity_m_s2: f64,
-}
-
-impl Default for Well {
-    fn default() -> Self {
-        Well {
-            wellbore_diameter_m: 0.2,
-            gravity_m_s2: 9.81,
         }
     }
 }
@@ -700,7 +683,11 @@ impl Scenario {
                 "the file is empty; to run the built-in default (the paper's Fig. 10 case) give no file, and `drillsim show > my.toml` writes it out to edit".into(),
             ));
         }
-        Self::from_toml(&text, &name)
+        let mut s = Self::from_toml(&text, &name)?;
+        if let Some(dir) = path.parent() {
+            s.well.resolve_paths(dir);
+        }
+        Ok(s)
     }
 
     /// Parses a scenario from TOML text; `origin` names it in errors.

@@ -916,11 +916,88 @@ fn check_listed_sections(c: &mut Checker, s: &Scenario) {
     }
 }
 
+/// The well path (it must reach the bit), the hole sections and the wall friction.
+fn check_well(c: &mut Checker, s: &Scenario) {
+    let w = &s.well;
+    let factor = |c: &mut Checker, field: &str, mu: f64, stat: Option<f64>| {
+        c.range(&format!("{field}friction_factor"), mu, 0.0, 1.0);
+        if let Some(ms) = stat {
+            c.range(&format!("{field}static_friction_factor"), ms, 0.0, 1.0);
+        }
+    };
+    factor(c, "well.", w.friction_factor, w.static_friction_factor);
+    c.range(
+        "well.stribeck_velocity_m_s",
+        w.stribeck_velocity_m_s,
+        1e-4,
+        10.0,
+    );
+    c.range(
+        "well.friction_regularisation_m_s",
+        w.friction_regularisation_m_s,
+        1e-6,
+        0.1,
+    );
+    if w.friction_regularisation_m_s > w.stribeck_velocity_m_s {
+        c.fail(
+            "well.friction_regularisation_m_s",
+            echo(w.friction_regularisation_m_s),
+            &format!("must be below well.stribeck_velocity_m_s ({}): the friction must reach its static value before it falls to the dynamic one", w.stribeck_velocity_m_s),
+        );
+    }
+    match w.path() {
+        Ok(path) => {
+            if let Err(e) = path.check_reaches(s.string.depth_m) {
+                let field = if w.survey_file.is_some() {
+                    "well.survey_file"
+                } else {
+                    "well.survey"
+                };
+                c.fail(
+                    field,
+                    format!("{} stations", path.stations().len()),
+                    &e.to_string(),
+                );
+            }
+        }
+        Err(e) => c.0.push(e),
+    }
+    // Hole sections in order, each wider than the string inside it.
+    let sections = s.string.sections(&s.material);
+    let mut top = 0.0;
+    for (k, h) in w.hole.iter().enumerate() {
+        let f = format!("well.hole[{k}].");
+        factor(c, &f, h.friction_factor, h.static_friction_factor);
+        c.range(&format!("{f}diameter_m"), h.diameter_m, 1e-3, 2.0);
+        if !(h.bottom_md_m.is_finite() && h.bottom_md_m > top) {
+            c.fail(
+                &format!("{f}bottom_md_m"),
+                echo(h.bottom_md_m),
+                &format!("must be deeper than the section above ({top} m): hole sections are listed from the top down"),
+            );
+        }
+        let mut md = 0.0;
+        for sec in sections.iter().filter(|g| g.kind.in_hole()) {
+            let inside = md < h.bottom_md_m && md + sec.length_m > top;
+            if inside && sec.contact_diameter_m >= h.diameter_m {
+                c.fail(
+                    &format!("{f}diameter_m"),
+                    h.diameter_m,
+                    &format!("must exceed the diameter of {} ({} m) that runs inside it: the annulus must be open", sec.field, sec.contact_diameter_m),
+                );
+            }
+            md += sec.length_m;
+        }
+        top = h.bottom_md_m.max(top);
+    }
+}
+
 /// Checks every field of `s`; returns the first problem found.
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     let mut c = Checker(vec![]);
     check_string(&mut c, s);
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
+    check_well(&mut c, s);
     c.range(
         "material.youngs_modulus_pa",
         s.material.youngs_modulus_pa,
