@@ -492,7 +492,10 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
 /// Along-string friction in an inclined or curved hole (docs/model.md "Along-string
 /// friction"): on each segment in the hole, a torque R on its torsional node and a drag R
 /// on its axial node, both reading the segment's normal force from its spring's tension
-/// and the path's geometry at its middle. A vertical hole has none (the graph is the
+/// and the path's geometry at its middle. The sliding speed is the node's relative to the
+/// hole bottom's frame: the ROP (mm/s) is left out, as the soft-string statics' "rotating
+/// on bottom" leaves it, which keeps each node's friction local (a banded Jacobian for the
+/// equilibrium and the implicit solver). A vertical hole has none (the graph is the
 /// paper's).
 fn wall_contact(
     p: &Params,
@@ -530,21 +533,17 @@ fn wall_contact(
         let axial_flow = Signal::Flow(g.bonds_of(h.axial_mass[i])[0]);
         let spin = Signal::Flow(g.bonds_of(h.torsional_inertia[i])[0]);
         let spring = Signal::State(h.axial_spring[i]);
-        let frame = Signal::Block(h.rop);
         let torque = g.add(
             format!("wall friction torque [{label}]"),
             Kind::R(RLaw::Law(
                 DrillLaw::WallTorque(contact.clone()),
-                vec![axial_flow, spring, frame],
+                vec![axial_flow, spring],
             )),
         );
         g.bond(tor_nodes[i], torque);
         let drag = g.add(
             format!("wall friction drag [{label}]"),
-            Kind::R(RLaw::Law(
-                DrillLaw::WallDrag(contact),
-                vec![spin, spring, frame],
-            )),
+            Kind::R(RLaw::Law(DrillLaw::WallDrag(contact), vec![spin, spring])),
         );
         g.bond(ax_nodes[i], drag);
     }

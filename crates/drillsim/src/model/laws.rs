@@ -108,10 +108,10 @@ pub enum DrillLaw {
     HookRate,
     /// The wall's friction torque on a segment's node in a curved or inclined hole; input
     /// the node's ω, signals [the node's axial velocity in the frame, its spring's
-    /// compression, ROP].
+    /// compression].
     WallTorque(WallContact),
     /// The wall's axial friction on a segment's node; input its axial velocity in the
-    /// frame, signals [the node's ω, its spring's compression, ROP].
+    /// frame, signals [the node's ω, its spring's compression].
     WallDrag(WallContact),
 }
 
@@ -150,7 +150,7 @@ impl WallContact {
     }
 
     /// The friction force's factor μ(|v|) N / √(|v|² + v_ε²) at axial velocity `v`
-    /// (ground frame) and spin `omega`: times a velocity component, that component's
+    /// and spin `omega`: times a velocity component, that component's
     /// friction.
     #[inline]
     pub fn factor(&self, v: f64, omega: f64, q: f64) -> f64 {
@@ -211,14 +211,8 @@ impl Law for DrillLaw {
                     + s[2] * s0 * b * (b * s[7]).cos() * s[1]
             }
             DrillLaw::HookRate => s[0] - s[1] * s[2],
-            DrillLaw::WallTorque(w) => {
-                let f = w.factor(s[0] + s[2], input, s[1]);
-                f * input * w.radius * w.radius
-            }
-            DrillLaw::WallDrag(w) => {
-                let v = input + s[2];
-                w.factor(v, s[0], s[1]) * v
-            }
+            DrillLaw::WallTorque(w) => w.factor(s[0], input, s[1]) * input * w.radius * w.radius,
+            DrillLaw::WallDrag(w) => w.factor(input, s[0], s[1]) * input,
         }
     }
 }
