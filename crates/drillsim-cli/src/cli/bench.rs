@@ -128,6 +128,7 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
         "| lqr, 17 depths (1000:5000:250) | — | 5 | {:.1} |",
         t0.elapsed().as_secs_f64() * 1e3
     );
+    well_costs(quick)?;
     // The observers: the design once, then one update per sample (adaptive: both linear
     // observers, the mode test and the estimator; kalman: the filter and the axial observer).
     println!();
@@ -186,6 +187,78 @@ pub fn run(quick: bool) -> anyhow::Result<()> {
             println!("| of which the lagged reconstruction and the predictor | — | {us:.2} |");
         }
     }
+    Ok(())
+}
+
+/// The well path's costs: Fig. 10 in a deviated well (a J to a 60° tangent, the same
+/// segments) against the vertical one, and a 10 000-station survey read from CSV and
+/// interpolated at 10 000 depths.
+fn well_costs(quick: bool) -> anyhow::Result<()> {
+    use drillsim::well::{read_csv, Station, WellPath};
+    println!();
+    println!("| well path | vertical | deviated | ratio |");
+    println!("|---|---|---|---|");
+    let vertical = Scenario::default();
+    let mut deviated = Scenario::default();
+    let st = |md: f64, inc: f64| Station {
+        md_m: md,
+        inclination_deg: inc,
+        azimuth_deg: 0.0,
+    };
+    deviated.well.survey = vec![
+        st(0.0, 0.0),
+        st(1000.0, 0.0),
+        st(1600.0, 60.0),
+        st(4200.0, 60.0),
+    ];
+    let reps = if quick { 1 } else { 3 };
+    let (mut best, mut per_rhs) = ([f64::MAX; 2], [f64::MAX; 2]);
+    for _ in 0..reps {
+        for (k, s) in [&vertical, &deviated].into_iter().enumerate() {
+            let t = timed_run(s)?;
+            best[k] = best[k].min(t.cpu_s);
+            per_rhs[k] = per_rhs[k].min(t.cpu_s / t.result.solver.rhs_evals as f64);
+        }
+    }
+    println!(
+        "| Fig. 10 run, 1/10/10, CPU s (best of {reps}) | {:.3} | {:.3} | {:.2} |",
+        best[0],
+        best[1],
+        best[1] / best[0]
+    );
+    println!(
+        "| the same, CPU per right-hand side, µs (the run's whole cost over its evaluations) | {:.2} | {:.2} | {:.2} |",
+        per_rhs[0] * 1e6,
+        per_rhs[1] * 1e6,
+        per_rhs[1] / per_rhs[0]
+    );
+    let dir = std::env::temp_dir().join(format!("drillsim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let file = dir.join("survey.csv");
+    let mut text = String::from("md_m,inclination_deg,azimuth_deg\n");
+    for k in 0..10_000 {
+        // A slow build and turn: 0.5 m apart, well inside the dog-leg limit.
+        let md = 0.5 * k as f64;
+        text.push_str(&format!(
+            "{md},{},{}\n",
+            90.0 * k as f64 / 10_000.0,
+            45.0 * k as f64 / 10_000.0
+        ));
+    }
+    std::fs::write(&file, text)?;
+    let t0 = Instant::now();
+    let stations = read_csv(&file)?;
+    let path = WellPath::new(&stations)?;
+    let mut sum = 0.0;
+    for k in 0..10_000 {
+        sum += path.at(0.4999 * k as f64).position[2];
+    }
+    std::hint::black_box(sum);
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    let _ = std::fs::remove_dir_all(&dir);
+    println!(
+        "| survey of 10 000 stations: read, check, 10 000 interpolations, ms | — | {ms:.1} | — |"
+    );
     Ok(())
 }
 

@@ -533,17 +533,25 @@ fn wall_contact(
         let axial_flow = Signal::Flow(g.bonds_of(h.axial_mass[i])[0]);
         let spin = Signal::Flow(g.bonds_of(h.torsional_inertia[i])[0]);
         let spring = Signal::State(h.axial_spring[i]);
+        let r2 = seg.contact_radius_m * seg.contact_radius_m;
+        let factor = g.add(
+            format!("wall friction factor [{label}]"),
+            Kind::Block(
+                DrillLaw::WallFactor(contact),
+                vec![axial_flow, spin, spring],
+            ),
+        );
         let torque = g.add(
             format!("wall friction torque [{label}]"),
             Kind::R(RLaw::Law(
-                DrillLaw::WallTorque(contact.clone()),
-                vec![axial_flow, spring],
+                DrillLaw::WallTorque(r2),
+                vec![Signal::Block(factor)],
             )),
         );
         g.bond(tor_nodes[i], torque);
         let drag = g.add(
             format!("wall friction drag [{label}]"),
-            Kind::R(RLaw::Law(DrillLaw::WallDrag(contact), vec![spin, spring])),
+            Kind::R(RLaw::Law(DrillLaw::WallDrag, vec![Signal::Block(factor)])),
         );
         g.bond(ax_nodes[i], drag);
     }

@@ -106,13 +106,16 @@ pub enum DrillLaw {
     /// Hook velocity relative to the hole bottom: the commanded rate, less the rate of
     /// penetration while the hook is free; signals [rate, free, ROP].
     HookRate,
-    /// The wall's friction torque on a segment's node in a curved or inclined hole; input
-    /// the node's ω, signals [the node's axial velocity in the frame, its spring's
-    /// compression].
-    WallTorque(WallContact),
-    /// The wall's axial friction on a segment's node; input its axial velocity in the
-    /// frame, signals [the node's ω, its spring's compression].
-    WallDrag(WallContact),
+    /// The wall friction's factor μ N / √(|u|² + v_ε²) of a segment in a curved or
+    /// inclined hole (a block, evaluated once for its torque and its drag); signals [the
+    /// node's axial velocity in the frame, its ω, its spring's compression].
+    WallFactor(WallContact),
+    /// The wall's friction torque on the node, the factor times ω r_c²; input ω, signals
+    /// [factor]; the parameter is r_c² (m²).
+    WallTorque(f64),
+    /// The wall's axial friction on the node, the factor times v; input v, signals
+    /// [factor].
+    WallDrag,
 }
 
 /// Soft-string wall contact of one segment (Johancsik et al. 1984, vector form;
@@ -156,9 +159,15 @@ impl WallContact {
     pub fn factor(&self, v: f64, omega: f64, q: f64) -> f64 {
         let vt = omega * self.radius;
         let speed2 = v * v + vt * vt;
-        let speed = speed2.sqrt();
-        let mu = self.kinetic + self.excess * (-speed / self.stribeck).exp();
-        mu * self.normal_force(q) / (speed2 + self.regularisation * self.regularisation).sqrt()
+        // One square root for N / √(|v|² + v_ε²); the Stribeck term only where static
+        // and dynamic friction differ.
+        let mu = if self.excess == 0.0 {
+            self.kinetic
+        } else {
+            self.kinetic + self.excess * (-speed2.sqrt() / self.stribeck).exp()
+        };
+        let n2 = (self.a * q * q + self.b * q + self.c).max(0.0);
+        mu * (n2 / (speed2 + self.regularisation * self.regularisation)).sqrt()
     }
 }
 
@@ -211,8 +220,9 @@ impl Law for DrillLaw {
                     + s[2] * s0 * b * (b * s[7]).cos() * s[1]
             }
             DrillLaw::HookRate => s[0] - s[1] * s[2],
-            DrillLaw::WallTorque(w) => w.factor(s[0], input, s[1]) * input * w.radius * w.radius,
-            DrillLaw::WallDrag(w) => w.factor(input, s[0], s[1]) * input,
+            DrillLaw::WallFactor(w) => w.factor(s[0], s[1], s[2]),
+            DrillLaw::WallTorque(r2) => s[0] * input * r2,
+            DrillLaw::WallDrag => s[0] * input,
         }
     }
 }

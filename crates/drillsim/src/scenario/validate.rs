@@ -425,6 +425,14 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
             &format!("the observer's bit model and friction fit are the paper's law (rock.law = \"{paper}\"); with another law, run without it"),
         );
     }
+    // Its chains are the vertical string's: no wall contact, the whole weight axial.
+    if o.enabled && s.well.path().is_ok_and(|p| !p.is_vertical()) {
+        c.fail(
+            "observer.enabled",
+            true,
+            "the observer's models are of a string in a vertical hole (no wall friction, the whole weight axial); this well is inclined (well.survey): run it without the observer, or in a vertical well",
+        );
+    }
     if o.enabled && !s.drive.uses_motor() {
         c.fail(
             "observer.enabled",

@@ -1,0 +1,162 @@
+//! The well in a scenario: a survey inline or from a CSV file beside the scenario, hole
+//! sections, and the errors that name the station, the section or the field.
+
+use drillsim::model::Params;
+use drillsim::scenario::{HoleSection, Scenario};
+use drillsim::well::Station;
+
+fn station(md: f64, inc: f64) -> Station {
+    Station {
+        md_m: md,
+        inclination_deg: inc,
+        azimuth_deg: 0.0,
+    }
+}
+
+fn deviated() -> Scenario {
+    let mut s = Scenario::default();
+    s.well.survey = vec![
+        station(0.0, 0.0),
+        station(1000.0, 0.0),
+        station(1600.0, 60.0),
+        station(4200.0, 60.0),
+    ];
+    s
+}
+
+fn problems(s: Scenario) -> String {
+    match Params::new(s) {
+        Ok(_) => String::new(),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn a_survey_file_is_read_relative_to_the_scenario_file() {
+    let dir = std::env::temp_dir().join(format!("drillsim-well-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("surveys")).unwrap();
+    std::fs::write(
+        dir.join("surveys/j.csv"),
+        "# a J well\nMD,Inc,Azi\n0,0,0\n1000,0,0\n1600,60,0\n4200,60,0\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("case.toml"),
+        "[well]\nsurvey_file = \"surveys/j.csv\"\n",
+    )
+    .unwrap();
+    let from_file = Scenario::from_file(&dir.join("case.toml")).unwrap();
+    let p = Params::new(from_file).unwrap();
+    let q = Params::new(deviated()).unwrap();
+    for md in [500.0, 1300.0, 3000.0] {
+        assert_eq!(p.well_path().at(md), q.well_path().at(md));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_wells_are_refused_naming_the_station_section_or_field() {
+    type Change = Box<dyn Fn(&mut Scenario)>;
+    let cases: Vec<(Change, &str)> = vec![
+        (
+            Box::new(|s| s.well.survey.truncate(3)),
+            "well.survey = 3 stations:",
+        ),
+        (
+            Box::new(|s| s.well.survey[2].inclination_deg = 200.0),
+            "well.survey station 3",
+        ),
+        (
+            Box::new(|s| s.well.survey[2].md_m = 900.0),
+            "well.survey station 3: measured depth 900 m is not greater than station 2's 1000 m",
+        ),
+        (Box::new(|s| s.well.survey[2].md_m = 1010.0), "°/30 m"),
+        (
+            Box::new(|s| s.well.survey_file = Some("x.csv".into())),
+            "well.survey_file = x.csv: give the survey inline (well.survey) or as a file, not both",
+        ),
+        (
+            Box::new(|s| {
+                s.well.survey.clear();
+                s.well.survey_file = Some("/nonexistent/survey.csv".into());
+            }),
+            "well.survey_file = /nonexistent/survey.csv",
+        ),
+        (
+            Box::new(|s| s.well.friction_factor = 1.5),
+            "well.friction_factor = 1.5: must lie in [0, 1]",
+        ),
+        (
+            Box::new(|s| s.well.friction_regularisation_m_s = 0.08),
+            "well.friction_regularisation_m_s = 0.08: must be below well.stribeck_velocity_m_s",
+        ),
+        (
+            Box::new(|s| {
+                s.well.hole = vec![
+                    HoleSection {
+                        name: "surface".into(),
+                        bottom_md_m: 1500.0,
+                        diameter_m: 0.3,
+                        friction_factor: 0.2,
+                        static_friction_factor: None,
+                    },
+                    HoleSection {
+                        name: "intermediate".into(),
+                        bottom_md_m: 1200.0,
+                        diameter_m: 0.25,
+                        friction_factor: 0.2,
+                        static_friction_factor: Some(0.25),
+                    },
+                ]
+            }),
+            "well.hole[1].bottom_md_m = 1200: must be deeper than the section above (1500 m)",
+        ),
+        (
+            Box::new(|s| {
+                s.well.hole = vec![HoleSection {
+                    name: "liner".into(),
+                    bottom_md_m: 4150.0,
+                    diameter_m: 0.15,
+                    friction_factor: 0.2,
+                    static_friction_factor: None,
+                }]
+            }),
+            "well.hole[0].diameter_m = 0.15: must exceed the diameter of string.collar (0.171 m)",
+        ),
+        (
+            Box::new(|s| s.observer.enabled = true),
+            "observer.enabled = true: the observer's models are of a string in a vertical hole",
+        ),
+    ];
+    for (change, expected) in cases {
+        let mut s = deviated();
+        change(&mut s);
+        let msg = problems(s);
+        assert!(msg.contains(expected), "expected «{expected}» in «{msg}»");
+    }
+}
+
+/// A cased section's diameter sets the annulus of the segments inside it, its factors
+/// their friction; the open hole's hold below the shoe.
+#[test]
+fn hole_sections_set_the_annulus_of_the_segments_inside_them() {
+    let mut s = deviated();
+    s.well.hole = vec![HoleSection {
+        name: "casing".into(),
+        bottom_md_m: 2000.0,
+        diameter_m: 0.25,
+        friction_factor: 0.2,
+        static_friction_factor: None,
+    }];
+    let p = Params::new(s).unwrap();
+    let pi = std::f64::consts::PI;
+    for (k, g) in p.segments().iter().enumerate().skip(1) {
+        let md = p.segment_mid_md_m(k);
+        let rw = if md < 2000.0 { 0.125 } else { 0.1 };
+        let expected = pi * (rw * rw - g.outer_radius_m.powi(2));
+        assert!(
+            (g.annulus_area_m2 - expected).abs() < 1e-12,
+            "segment {k} at {md} m"
+        );
+    }
+}
