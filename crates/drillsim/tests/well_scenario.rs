@@ -124,6 +124,20 @@ fn bad_wells_are_refused_naming_the_station_section_or_field() {
             "well.hole[0].diameter_m = 0.15: must exceed the diameter of string.collar (0.171 m)",
         ),
         (
+            Box::new(|s| s.well.static_friction_factor = Some(0.2)),
+            "well.static_friction_factor = 0.2: must be at least well.friction_factor (0.3)",
+        ),
+        (
+            // Horizontal from 1600 m: the hook carries only the vertical part's weight.
+            Box::new(|s| {
+                s.well.survey[2].inclination_deg = 90.0;
+                s.well.survey[3].inclination_deg = 90.0;
+                s.well.survey[2].md_m = 1900.0;
+                s.operation.wob_n = 450e3;
+            }),
+            "operation.wob_n = 450000: must be less than the weight of the string below the hook",
+        ),
+        (
             Box::new(|s| s.observer.enabled = true),
             "observer.enabled = true: the observer's models are of a string in a vertical hole",
         ),
@@ -159,4 +173,31 @@ fn hole_sections_set_the_annulus_of_the_segments_inside_them() {
             "segment {k} at {md} m"
         );
     }
+}
+
+/// `--set` reaches the new optional fields, an integer count inside a listed section
+/// included, on a scenario that does not have them yet.
+#[test]
+fn set_reaches_the_optional_well_and_section_fields() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/j-well.toml");
+    let mut s = Scenario::from_file(std::path::Path::new(path)).unwrap();
+    s.set_all(&[
+        "string.section[0].segments=40",
+        "well.static_friction_factor=0.4",
+        "well.hole[0].static_friction_factor=0.25",
+    ])
+    .unwrap();
+    assert_eq!(s.string.section[0].segments, Some(40));
+    assert_eq!(s.well.static_friction_factor, Some(0.4));
+    assert_eq!(s.well.hole[0].static_friction_factor, Some(0.25));
+    let mut d = Scenario::default();
+    d.set_all(&["well.survey_file=surveys/j.csv", "well.hole=[]"])
+        .unwrap();
+    assert_eq!(d.well.survey_file.as_deref(), Some("surveys/j.csv"));
+    let listed = drillsim::scenario::Scenario::default();
+    let mut l = listed.clone();
+    l.set(r#"string.section=[{name="dp",outer_diameter_m=0.101,inner_diameter_m=0.0848},{name="dc",kind="collar",length_m=200,outer_diameter_m=0.171,inner_diameter_m=0.0571}]"#)
+        .unwrap();
+    assert_eq!(l.string.section.len(), 2);
+    assert!(Params::new(l).is_ok());
 }

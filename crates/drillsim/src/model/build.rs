@@ -529,6 +529,10 @@ fn wall_contact(
             stribeck: well.stribeck_velocity_m_s,
             regularisation: well.friction_regularisation_m_s,
         };
+        // A segment in a vertical, straight stretch of the well does not touch the wall.
+        if contact.a == 0.0 && contact.b == 0.0 && contact.c == 0.0 {
+            continue;
+        }
         let label = seg.label();
         let axial_flow = Signal::Flow(g.bonds_of(h.axial_mass[i])[0]);
         let spin = Signal::Flow(g.bonds_of(h.torsional_inertia[i])[0]);

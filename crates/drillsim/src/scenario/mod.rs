@@ -936,7 +936,14 @@ fn parse_assignment(arg: &str) -> Result<(String, toml::Value), ScenarioError> {
 
 /// The fields outside arrays and drives that a scenario may leave unset (`Option`): absent
 /// from its TOML tree until set.
-const OPTIONAL_FIELDS: &[&str] = &["simulation.max_step_s"];
+const OPTIONAL_FIELDS: &[&str] = &[
+    "simulation.max_step_s",
+    "string.section",
+    "well.survey",
+    "well.survey_file",
+    "well.static_friction_factor",
+    "well.hole",
+];
 
 /// Sets `path` in the scenario's TOML tree to `value`; the path must name an existing field
 /// (or an optional one: of an array entry, or of a drive). The rotary speed may be given in
@@ -956,6 +963,9 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
     let err = |message: String| message;
     let keys: Vec<&str> = path.split('.').collect();
     let mut node = root;
+    // A field absent until set takes the value as given: an integer stays one (a
+    // segment count), and a float field reads an integer as well.
+    let mut inserted = false;
     for (i, key) in keys.iter().enumerate() {
         let at = if i == 0 {
             "the scenario".to_string()
@@ -986,7 +996,8 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
             let optional = OPTIONAL_FIELDS.contains(&path);
             if (in_array_entry || drive_field || optional) && index.is_none() && i + 1 == keys.len()
             {
-                table.insert(name.to_string(), toml::Value::Float(0.0));
+                table.insert(name.to_string(), value.clone());
+                inserted = true;
             } else {
                 let mut known: Vec<&String> = table.keys().collect();
                 known.sort();
@@ -1012,7 +1023,9 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
     }
     // Integers given for float fields and vice versa are converted.
     let value = match (&*node, value) {
-        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (toml::Value::Float(_), toml::Value::Integer(i)) if !inserted => {
+            toml::Value::Float(i as f64)
+        }
         (_, v) => v,
     };
     *node = value;

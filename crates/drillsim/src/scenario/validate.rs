@@ -145,7 +145,9 @@ const MAX_ROTARY_SPEED: f64 = 200.0;
 const MAX_STEPS: f64 = crate::solver::MAX_RUN_STEPS as f64;
 
 /// The weight of the string below the hook (N): the kelly in air, the sections in the
-/// hole and the bit buoyed in the mud. None while an input is not a finite number.
+/// hole and the bit buoyed in the mud, in an inclined well only their axial part (each
+/// section's by its drop in true vertical depth). None while an input is not a finite
+/// number.
 fn hanging_weight(s: &Scenario) -> Option<f64> {
     let area = |od: f64, id: f64| std::f64::consts::PI / 4.0 * (od * od - id * id);
     let rho = s.material.density_kg_m3;
@@ -153,17 +155,27 @@ fn hanging_weight(s: &Scenario) -> Option<f64> {
     let g = s.well.gravity_m_s2;
     let sections = s.string.sections(&s.material);
     let (kelly, hole) = sections.split_first()?;
+    let path = s.well.path().ok()?;
+    let tvd = |md: f64| path.at(md).position[2];
+    let mut top = 0.0;
     let mass_in_hole: f64 = hole
         .iter()
         .map(|k| {
+            let axial = if path.is_vertical() {
+                1.0
+            } else {
+                (tvd(top + k.length_m) - tvd(top)) / k.length_m
+            };
+            top += k.length_m;
             (k.density_kg_m3 - s.mud.density_kg_m3)
                 * (area(k.outer_diameter_m, k.inner_diameter_m) * k.length_m)
+                * axial
         })
         .sum();
     let w = g
         * (rho * area(kelly.outer_diameter_m, kelly.inner_diameter_m) * kelly.length_m
             + mass_in_hole
-            + s.bit.mass_kg * buoyed / rho);
+            + s.bit.mass_kg * buoyed / rho * path.at(top).tangent[2]);
     w.is_finite().then_some(w)
 }
 
@@ -761,17 +773,29 @@ fn check_string(c: &mut Checker, s: &Scenario) {
     }
     check_mud_speeds(c, s);
     for sec in &sections {
-        if sec.field.starts_with("string.section") {
-            let n = sec.segments;
-            if !(1..=2000).contains(&n) {
-                c.fail(
-                    &format!("{}.segments", sec.field),
-                    n,
-                    &format!("must be a whole number from 1 to 2000 (from segment_length_m, {} segments)", n),
-                );
+        let listed = st.section.get(
+            sec.field
+                .strip_prefix("string.section[")
+                .map_or(usize::MAX, |r| {
+                    r.trim_end_matches(']').parse().unwrap_or(usize::MAX)
+                }),
+        );
+        match listed {
+            // A count from the target length names that field.
+            Some(k) if k.segments.is_none() && k.segment_length_m.is_some() => {
+                let n = sec.segments;
+                if !(1..=2000).contains(&n) {
+                    c.fail(
+                        &format!("{}.segment_length_m", sec.field),
+                        echo(k.segment_length_m.unwrap_or(f64::NAN)),
+                        &format!(
+                            "makes {n} segments of the section's {} m: at most 2000",
+                            sec.length_m
+                        ),
+                    );
+                }
             }
-        } else {
-            c.segments(&format!("{}.segments", sec.field), sec.segments);
+            _ => c.segments(&format!("{}.segments", sec.field), sec.segments),
         }
     }
     let dw = s.well.wellbore_diameter_m;
@@ -931,6 +955,13 @@ fn check_well(c: &mut Checker, s: &Scenario) {
         c.range(&format!("{field}friction_factor"), mu, 0.0, 1.0);
         if let Some(ms) = stat {
             c.range(&format!("{field}static_friction_factor"), ms, 0.0, 1.0);
+            if ms.is_finite() && mu.is_finite() && ms < mu {
+                c.fail(
+                    &format!("{field}static_friction_factor"),
+                    echo(ms),
+                    &format!("must be at least {field}friction_factor ({mu}): breaking free takes at least the sliding friction"),
+                );
+            }
         }
     };
     factor(c, "well.", w.friction_factor, w.static_friction_factor);
@@ -1119,7 +1150,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
                 "operation.wob_n",
                 wob,
                 &format!(
-                    "must be less than the weight of the string below the hook ({:.0} N, buoyed): the hook would have to push the string down",
+                    "must be less than the weight of the string below the hook ({:.0} N, buoyed, its axial part in an inclined well): the hook would have to push the string down",
                     weight
                 ),
             );

@@ -145,7 +145,11 @@ impl Well {
         if let Some(f) = &self.survey_file {
             let p = Path::new(f);
             if p.is_relative() {
-                self.survey_file = Some(dir.join(p).display().to_string());
+                // Absolute, so the scenario as run (`drillsim show`, summary.json) still
+                // finds it from another folder.
+                let joined = dir.join(p);
+                let full = std::path::absolute(&joined).unwrap_or(joined);
+                self.survey_file = Some(full.display().to_string());
             }
         }
     }
