@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 pub use string::{
     MaterialName, PipeSection, ResolvedSection, Section, SectionKind, StringSection, StringSpec,
+    DEFAULT_SECTION_SEGMENTS,
 };
 
 pub use validate::validate;
