@@ -434,6 +434,123 @@ fn threshold_command() {
 }
 
 #[test]
+fn torque_drag_command() {
+    let out = scratch("torque-drag");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let o = drillsim()
+        .args([
+            "torque-drag",
+            "scenarios/j-well.toml",
+            "--step-m",
+            "250",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(root)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for op in [
+        "rotating-on-bottom",
+        "rotating-off-bottom",
+        "tripping-in",
+        "tripping-out",
+    ] {
+        assert!(stdout.contains(op), "the table lacks {op}: {stdout}");
+    }
+    for f in [
+        "torque_drag.csv",
+        "torque_drag_profile.csv",
+        "torque_drag.json",
+        "torque_drag.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert_png(&out.join("torque_drag.png"));
+    // Bit depths 160 (the collars), 410, …, 2410 and TD 2500: 11; × 4 factors × 4 operations.
+    let mut r = csv::Reader::from_path(out.join("torque_drag.csv")).unwrap();
+    assert_eq!(
+        r.headers().unwrap(),
+        vec![
+            "friction_factor",
+            "operation",
+            "bit_md_m",
+            "hook_load_n",
+            "surface_torque_n_m"
+        ]
+    );
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 11 * 4 * 4);
+    for row in &rows {
+        for k in [0, 2, 3, 4] {
+            assert!(row[k].parse::<f64>().unwrap().is_finite(), "{row:?}");
+        }
+    }
+    let depths: Vec<f64> = rows[..11].iter().map(|r| r[2].parse().unwrap()).collect();
+    assert_eq!(depths[0], 160.0);
+    assert_eq!(depths[10], 2500.0);
+    let mut p = csv::Reader::from_path(out.join("torque_drag_profile.csv")).unwrap();
+    assert_eq!(
+        p.headers().unwrap(),
+        vec![
+            "md_m",
+            "operation",
+            "tension_n",
+            "torque_n_m",
+            "normal_force_n_m"
+        ]
+    );
+    assert!(p.records().count() > 4 * 10);
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("torque_drag.json")).unwrap()).unwrap();
+    assert_eq!(v["torque_drag"]["curves"].as_array().unwrap().len(), 16);
+    // Every flag is in --help.
+    let o = drillsim().args(["torque-drag", "--help"]).output().unwrap();
+    let help = String::from_utf8(o.stdout).unwrap();
+    for flag in [
+        "--friction",
+        "--cased-friction",
+        "--step-m",
+        "--out",
+        "--set",
+        "--preset",
+        "--json",
+        "SCENARIO",
+    ] {
+        assert!(help.contains(flag), "torque-drag --help lacks {flag}");
+    }
+    // Bad values are refused naming the flag, the value and the range, and write nothing.
+    let bad_out = scratch("torque-drag-bad");
+    for (args, needles) in [
+        (vec!["--friction", "1.5"], vec!["--friction", "1.5", "0–1"]),
+        (vec!["--friction", ""], vec!["--friction", "empty"]),
+        (vec!["--friction", "0.2,x"], vec!["--friction", "'x'"]),
+        (
+            vec!["--cased-friction=-0.1"],
+            vec!["--cased-friction", "-0.1", "0–1"],
+        ),
+        (vec!["--step-m", "0"], vec!["--step-m", "0", "(0, ∞) m"]),
+        (vec!["--step-m", "NaN"], vec!["--step-m", "NaN"]),
+        (vec!["--step-m", "0.0001"], vec!["--step-m", "100000"]),
+    ] {
+        let o = drillsim()
+            .arg("torque-drag")
+            .args(&args)
+            .arg("--out")
+            .arg(&bad_out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} should fail");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: stderr lacks '{n}': {err}");
+        }
+        assert!(!bad_out.exists(), "{args:?} left output");
+    }
+}
+
+#[test]
 fn an_operation_writes_its_events() {
     let out = scratch("events");
     let o = drillsim()

@@ -1,4 +1,4 @@
-//! The linear-analysis commands: modes, stability, lqr, scan.
+//! The analysis commands: modes, stability, lqr, scan, threshold, torque-drag.
 
 use super::ScenarioArgs;
 use drillsim::scenario::validate;
@@ -557,6 +557,169 @@ pub fn threshold(
             ("threshold.json", j),
             ("threshold.svg", svg.into_bytes()),
             ("threshold.png", png),
+        ],
+    )?;
+    if !json {
+        for p in files {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Parses `--friction`: a comma-separated list of friction factors, each 0–1.
+pub fn parse_friction(text: &str) -> anyhow::Result<Vec<f64>> {
+    anyhow::ensure!(
+        !text.trim().is_empty(),
+        "--friction '{text}': an empty list; give friction factors 0–1, e.g. 0.1,0.2,0.3"
+    );
+    text.split(',')
+        .map(|v| {
+            let mu = v.trim().parse::<f64>().map_err(|_| {
+                anyhow::anyhow!(
+                    "--friction '{}': not a number; friction factors are 0–1",
+                    v.trim()
+                )
+            })?;
+            anyhow::ensure!(
+                (0.0..=1.0).contains(&mu),
+                "--friction {mu}: a friction factor is outside 0–1"
+            );
+            Ok(mu)
+        })
+        .collect()
+}
+
+pub fn torque_drag(
+    args: &ScenarioArgs,
+    friction: &str,
+    cased_friction: Option<f64>,
+    step_m: f64,
+    json: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    use drillsim::analysis::torque_drag::{torque_drag, Options, TdOperation, TorqueDragError};
+    let factors = parse_friction(friction)?;
+    if let Some(mu) = cased_friction {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&mu),
+            "--cased-friction {mu}: a friction factor is outside 0–1"
+        );
+    }
+    anyhow::ensure!(
+        step_m.is_finite() && step_m > 0.0,
+        "--step-m {step_m}: the step between bit depths is outside (0, ∞) m"
+    );
+    let s = args.resolve()?;
+    let r =
+        torque_drag(&s, &Options::new(factors, cased_friction, step_m)).map_err(|e| match &e {
+            TorqueDragError::Option { option: "step", .. } => {
+                anyhow::anyhow!("--step-m: {}", drillsim::error_chain(&e))
+            }
+            _ => anyhow::Error::from(e),
+        })?;
+    let out = out.unwrap_or_else(|| {
+        let d = args.default_out(&s);
+        d.with_file_name(format!(
+            "{}-torque-drag",
+            d.file_name()
+                .map_or("scenario".into(), |n| n.to_string_lossy())
+        ))
+    });
+
+    let mut w = csv::Writer::from_writer(vec![]);
+    w.write_record([
+        "friction_factor",
+        "operation",
+        "bit_md_m",
+        "hook_load_n",
+        "surface_torque_n_m",
+    ])?;
+    for c in &r.curves {
+        for (i, d) in r.bit_md_m.iter().enumerate() {
+            w.write_record([
+                format!("{}", c.friction_factor),
+                c.operation.name().to_string(),
+                format!("{d}"),
+                format!("{}", c.hook_load_n[i]),
+                format!("{}", c.surface_torque_n_m[i]),
+            ])?;
+        }
+    }
+    let mut wp = csv::Writer::from_writer(vec![]);
+    wp.write_record([
+        "md_m",
+        "operation",
+        "tension_n",
+        "torque_n_m",
+        "normal_force_n_m",
+    ])?;
+    for p in &r.profiles {
+        for i in 0..p.md_m.len() {
+            wp.write_record([
+                format!("{}", p.md_m[i]),
+                p.operation.name().to_string(),
+                format!("{}", p.tension_n[i]),
+                format!("{}", p.torque_n_m[i]),
+                format!("{}", p.normal_force_n_m[i]),
+            ])?;
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        let cased = cased_friction.map_or(String::new(), |mu| {
+            format!("; cased hole held at friction factor {mu}")
+        });
+        println!(
+            "scenario {}: static torque & drag (soft string) at TD {} m; WOB {:.1} kN, TOB {:.2} kN·m (steady drilling at {} rad/s){cased}",
+            s.name,
+            r.depth_m,
+            r.wob_n * 1e-3,
+            r.tob_n_m * 1e-3,
+            r.rotary_speed_rad_s
+        );
+        println!(
+            "{:<20} {:>8} {:>14} {:>22}",
+            "operation", "friction", "hook load kN", "surface torque kN·m"
+        );
+        for op in TdOperation::ALL {
+            for &mu in &r.options.friction_factors {
+                if let Some(c) = r.curve(mu, op) {
+                    println!(
+                        "{:<20} {:>8} {:>14.1} {:>22.2}",
+                        op.name(),
+                        mu,
+                        c.hook_load_n.last().copied().unwrap_or(f64::NAN) * 1e-3,
+                        c.surface_torque_n_m.last().copied().unwrap_or(f64::NAN) * 1e-3
+                    );
+                }
+            }
+        }
+    }
+    let title = format!(
+        "{} — static torque & drag (soft string), bit depth {:.0}–{:.0} m",
+        s.name,
+        r.bit_md_m.first().copied().unwrap_or(0.0),
+        r.depth_m
+    );
+    let (svg, png) = crate::output::plot::torque_drag_files(&title, &r)?;
+    let mut j = serde_json::to_vec_pretty(&serde_json::json!({ "scenario": s, "torque_drag": r }))?;
+    j.push(b'\n');
+    let files = crate::output::write_files(
+        &out,
+        [
+            (
+                "torque_drag.csv",
+                w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+            ),
+            (
+                "torque_drag_profile.csv",
+                wp.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+            ),
+            ("torque_drag.json", j),
+            ("torque_drag.svg", svg.into_bytes()),
+            ("torque_drag.png", png),
         ],
     )?;
     if !json {

@@ -282,6 +282,35 @@ pub enum Command {
         #[arg(long, value_name = "DIR", default_value = "out/threshold")]
         out: PathBuf,
     },
+    /// Static torque and drag (soft string, Johancsik et al. 1984): hook load and surface
+    /// torque against bit depth, rotating on and off bottom, tripping in and out, one curve
+    /// per friction factor (the "broomstick" chart), and the tension, torque and contact
+    /// force along the string at the scenario's depth. Writes torque_drag.csv,
+    /// torque_drag_profile.csv, torque_drag.json and torque_drag.png/svg (docs/analysis.md).
+    TorqueDrag {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Friction factors of the chart, comma-separated, each 0–1. Each replaces the
+        /// dynamic friction factor of every [[well.hole]] section and of the open hole
+        /// (with --cased-friction: of the open hole only). The profiles at the scenario's
+        /// depth use the scenario's own factors.
+        #[arg(long, value_name = "LIST", default_value = "0.1,0.2,0.3,0.4")]
+        friction: String,
+        /// The friction factor the cased sections ([[well.hole]]) keep, 0–1, while
+        /// --friction varies the open hole [default: --friction's factor everywhere].
+        #[arg(long, value_name = "MU")]
+        cased_friction: Option<f64>,
+        /// Step between bit depths (m), > 0: from the bottom-hole assembly's length (the
+        /// first collar section down) to the scenario's depth, which is always included.
+        #[arg(long, value_name = "M", default_value_t = 30.0)]
+        step_m: f64,
+        /// Print the report as JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Output directory [default: out/<scenario name>-torque-drag/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Run a sweep file's cases (grids over any field, zipped axes, Monte Carlo) in
     /// parallel. Writes results.jsonl as cases finish, then results.csv and
     /// results.parquet; rerunning the same command resumes (docs/sweeps.md).
@@ -450,6 +479,14 @@ pub fn main() -> anyhow::Result<()> {
             json,
             &out,
         ),
+        Command::TorqueDrag {
+            scenario,
+            friction,
+            cased_friction,
+            step_m,
+            json,
+            out,
+        } => analysis::torque_drag(&scenario, &friction, cased_friction, step_m, json, out),
         Command::Sweep {
             file,
             jobs,

@@ -995,6 +995,143 @@ pub fn lines_files(
     ))
 }
 
+/// The broomstick chart (`drillsim torque-drag`): hook load (kN) and surface torque (kN·m)
+/// against bit depth, depth increasing downward; one colour per operation, one line style
+/// and shade per friction factor (light and solid for the smallest).
+pub fn torque_drag<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    r: &drillsim::analysis::torque_drag::TorqueDragReport,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use drillsim::analysis::torque_drag::TdOperation;
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, title)?;
+    let panels = root.split_evenly((1, 2));
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+    ];
+    let factors = &r.options.friction_factors;
+    let n = factors.len();
+    // Dash (size, spacing) per factor; (0, 0) is a solid line.
+    let dashes = [(0, 0), (14, 6), (4, 5), (22, 5)];
+    let shade = |c: RGBColor, k: usize| {
+        let f = if n > 1 {
+            0.45 + 0.55 * k as f64 / (n - 1) as f64
+        } else {
+            1.0
+        };
+        let mix = |a: u8| (255.0 - (255.0 - a as f64) * f).round() as u8;
+        RGBColor(mix(c.0), mix(c.1), mix(c.2))
+    };
+    let d1 = r.bit_md_m.last().copied().unwrap_or(1.0).max(1.0);
+    for (panel, area) in panels.iter().enumerate() {
+        let value = |c: &drillsim::analysis::torque_drag::Curve| -> Vec<f64> {
+            if panel == 0 {
+                c.hook_load_n.iter().map(|v| v * 1e-3).collect()
+            } else {
+                c.surface_torque_n_m.iter().map(|v| v * 1e-3).collect()
+            }
+        };
+        let (lo, hi) = r
+            .curves
+            .iter()
+            .flat_map(value)
+            .fold((0.0f64, f64::NEG_INFINITY), |a, v| (a.0.min(v), a.1.max(v)));
+        let hi = if hi > lo { hi } else { lo + 1.0 };
+        let pad = 0.04 * (hi - lo);
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            // Depth increases downward: the y range runs from the bottom (TD) to the top (0).
+            .build_cartesian_2d((lo - if lo < 0.0 { pad } else { 0.0 })..(hi + pad), d1..0.0)
+            .map_err(err)?;
+        draw_mesh(
+            &mut chart,
+            if panel == 0 {
+                "hook load (kN)"
+            } else {
+                "surface torque (kN·m)"
+            },
+            "bit measured depth (m)",
+        )?;
+        for c in &r.curves {
+            let k = factors
+                .iter()
+                .position(|&m| m == c.friction_factor)
+                .unwrap_or(0);
+            let o = TdOperation::ALL
+                .iter()
+                .position(|&op| op == c.operation)
+                .unwrap_or(0);
+            let style = shade(colors[o], k).stroke_width(2);
+            let pts: Vec<(f64, f64)> = value(c)
+                .into_iter()
+                .zip(r.bit_md_m.iter().copied())
+                .collect();
+            let (size, spacing) = dashes[k % dashes.len()];
+            if size == 0 {
+                chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(err)?;
+            } else {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, size, spacing, style))
+                    .map_err(err)?;
+            }
+        }
+        // The legends: the operations' colours on the left, the factors' styles on the right.
+        if panel == 0 {
+            for (o, op) in TdOperation::ALL.iter().enumerate() {
+                let c = colors[o];
+                chart
+                    .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                    .map_err(err)?
+                    .label(op.name())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
+                    });
+            }
+        } else {
+            for (k, mu) in factors.iter().enumerate() {
+                let style = shade(RGBColor(40, 40, 40), k).stroke_width(2);
+                let (size, spacing) = dashes[k % dashes.len()];
+                chart
+                    .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                    .map_err(err)?
+                    .label(format!("friction factor {mu}"))
+                    .legend(move |(x, y)| {
+                        let (size, spacing) = if size == 0 { (24, 0) } else { (size, spacing) };
+                        plotters::element::DashedPathElement::new(
+                            vec![(x, y), (x + 24, y)],
+                            size,
+                            spacing,
+                            style,
+                        )
+                    });
+            }
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// [`torque_drag`]'s picture as (SVG text, PNG bytes).
+pub fn torque_drag_files(
+    title: &str,
+    r: &drillsim::analysis::torque_drag::TorqueDragReport,
+) -> anyhow::Result<(String, Vec<u8>)> {
+    svg_and_png!((1400, 800), |root| torque_drag(root, title, r))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
