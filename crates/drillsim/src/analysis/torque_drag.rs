@@ -703,6 +703,72 @@ mod tests {
         assert!(b[j] > a[j]);
     }
 
+    /// docs/analysis.md's table and README.md: the J well at TD, each number to half a unit
+    /// of its last printed digit (kN, kN·m).
+    #[test]
+    fn j_well_numbers_in_the_docs() {
+        let s = j_well();
+        let r = torque_drag(&s, &Options::default()).unwrap();
+        assert_eq!(r.bit_md_m.len(), 79);
+        let near = |got: f64, want: f64, half: f64, what: &str| {
+            assert!(
+                (got - want).abs() <= half,
+                "{what}: {got}, the docs say {want}"
+            )
+        };
+        let td = |mu, op| {
+            let c = r.curve(mu, op).unwrap();
+            (
+                c.hook_load_n.last().unwrap() * 1e-3,
+                c.surface_torque_n_m.last().unwrap() * 1e-3,
+            )
+        };
+        use TdOperation::*;
+        let table = [
+            (
+                RotatingOnBottom,
+                [485.3; 4],
+                Some([9.19, 13.40, 17.61, 21.83]),
+            ),
+            (
+                RotatingOffBottom,
+                [660.3; 4],
+                Some([5.68, 11.35, 17.03, 22.70]),
+            ),
+            (TrippingIn, [597.8, 545.0, 500.6, 461.1], None),
+            (TrippingOut, [734.1, 820.8, 922.4, 1041.3], None),
+        ];
+        for (op, hooks, torques) in table {
+            for (k, mu) in DEFAULT_FRICTION_FACTORS.into_iter().enumerate() {
+                let (h, m) = td(mu, op);
+                near(h, hooks[k], 0.05, &format!("{op:?} {mu} hook"));
+                if let Some(t) = torques {
+                    near(m, t[k], 0.005, &format!("{op:?} {mu} torque"));
+                }
+            }
+        }
+        // The scenario's own factors (0.2 cased, 0.3 open): the profiles' tops.
+        let own: Vec<(f64, f64)> = r
+            .profiles
+            .iter()
+            .map(|p| {
+                (
+                    (p.tension_n[0] + r.surface_weight_n) * 1e-3,
+                    p.torque_n_m[0] * 1e-3,
+                )
+            })
+            .collect();
+        for (k, (hook, torque)) in [(485.3, 17.03), (660.3, 15.16), (509.8, 0.0), (879.9, 0.0)]
+            .into_iter()
+            .enumerate()
+        {
+            near(own[k].0, hook, 0.05, "own factors: hook");
+            near(own[k].1, torque, 0.005, "own factors: torque");
+        }
+        near(r.tob_n_m * 1e-3, 4.98, 0.005, "TOB");
+        near(r.surface_weight_n * 1e-3, 192.3, 0.05, "kelly and swivel");
+    }
+
     #[test]
     fn bad_options_and_scenarios_are_refused_by_name() {
         let s = Scenario::default();
