@@ -809,3 +809,30 @@ fn a_changed_run_writes_beside_the_unchanged_one_and_names_are_safe() {
         .to_string_lossy()
         .starts_with("x-changed-")));
 }
+
+/// Every scenario of `scenarios/` is built into the binary (README: "Every scenario of
+/// `scenarios/` is built in"): `drillsim show NAME` from a folder without the files gives
+/// the file's scenario.
+#[test]
+fn every_scenario_file_is_built_in() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+    let empty = std::env::temp_dir().join(format!("drillsim-builtin-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+        let out = drillsim()
+            .current_dir(&empty)
+            .args(["show", &name])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{name} is not built in");
+        let shown: toml::Value = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+        let file: toml::Value = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(shown.get("name"), file.get("name"), "{name}");
+    }
+    std::fs::remove_dir_all(&empty).unwrap();
+}

@@ -120,9 +120,9 @@ const SHORT: &[&str] = &[
 
 /// A valid command line of each kind, as (arguments, flags that take a value).
 fn template(rng: &mut Rng, inputs: &Inputs) -> Vec<OsString> {
-    let scenario = rng.pick(&["fig10", "fig11", "fig12", "stand", "table-c1"]);
+    let scenario = rng.pick(&["fig10", "fig11", "fig12", "stand", "table-c1", "j-well"]);
     let s = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
-    let mut a = match rng.below(12) {
+    let mut a = match rng.below(13) {
         0 => s(&["run", scenario, "-q"]),
         1 => s(&["show", scenario]),
         2 => s(&["show", scenario, "--preset", "paper-text"]),
@@ -152,6 +152,14 @@ fn template(rng: &mut Rng, inputs: &Inputs) -> Vec<OsString> {
         ]),
         8 => s(&["scan", "operation.wob_n", "100e3,150e3", scenario, "--json"]),
         9 => s(&["compare", "fig10", "fig12"]),
+        11 => s(&[
+            "torque-drag",
+            scenario,
+            "--step-m",
+            "500",
+            "--friction",
+            "0.1,0.3",
+        ]),
         10 => {
             let mut v = s(&["sweep"]);
             v.push(inputs.sweep.clone().into());

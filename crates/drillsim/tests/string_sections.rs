@@ -247,7 +247,7 @@ fn bad_sections_are_refused_naming_the_section_and_the_rule() {
         ),
         (
             Box::new(|s| s.string.section[4].segment_length_m = Some(0.01)),
-            "string.section[4].segments = 12000: must be a whole number from 1 to 2000",
+            "string.section[4].segment_length_m = 0.01: makes 12000 segments of the section's 120 m: at most 2000",
         ),
         (
             Box::new(|s| s.string.pipe.segments = 20),

@@ -53,8 +53,13 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "fig11-observer",
         include_str!("../../../../scenarios/fig11-observer.toml"),
     ),
+    (
+        "fig11-z-torque",
+        include_str!("../../../../scenarios/fig11-z-torque.toml"),
+    ),
     ("fig12", include_str!("../../../../scenarios/fig12.toml")),
     ("fig13", include_str!("../../../../scenarios/fig13.toml")),
+    ("j-well", include_str!("../../../../scenarios/j-well.toml")),
     (
         "mitigate-rpm",
         include_str!("../../../../scenarios/mitigate-rpm.toml"),
@@ -64,9 +69,14 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../../scenarios/mitigate-wob.toml"),
     ),
     (
+        "offbottom-startup",
+        include_str!("../../../../scenarios/offbottom-startup.toml"),
+    ),
+    (
         "observer-formation",
         include_str!("../../../../scenarios/observer-formation.toml"),
     ),
+    ("rgd", include_str!("../../../../scenarios/rgd.toml")),
     ("stall", include_str!("../../../../scenarios/stall.toml")),
     ("stand", include_str!("../../../../scenarios/stand.toml")),
     (
