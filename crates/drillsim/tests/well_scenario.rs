@@ -138,6 +138,18 @@ fn bad_wells_are_refused_naming_the_station_section_or_field() {
             "operation.wob_n = 450000: must be less than the weight of the string below the hook",
         ),
         (
+            Box::new(|s| {
+                s.well.hole = vec![HoleSection {
+                    name: "tight".into(),
+                    bottom_md_m: 1000.0,
+                    diameter_m: 0.1015,
+                    friction_factor: 0.2,
+                    static_friction_factor: None,
+                }]
+            }),
+            "string.pipe.outer_diameter_m = 0.101: leaves an annulus (to well.hole[0].diameter_m = 0.1015)",
+        ),
+        (
             Box::new(|s| s.observer.enabled = true),
             "observer.enabled = true: the observer's models are of a string in a vertical hole",
         ),

@@ -266,7 +266,13 @@ where
             lo = 0.0;
             hi = 1.0;
         }
-        let pad = 0.05 * (hi - lo).max(1e-9);
+        // A flat curve (no torque on bit off bottom) gets a unit band around it, not a
+        // band of 1e-9 whose tick labels run off the panel.
+        let pad = if hi - lo > 1e-9 * hi.abs().max(lo.abs()).max(1.0) {
+            0.05 * (hi - lo)
+        } else {
+            1.0
+        };
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .margin_right(28)

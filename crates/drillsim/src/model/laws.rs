@@ -111,10 +111,10 @@ pub enum DrillLaw {
     /// node's axial velocity in the frame, its ω, its spring's compression].
     WallFactor(WallContact),
     /// The wall's friction torque on the node, the factor times ω r_c²; input ω, signals
-    /// [factor]; the parameter is r_c² (m²).
+    /// \[factor\]; the parameter is r_c² (m²).
     WallTorque(f64),
     /// The wall's axial friction on the node, the factor times v; input v, signals
-    /// [factor].
+    /// \[factor\].
     WallDrag,
 }
 

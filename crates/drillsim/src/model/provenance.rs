@@ -8,7 +8,11 @@
 pub fn fields_of(name: &str) -> Vec<String> {
     let owned = |v: &[&str]| v.iter().map(|f| f.to_string()).collect::<Vec<_>>();
     if let Some((kind, label)) = name.strip_suffix(']').and_then(|n| n.rsplit_once(" [")) {
-        let section = label.split(' ').next().unwrap_or(label);
+        // "pipe 3", "drill pipe 3": the section's name is the label less its index.
+        let (section, indexed) = match label.rsplit_once(' ') {
+            Some((name, k)) if k.parse::<usize>().is_ok() => (name, true),
+            _ => (label, false),
+        };
         if section == "bit" {
             return owned(match kind {
                 "inertia" => &["bit.polar_inertia_kg_m2", "bit.mass_kg", "bit.diameter_m"],
@@ -17,7 +21,13 @@ pub fn fields_of(name: &str) -> Vec<String> {
             });
         }
         if !["kelly", "pipe", "collar"].contains(&section) {
-            return vec![];
+            if !indexed {
+                return vec![];
+            }
+            // A listed section's fields are found by its name.
+            return vec![format!(
+                "the [[string.section]] named \"{section}\" (its outer_diameter_m, inner_diameter_m, material, length_m, segments)"
+            )];
         }
         let tube = |field: &str| format!("string.{section}.{field}");
         let mut fields = vec![
@@ -83,6 +93,21 @@ pub fn describe(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A listed section's state names the section by its name, spaces and all; a
+    /// shorthand one its table.
+    #[test]
+    fn listed_sections_are_named_by_their_name() {
+        let f = fields_of("torsional spring [drill pipe 3]");
+        assert_eq!(f.len(), 1);
+        assert!(
+            f[0].contains("[[string.section]] named \"drill pipe\""),
+            "{f:?}"
+        );
+        assert!(fields_of("torsional spring [pipe 3]")
+            .contains(&"string.pipe.outer_diameter_m".to_string()));
+        assert!(fields_of("inertia [collar joints 2]")[0].contains("\"collar joints\""));
+    }
 
     /// Every state of the default model that a stiffness, an inertia or a rate sets has its
     /// fields, and each field named is one the scenario has.

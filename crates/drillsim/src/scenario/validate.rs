@@ -100,9 +100,48 @@ fn check_mud_speeds(c: &mut Checker, s: &Scenario) {
     if !(q.is_finite() && q > 0.0) {
         return;
     }
-    let dw = s.well.wellbore_diameter_m;
     let quarter_pi = std::f64::consts::PI / 4.0;
+    let mut top = 0.0;
     for sec in s.string.sections(&s.material) {
+        // The narrowest hole along the section: the open hole, or a casing it runs in.
+        let bottom = top
+            + if sec.kind.in_hole() {
+                sec.length_m
+            } else {
+                0.0
+            };
+        let (dw, wall) = std::iter::once(top)
+            // Each hole interval it spans: the one at its top, and one below each shoe inside.
+            .chain(
+                s.well
+                    .hole
+                    .iter()
+                    .map(|h| h.bottom_md_m)
+                    .filter(|&b| b > top && b < bottom),
+            )
+            .map(|md| {
+                let k = s.well.hole.iter().position(|h| md < h.bottom_md_m);
+                match k {
+                    Some(k) => (
+                        s.well.hole[k].diameter_m,
+                        format!("well.hole[{k}].diameter_m"),
+                    ),
+                    None => (
+                        s.well.wellbore_diameter_m,
+                        "well.wellbore_diameter_m".to_string(),
+                    ),
+                }
+            })
+            .fold((f64::INFINITY, String::new()), |a, b| {
+                if b.0 < a.0 {
+                    b
+                } else {
+                    a
+                }
+            });
+        if sec.kind.in_hole() {
+            top = bottom;
+        }
         let (name, od, id, annulus) = (
             sec.field.as_str(),
             sec.outer_diameter_m,
@@ -124,7 +163,7 @@ fn check_mud_speeds(c: &mut Checker, s: &Scenario) {
             c.fail(
                 &format!("{name}.outer_diameter_m"),
                 od,
-                &format!("leaves an annulus (to well.wellbore_diameter_m = {dw}) that carries the mud at {:.3e} m/s, more than {MAX_MUD_SPEED_M_S} m/s", q / open),
+                &format!("leaves an annulus (to {wall} = {dw}) that carries the mud at {:.3e} m/s, more than {MAX_MUD_SPEED_M_S} m/s", q / open),
             );
         }
     }
