@@ -12,11 +12,7 @@ use std::f64::consts::PI;
 const G: f64 = 9.81;
 
 fn station(md: f64, inc: f64) -> Station {
-    Station {
-        md_m: md,
-        inclination_deg: inc,
-        azimuth_deg: 0.0,
-    }
+    Station::new(md, inc, 0.0)
 }
 
 /// No mud drag or mud torque, so the string's torque is the bit's and the wall's alone.

@@ -6,11 +6,7 @@ use drillsim::scenario::{HoleSection, Scenario};
 use drillsim::well::Station;
 
 fn station(md: f64, inc: f64) -> Station {
-    Station {
-        md_m: md,
-        inclination_deg: inc,
-        azimuth_deg: 0.0,
-    }
+    Station::new(md, inc, 0.0)
 }
 
 fn deviated() -> Scenario {

@@ -200,11 +200,7 @@ fn well_costs(quick: bool) -> anyhow::Result<()> {
     println!("|---|---|---|---|");
     let vertical = Scenario::default();
     let mut deviated = Scenario::default();
-    let st = |md: f64, inc: f64| Station {
-        md_m: md,
-        inclination_deg: inc,
-        azimuth_deg: 0.0,
-    };
+    let st = |md: f64, inc: f64| Station::new(md, inc, 0.0);
     deviated.well.survey = vec![
         st(0.0, 0.0),
         st(1000.0, 0.0),

@@ -572,16 +572,8 @@ mod tests {
     fn straight_inclined_hole_matches_the_closed_forms() {
         let mut s = no_flow(Scenario::default());
         s.well.survey = vec![
-            Station {
-                md_m: 0.0,
-                inclination_deg: 30.0,
-                azimuth_deg: 0.0,
-            },
-            Station {
-                md_m: 5000.0,
-                inclination_deg: 30.0,
-                azimuth_deg: 0.0,
-            },
+            Station::new(0.0, 30.0, 0.0),
+            Station::new(5000.0, 30.0, 0.0),
         ];
         let o = Options::new(DEFAULT_FRICTION_FACTORS.to_vec(), None, 700.0);
         let r = torque_drag(&s, &o).unwrap();

@@ -187,14 +187,14 @@ const MAX_STEPS: f64 = crate::solver::MAX_RUN_STEPS as f64;
 /// hole and the bit buoyed in the mud, in an inclined well only their axial part (each
 /// section's by its drop in true vertical depth). None while an input is not a finite
 /// number.
-fn hanging_weight(s: &Scenario) -> Option<f64> {
+fn hanging_weight(s: &Scenario, path: Option<&crate::well::WellPath>) -> Option<f64> {
     let area = |od: f64, id: f64| std::f64::consts::PI / 4.0 * (od * od - id * id);
     let rho = s.material.density_kg_m3;
     let buoyed = rho - s.mud.density_kg_m3;
     let g = s.well.gravity_m_s2;
     let sections = s.string.sections(&s.material);
     let (kelly, hole) = sections.split_first()?;
-    let path = s.well.path().ok()?;
+    let path = path?;
     let tvd = |md: f64| path.at(md).position[2];
     let mut top = 0.0;
     let mass_in_hole: f64 = hole
@@ -443,7 +443,7 @@ fn check_all_finite(c: &mut Checker, s: &Scenario) {
 }
 
 /// The observer: surface channels only, and its tuning in range.
-fn check_observer(c: &mut Checker, s: &Scenario) {
+fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::WellPath>) {
     let o = &s.observer;
     let observer_fed = |d: &DriveSpec| d.reads_observer();
     if !o.enabled
@@ -477,7 +477,7 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
         );
     }
     // Its chains are the vertical string's: no wall contact, the whole weight axial.
-    if o.enabled && s.well.path().is_ok_and(|p| !p.is_vertical()) {
+    if o.enabled && path.is_some_and(|p| !p.is_vertical()) {
         c.fail(
             "observer.enabled",
             true,
@@ -811,22 +811,20 @@ fn check_string(c: &mut Checker, s: &Scenario) {
         c.tube(&sec.field, sec.outer_diameter_m, sec.inner_diameter_m);
     }
     check_mud_speeds(c, s);
-    for sec in &sections {
-        let listed = st.section.get(
-            sec.field
-                .strip_prefix("string.section[")
-                .map_or(usize::MAX, |r| {
-                    r.trim_end_matches(']').parse().unwrap_or(usize::MAX)
-                }),
-        );
-        match listed {
+    // The listed sections follow the kelly in the resolved list, in their order (none for
+    // the shorthand).
+    let given = std::iter::once(None)
+        .chain(st.section.iter().map(Some))
+        .chain(std::iter::repeat(None));
+    for (sec, listed) in sections.iter().zip(given) {
+        match listed.and_then(|k| k.segment_length_m.filter(|_| k.segments.is_none())) {
             // A count from the target length names that field.
-            Some(k) if k.segments.is_none() && k.segment_length_m.is_some() => {
+            Some(dx) => {
                 let n = sec.segments;
                 if !(1..=2000).contains(&n) {
                     c.fail(
                         &format!("{}.segment_length_m", sec.field),
-                        echo(k.segment_length_m.unwrap_or(f64::NAN)),
+                        echo(dx),
                         &format!(
                             "makes {n} segments of the section's {} m: at most 2000",
                             sec.length_m
@@ -834,7 +832,7 @@ fn check_string(c: &mut Checker, s: &Scenario) {
                     );
                 }
             }
-            _ => c.segments(&format!("{}.segments", sec.field), sec.segments),
+            None => c.segments(&format!("{}.segments", sec.field), sec.segments),
         }
     }
     let dw = s.well.wellbore_diameter_m;
@@ -988,7 +986,8 @@ fn check_listed_sections(c: &mut Checker, s: &Scenario) {
 }
 
 /// The well path (it must reach the bit), the hole sections and the wall friction.
-fn check_well(c: &mut Checker, s: &Scenario) {
+/// Returns the well path when it is one (read once: a survey file is read here).
+fn check_well(c: &mut Checker, s: &Scenario) -> Option<crate::well::WellPath> {
     let w = &s.well;
     let factor = |c: &mut Checker, field: &str, mu: f64, stat: Option<f64>| {
         c.range(&format!("{field}friction_factor"), mu, 0.0, 1.0);
@@ -1023,7 +1022,7 @@ fn check_well(c: &mut Checker, s: &Scenario) {
             &format!("must be below well.stribeck_velocity_m_s ({}): the friction must reach its static value before it falls to the dynamic one", w.stribeck_velocity_m_s),
         );
     }
-    match w.path() {
+    let path = match w.path() {
         Ok(path) => {
             if let Err(e) = path.check_reaches(s.string.depth_m) {
                 let field = if w.survey_file.is_some() {
@@ -1037,9 +1036,13 @@ fn check_well(c: &mut Checker, s: &Scenario) {
                     &e.to_string(),
                 );
             }
+            Some(path)
         }
-        Err(e) => c.0.push(e),
-    }
+        Err(e) => {
+            c.0.push(e);
+            None
+        }
+    };
     // Hole sections in order, each wider than the string inside it.
     let sections = s.string.sections(&s.material);
     let mut top = 0.0;
@@ -1068,6 +1071,7 @@ fn check_well(c: &mut Checker, s: &Scenario) {
         }
         top = h.bottom_md_m.max(top);
     }
+    path
 }
 
 /// Checks every field of `s`; returns the first problem found.
@@ -1075,7 +1079,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     let mut c = Checker(vec![]);
     check_string(&mut c, s);
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
-    check_well(&mut c, s);
+    let path = check_well(&mut c, s);
     c.range(
         "material.youngs_modulus_pa",
         s.material.youngs_modulus_pa,
@@ -1182,7 +1186,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         );
     }
     c.positive("operation.wob_n", s.operation.wob_n);
-    if let Some(weight) = hanging_weight(s) {
+    if let Some(weight) = hanging_weight(s, path.as_ref()) {
         let wob = s.operation.wob_n;
         if wob.is_finite() && wob >= weight {
             c.fail(
@@ -1211,7 +1215,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         c.range("initial.off_bottom_m", s.initial.off_bottom_m, 1e-3, 100.0);
     }
     check_operations(&mut c, s);
-    check_observer(&mut c, s);
+    check_observer(&mut c, s, path.as_ref());
     let sim = &s.simulation;
     c.positive("simulation.duration_s", sim.duration_s);
     c.positive("simulation.output_interval_s", sim.output_interval_s);

@@ -475,11 +475,7 @@ mod tests {
     use std::f64::consts::PI;
 
     fn st(md_m: f64, inclination_deg: f64, azimuth_deg: f64) -> Station {
-        Station {
-            md_m,
-            inclination_deg,
-            azimuth_deg,
-        }
+        Station::new(md_m, inclination_deg, azimuth_deg)
     }
 
     fn el(length_m: f64, w: f64, r: f64, mu: f64) -> StringElement {

@@ -45,6 +45,17 @@ pub struct Station {
     pub azimuth_deg: f64,
 }
 
+impl Station {
+    /// The station at measured depth `md_m`, inclination and azimuth in degrees.
+    pub fn new(md_m: f64, inclination_deg: f64, azimuth_deg: f64) -> Station {
+        Station {
+            md_m,
+            inclination_deg,
+            azimuth_deg,
+        }
+    }
+}
+
 /// A survey that cannot be a well path, or a CSV survey file that cannot be read.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -557,12 +568,41 @@ const AZI_NAMES: &[&str] = &["azi", "azi_deg", "azimuth_deg"];
 /// The values are not validated here: [`WellPath::new`] does (station n is the n-th data
 /// row).
 pub fn read_csv(path: &Path) -> Result<Vec<Station>, WellPathError> {
-    let text = std::fs::read_to_string(path).map_err(|source| WellPathError::Io {
+    use std::io::Read;
+    let io = |source| WellPathError::Io {
         file: path.to_path_buf(),
         source,
+    };
+    let whole = |message: String| WellPathError::Csv {
+        file: path.to_path_buf(),
+        line: 0,
+        column: None,
+        message,
+    };
+    // Read at most one byte past the limit: /dev/zero or a log by mistake is refused, not
+    // read whole.
+    let mut bytes = vec![];
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_SURVEY_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_SURVEY_BYTES {
+        return Err(whole(format!(
+            "larger than {MAX_SURVEY_BYTES} bytes; a survey is a few columns per station (a million stations is about 30 MB)"
+        )));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        whole(format!(
+            "not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
     })?;
     parse_csv(path, &text)
 }
+
+/// The largest survey file read (64 MiB).
+pub const MAX_SURVEY_BYTES: u64 = 64 << 20;
 
 fn parse_csv(path: &Path, text: &str) -> Result<Vec<Station>, WellPathError> {
     let err = |line: usize, column: Option<&str>, message: String| WellPathError::Csv {
@@ -662,11 +702,7 @@ mod tests {
     use std::f64::consts::PI;
 
     fn st(md_m: f64, inclination_deg: f64, azimuth_deg: f64) -> Station {
-        Station {
-            md_m,
-            inclination_deg,
-            azimuth_deg,
-        }
+        Station::new(md_m, inclination_deg, azimuth_deg)
     }
 
     fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
@@ -988,6 +1024,16 @@ mod tests {
             let e = read_csv(&p).unwrap_err().to_string();
             assert_eq!(e, format!("{}{tail}", p.display()));
             std::fs::remove_file(p).unwrap();
+        }
+        let p = std::env::temp_dir().join(format!("drillsim-well-{}-binary", std::process::id()));
+        std::fs::write(&p, b"md,inc,azi\n0,0,\xff\n").unwrap();
+        let e = read_csv(&p).unwrap_err().to_string();
+        assert_eq!(e, format!("{}: not UTF-8 text (invalid byte at offset 15)", p.display()));
+        std::fs::remove_file(p).unwrap();
+        #[cfg(unix)]
+        {
+            let e = read_csv(Path::new("/dev/zero")).unwrap_err().to_string();
+            assert!(e.contains("larger than 67108864 bytes"), "{e}");
         }
         let missing = std::env::temp_dir().join("drillsim-well-no-such-file.csv");
         let e = read_csv(&missing).unwrap_err().to_string();
