@@ -1028,7 +1028,13 @@ mod tests {
         let p = std::env::temp_dir().join(format!("drillsim-well-{}-binary", std::process::id()));
         std::fs::write(&p, b"md,inc,azi\n0,0,\xff\n").unwrap();
         let e = read_csv(&p).unwrap_err().to_string();
-        assert_eq!(e, format!("{}: not UTF-8 text (invalid byte at offset 15)", p.display()));
+        assert_eq!(
+            e,
+            format!(
+                "{}: not UTF-8 text (invalid byte at offset 15)",
+                p.display()
+            )
+        );
         std::fs::remove_file(p).unwrap();
         #[cfg(unix)]
         {
