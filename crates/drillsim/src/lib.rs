@@ -31,6 +31,7 @@ pub mod linalg;
 pub mod model;
 pub mod observer;
 pub mod operations;
+pub mod record;
 pub mod scenario;
 pub mod sim;
 pub mod solver;

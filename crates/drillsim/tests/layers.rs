@@ -11,7 +11,7 @@ use std::path::Path;
 /// The same table as "Layers of the library" in docs/architecture.md (checked below).
 const LAYERS: &[&[&str]] = &[
     &["lib", "linalg", "bondgraph"],
-    &["solver", "drives", "bitlaws", "well"],
+    &["solver", "drives", "bitlaws", "well", "record"],
     &["scenario"],
     &["model"],
     &["controllers", "operations"],
