@@ -32,6 +32,7 @@ pub mod model;
 pub mod observer;
 pub mod operations;
 pub mod record;
+pub mod replay;
 pub mod scenario;
 pub mod sim;
 pub mod solver;

@@ -17,7 +17,7 @@ const LAYERS: &[&[&str]] = &[
     &["controllers", "operations"],
     &["observer"],
     &["sim"],
-    &["analysis"],
+    &["analysis", "replay"],
     &["sweep"],
 ];
 

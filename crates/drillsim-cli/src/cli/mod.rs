@@ -4,6 +4,7 @@
 mod analysis;
 pub mod bench;
 mod observe;
+mod replay;
 mod run;
 mod sweep;
 
@@ -366,6 +367,55 @@ pub enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// The observer on a recorded log: a rig's surface channels (CSV) in, the bit's
+    /// estimated speed, torque and WOB, stick-slip and bounce out, now and at the wave's lag
+    /// (docs/recorded-data.md). Writes timeseries.csv, events.csv, summary.json and
+    /// overview.png/svg; with --follow, one JSON line per update on standard output.
+    Replay {
+        /// The record: a CSV file with a header row, or - for standard input (--follow).
+        /// A run with an observer writes one (record.csv), read without --map.
+        record: PathBuf,
+        /// The scenario whose string, drive and [observer] the record is replayed through
+        /// (a file or a built-in name, e.g. fig10-observer); it must have an observer.
+        #[arg(long, value_name = "SCENARIO")]
+        scenario: PathBuf,
+        /// A preset applied to the scenario.
+        #[arg(long, value_name = "NAME")]
+        preset: Option<String>,
+        /// Override a scenario field, like `run --set`. Repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Which column is which channel: CHANNEL=COLUMN:UNIT[:FILL], repeatable, e.g.
+        /// --map table_speed=TopRPM:rpm --map surface_torque=STOR:kN.m --map hook_load=HKLD:klbf;
+        /// time=COLUMN:UNIT names the time column (default: time, TIME, time_s or Time, in
+        /// seconds; timestamps are read as such). Channels: table_speed, current, voltage,
+        /// surface_torque, hook_load, wob, block_speed, block_position, rop, bit_speed,
+        /// bit_angle. FILL is hold (default) or linear. Without --map: drillsim's own record
+        /// columns (time_s, table_speed_rad_s, …).
+        #[arg(long = "map", value_name = "CHANNEL=COLUMN:UNIT")]
+        maps: Vec<String>,
+        /// Metrics and scores over START:END (s, record time; either may be empty)
+        /// [default: the whole record].
+        #[arg(long, value_name = "START:END")]
+        window: Option<String>,
+        /// Output directory [default: out/replay-<record name>/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// The live twin: follow a growing file (or standard input) line by line and write
+        /// one JSON line per observer update to standard output as it is made.
+        #[arg(long)]
+        follow: bool,
+        /// With --follow: how often a file with no new line is looked at (ms).
+        #[arg(long, value_name = "MS", default_value_t = 50)]
+        poll_ms: u64,
+        /// With --follow: stop after this many seconds without a new line [default: never;
+        /// standard input stops when it closes].
+        #[arg(long, value_name = "S")]
+        idle_exit: Option<f64>,
+        /// No progress and no summary on the terminal.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -512,6 +562,33 @@ pub fn main() -> anyhow::Result<()> {
             shard,
             timeseries,
             plot,
+            quiet,
+        }),
+        Command::Replay {
+            record,
+            scenario,
+            preset,
+            sets,
+            maps,
+            window,
+            out,
+            follow,
+            poll_ms,
+            idle_exit,
+            quiet,
+        } => replay::replay(&replay::ReplayOptions {
+            record,
+            scenario: ScenarioArgs {
+                scenario: Some(scenario),
+                preset,
+                sets,
+            },
+            maps,
+            window,
+            out,
+            follow,
+            poll_ms,
+            idle_exit_s: idle_exit,
             quiet,
         }),
         Command::Merge {

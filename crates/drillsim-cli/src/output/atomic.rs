@@ -95,8 +95,8 @@ struct Staged {
     destination: PathBuf,
 }
 
-/// Writes `bytes` under a fresh temporary name beside `destination`.
-fn stage(destination: &Path, bytes: &[u8]) -> std::io::Result<Staged> {
+/// A fresh temporary beside `destination`, registered for the signal clean-up.
+fn create_temporary(destination: &Path) -> std::io::Result<(Staged, std::fs::File)> {
     let dir = destination.parent().unwrap_or(Path::new("."));
     let name = destination
         .file_name()
@@ -107,16 +107,24 @@ fn stage(destination: &Path, bytes: &[u8]) -> std::io::Result<Staged> {
         std::process::id(),
         NEXT.fetch_add(1, Ordering::Relaxed)
     ));
-    let mut file = {
+    let file = {
         let mut p = pending();
         let f = std::fs::File::create(&temporary)?;
         p.temporaries.push(temporary.clone());
         f
     };
-    let staged = Staged {
-        temporary,
-        destination: destination.to_path_buf(),
-    };
+    Ok((
+        Staged {
+            temporary,
+            destination: destination.to_path_buf(),
+        },
+        file,
+    ))
+}
+
+/// Writes `bytes` under a fresh temporary name beside `destination`.
+fn stage(destination: &Path, bytes: &[u8]) -> std::io::Result<Staged> {
+    let (staged, mut file) = create_temporary(destination)?;
     match file.write_all(bytes).and_then(|()| file.sync_all()) {
         Ok(()) => Ok(staged),
         Err(e) => {
@@ -139,7 +147,77 @@ fn discard(staged: &[Staged]) {
 /// removes the `stale` paths (files of an older set that the new set does not have). On any
 /// failure no temporary file is left; a failure before the burst leaves the old set as it was.
 pub fn write_set(files: &[(PathBuf, &[u8])], stale: &[PathBuf]) -> anyhow::Result<()> {
-    let mut staged = Vec::with_capacity(files.len());
+    write_set_with(vec![], files, stale)
+}
+
+/// A file written in pieces under its temporary name (a long replay's time series, which is
+/// never held in memory whole), put in place with a set by [`write_set_with`]; dropped
+/// unfinished, its temporary is removed.
+pub struct StreamedFile {
+    staged: Option<Staged>,
+    writer: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl StreamedFile {
+    /// Creates the temporary of `destination`.
+    pub fn create(destination: &Path) -> anyhow::Result<StreamedFile> {
+        let (staged, file) = create_temporary(destination)
+            .map_err(|e| anyhow::anyhow!("cannot write '{}': {e}", destination.display()))?;
+        Ok(StreamedFile {
+            staged: Some(staged),
+            writer: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
+        })
+    }
+
+    /// Where to write.
+    pub fn writer(&mut self) -> &mut std::io::BufWriter<std::fs::File> {
+        self.writer.as_mut().expect("open until committed")
+    }
+
+    /// Flushes and syncs the file: it is ready to be renamed.
+    fn finish(&mut self) -> anyhow::Result<Staged> {
+        let staged = self.staged.take().expect("finished once");
+        let w = self.writer.take().expect("finished once");
+        let done = w
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all());
+        match done {
+            Ok(()) => Ok(staged),
+            Err(e) => {
+                let path = staged.destination.display().to_string();
+                discard(std::slice::from_ref(&staged));
+                Err(anyhow::anyhow!("cannot write '{path}': {e}"))
+            }
+        }
+    }
+}
+
+impl Drop for StreamedFile {
+    fn drop(&mut self) {
+        self.writer.take();
+        if let Some(s) = self.staged.take() {
+            discard(std::slice::from_ref(&s));
+        }
+    }
+}
+
+/// [`write_set`] with files already written in pieces: all of them renamed in one burst.
+pub fn write_set_with(
+    streamed: Vec<StreamedFile>,
+    files: &[(PathBuf, &[u8])],
+    stale: &[PathBuf],
+) -> anyhow::Result<()> {
+    let mut staged = Vec::with_capacity(files.len() + streamed.len());
+    for mut f in streamed {
+        match f.finish() {
+            Ok(s) => staged.push(s),
+            Err(e) => {
+                discard(&staged);
+                return Err(e);
+            }
+        }
+    }
     for (path, bytes) in files {
         match stage(path, bytes) {
             Ok(s) => staged.push(s),

@@ -196,14 +196,39 @@ pub fn write_run(
         stuck: &stuck,
         off_bottom: &off_bottom,
     })?;
-    let files = [
+    let mut files = vec![
         ("timeseries.csv", csv),
         ("events.csv", events_csv(result)),
         ("summary.json", json),
         ("overview.svg", svg.into_bytes()),
         ("overview.png", png),
     ];
-    write_files(dir, files)
+    if !result.observer_inputs.is_empty() {
+        files.push(("record.csv", record_csv(result)));
+    }
+    write_files_replacing(dir, files, &["record.csv"])
+}
+
+/// What the observer read at each update, as a rig's record: the surface channels
+/// sampled, noisy and delayed as the observer saw them, the block's speed, and the true bit
+/// speed (a memory tool's). `drillsim replay record.csv --scenario S --own` replays it.
+pub fn record_csv(result: &RunResult) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(vec![]);
+    let mut header = vec!["time_s".to_string()];
+    header.extend(
+        drillsim::sim::RECORD_CHANNELS
+            .iter()
+            .map(|&c| drillsim::record::own_column(c)),
+    );
+    w.write_record(&header).expect("in-memory write");
+    let mut rec = Vec::with_capacity(header.len());
+    for i in &result.observer_inputs {
+        rec.clear();
+        rec.push(format!("{}", i.t));
+        rec.extend(i.values.iter().map(|v| format!("{v}")));
+        w.write_record(&rec).expect("in-memory write");
+    }
+    w.into_inner().expect("in-memory write")
 }
 
 /// Writes the mode report: modes.json, mode_shapes.csv and one PNG/SVG figure per chain.

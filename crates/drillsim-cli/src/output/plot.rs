@@ -1138,6 +1138,113 @@ pub fn torque_drag_files(
     svg_and_png!((1400, 800), |root| torque_drag(root, title, r))
 }
 
+/// One panel of [`time_panels`]: its y label and its curves (legend, points in time).
+pub struct TimePanel {
+    pub ylabel: String,
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels of curves against one time axis, one above the other, with shaded intervals
+/// (`drillsim replay`: the estimates of the bit from a record).
+pub fn time_panels<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[TimePanel],
+    shaded: &[(f64, f64)],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("plot: {e:?}");
+    let root = canvas(root, title)?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    let all = || {
+        panels
+            .iter()
+            .flat_map(|p| p.curves.iter().flat_map(|c| c.1.iter()))
+    };
+    let (t0, t1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let (t0, t1) = if t0.is_finite() && t1 > t0 {
+        (t0, t1)
+    } else {
+        (0.0, 1.0)
+    };
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ];
+    for (panel, area) in panels.iter().zip(areas) {
+        let finite = || {
+            panel
+                .curves
+                .iter()
+                .flat_map(|c| c.1.iter())
+                .filter(|p| p.1.is_finite())
+        };
+        let (y0, y1) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.1), a.1.max(p.1))
+        });
+        let (y0, y1) = if y0.is_finite() && y1 > y0 {
+            (y0, y1)
+        } else if y0.is_finite() {
+            (y0 - 1.0, y0 + 1.0)
+        } else {
+            (0.0, 1.0)
+        };
+        let pad = 0.05 * (y1 - y0);
+        let mut chart = ChartBuilder::on(&area)
+            .margin(8)
+            .margin_right(28)
+            .x_label_area_size(40)
+            .y_label_area_size(72)
+            .build_cartesian_2d(t0..t1, (y0 - pad)..(y1 + pad))
+            .map_err(err)?;
+        draw_mesh(&mut chart, "time (s)", &panel.ylabel)?;
+        chart
+            .draw_series(shaded.iter().map(|&(a, b)| {
+                Rectangle::new(
+                    [(a.max(t0), y0 - pad), (b.min(t1), y1 + pad)],
+                    STUCK_SHADE.mix(0.12).filled(),
+                )
+            }))
+            .map_err(err)?;
+        for (k, (name, points)) in panel.curves.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            // A NaN (no value yet, a gap) breaks the line.
+            for run in points.split(|p| !p.1.is_finite()) {
+                chart
+                    .draw_series(LineSeries::new(run.iter().copied(), c.stroke_width(1)))
+                    .map_err(err)?;
+            }
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(err)?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// [`time_panels`] as (SVG text, PNG bytes).
+pub fn time_panels_files(
+    title: &str,
+    panels: &[TimePanel],
+    shaded: &[(f64, f64)],
+) -> anyhow::Result<(String, Vec<u8>)> {
+    let size = (SIZE.0, 300 * panels.len().max(1) as u32 + 60);
+    svg_and_png!(size, |root| time_panels(root, title, panels, shaded))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -85,6 +85,8 @@ pub struct RecordReader<R: BufRead> {
     /// Field boundaries of the current line, reused.
     bounds: Vec<(usize, usize)>,
     done: bool,
+    /// The mapping read: the one given, or drillsim's own columns found in the header.
+    mapping: Mapping,
 }
 
 impl<R: BufRead> std::fmt::Debug for RecordReader<R> {
@@ -140,6 +142,7 @@ impl<R: BufRead> RecordReader<R> {
             follow,
             bounds: Vec::with_capacity(32),
             done: false,
+            mapping: mapping.clone(),
         };
         if !r.next_line()? {
             return Err(r.err(0, None, "empty: no header row and no samples".into()));
@@ -158,6 +161,24 @@ impl<R: BufRead> RecordReader<R> {
         r.fields = names.len();
         let found = names.join(", ");
         let find = |want: &str| names.iter().position(|n| n == want);
+        if mapping.channels.is_empty() && mapping.time.column.is_none() {
+            // No mapping: a record drillsim wrote, every channel under its own column.
+            let own: Vec<RecordChannel> = RecordChannel::ALL
+                .into_iter()
+                .filter(|&c| find(&super::own_column(c)).is_some())
+                .collect();
+            if own.is_empty() || find("time_s").is_none() {
+                return Err(r.err(
+                    header_line,
+                    None,
+                    format!(
+                        "no mapping given and the header is not drillsim's own record's (time_s, table_speed_rad_s, …; found: {found}): map the columns, e.g. --map time=TIME:s --map table_speed=TopRPM:rpm"
+                    ),
+                ));
+            }
+            r.mapping = Mapping::own(&own);
+        }
+        let mapping = r.mapping.clone();
         r.time_column = match &mapping.time.column {
             Some(c) => find(c).ok_or_else(|| {
                 r.err(
@@ -301,6 +322,11 @@ impl<R: BufRead> RecordReader<R> {
         self.file == "-" || self.file == "<stdin>"
     }
 
+    /// The mapping read: the one given, or, given none, drillsim's own columns.
+    pub fn mapping(&self) -> &Mapping {
+        &self.mapping
+    }
+
     /// The time column's name.
     pub fn time_column(&self) -> &str {
         &self.time_name
@@ -334,7 +360,7 @@ impl<R: BufRead> RecordReader<R> {
         }
         let t = self.parse_time()?;
         if let Some((prev, line)) = self.last {
-            if !(t > prev) {
+            if t <= prev || t.is_nan() {
                 let how = if t == prev {
                     "repeats"
                 } else {
@@ -437,6 +463,14 @@ impl<R: BufRead> RecordReader<R> {
     }
 }
 
+impl<T: std::io::Read> RecordReader<std::io::BufReader<T>> {
+    /// Whether no whole line is waiting in the buffer: the next sample needs a read that
+    /// may wait (a live writer should see what is done so far).
+    pub fn is_idle(&self) -> bool {
+        !self.source.buffer().contains(&b'\n')
+    }
+}
+
 fn unquote(s: &str) -> &str {
     s.strip_prefix('"')
         .and_then(|s| s.strip_suffix('"'))
@@ -451,7 +485,7 @@ fn parse_value(field: &[u8]) -> Result<f64, ()> {
     let text = std::str::from_utf8(field).map_err(|_| ())?;
     match text.parse::<f64>() {
         // LAS's null value.
-        Ok(v) if v == -999.25 => Ok(f64::NAN),
+        Ok(-999.25) => Ok(f64::NAN),
         Ok(v) if v.is_finite() => Ok(v),
         Ok(v) if v.is_nan() => Ok(f64::NAN),
         Ok(_) => Err(()),

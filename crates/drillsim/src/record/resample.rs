@@ -84,7 +84,7 @@ mod tests {
         let mut s1 = Sample::empty(1.0);
         s1.values[w] = 3.0;
         s1.values[h] = 20.0;
-        assert_eq!(r.at(w, 0.0, Some(&s0)).0.is_nan(), true);
+        assert!(r.at(w, 0.0, Some(&s0)).0.is_nan());
         r.commit(&s0);
         assert_eq!(r.at(w, 0.25, Some(&s1)), (1.0, 0.25));
         assert_eq!(r.at(h, 0.25, Some(&s1)), (12.5, 0.25));

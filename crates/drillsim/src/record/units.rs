@@ -218,11 +218,11 @@ mod tests {
         // 1 ft·lbf = 1.3558179483314004 N m (NIST).
         assert!(close(to_si(1.0, "ft.lbf"), 1.355_817_948_331_400_4));
         assert!(close(to_si(10.0, "kft.lbf"), 13_558.179_483_314_004));
-        assert!(close(to_si(1.0, "klbf"), 4448.221_615_260_5));
+        assert!(close(to_si(1.0, "klbf"), 4_448.221_615_260_5));
         assert!(close(to_si(1.0, "tf"), 9806.65));
         assert!(close(to_si(1.0, "tonne-force"), 9806.65));
         // 1 psi = 6894.757293168361 Pa.
-        assert!(close(to_si(1.0, "psi"), 6894.757_293_168_361));
+        assert!(close(to_si(1.0, "psi"), 6_894.757_293_168_361));
         assert!(close(to_si(1.0, "bar"), 1e5));
         assert!(close(to_si(36.0, "m/h"), 0.01));
         assert!(close(to_si(3600.0, "ft/h"), 0.3048));

@@ -60,6 +60,9 @@ pub struct Simulation {
     pub(crate) operation: Operation,
     stalled: bool,
     pub(crate) observer: Option<Observer>,
+    /// What the observer read at each update, as a rig's record would hold it
+    /// ([`RECORD_CHANNELS`]).
+    pub(crate) observer_inputs: Vec<ObserverInput>,
     pub(crate) events: Vec<Event>,
     top_inertia: f64,
     /// Each momentum state and the size beyond which it has diverged: 10⁶ times its nominal
@@ -114,6 +117,7 @@ impl Simulation {
             operation: Operation::new(model)?,
             stalled: false,
             observer: None,
+            observer_inputs: vec![],
             events: vec![],
             top_inertia: model.top_inertia(),
             state_limits: {
@@ -395,62 +399,31 @@ impl Simulation {
             self.model.scenario().rig.derrick_stiffness_n_m,
         );
         self.observer = Some(observer);
+        let block = self.block_speed();
+        self.observer_inputs
+            .push(ObserverInput::of(&m, block, self.bit_speed(x)));
+    }
+
+    /// The travelling block's speed (m/s, down) at the last evaluation: the hook's rate in
+    /// the frame of the hole bottom plus the rate of penetration.
+    fn block_speed(&self) -> f64 {
+        let md = &self.model;
+        md.plan().read(md.probes().hook_rate, &self.ws) + md.plan().read(md.probes().rop, &self.ws)
     }
 
     fn update_observer(&mut self, t: f64, x: &[f64]) {
         self.evaluate(t, x);
-        let md = &self.model;
-        let block = md.plan().read(md.probes().hook_rate, &self.ws)
-            + md.plan().read(md.probes().rop, &self.ws);
+        let block = self.block_speed();
         let raw = self.measure(t, x);
         let Some(o) = &mut self.observer else { return };
         let m = o.channels.view(raw);
+        self.observer_inputs
+            .push(ObserverInput::of(&m, block, raw.bit_speed));
         let before = o.estimates;
         o.update(&m, block);
         let after = o.estimates;
-        // (state before, after, event on, event off, time of the bit it is about: the
-        // real-time estimates are about now, the lagged ones about the bit a lag ago)
-        let la = after.lagged;
-        let changes = [
-            (
-                before.stuck,
-                after.stuck,
-                EventKind::StickDetected,
-                EventKind::StickCleared,
-                None,
-            ),
-            (
-                before.bouncing,
-                after.bouncing,
-                EventKind::BounceDetected,
-                EventKind::BounceCleared,
-                None,
-            ),
-            (
-                before.lagged.stuck,
-                la.stuck,
-                EventKind::StickDetectedLagged,
-                EventKind::StickClearedLagged,
-                Some(la.time_s),
-            ),
-            (
-                before.lagged.bouncing,
-                la.bouncing,
-                EventKind::BounceDetectedLagged,
-                EventKind::BounceClearedLagged,
-                Some(la.axial_time_s),
-            ),
-        ];
-        for (was, is, on, off, of_time) in changes {
-            if of_time.is_some() && !la.valid {
-                continue;
-            }
-            if was != is {
-                let detail = of_time.map_or(String::new(), |at| {
-                    format!("of the bit at {at:.3} s (lag {:.3} s)", t - at)
-                });
-                self.log(t, if is { on } else { off }, detail);
-            }
+        for event in observer_events(t, &before, &after) {
+            self.events.push(event);
         }
     }
 
@@ -871,6 +844,100 @@ impl HybridSystem for Simulation {
     }
 }
 
+/// The detections that changed between two updates of an observer, as events at `t`.
+/// The real-time detections are about the bit now; the lagged ones about the bit a lag
+/// ago, which the event's detail names (none before the lagged estimate is valid).
+pub fn observer_events(
+    t: f64,
+    before: &crate::observer::Estimates,
+    after: &crate::observer::Estimates,
+) -> impl Iterator<Item = Event> {
+    let la = after.lagged;
+    // (state before, after, event on, event off, time of the bit it is about)
+    let changes = [
+        (
+            before.stuck,
+            after.stuck,
+            EventKind::StickDetected,
+            EventKind::StickCleared,
+            None,
+        ),
+        (
+            before.bouncing,
+            after.bouncing,
+            EventKind::BounceDetected,
+            EventKind::BounceCleared,
+            None,
+        ),
+        (
+            before.lagged.stuck,
+            la.stuck,
+            EventKind::StickDetectedLagged,
+            EventKind::StickClearedLagged,
+            Some(la.time_s),
+        ),
+        (
+            before.lagged.bouncing,
+            la.bouncing,
+            EventKind::BounceDetectedLagged,
+            EventKind::BounceClearedLagged,
+            Some(la.axial_time_s),
+        ),
+    ];
+    changes
+        .into_iter()
+        .filter(move |c| c.0 != c.1 && (c.4.is_none() || la.valid))
+        .map(move |(_, is, on, off, of_time)| Event {
+            time_s: t,
+            kind: if is { on } else { off },
+            detail: of_time.map_or(String::new(), |at| {
+                format!("of the bit at {at:.3} s (lag {:.3} s)", t - at)
+            }),
+        })
+}
+
+/// The channels of a run's record ([`ObserverInput::values`], in this order): the
+/// surface channels as the observer read them (sampled, noisy, delayed), the block's speed,
+/// and the true bit speed as a downhole memory tool would record it.
+pub const RECORD_CHANNELS: [crate::record::RecordChannel; 7] = {
+    use crate::record::RecordChannel as R;
+    [
+        R::TableSpeed,
+        R::Current,
+        R::Voltage,
+        R::SurfaceTorque,
+        R::HookLoad,
+        R::BlockSpeed,
+        R::BitSpeed,
+    ]
+};
+
+/// One update's inputs of the observer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverInput {
+    /// Time (s).
+    pub t: f64,
+    /// The channels of [`RECORD_CHANNELS`], in SI units.
+    pub values: [f64; 7],
+}
+
+impl ObserverInput {
+    fn of(m: &Measurements, block_speed: f64, bit_speed: f64) -> Self {
+        ObserverInput {
+            t: m.t,
+            values: [
+                m.table_speed,
+                m.current,
+                m.voltage,
+                m.surface_torque,
+                m.hook_load,
+                block_speed,
+                bit_speed,
+            ],
+        }
+    }
+}
+
 /// Work and speed of a run.
 #[derive(Clone, Debug, Serialize)]
 #[non_exhaustive]
@@ -919,6 +986,9 @@ pub struct RunResult {
     pub autodriller: crate::operations::AutodrillerLaw,
     /// The observer's scores over the metrics window, when it ran.
     pub observer: Option<observer_score::ObserverScore>,
+    /// What the observer read at each update (empty without one): a synthetic rig record
+    /// of the run, for `drillsim replay` (docs/recorded-data.md).
+    pub observer_inputs: Vec<ObserverInput>,
     /// The metrics over the metrics window.
     pub metrics: Metrics,
     /// The solver's work.

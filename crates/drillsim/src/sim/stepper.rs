@@ -271,6 +271,7 @@ impl Stepper {
         RunResult {
             rows: std::mem::take(&mut self.sim.rows),
             events: std::mem::take(&mut self.sim.events),
+            observer_inputs: std::mem::take(&mut self.sim.observer_inputs),
             autodriller: self.sim.operation.autodriller,
             observer,
             metrics,
