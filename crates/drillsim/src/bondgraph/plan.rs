@@ -131,6 +131,19 @@ pub struct Plan<L> {
     nl: Vec<NlOp<L>>,
     /// For op k: rows `nl_rows[k]..nl_rows[k+1]` of `rows` are its inputs.
     nl_rows: Vec<usize>,
+    /// The order the ops are evaluated in: first the `n_leaves` that read no op's output
+    /// (each depends on states, inputs and time alone), then the rest, each set in its
+    /// own (dependency) order. The leaves' inputs are all read first and their laws then
+    /// applied in one tight loop, so that their costly arithmetic (the square roots and
+    /// divisions of the wall friction's factors, one per segment) overlaps in the
+    /// processor instead of waiting on the branches of the row reads. Every op reads the
+    /// same values in either order and computes them the same way: only the schedule
+    /// differs, and the results are the same to the bit.
+    order: Vec<u32>,
+    n_leaves: usize,
+    /// For leaf i (of `order`): its inputs are `leaf_inputs[i]..leaf_inputs[i+1]` of the
+    /// workspace's buffer.
+    leaf_inputs: Vec<u32>,
     deriv_rows: Vec<usize>,
     effort_rows: Vec<usize>,
     flow_rows: Vec<usize>,
@@ -150,6 +163,8 @@ pub struct Plan<L> {
 pub struct Workspace {
     plan: u64,
     z: Vec<f64>,
+    /// The leaf ops' inputs, read before their laws are applied.
+    leaf_inputs: Vec<f64>,
 }
 
 impl Workspace {
@@ -423,6 +438,18 @@ impl<L: Law> Compiler<'_, L> {
     }
 }
 
+/// The value of op `op` at inputs `inp` (its own input, then its signals).
+#[inline(always)]
+fn apply<L: Law>(op: &NlOp<L>, inp: &[f64]) -> f64 {
+    match op {
+        NlOp::Law(l) => l.eval(inp[0], &inp[1..]),
+        NlOp::Quadratic(c) => c * inp[0].abs() * inp[0],
+        NlOp::Unilateral(kc) => kc * inp[0].max(0.0),
+        NlOp::Scale(l) => inp[0] * l.eval(0.0, &inp[1..]),
+        NlOp::Divide(l) => inp[0] / l.eval(0.0, &inp[1..]),
+    }
+}
+
 impl<L: Law> Plan<L> {
     /// Checks the graph, assigns causality and folds the equations.
     pub fn compile(g: &Graph<L>) -> Result<Self, GraphError> {
@@ -514,6 +541,28 @@ impl<L: Law> Plan<L> {
             }
         }
         nl_rows.push(rows.ptr.len() - 1);
+        let leaf: Vec<bool> = cp
+            .nl_inputs
+            .iter()
+            .map(|inputs| {
+                inputs
+                    .iter()
+                    .flatten()
+                    .all(|&(a, _)| !matches!(a, Atom::Nl(_)))
+            })
+            .collect();
+        let order: Vec<u32> = (0..m)
+            .filter(|&k| leaf[k])
+            .chain((0..m).filter(|&k| !leaf[k]))
+            .map(|k| k as u32)
+            .collect();
+        let n_leaves = leaf.iter().filter(|&&l| l).count();
+        let mut leaf_inputs = vec![0u32];
+        for &k in &order[..n_leaves] {
+            let k = k as usize;
+            let count = (nl_rows[k + 1] - nl_rows[k]) as u32;
+            leaf_inputs.push(leaf_inputs.last().unwrap() + count);
+        }
         let deriv_rows = deriv_exprs.iter().map(|e| push(&mut rows, e)).collect();
         let mut effort_rows = vec![];
         let mut flow_rows = vec![];
@@ -560,6 +609,9 @@ impl<L: Law> Plan<L> {
             state_elements,
             nl,
             nl_rows,
+            order,
+            n_leaves,
+            leaf_inputs,
             deriv_rows,
             effort_rows,
             flow_rows,
@@ -654,6 +706,7 @@ impl<L: Law> Plan<L> {
         Workspace {
             plan: self.id,
             z: vec![0.0; self.n_states + self.nl.len() + self.n_external + 2],
+            leaf_inputs: vec![0.0; *self.leaf_inputs.last().unwrap() as usize],
         }
     }
 
@@ -678,21 +731,29 @@ impl<L: Law> Plan<L> {
         z[n + m..n + m + self.n_external].copy_from_slice(&u[..self.n_external]);
         z[n + m + self.n_external] = 1.0;
         z[n + m + self.n_external + 1] = t;
+        let (leaves, rest) = self.order.split_at(self.n_leaves);
+        // The leaves: every input first (they read no op's output), then every law.
+        let buf = &mut ws.leaf_inputs;
+        let mut j = 0;
+        for &k in leaves {
+            let k = k as usize;
+            for r in self.nl_rows[k]..self.nl_rows[k + 1] {
+                buf[j] = self.rows.dot(r, z);
+                j += 1;
+            }
+        }
+        for (i, &k) in leaves.iter().enumerate() {
+            let inp = &buf[self.leaf_inputs[i] as usize..self.leaf_inputs[i + 1] as usize];
+            z[n + k as usize] = apply(&self.nl[k as usize], inp);
+        }
         let mut inp = [0.0; MAX_LAW_INPUTS];
-        for k in 0..m {
+        for &k in rest {
+            let k = k as usize;
             let (r0, r1) = (self.nl_rows[k], self.nl_rows[k + 1]);
             for (slot, r) in (r0..r1).enumerate() {
                 inp[slot] = self.rows.dot(r, z);
             }
-            let cnt = r1 - r0;
-            let out = match &self.nl[k] {
-                NlOp::Law(l) => l.eval(inp[0], &inp[1..cnt]),
-                NlOp::Quadratic(c) => c * inp[0].abs() * inp[0],
-                NlOp::Unilateral(kc) => kc * inp[0].max(0.0),
-                NlOp::Scale(l) => inp[0] * l.eval(0.0, &inp[1..cnt]),
-                NlOp::Divide(l) => inp[0] / l.eval(0.0, &inp[1..cnt]),
-            };
-            z[n + k] = out;
+            z[n + k] = apply(&self.nl[k], &inp[..r1 - r0]);
         }
     }
 

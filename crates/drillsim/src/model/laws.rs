@@ -172,8 +172,26 @@ impl WallContact {
 }
 
 impl Law for DrillLaw {
-    #[inline]
+    /// The cheap laws (the wall friction's three, evaluated for every segment in a
+    /// deviated well, and the hook's) are evaluated inline in the plan's loop; the bit's
+    /// laws and the others go through one out-of-line call, so the inlined part stays
+    /// small. The arithmetic is the same either way.
+    #[inline(always)]
     fn eval(&self, input: f64, s: &[f64]) -> f64 {
+        match self {
+            DrillLaw::WallFactor(w) => w.factor(s[0], s[1], s[2]),
+            DrillLaw::WallTorque(r2) => s[0] * input * r2,
+            DrillLaw::WallDrag => s[0] * input,
+            DrillLaw::HookRate => s[0] - s[1] * s[2],
+            _ => self.eval_heavy(input, s),
+        }
+    }
+}
+
+impl DrillLaw {
+    /// The laws [`Law::eval`] does not inline.
+    #[inline(never)]
+    fn eval_heavy(&self, input: f64, s: &[f64]) -> f64 {
         match self {
             DrillLaw::PumpFlow {
                 ratio,
@@ -219,10 +237,10 @@ impl Law for DrillLaw {
                 law.rop((stiffness * s[0]).max(0.0), s[1]) - s[6]
                     + s[2] * s0 * b * (b * s[7]).cos() * s[1]
             }
-            DrillLaw::HookRate => s[0] - s[1] * s[2],
-            DrillLaw::WallFactor(w) => w.factor(s[0], s[1], s[2]),
-            DrillLaw::WallTorque(r2) => s[0] * input * r2,
-            DrillLaw::WallDrag => s[0] * input,
+            DrillLaw::HookRate
+            | DrillLaw::WallFactor(_)
+            | DrillLaw::WallTorque(_)
+            | DrillLaw::WallDrag => unreachable!("evaluated inline by Law::eval"),
         }
     }
 }
