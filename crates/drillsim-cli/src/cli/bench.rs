@@ -496,3 +496,112 @@ pub fn solvers(quick: bool, out: &std::path::Path) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// `drillsim bench --follow`: the live twin's throughput and memory. A 60 s record of the
+/// Fig. 10 observer case (the run's own record.csv) is repeated, its times shifted, into
+/// the standard input of a `drillsim replay - --follow` child, at the observer's rate
+/// (100 Hz: an update per sample) and at 1 kHz (each row held for ten samples); the
+/// child's JSON lines are read and counted. Its peak memory comes from the kernel
+/// (`wait4`), at a short and at a long stream: flat means the same.
+pub fn follow(samples: u64) -> anyhow::Result<()> {
+    use std::io::{BufRead, Write};
+    let mut s = Scenario::from_toml(
+        super::BUILT_IN
+            .iter()
+            .find(|b| b.0 == "fig10-observer")
+            .expect("built in")
+            .1,
+        "built-in scenario fig10-observer",
+    )?;
+    s.set("simulation.duration_s=60")?;
+    let model = Drillstring::new(&s)?;
+    let run = drillsim::sim::run(&model, |_| {})?;
+    let text = String::from_utf8(crate::output::record_csv(&run))?;
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").to_string();
+    let body: Vec<(f64, String)> = lines
+        .map(|l| {
+            let (t, rest) = l.split_once(',').expect("a row");
+            (t.parse().expect("a time"), rest.to_string())
+        })
+        .collect();
+    let span = body.len() as f64 * 0.01;
+    let exe = std::env::current_exe()?;
+    println!("| record rate | samples | wall (s) | samples per second | updates per second | peak memory (MB) |");
+    println!("|---|---|---|---|---|---|");
+    let short = (samples / 20).max(10_000);
+    for (rate_hz, n) in [(100u32, short), (100, samples), (1000, samples)] {
+        let per_row = (rate_hz / 100) as u64;
+        let mut child = std::process::Command::new(&exe)
+            .args(["replay", "-", "--scenario", "fig10-observer", "--follow"])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::inherit())
+            .spawn()?;
+        let mut stdin = child.stdin.take().expect("piped");
+        let stdout = child.stdout.take().expect("piped");
+        let header = header.clone();
+        let body = body.clone();
+        let started = Instant::now();
+        let writer = std::thread::spawn(move || -> std::io::Result<()> {
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut stdin);
+            writeln!(w, "{header}")?;
+            let mut k = 0u64;
+            let mut rep = 0u64;
+            while k < n {
+                for (t, rest) in &body {
+                    for j in 0..per_row {
+                        let at = t + rep as f64 * span + j as f64 * 0.01 / per_row as f64;
+                        writeln!(w, "{at},{rest}")?;
+                        k += 1;
+                        if k >= n {
+                            break;
+                        }
+                    }
+                    if k >= n {
+                        break;
+                    }
+                }
+                rep += 1;
+            }
+            w.flush()
+        });
+        let updates = std::io::BufReader::with_capacity(1 << 16, stdout)
+            .lines()
+            .count() as u64;
+        writer
+            .join()
+            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+        let (status, peak_kb) = wait_with_peak(&mut child)?;
+        let wall = started.elapsed().as_secs_f64();
+        if !status {
+            anyhow::bail!("the replay child failed");
+        }
+        println!(
+            "| {rate_hz} Hz | {n} | {wall:.2} | {:.0} | {:.0} | {:.1} |",
+            n as f64 / wall,
+            updates as f64 / wall,
+            peak_kb as f64 / 1024.0
+        );
+    }
+    Ok(())
+}
+
+/// Waits for the child: whether it succeeded and its peak resident memory (kB).
+fn wait_with_peak(child: &mut std::process::Child) -> anyhow::Result<(bool, i64)> {
+    #[cfg(unix)]
+    {
+        let mut status = 0;
+        // SAFETY: wait4 writes the status and one rusage struct for the child it waits for.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        let pid = child.id() as libc::pid_t;
+        let r = unsafe { libc::wait4(pid, &mut status, 0, &mut u) };
+        if r == pid {
+            return Ok((
+                libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+                u.ru_maxrss,
+            ));
+        }
+    }
+    Ok((child.wait()?.success(), -1))
+}

@@ -451,6 +451,14 @@ pub enum Command {
         /// Output directory of --solvers.
         #[arg(long, default_value = "out/bench-solvers")]
         out: std::path::PathBuf,
+        /// Measure the live twin instead: `drillsim replay - --follow` fed a Fig. 10
+        /// observer record on standard input at 100 Hz and 1 kHz (samples per second, peak
+        /// memory at a short and a long stream).
+        #[arg(long)]
+        follow: bool,
+        /// With --follow: samples per stream [default: 10⁶; with --quick 2·10⁵].
+        #[arg(long, value_name = "N")]
+        samples: Option<u64>,
     },
 }
 
@@ -625,8 +633,15 @@ pub fn main() -> anyhow::Result<()> {
         }
         Command::Bench {
             quick,
+            follow: true,
+            samples,
+            ..
+        } => bench::follow(samples.unwrap_or(if quick { 200_000 } else { 1_000_000 })),
+        Command::Bench {
+            quick,
             solvers: true,
             out,
+            ..
         } => bench::solvers(quick, &out),
         Command::Bench { quick, .. } => bench::run(quick),
         Command::Observe { quick, design, out } => observe::observe(quick, &design, &out),

@@ -81,8 +81,9 @@ pub struct Reconstruction {
     torque: Smoother,
     hook: Smoother,
     torque_sub: bool,
-    /// The incoming wave's spread by the pipe's material damping (the predictor's input).
-    kernel: Vec<(f64, f64)>,
+    /// The incoming wave's spread by the pipe's material damping (the predictor's input):
+    /// a kernel's weights over consecutive samples.
+    kernel_weights: Vec<f64>,
     torque_per_amp: f64,
     top_inertia: f64,
     top_damping: f64,
@@ -198,7 +199,7 @@ impl Reconstruction {
         Reconstruction {
             torsion: Line::new(torsion_cells, h, (0.0, 0.0), reach),
             axial: Line::new(axial_cells, h, setup.pulsation, 0.0),
-            kernel,
+            kernel_weights: kernel.iter().map(|k| k.1).collect(),
             pipe_cells,
             speed: Smoother::new(w, wd, h),
             torque: Smoother::new(w, wd, h),
@@ -304,6 +305,7 @@ impl Reconstruction {
     /// The downgoing torsional invariant arriving at the pipe's bottom at `t` (rad/s; with
     /// the pipe's impedance): what the predictor of the collars and bit is driven by.
     pub fn incoming(&self, t: f64) -> f64 {
-        self.torsion.incoming(self.pipe_cells, t, &self.kernel)
+        self.torsion
+            .incoming(self.pipe_cells, t, &self.kernel_weights)
     }
 }

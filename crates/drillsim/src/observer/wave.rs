@@ -84,6 +84,39 @@ impl History {
     pub fn at(&self, t: f64) -> [f64; 2] {
         self.back((self.newest_time - t).max(0.0))
     }
+
+    /// Σ_j w_j · value(back_s − dt_j) for a kernel of consecutive sample offsets,
+    /// dt_j = (j − m) · period with m = (len − 1)/2 (a [`gaussian_kernel`]): the
+    /// entries share one interpolation fraction, so the sum walks the ring once, without a
+    /// division or a floor per entry. The same as summing [`History::back`] per entry,
+    /// to rounding; entries that would be clamped take that path.
+    #[inline]
+    pub fn back_kernel(&self, back_s: f64, weights: &[f64]) -> [f64; 2] {
+        let n = self.data.len();
+        let m = (weights.len() - 1) / 2;
+        let x0 = back_s / self.period + m as f64;
+        let x_last = x0 - (weights.len() - 1) as f64;
+        if x_last < 0.0 || x0 > (n - 2) as f64 {
+            return weights.iter().enumerate().fold([0.0; 2], |acc, (j, &w)| {
+                let b = self.back(back_s - (j as f64 - m as f64) * self.period);
+                [acc[0] + w * b[0], acc[1] + w * b[1]]
+            });
+        }
+        let k = x0.floor();
+        let f = x0 - k;
+        // Entry j is k − j samples back: its index moves one towards the newest per entry.
+        let mut i0 = (self.head + n - k as usize) % n;
+        let mut i1 = if i0 == 0 { n - 1 } else { i0 - 1 };
+        let mut acc = [0.0; 2];
+        for &w in weights {
+            let (a, b) = (self.data[i0], self.data[i1]);
+            acc[0] += w * (a[0] + f * (b[0] - a[0]));
+            acc[1] += w * (a[1] + f * (b[1] - a[1]));
+            i1 = i0;
+            i0 = if i0 + 1 == n { 0 } else { i0 + 1 };
+        }
+        acc
+    }
 }
 
 /// One cell of a line: a uniform lossless stretch and, at its bottom, the ground loads of
@@ -152,8 +185,9 @@ pub fn cells_of_section(
 pub struct Line {
     cells: Vec<Cell>,
     /// Each cell's spread of the downgoing wave (the upgoing one reaches the surface spread
-    /// already, and cannot be sharpened without amplifying the noise).
-    kernels: Vec<Vec<(f64, f64)>>,
+    /// already, and cannot be sharpened without amplifying the noise): the weights of a
+    /// kernel over consecutive samples ([`History::back_kernel`]).
+    weights: Vec<Vec<f64>>,
     levels: Vec<History>,
     /// The pump's flow pulsation δQ(t) = amplitude · sin(ω t): (amplitude, ω).
     pulsation: (f64, f64),
@@ -188,9 +222,13 @@ impl Line {
             ));
         }
         levels.push(History::new(period, total + 4.0 * period));
+        let weights = kernels
+            .iter()
+            .map(|k| k.iter().map(|p| p.1).collect())
+            .collect();
         Line {
             cells,
-            kernels,
+            weights,
             levels,
             pulsation,
         }
@@ -224,16 +262,11 @@ impl Line {
         let mut a = top;
         let mut tj = t;
         let (amp, w) = self.pulsation;
-        for (j, (c, kernel)) in self.cells.iter().zip(&self.kernels).enumerate() {
+        for (j, c) in self.cells.iter().enumerate() {
             // The downgoing wave that left the cell's top 2τ before, spread as the material
             // damping spreads it on the way down.
-            let alpha: f64 = kernel
-                .iter()
-                .map(|&(dt, w)| {
-                    let b = self.levels[j].back(2.0 * c.tau - dt);
-                    w * (b[0] + b[1] / c.z)
-                })
-                .sum();
+            let b = self.levels[j].back_kernel(2.0 * c.tau, &self.weights[j]);
+            let alpha = b[0] + b[1] / c.z;
             let beta = a[0] - a[1] / c.z;
             let v = 0.5 * (alpha + beta);
             tj -= c.tau;
@@ -255,16 +288,12 @@ impl Line {
     /// losses met on the way (each junction's speed taken at the latest time its level
     /// knows, up to the time the wave passes it). What a real-time predictor of the bottom
     /// knows at t.
-    pub fn incoming(&self, cells: usize, t: f64, kernel: &[(f64, f64)]) -> f64 {
+    pub fn incoming(&self, cells: usize, t: f64, weights: &[f64]) -> f64 {
         let down: f64 = self.cells[..cells].iter().map(|c| c.tau).sum();
         let z0 = self.cells[0].z;
-        let mut alpha: f64 = kernel
-            .iter()
-            .map(|&(dt, w)| {
-                let top = self.levels[0].at(t - down + dt);
-                w * (top[0] + top[1] / z0)
-            })
-            .sum();
+        let top = &self.levels[0];
+        let b = top.back_kernel(top.newest_time() - (t - down), weights);
+        let mut alpha = b[0] + b[1] / z0;
         let mut passed = 0.0;
         let (amp, w) = self.pulsation;
         for (j, c) in self.cells[..cells].iter().enumerate() {
@@ -412,6 +441,33 @@ mod tests {
         assert!((last[0] - f(t)).abs() < 1e-9, "{last:?}");
         assert!((last[1] - (2.0 - 14.0 * t)).abs() < 1e-8, "{last:?}");
         assert!((last[2] + 14.0).abs() < 1e-6, "{last:?}");
+    }
+
+    /// The kernel sum in one walk equals the per-entry interpolations, inside the span,
+    /// across the ring's wrap and where entries are clamped at either end.
+    #[test]
+    fn a_kernel_sum_walks_the_ring_like_each_entry() {
+        let h = 0.01;
+        let mut hist = History::new(h, 0.5);
+        for k in 0..137 {
+            let t = k as f64 * h;
+            hist.push(t, [(3.0 * t).sin(), t * t]);
+        }
+        let kernel = gaussian_kernel(0.04, h);
+        let weights: Vec<f64> = kernel.iter().map(|p| p.1).collect();
+        for back in [0.0, 0.013, 0.1, 0.2371, 0.4, 0.55, 0.9] {
+            let direct = kernel.iter().fold([0.0; 2], |acc, &(dt, w)| {
+                let b = hist.back(back - dt);
+                [acc[0] + w * b[0], acc[1] + w * b[1]]
+            });
+            let walked = hist.back_kernel(back, &weights);
+            for i in 0..2 {
+                assert!(
+                    (direct[i] - walked[i]).abs() < 1e-14,
+                    "{back}: {direct:?} {walked:?}"
+                );
+            }
+        }
     }
 
     #[test]

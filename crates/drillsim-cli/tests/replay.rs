@@ -1,0 +1,218 @@
+//! `drillsim replay`: a run's record replayed into a folder, a rig's log mapped in rig
+//! units, the live twin on standard input, and hostile records refused by file, line and
+//! column with nothing left behind.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn drillsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_drillsim"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("drillsim-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 12 s Fig. 10 observer run's folder, with its record.csv.
+fn recorded_run(dir: &Path) -> PathBuf {
+    let out = dir.join("run");
+    let o = drillsim()
+        .args(["run", "fig10-observer", "--set", "simulation.duration_s=12"])
+        .args(["--set", "simulation.metrics_window_s=4", "-q", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out.join("record.csv")
+}
+
+fn replay(args: &[&str]) -> std::process::Output {
+    drillsim().arg("replay").args(args).output().unwrap()
+}
+
+#[test]
+fn a_runs_record_replays_into_a_folder_and_follows_as_json_lines() {
+    let dir = scratch("own");
+    let record = recorded_run(&dir);
+    let out = dir.join("replay");
+    let o = drillsim()
+        .arg("replay")
+        .arg(&record)
+        .args(["--scenario", "fig10-observer", "--window", "6:12", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("against the recorded bit speed"), "{text}");
+    for f in [
+        "timeseries.csv",
+        "events.csv",
+        "summary.json",
+        "overview.png",
+        "overview.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["window"]["start_s"], 6.0);
+    assert!(summary["score"]["bit_speed_rms_rad_s"].as_f64().unwrap() >= 0.0);
+    assert_eq!(summary["sources"]["voltage"], "recorded");
+    let series = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    assert!(header.starts_with("time_s,table_speed_rad_s,"), "{header}");
+    assert!(header.ends_with(",bit_speed_rad_s"), "{header}");
+    // 12 s at 100 Hz, and the header.
+    assert_eq!(series.lines().count(), 1202);
+
+    // The live twin on standard input: one JSON line per update, the same estimates.
+    let mut child = drillsim()
+        .args(["replay", "-", "--scenario", "fig10-observer", "--follow"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Written from a thread: the child's output is read meanwhile, or both pipes fill.
+    let mut stdin = child.stdin.take().unwrap();
+    let bytes = std::fs::read(&record).unwrap();
+    let writer = std::thread::spawn(move || stdin.write_all(&bytes));
+    let o = child.wait_with_output().unwrap();
+    writer.join().unwrap().unwrap();
+    assert!(o.status.success());
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 1201);
+    let row = series.lines().nth(1001).unwrap();
+    let est: f64 = row.split(',').nth(8).unwrap().parse().unwrap();
+    assert_eq!(lines[1000]["bit_speed_est_rad_s"].as_f64().unwrap(), est);
+    assert!(lines[1000]["alarms"].is_array());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_followed_stream_that_stops_mid_line_is_not_misread() {
+    let mut child = drillsim()
+        .args(["replay", "-", "--scenario", "fig10-observer", "--follow"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let text = "time_s,table_speed_rad_s,current_a,hook_load_n\n0,15,250,958000\n0.01,15,250,958000\n0.02,15,2";
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("<stdin>:4") && err.contains("no end of line"),
+        "{err}"
+    );
+    // The two whole lines were processed and written before.
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 2);
+}
+
+#[test]
+fn hostile_records_get_named_errors_and_leave_nothing() {
+    let dir = scratch("hostile");
+    let cases: &[(&str, &[&str], &[&str])] = &[
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n1,fast,250,900\n",
+            &[],
+            &["rec.csv:3", "column `RPM`", "`fast` is not a number"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n0,61,250,900\n",
+            &[],
+            &["rec.csv:3", "repeats line 2"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n1,60,250,900\n0.5,61,250,900\n",
+            &[],
+            &["earlier than"],
+        ),
+        (
+            "TIME,RPM,HKLD\n0,60,900\n",
+            &[],
+            &["no column `I` for current"],
+        ),
+        (
+            "T,RPM,I,HKLD\n0,60,250,900\n",
+            &[],
+            &["no time column `TIME`"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n1,60,250\n",
+            &[],
+            &["rec.csv:3", "3 fields where the header has 4"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n1,60,250,900\n",
+            &["--window", "0:30"],
+            &["ends at 1 s", "before the window's end"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n",
+            &["--map", "hook_load=HKLD:stone"],
+            &["unknown unit `stone`"],
+        ),
+        (
+            "TIME,RPM,I,HKLD\n0,60,250,900\n",
+            &["--map", "hook_load=HKLD:rpm"],
+            &["is an angular speed but hook_load is a force"],
+        ),
+    ];
+    for (k, (text, extra, needles)) in cases.iter().enumerate() {
+        let record = dir.join("rec.csv");
+        std::fs::write(&record, text).unwrap();
+        let out = dir.join(format!("out-{k}"));
+        let mut args: Vec<String> = vec![
+            "rec.csv".into(),
+            "--scenario".into(),
+            "fig10-observer".into(),
+            "--map".into(),
+            "time=TIME:s".into(),
+            "--map".into(),
+            "table_speed=RPM:rpm".into(),
+            "--map".into(),
+            "current=I:A".into(),
+        ];
+        if !extra.contains(&"--map") {
+            args.extend(["--map".into(), "hook_load=HKLD:kN".into()]);
+        }
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args.extend(["--out".into(), out.display().to_string()]);
+        let o = drillsim()
+            .current_dir(&dir)
+            .arg("replay")
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "case {k} should fail");
+        for n in *needles {
+            assert!(err.contains(n), "case {k}: stderr lacks '{n}': {err}");
+        }
+        assert!(!out.exists(), "case {k} left {}", out.display());
+    }
+    // Standard input without --follow, a missing file, a scenario without an observer.
+    let o = replay(&["-", "--scenario", "fig10-observer"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("needs --follow"));
+    let o = replay(&["/nonexistent/rec.csv", "--scenario", "fig10-observer"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no such file"));
+    std::fs::write(dir.join("rec.csv"), "time_s,table_speed_rad_s\n0,1\n").unwrap();
+    let o = replay(&[dir.join("rec.csv").to_str().unwrap(), "--scenario", "fig10"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("observer.enabled"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
