@@ -216,3 +216,77 @@ fn hostile_records_get_named_errors_and_leave_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("observer.enabled"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The CSV record as a Parquet file: the same columns as f64, or with the time as a
+/// millisecond timestamp and the hook load as f32 with a null.
+fn write_parquet(csv: &Path, path: &Path, rig_types: bool) {
+    use arrow_array::{
+        ArrayRef, Float32Array, Float64Array, RecordBatch, TimestampMillisecondArray,
+    };
+    use std::sync::Arc;
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
+    let mut fields: Vec<(String, ArrayRef)> = vec![];
+    for (k, name) in header.iter().enumerate() {
+        let array: ArrayRef = match (rig_types, *name) {
+            (true, "time_s") => Arc::new(TimestampMillisecondArray::from(
+                col(k)
+                    .iter()
+                    .map(|t| 1_797_000_000_000 + (t * 1000.0).round() as i64)
+                    .collect::<Vec<_>>(),
+            )),
+            (true, "hook_load_n") => Arc::new(Float32Array::from(
+                col(k)
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| (i != 50).then_some(*v as f32))
+                    .collect::<Vec<_>>(),
+            )),
+            _ => Arc::new(Float64Array::from(col(k))),
+        };
+        fields.push((name.to_string(), array));
+    }
+    let batch = RecordBatch::try_from_iter(fields).unwrap();
+    let mut file = std::fs::File::create(path).unwrap();
+    let mut w = parquet::arrow::ArrowWriter::try_new(&mut file, batch.schema(), None).unwrap();
+    w.write(&batch).unwrap();
+    w.close().unwrap();
+}
+
+#[test]
+fn a_parquet_record_replays_like_its_csv() {
+    let dir = scratch("parquet");
+    let record = recorded_run(&dir);
+    let run = |input: &Path, out: &str| {
+        let o = drillsim()
+            .arg("replay")
+            .arg(input)
+            .args(["--scenario", "fig10-observer", "-q", "--out"])
+            .arg(dir.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(dir.join(out).join("timeseries.csv")).unwrap()
+    };
+    let from_csv = run(&record, "csv");
+    let pq = dir.join("record.parquet");
+    write_parquet(&record, &pq, false);
+    assert_eq!(
+        run(&pq, "parquet"),
+        from_csv,
+        "the same estimates, byte for byte"
+    );
+    // Rig types: a timestamp time (ms), an f32 hook load with a null (held).
+    let pq = dir.join("rig.parquet");
+    write_parquet(&record, &pq, true);
+    let rig = String::from_utf8(run(&pq, "rig")).unwrap();
+    assert_eq!(rig.lines().count(), 1202);
+    let summary = std::fs::read_to_string(dir.join("rig/summary.json")).unwrap();
+    assert!(summary.contains("\"start_s\": 0.0"), "{summary}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

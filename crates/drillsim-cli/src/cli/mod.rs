@@ -4,6 +4,7 @@
 mod analysis;
 pub mod bench;
 mod observe;
+mod record_parquet;
 mod replay;
 mod run;
 mod sweep;
@@ -372,7 +373,8 @@ pub enum Command {
     /// (docs/recorded-data.md). Writes timeseries.csv, events.csv, summary.json and
     /// overview.png/svg; with --follow, one JSON line per update on standard output.
     Replay {
-        /// The record: a CSV file with a header row, or - for standard input (--follow).
+        /// The record: a CSV file with a header row, a Parquet file (.parquet), or - for
+        /// standard input (--follow, CSV).
         /// A run with an observer writes one (record.csv), read without --map.
         record: PathBuf,
         /// The scenario whose string, drive and [observer] the record is replayed through

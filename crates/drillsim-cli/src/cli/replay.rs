@@ -9,7 +9,7 @@ use drillsim::record::reader::{self, Follow, RecordReader};
 use drillsim::record::{Mapping, Sample};
 use drillsim::replay::{Replay, Row, Summary, Window, COLUMNS};
 use drillsim::sim::Event;
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -91,10 +91,20 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
             o.record.display()
         );
     }
-    let reader = reader::open(&o.record, &mapping, follow)?;
-    if o.follow {
-        return follow_stream(reader, &model, window);
-    }
+    let reader = if super::record_parquet::is_parquet(&o.record) {
+        if o.follow {
+            anyhow::bail!("--follow reads a CSV stream; a Parquet file is replayed whole");
+        }
+        Records::Parquet(super::record_parquet::ParquetRecord::open(
+            &o.record, &mapping,
+        )?)
+    } else {
+        let reader = reader::open(&o.record, &mapping, follow)?;
+        if o.follow {
+            return follow_stream(reader, &model, window);
+        }
+        Records::Csv(reader)
+    };
     let dir = o.out.clone().unwrap_or_else(|| {
         let stem = o
             .record
@@ -151,8 +161,29 @@ impl Thinned {
     }
 }
 
-fn replay_into<R: BufRead>(
-    mut reader: RecordReader<R>,
+/// A record file: CSV (streamed line by line) or Parquet (batch by batch).
+enum Records {
+    Csv(RecordReader<std::io::BufReader<std::fs::File>>),
+    Parquet(super::record_parquet::ParquetRecord),
+}
+
+impl Records {
+    fn mapping(&self) -> &Mapping {
+        match self {
+            Records::Csv(r) => r.mapping(),
+            Records::Parquet(r) => r.mapping(),
+        }
+    }
+    fn next_sample(&mut self, s: &mut Sample) -> anyhow::Result<bool> {
+        match self {
+            Records::Csv(r) => Ok(r.next_sample(s)?),
+            Records::Parquet(r) => r.next_sample(s),
+        }
+    }
+}
+
+fn replay_into(
+    mut reader: Records,
     model: &Drillstring,
     window: Window,
     dir: &Path,

@@ -1,0 +1,230 @@
+//! A Parquet record read batch by batch into the library's samples (the CSV reader's
+//! rules: the same mapping, time column defaults, missing values as NaN, strictly
+//! increasing times, errors naming the file, the row and the column). In the CLI because
+//! the library has no Arrow dependency; the writer of `drillsim sweep` already builds it.
+
+use arrow_array::{Array, RecordBatch};
+use arrow_schema::{DataType, TimeUnit};
+use drillsim::record::{
+    own_column, Mapping, RecordChannel, Sample, CHANNELS, DEFAULT_TIME_COLUMNS,
+};
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
+use std::path::Path;
+
+/// A Parquet record being read.
+pub struct ParquetRecord {
+    file: String,
+    batches: ParquetRecordBatchReader,
+    batch: Option<RecordBatch>,
+    row: usize,
+    /// Rows before the current batch.
+    offset: u64,
+    time_column: String,
+    time_factor: f64,
+    /// (column name, channel index, SI factor).
+    columns: Vec<(String, usize, f64)>,
+    mapping: Mapping,
+    last: Option<f64>,
+    /// The first timestamp (s since 1970), for a timestamp time column.
+    origin: Option<f64>,
+}
+
+/// Whether a path names a Parquet file (by its extension).
+pub fn is_parquet(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet") || e.eq_ignore_ascii_case("pq"))
+}
+
+impl ParquetRecord {
+    /// Opens `path` and finds the mapped columns (no mapping: drillsim's own).
+    pub fn open(path: &Path, mapping: &Mapping) -> anyhow::Result<ParquetRecord> {
+        let file = path.display().to_string();
+        let f = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(f)
+            .map_err(|e| anyhow::anyhow!("{file}: not a readable Parquet file: {e}"))?;
+        let names: Vec<String> = builder
+            .schema()
+            .fields()
+            .iter()
+            .map(|f| f.name().clone())
+            .collect();
+        let found = names.join(", ");
+        let has = |n: &str| names.iter().any(|x| x == n);
+        let mapping = if mapping.channels.is_empty() && mapping.time.column.is_none() {
+            let own: Vec<RecordChannel> = RecordChannel::ALL
+                .into_iter()
+                .filter(|&c| has(&own_column(c)))
+                .collect();
+            if own.is_empty() || !has("time_s") {
+                anyhow::bail!("{file}: no mapping given and the columns are not drillsim's own record's (time_s, table_speed_rad_s, …; found: {found}): map them with --map");
+            }
+            Mapping::own(&own)
+        } else {
+            mapping.clone()
+        };
+        let time_column = match &mapping.time.column {
+            Some(c) if has(c) => c.clone(),
+            Some(c) => anyhow::bail!("{file}: no time column `{c}` (columns: {found})"),
+            None => DEFAULT_TIME_COLUMNS
+                .iter()
+                .find(|c| has(c))
+                .map(|c| c.to_string())
+                .ok_or_else(|| anyhow::anyhow!("{file}: no time column: none is called {} (columns: {found}); name it with --map time=COLUMN:UNIT", DEFAULT_TIME_COLUMNS.join(", ")))?,
+        };
+        let mut columns = vec![];
+        for c in &mapping.channels {
+            if !has(&c.column) {
+                anyhow::bail!(
+                    "{file}: no column `{}` for {} (columns: {found})",
+                    c.column,
+                    c.channel.name()
+                );
+            }
+            columns.push((c.column.clone(), c.channel.index(), c.unit.factor));
+        }
+        let batches = builder
+            .with_batch_size(8192)
+            .build()
+            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        Ok(ParquetRecord {
+            file,
+            batches,
+            batch: None,
+            row: 0,
+            offset: 0,
+            time_column,
+            time_factor: mapping.time.unit.factor,
+            columns,
+            mapping,
+            last: None,
+            origin: None,
+        })
+    }
+
+    /// The mapping read.
+    pub fn mapping(&self) -> &Mapping {
+        &self.mapping
+    }
+
+    /// The next sample; false at the end.
+    pub fn next_sample(&mut self, out: &mut Sample) -> anyhow::Result<bool> {
+        loop {
+            if let Some(b) = &self.batch {
+                if self.row < b.num_rows() {
+                    break;
+                }
+                self.offset += b.num_rows() as u64;
+            }
+            match self.batches.next() {
+                None => return Ok(false),
+                Some(b) => {
+                    self.batch = Some(b.map_err(|e| anyhow::anyhow!("{}: {e}", self.file))?);
+                    self.row = 0;
+                }
+            }
+        }
+        let b = self.batch.as_ref().expect("a batch");
+        let k = self.row;
+        let line = self.offset + k as u64 + 1;
+        let err = |column: &str, message: String| {
+            anyhow::anyhow!("{}: row {line}, column `{column}`: {message}", self.file)
+        };
+        let tcol = b.column_by_name(&self.time_column).expect("found at open");
+        let (t, stamp) = match value(tcol.as_ref(), k) {
+            Value::Number(v) if v.is_finite() => (v * self.time_factor, false),
+            Value::Seconds(v) => (v, true),
+            Value::Missing | Value::Number(_) => {
+                return Err(err(
+                    &self.time_column,
+                    "no time (null or not finite)".into(),
+                ))
+            }
+            Value::Unsupported(ty) => {
+                return Err(err(
+                    &self.time_column,
+                    format!("a {ty} column; times are numbers or timestamps"),
+                ))
+            }
+        };
+        let t = if stamp {
+            t - *self.origin.get_or_insert(t)
+        } else {
+            t
+        };
+        if let Some(prev) = self.last {
+            if t <= prev {
+                let how = if t == prev {
+                    "repeats"
+                } else {
+                    "is earlier than"
+                };
+                return Err(err(
+                    &self.time_column,
+                    format!("time {t} s {how} the row before's ({prev} s): times must increase"),
+                ));
+            }
+        }
+        self.last = Some(t);
+        out.t = t;
+        out.values = [f64::NAN; CHANNELS];
+        for (name, ch, factor) in &self.columns {
+            let col = b.column_by_name(name).expect("found at open");
+            match value(col.as_ref(), k) {
+                Value::Number(v) if v.is_finite() => out.values[*ch] = v * factor,
+                Value::Number(v) if v.is_nan() => {}
+                Value::Missing => {}
+                Value::Number(v) => return Err(err(name, format!("{v} is not a finite number"))),
+                Value::Seconds(_) | Value::Unsupported(_) => {
+                    return Err(err(
+                        name,
+                        format!("a {} column; channels are numbers", col.data_type()),
+                    ))
+                }
+            }
+        }
+        self.row += 1;
+        Ok(true)
+    }
+}
+
+enum Value {
+    Number(f64),
+    /// A timestamp, seconds since 1970.
+    Seconds(f64),
+    Missing,
+    Unsupported(DataType),
+}
+
+fn value(col: &dyn Array, k: usize) -> Value {
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::*;
+    if col.is_null(k) {
+        return Value::Missing;
+    }
+    match col.data_type() {
+        DataType::Float64 => Value::Number(col.as_primitive::<Float64Type>().value(k)),
+        DataType::Float32 => Value::Number(col.as_primitive::<Float32Type>().value(k) as f64),
+        DataType::Int64 => Value::Number(col.as_primitive::<Int64Type>().value(k) as f64),
+        DataType::Int32 => Value::Number(col.as_primitive::<Int32Type>().value(k) as f64),
+        DataType::UInt32 => Value::Number(col.as_primitive::<UInt32Type>().value(k) as f64),
+        DataType::Timestamp(unit, _) => {
+            let (v, scale) = match unit {
+                TimeUnit::Second => (col.as_primitive::<TimestampSecondType>().value(k), 1.0),
+                TimeUnit::Millisecond => (
+                    col.as_primitive::<TimestampMillisecondType>().value(k),
+                    1e-3,
+                ),
+                TimeUnit::Microsecond => (
+                    col.as_primitive::<TimestampMicrosecondType>().value(k),
+                    1e-6,
+                ),
+                TimeUnit::Nanosecond => {
+                    (col.as_primitive::<TimestampNanosecondType>().value(k), 1e-9)
+                }
+            };
+            Value::Seconds(v as f64 * scale)
+        }
+        other => Value::Unsupported(other.clone()),
+    }
+}
