@@ -512,6 +512,141 @@ fn soft_speed_gains(scenario: &PyScenario) -> PyResult<(f64, f64)> {
     Ok(drillsim::sim::soft_speed_gains(&p))
 }
 
+/// What `replay` returns: the rows (`drillsim::replay::COLUMNS`), the summary as JSON and
+/// the events.
+type ReplayOut = (Vec<String>, Py<PyBytes>, String, Vec<(f64, String, String)>);
+
+/// Replays the samples `next` yields through the scenario's observer.
+fn replay_samples(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    mapping: &drillsim::record::Mapping,
+    window: Option<(f64, f64)>,
+    mut next: impl FnMut(&mut drillsim::record::Sample) -> Result<bool, String>,
+) -> PyResult<ReplayOut> {
+    use drillsim::replay::{Replay, Window, COLUMNS};
+    let model = Drillstring::new(&scenario.inner).map_err(|e| value_error(&e))?;
+    let window = window.map_or_else(Window::default, |(a, b)| Window {
+        start_s: a,
+        end_s: b,
+    });
+    let mut replay = Replay::new(model.params(), mapping, window).map_err(|e| value_error(&e))?;
+    let mut data: Vec<f64> = vec![];
+    let mut events = vec![];
+    let mut sample = drillsim::record::Sample::empty(0.0);
+    while next(&mut sample).map_err(PyValueError::new_err)? {
+        replay.push(&sample, &mut |row, evs| {
+            data.extend_from_slice(&row.values);
+            events.extend(
+                evs.iter()
+                    .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone())),
+            );
+        });
+    }
+    let summary = replay.finish().map_err(|e| value_error(&e))?;
+    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_ne_bytes()).collect();
+    Ok((
+        COLUMNS.iter().map(|c| c.to_string()).collect(),
+        PyBytes::new(py, &bytes).unbind(),
+        erased::Json::json(&summary),
+        events,
+    ))
+}
+
+/// The observer on a CSV record file (`drillsim replay`).
+#[pyfunction]
+#[pyo3(signature = (scenario, path, mapping, window=None))]
+fn replay_file(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    path: &str,
+    mapping: Vec<String>,
+    window: Option<(f64, f64)>,
+) -> PyResult<ReplayOut> {
+    let m = drillsim::record::Mapping::parse(&mapping).map_err(|e| value_error(&e))?;
+    let mut reader = drillsim::record::reader::open(std::path::Path::new(path), &m, None)
+        .map_err(|e| value_error(&e))?;
+    let m = reader.mapping().clone();
+    replay_samples(py, scenario, &m, window, |s| {
+        reader.next_sample(s).map_err(|e| e.to_string())
+    })
+}
+
+/// The observer on columns in memory (a DataFrame's): names and equal-length arrays.
+#[pyfunction]
+#[pyo3(signature = (scenario, names, columns, mapping, window=None))]
+fn replay_columns(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    names: Vec<String>,
+    columns: Vec<Vec<f64>>,
+    mapping: Vec<String>,
+    window: Option<(f64, f64)>,
+) -> PyResult<ReplayOut> {
+    use drillsim::record::{own_column, Mapping, RecordChannel, DEFAULT_TIME_COLUMNS};
+    let m = Mapping::parse(&mapping).map_err(|e| value_error(&e))?;
+    let find = |n: &str| names.iter().position(|x| x == n);
+    let found = names.join(", ");
+    let m = if m.channels.is_empty() && m.time.column.is_none() {
+        let own: Vec<RecordChannel> = RecordChannel::ALL
+            .into_iter()
+            .filter(|&c| find(&own_column(c)).is_some())
+            .collect();
+        Mapping::own(&own)
+    } else {
+        m
+    };
+    let time = match &m.time.column {
+        Some(c) => find(c),
+        None => DEFAULT_TIME_COLUMNS.iter().find_map(|c| find(c)),
+    }
+    .ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "no time column (columns: {found}); map it with time=COLUMN:UNIT"
+        ))
+    })?;
+    let mut cols = vec![];
+    for c in &m.channels {
+        let k = find(&c.column).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "no column `{}` for {} (columns: {found})",
+                c.column,
+                c.channel.name()
+            ))
+        })?;
+        cols.push((k, c.channel.index(), c.unit.factor));
+    }
+    let n = columns.first().map_or(0, Vec::len);
+    if columns.iter().any(|c| c.len() != n) || columns.len() != names.len() {
+        return Err(PyValueError::new_err("columns of unequal length"));
+    }
+    let factor = m.time.unit.factor;
+    let mut row = 0;
+    let mut last = f64::NEG_INFINITY;
+    replay_samples(py, scenario, &m, window, |s| {
+        if row >= n {
+            return Ok(false);
+        }
+        let t = columns[time][row] * factor;
+        if !(t.is_finite() && t > last) {
+            return Err(format!(
+                "row {row}: time {t} s does not increase from the row before's ({last} s)"
+            ));
+        }
+        last = t;
+        s.t = t;
+        s.values = [f64::NAN; drillsim::record::CHANNELS];
+        for &(k, ch, f) in &cols {
+            let v = columns[k][row];
+            if v.is_finite() {
+                s.values[ch] = v * f;
+            }
+        }
+        row += 1;
+        Ok(true)
+    })
+}
+
 #[pymodule]
 fn _drillsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
@@ -524,5 +659,7 @@ fn _drillsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stability, m)?)?;
     m.add_function(wrap_pyfunction!(lqr_gains, m)?)?;
     m.add_function(wrap_pyfunction!(threshold, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_file, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_columns, m)?)?;
     Ok(())
 }

@@ -277,3 +277,43 @@ def test_the_analyses_have_the_cli_meanings():
     assert m["torsional"]["omega_rad_s"][0] > 0
     th = drillsim.threshold(s)
     assert 40.0 < th["threshold"] < 50.0
+
+
+def test_replay_a_record_from_a_file_and_from_columns_like_the_cli(tmp_path):
+    run = tmp_path / "run"
+    subprocess.run(
+        [str(CLI), "run", "fig10-observer", "--set", "simulation.duration_s=8",
+         "--set", "simulation.metrics_window_s=4", "--quiet", "--out", str(run)],
+        check=True,
+    )
+    record = run / "record.csv"
+    subprocess.run(
+        [str(CLI), "replay", str(record), "--scenario", "fig10-observer", "-q",
+         "--out", str(tmp_path / "cli")],
+        check=True,
+    )
+    s = drillsim.Scenario.from_file(str(ROOT / "scenarios" / "fig10-observer.toml"))
+    from_file = drillsim.replay(record, s)
+    cli = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert from_file.summary["estimates"] == cli["estimates"]
+    assert from_file.summary["score"] == cli["score"]
+    # Columns in memory (a DataFrame's), mapped by a dict, give the same estimates.
+    import csv
+
+    with open(record) as f:
+        rows = list(csv.reader(f))
+    columns = {name: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
+    rpm = columns["table_speed_rad_s"] * 30 / np.pi
+    data = {"TIME": columns["time_s"], "RPM": rpm, "I": columns["current_a"],
+            "V": columns["voltage_v"], "HKLD": columns["hook_load_n"] / 1e3,
+            "VB": columns["block_speed_m_s"]}
+    mapping = {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A", "voltage": "V:V",
+               "hook_load": "HKLD:kN", "block_speed": "VB:m/s"}
+    mem = drillsim.replay(data, s, mapping)
+    a = from_file.timeseries["bit_speed_est_rad_s"]
+    b = mem.timeseries["bit_speed_est_rad_s"]
+    assert a.shape == b.shape and np.max(np.abs(a - b)) < 1e-6
+    assert "score" in mem.summary and mem.summary["score"] is None
+    with pytest.raises(ValueError, match="hook load"):
+        drillsim.replay({"TIME": [0.0, 0.01], "RPM": [1.0, 1.0], "I": [1.0, 1.0]}, s,
+                        {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A"})

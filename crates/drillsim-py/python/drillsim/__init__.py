@@ -33,6 +33,8 @@ __all__ = [
     "stability",
     "lqr_gains",
     "threshold",
+    "replay",
+    "ReplayResult",
 ]
 
 
@@ -124,6 +126,48 @@ def run(
     of a RuntimeError that gives the simulated time). The GIL is released while the
     simulation runs, so threads and process pools run cases in parallel."""
     return RunResult(_drillsim.run(scenario._inner, controller, rate_hz))
+
+
+class ReplayResult:
+    """The observer on a record: `timeseries` (column name → NumPy array, the columns of
+    `drillsim replay`'s timeseries.csv), `summary` (its summary.json: sources, window,
+    estimated metrics, scores against a recorded bit speed) and `events`."""
+
+    def __init__(self, raw):
+        columns, data, summary, events = raw
+        data = np.frombuffer(data, dtype=np.float64).reshape(-1, len(columns))
+        self.timeseries = {c: data[:, k].copy() for k, c in enumerate(columns)}
+        self.summary = json.loads(summary)
+        self.events = [dict(time_s=t, kind=k, detail=d) for t, k, d in events]
+
+    def to_pandas(self):
+        """The time series as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.timeseries)
+
+
+def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optional[tuple] = None) -> ReplayResult:
+    """Runs the scenario's observer on a recorded log (docs/recorded-data.md), as
+    `drillsim replay` does. `record` is a CSV file's path, a pandas DataFrame or a dict of
+    column name → array; `mapping` is a dict of channel → "COLUMN:UNIT[:FILL]" (e.g.
+    {"table_speed": "TopRPM:rpm", "hook_load": "HKLD:klbf", "time": "TIME:s"}) or a list of
+    "CHANNEL=COLUMN:UNIT" strings; None reads drillsim's own record columns (a run's
+    record.csv). `window` = (start_s, end_s) for the metrics and scores."""
+    if mapping is None:
+        entries = []
+    elif isinstance(mapping, dict):
+        entries = [f"{k}={v}" for k, v in mapping.items()]
+    else:
+        entries = list(mapping)
+    win = None if window is None else (float(window[0]), float(window[1]))
+    if isinstance(record, (str, bytes)) or hasattr(record, "__fspath__"):
+        import os
+
+        return ReplayResult(_drillsim.replay_file(scenario._inner, os.fspath(record), entries, win))
+    names = [str(c) for c in record.keys()]
+    columns = [np.asarray(record[c], dtype=np.float64).tolist() for c in record.keys()]
+    return ReplayResult(_drillsim.replay_columns(scenario._inner, names, columns, entries, win))
 
 
 class Stepper:

@@ -59,3 +59,16 @@ def threshold(
     tolerance: float = ...,
     simulated: bool = ...,
 ) -> dict: ...
+
+class ReplayResult:
+    timeseries: dict[str, np.ndarray]
+    summary: dict
+    events: list[dict]
+    def to_pandas(self) -> Any: ...
+
+def replay(
+    record: Any,
+    scenario: Scenario,
+    mapping: dict[str, str] | list[str] | None = ...,
+    window: tuple[float, float] | None = ...,
+) -> ReplayResult: ...
