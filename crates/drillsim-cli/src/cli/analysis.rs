@@ -410,11 +410,27 @@ pub fn threshold(
         "simulated" => Criterion::Simulated,
         _ => anyhow::bail!("--criterion '{criterion}': expected linear or simulated"),
     };
+    let no_set_point = |kind: &str| {
+        anyhow::anyhow!(
+            "--drives: the {kind} drive imposes a record and has no speed set point: a threshold speed means nothing for it"
+        )
+    };
     let mut scenarios = vec![];
     match drives {
-        None => scenarios.push((base.drive.label().to_string(), base.clone())),
+        None => {
+            anyhow::ensure!(
+                base.drive.has_set_point(),
+                "the scenario's {} drive imposes a record and has no speed set point: a threshold speed means nothing for it (choose drives with --drives)",
+                base.drive.name()
+            );
+            scenarios.push((base.drive.label().to_string(), base.clone()))
+        }
         Some(list) => {
             for kind in list.split(',').map(str::trim) {
+                if drillsim::drives::DriveSpec::default_of(kind).is_some_and(|d| !d.has_set_point())
+                {
+                    return Err(no_set_point(kind));
+                }
                 let mut s = base.clone();
                 // `lqr-observer`: the LQR fed by the observer, with the scenario's
                 // [observer] settings, switched on.

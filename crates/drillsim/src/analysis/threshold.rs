@@ -97,6 +97,15 @@ pub fn threshold(
     if c == Criterion::Linear && !field.starts_with("operation.") {
         return Err(ThresholdError::NotLinearisable(field.into()));
     }
+    if !s.drive.has_set_point() {
+        return Err(ThresholdError::Scenario(
+            crate::scenario::ScenarioError::Invalid {
+                field: "drive.kind".into(),
+                value: format!("\"{}\"", s.drive.name()),
+                rule: "imposes a record, not a speed set point: a threshold speed means nothing for it (search with a drive that has a set point)".into(),
+            },
+        ));
+    }
     let invalid = |field: &str, value: f64, rule: String| {
         ThresholdError::Scenario(crate::scenario::ScenarioError::Invalid {
             field: field.into(),

@@ -18,6 +18,7 @@
 pub mod conventional;
 pub mod lqr;
 pub mod motor_torque;
+pub mod recorded;
 pub mod registry;
 pub mod strs;
 pub mod z_torque;
@@ -275,6 +276,31 @@ pub enum Plant {
         /// The virtual damper (N m s/rad).
         damping: f64,
     },
+    /// An imposed table speed (the command): the source drives the rotary table through a
+    /// critically damped coupling of bandwidth ω_c, the spring J_top ω_c² and the damper
+    /// 2 J_top ω_c in parallel, J_top the top node's inertia (so the table follows the
+    /// command within ω_c whatever the rig's size); no motor.
+    ImposedSpeed {
+        /// ω_c (rad/s).
+        bandwidth_rad_s: f64,
+    },
+}
+
+/// What a drive's check may know of the run it is in force over.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunSpan {
+    /// Simulation time from which the drive is in force (s): 0, or a schedule entry's.
+    pub from_s: f64,
+    /// Simulation time at which the run ends (s): `simulation.duration_s`.
+    pub to_s: f64,
+    /// The table speed the run starts with, where the drive is in force from the start
+    /// (rad/s): ω_d from steady drilling, 0 from rest; `None` for a schedule's drive.
+    pub start_speed_rad_s: Option<f64>,
+    /// The field the start speed comes from (`operation.rotary_speed_rad_s`, or
+    /// `initial.state` from rest).
+    pub start_field: &'static str,
+    /// `measurement.drive_rate_hz`: > 0 when the drive is sampled.
+    pub drive_rate_hz: f64,
 }
 
 /// The checks a drive's fields go through; the scenario's validation implements it, so a
@@ -367,6 +393,16 @@ pub trait DriveKind:
     type Law: DriveLaw;
     /// Checks the fields (named `{prefix}.{field}`).
     fn check(&self, c: &mut dyn FieldCheck, prefix: &str);
+    /// Checks what depends on the run (a recorded drive's record must span it); called
+    /// after [`check`](Self::check).
+    fn check_run(&self, _c: &mut dyn FieldCheck, _prefix: &str, _run: &RunSpan) {}
+    /// Makes the drive's relative paths relative to the scenario file's folder `dir`.
+    fn resolve_paths(&mut self, _dir: &std::path::Path) {}
+    /// Whether it follows the operation's speed set point (`operation.rotary_speed_rad_s`,
+    /// the schedule's): a recorded drive imposes its record instead.
+    fn has_set_point(&self) -> bool {
+        true
+    }
     /// What it acts through.
     fn plant(&self) -> Plant {
         Plant::Motor

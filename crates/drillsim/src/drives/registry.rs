@@ -8,7 +8,7 @@
 
 use super::{
     DesignContext, DriveInput, DriveKind, DriveLaw, DriveOutput, FieldCheck, Limits, Measurements,
-    Plant, MAX_FILTERS,
+    Plant, RunSpan, MAX_FILTERS,
 };
 use crate::linalg::care::CareError;
 
@@ -73,12 +73,24 @@ macro_rules! registry {
             pub fn check(&self, c: &mut dyn FieldCheck, prefix: &str) {
                 match self { $(DriveSpec::$variant(k) => k.check(c, prefix),)* }
             }
+            /// Checks what depends on the run (a record's span), named `{prefix}.{field}`.
+            pub fn check_run(&self, c: &mut dyn FieldCheck, prefix: &str, run: &RunSpan) {
+                match self { $(DriveSpec::$variant(k) => k.check_run(c, prefix, run),)* }
+            }
+            /// Makes the drive's relative paths (a record) relative to the folder `dir`.
+            pub fn resolve_paths(&mut self, dir: &std::path::Path) {
+                match self { $(DriveSpec::$variant(k) => k.resolve_paths(dir),)* }
+            }
+            /// Whether the drive follows the operation's speed set point.
+            pub fn has_set_point(&self) -> bool {
+                match self { $(DriveSpec::$variant(k) => k.has_set_point(),)* }
+            }
             /// What the drive acts through.
             pub fn plant(&self) -> Plant {
                 match self { $(DriveSpec::$variant(k) => k.plant(),)* }
             }
-            /// Whether the drive acts through the DC motor (else through the STRS speed
-            /// source).
+            /// Whether the drive acts through the DC motor (else through a speed source:
+            /// the STRS's, or a recorded speed).
             pub fn uses_motor(&self) -> bool {
                 self.plant() == Plant::Motor
             }
@@ -172,6 +184,9 @@ registry! {
     /// Z-Torque: a stiff speed loop whose set point the string torque over the pipe's
     /// impedance corrects, so the top absorbs the torsional wave.
     ZTorque = "z-torque" => super::z_torque::ZTorque,
+    /// A recorded top drive: the record's table speed (through an ideal speed source) or
+    /// motor voltage imposed on the model.
+    Recorded = "recorded" => super::recorded::Recorded,
 }
 
 /// The error of a section that did not read, naming the field: the one that fails alone

@@ -248,26 +248,54 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     let c_rt = g.damper("rotary table damping", mo.table_damping_n_m_s);
     g.bond(table, c_rt);
 
-    if let crate::drives::Plant::SpeedSource {
-        stiffness: stiffness_n_m_rad,
-        damping: damping_n_m_s_rad,
-    } = s.drive.plant()
-    {
-        // ---- Top drive: STRS virtual elements (Fig. 8 d) ----
+    // A speed source in series with a spring and a damper in parallel on the table: the
+    // STRS's virtual elements, or the stiff coupling through which a recorded speed is
+    // imposed (the spring's wind-up is the source's angle less the table's).
+    let speed_source = match s.drive.plant() {
+        crate::drives::Plant::SpeedSource { stiffness, damping } => Some((
+            stiffness,
+            damping,
+            [
+                "STRS speed set point",
+                "STRS wind-up rate",
+                "STRS virtual elements",
+                "STRS virtual spring",
+                "STRS virtual damper",
+            ],
+        )),
+        crate::drives::Plant::ImposedSpeed { bandwidth_rad_s: w } => {
+            // Critically damped at ω_c on the top node's inertia.
+            let j = p.top_node_inertia_kg_m2();
+            Some((
+                j * w * w,
+                2.0 * j * w,
+                [
+                    "recorded table speed",
+                    "recorded speed coupling rate",
+                    "recorded speed coupling",
+                    "recorded speed coupling spring",
+                    "recorded speed coupling damper",
+                ],
+            ))
+        }
+        crate::drives::Plant::Motor => None,
+    };
+    if let Some((stiffness_n_m_rad, damping_n_m_s_rad, names)) = speed_source {
+        // ---- Top drive: STRS virtual elements (Fig. 8 d), or a recorded speed ----
         // An ideal speed source (the set point, an external input) in series with the
-        // virtual spring and damper in parallel, on the rotary table.
+        // spring and damper in parallel, on the rotary table.
         let source = g.sf(
-            "STRS speed set point",
+            names[0],
             Source::Scaled(1.0, Signal::External(external::DRIVE)),
         );
-        let rel = g.zero("STRS wind-up rate");
+        let rel = g.zero(names[1]);
         g.bond(source, rel);
         h.drive_bond = g.bond(rel, table);
-        let comp = g.one("STRS virtual elements");
+        let comp = g.one(names[2]);
         g.bond(rel, comp);
-        let ks = g.spring("STRS virtual spring", stiffness_n_m_rad);
+        let ks = g.spring(names[3], stiffness_n_m_rad);
         g.bond(comp, ks);
-        let cs = g.damper("STRS virtual damper", damping_n_m_s_rad);
+        let cs = g.damper(names[4], damping_n_m_s_rad);
         g.bond(comp, cs);
         h.strs_spring = Some(ks);
     } else {

@@ -68,6 +68,12 @@ pub fn fields_of(name: &str) -> Vec<String> {
             "drive.current_loop_rad_s",
         ],
         "STRS virtual spring" => &["drive.stiffness_n_m_rad", "drive.damping_n_m_s_rad"],
+        // Critically damped at ω_c on the top node's inertia.
+        "recorded speed coupling spring" => &[
+            "motor.table_inertia_kg_m2",
+            "motor.rotor_inertia_kg_m2",
+            "motor.gear_ratio",
+        ],
         "rock face offset" => &[
             "rock.rgd_yield_damping_n_s_m",
             "rock.rgd_intrinsic_energy_pa",

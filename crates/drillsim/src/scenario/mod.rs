@@ -687,6 +687,13 @@ impl Scenario {
         let mut s = Self::from_toml(&text, &name)?;
         if let Some(dir) = path.parent() {
             s.well.resolve_paths(dir);
+            // A recorded drive's record, as the survey file.
+            s.drive.resolve_paths(dir);
+            for e in &mut s.schedule {
+                if let Some(d) = &mut e.drive {
+                    d.resolve_paths(dir);
+                }
+            }
         }
         Ok(s)
     }

@@ -363,6 +363,15 @@ fn check_drive(c: &mut Checker, p: &str, drive: &DriveSpec) {
     drive.check(c, p);
 }
 
+/// What to use instead of an ideal speed source where the DC motor is needed.
+fn speed_source_hint(d: &DriveSpec, strs: &'static str) -> &'static str {
+    match d.name() {
+        "strs" => strs,
+        "recorded" => " (impose the recorded voltage instead: drive.imposes = \"voltage\")",
+        _ => "",
+    }
+}
+
 impl crate::drives::FieldCheck for Checker {
     fn fail(&mut self, field: &str, value: String, rule: &str) {
         Checker::fail(self, field, value, rule)
@@ -488,7 +497,11 @@ fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::Well
         c.fail(
             "observer.enabled",
             true,
-            "the observer models the DC motor; drive.kind = \"strs\" has none (use \"strs-motor\")",
+            &format!(
+                "the observer models the DC motor; drive.kind = \"{}\" has none{}",
+                s.drive.name(),
+                speed_source_hint(&s.drive, " (use \"strs-motor\")")
+            ),
         );
     }
     c.range("observer.rate_hz", o.rate_hz, 1.0, 1e4);
@@ -599,7 +612,11 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
             c.fail(
                 field,
                 v,
-                "applies to drives through the DC motor; drive.kind = \"strs\" is an ideal speed source (use \"strs-motor\" for STRS with limits)",
+                &format!(
+                    "applies to drives through the DC motor; drive.kind = \"{}\" is an ideal speed source{}",
+                    s.drive.name(),
+                    speed_source_hint(&s.drive, " (use \"strs-motor\" for STRS with limits)")
+                ),
             );
         }
     }
@@ -621,6 +638,8 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
     // End of the last ramp of each set point: rotary speed, hook (WOB, hook speed, hook
     // mode), mud flow.
     let mut busy = [(0.0, usize::MAX); 3];
+    // The drive in force at each entry: a speed set point means nothing to one without.
+    let mut in_force = &s.drive;
     for (k, e) in s.schedule.iter().enumerate() {
         let f = |name: &str| format!("schedule[{k}].{name}");
         if !(e.at_s.is_finite() && e.at_s >= 0.0) {
@@ -715,11 +734,37 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
         }
         if let Some(d) = &e.drive {
             check_drive(c, &f("drive"), d);
+            if duration.is_finite() && duration > 0.0 {
+                d.check_run(
+                    c,
+                    &f("drive"),
+                    &crate::drives::RunSpan {
+                        from_s: e.at_s,
+                        to_s: duration,
+                        start_speed_rad_s: None,
+                        start_field: "",
+                        drive_rate_hz: s.measurement.drive_rate_hz,
+                    },
+                );
+            }
             if !d.uses_motor() || ideal_strs {
                 c.fail(
                     &f("drive.kind"),
                     d.name(),
-                    &format!("a drive switch goes between drives through the DC motor ({}); the ideal \"strs\" is another plant, use \"strs-motor\"", crate::drives::DriveSpec::motor_kinds()),
+                    &format!("a drive switch goes between drives through the DC motor ({}); an ideal speed source (\"strs\", \"recorded\" imposing the table speed) is another plant, use \"strs-motor\" for STRS", crate::drives::DriveSpec::motor_kinds()),
+                );
+            }
+            in_force = d;
+        }
+        if let Some(w) = e.rotary_speed_rad_s {
+            if !in_force.has_set_point() {
+                c.fail(
+                    &f("rotary_speed_rad_s"),
+                    w,
+                    &format!(
+                        "changes nothing: the {} drive in force imposes its record, not a speed set point",
+                        in_force.name()
+                    ),
                 );
             }
         }
@@ -1281,6 +1326,30 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
                 "is longer than the run (simulation.duration_s = {}): the metrics are taken over the last metrics_window_s of it",
                 short(sim.duration_s)
             ),
+        );
+    }
+    // The drive's checks that depend on the run (a record must span it), once the run's
+    // length is known to be a duration.
+    if sim.duration_s.is_finite() && sim.duration_s > 0.0 {
+        let steady = s.initial.state == super::InitialKind::Steady;
+        s.drive.check_run(
+            &mut c,
+            "drive",
+            &crate::drives::RunSpan {
+                from_s: 0.0,
+                to_s: sim.duration_s,
+                start_speed_rad_s: Some(if steady {
+                    s.operation.rotary_speed_rad_s
+                } else {
+                    0.0
+                }),
+                start_field: if steady {
+                    "operation.rotary_speed_rad_s"
+                } else {
+                    "initial.state"
+                },
+                drive_rate_hz: s.measurement.drive_rate_hz,
+            },
         );
     }
     check_all_finite(&mut c, s);
