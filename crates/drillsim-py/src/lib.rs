@@ -535,13 +535,15 @@ fn replay_samples(
     let mut events = vec![];
     let mut sample = drillsim::record::Sample::empty(0.0);
     while next(&mut sample).map_err(PyValueError::new_err)? {
-        replay.push(&sample, &mut |row, evs| {
-            data.extend_from_slice(&row.values);
-            events.extend(
-                evs.iter()
-                    .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone())),
-            );
-        });
+        replay
+            .push(&sample, &mut |row, evs| {
+                data.extend_from_slice(&row.values);
+                events.extend(
+                    evs.iter()
+                        .map(|e| (e.time_s, e.kind.to_string(), e.detail.clone())),
+                );
+            })
+            .map_err(|e| value_error(&e))?;
     }
     let summary = replay.finish().map_err(|e| value_error(&e))?;
     let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_ne_bytes()).collect();

@@ -309,6 +309,8 @@ def test_replay_a_record_from_a_file_and_from_columns_like_the_cli(tmp_path):
             "VB": columns["block_speed_m_s"]}
     mapping = {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A", "voltage": "V:V",
                "hook_load": "HKLD:kN", "block_speed": "VB:m/s"}
+    data["WELL"] = np.array(["A-1"] * len(rpm))  # a text column, not mapped: left out
+    mapping["hook_load"] = "HKLD:kN:linear"
     mem = drillsim.replay(data, s, mapping)
     a = from_file.timeseries["bit_speed_est_rad_s"]
     b = mem.timeseries["bit_speed_est_rad_s"]

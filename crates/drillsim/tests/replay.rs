@@ -56,7 +56,7 @@ fn replay(
     let mut rows = vec![];
     let mut s = Sample::empty(0.0);
     while reader.next_sample(&mut s).unwrap() {
-        replay.push(&s, &mut |row, _| rows.push(*row));
+        replay.push(&s, &mut |row, _| rows.push(*row)).unwrap();
     }
     (rows, replay.finish().unwrap())
 }
@@ -293,9 +293,110 @@ fn a_window_outside_the_record_is_refused() {
         let mut replay = Replay::new(model.params(), &mapping, w).unwrap();
         let mut s = Sample::empty(0.0);
         while reader.next_sample(&mut s).unwrap() {
-            replay.push(&s, &mut |_, _| {});
+            replay.push(&s, &mut |_, _| {}).unwrap();
         }
         let e = replay.finish().unwrap_err().to_string();
         assert!(e.contains(says), "{e}");
     }
+}
+
+/// A steady synthetic log at 100 Hz: table 15 rad/s, 250 A, 958 kN, and the block's
+/// position (falling 1 cm/s) every `block_every` rows, from t0 with a gap after `gap_at`.
+fn steady_log(t0: f64, rows: usize, block_every: usize, gap: Option<(usize, f64)>) -> String {
+    let mut text = String::from("time,W,I,H,B\n");
+    let mut t = t0;
+    for k in 0..rows {
+        if let Some((at, len)) = gap {
+            if k == at {
+                t += len;
+            }
+        }
+        let b = if k % block_every == 0 {
+            format!("{}", 30.0 - 0.01 * (t - t0))
+        } else {
+            String::new()
+        };
+        text += &format!("{t},15,250,958000,{b}\n");
+        t += 0.01;
+    }
+    text
+}
+
+fn steady_mapping() -> Mapping {
+    Mapping::parse(&[
+        "table_speed=W:rad/s",
+        "current=I:A",
+        "hook_load=H:N",
+        "block_position=B:m",
+    ])
+    .unwrap()
+}
+
+fn push_all(
+    model: &Drillstring,
+    text: &str,
+    window: Window,
+) -> Result<(Vec<Row>, Replay), drillsim::replay::ReplayError> {
+    let m = steady_mapping();
+    let mut reader = RecordReader::new("log.csv".into(), text.as_bytes(), &m, None).unwrap();
+    let mut replay = Replay::new(model.params(), &m, window).unwrap();
+    let mut rows = vec![];
+    let mut s = Sample::empty(0.0);
+    while reader.next_sample(&mut s).unwrap() {
+        replay.push(&s, &mut |row, _| rows.push(*row))?;
+    }
+    Ok((rows, replay))
+}
+
+#[test]
+fn a_slow_channel_is_differentiated_between_its_own_samples() {
+    let (model, _) = observer_run(6.0, &[]);
+    // The block's position once a second, the rest at 100 Hz.
+    let (rows, _) = push_all(&model, &steady_log(0.0, 500, 100, None), Window::default()).unwrap();
+    let k = COLUMNS
+        .iter()
+        .position(|c| *c == "block_speed_m_s")
+        .unwrap();
+    for r in rows.iter().filter(|r| r.values[0] > 1.05) {
+        assert!(
+            (r.values[k] - 0.01).abs() < 1e-9,
+            "t = {}: {}",
+            r.values[0],
+            r.values[k]
+        );
+    }
+}
+
+#[test]
+fn a_gap_restarts_the_observer_and_a_clock_that_cannot_tick_is_refused() {
+    let (model, _) = observer_run(6.0, &[]);
+    let (rows, replay) = push_all(
+        &model,
+        &steady_log(0.0, 400, 1, Some((200, 30.0))),
+        Window::default(),
+    )
+    .unwrap();
+    assert_eq!(replay.restarts, 1);
+    // No update inside the gap, and every sample an update.
+    assert!(!rows
+        .iter()
+        .any(|r| r.values[0] > 2.0 && r.values[0] < 31.99));
+    assert_eq!(rows.len(), 400);
+    // Unix microseconds read as seconds: one period does not move the clock.
+    let e = push_all(&model, &steady_log(1.7e15, 10, 1, None), Window::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("does not change it"), "{e}");
+    // A window after the record's end.
+    let (_, replay) = push_all(
+        &model,
+        &steady_log(0.0, 300, 1, None),
+        Window {
+            start_s: 10.0,
+            end_s: f64::INFINITY,
+        },
+    )
+    .unwrap();
+    let e = replay.finish().unwrap_err().to_string();
+    assert!(e.contains("no observer update"), "{e}");
 }

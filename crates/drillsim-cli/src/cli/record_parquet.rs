@@ -25,8 +25,9 @@ pub struct ParquetRecord {
     columns: Vec<(String, usize, f64)>,
     mapping: Mapping,
     last: Option<f64>,
-    /// The first timestamp (s since 1970), for a timestamp time column.
-    origin: Option<f64>,
+    /// The first timestamp in its column's unit, for a timestamp time column (subtracted as
+    /// an integer: seconds since 1970 as a float would lose the microseconds).
+    origin: Option<i64>,
 }
 
 /// Whether a path names a Parquet file (by its extension).
@@ -131,9 +132,9 @@ impl ParquetRecord {
             anyhow::anyhow!("{}: row {line}, column `{column}`: {message}", self.file)
         };
         let tcol = b.column_by_name(&self.time_column).expect("found at open");
-        let (t, stamp) = match value(tcol.as_ref(), k) {
-            Value::Number(v) if v.is_finite() => (v * self.time_factor, false),
-            Value::Seconds(v) => (v, true),
+        let t = match value(tcol.as_ref(), k) {
+            Value::Number(v) if v.is_finite() => v * self.time_factor,
+            Value::Stamp(v, scale) => (v - *self.origin.get_or_insert(v)) as f64 * scale,
             Value::Missing | Value::Number(_) => {
                 return Err(err(
                     &self.time_column,
@@ -146,11 +147,6 @@ impl ParquetRecord {
                     format!("a {ty} column; times are numbers or timestamps"),
                 ))
             }
-        };
-        let t = if stamp {
-            t - *self.origin.get_or_insert(t)
-        } else {
-            t
         };
         if let Some(prev) = self.last {
             if t <= prev {
@@ -171,11 +167,13 @@ impl ParquetRecord {
         for (name, ch, factor) in &self.columns {
             let col = b.column_by_name(name).expect("found at open");
             match value(col.as_ref(), k) {
-                Value::Number(v) if v.is_finite() => out.values[*ch] = v * factor,
+                // LAS's null, as the CSV reader reads it.
+                Value::Number(-999.25) => {}
+                Value::Number(v) if (v * factor).is_finite() => out.values[*ch] = v * factor,
                 Value::Number(v) if v.is_nan() => {}
                 Value::Missing => {}
                 Value::Number(v) => return Err(err(name, format!("{v} is not a finite number"))),
-                Value::Seconds(_) | Value::Unsupported(_) => {
+                Value::Stamp(..) | Value::Unsupported(_) => {
                     return Err(err(
                         name,
                         format!("a {} column; channels are numbers", col.data_type()),
@@ -190,8 +188,8 @@ impl ParquetRecord {
 
 enum Value {
     Number(f64),
-    /// A timestamp, seconds since 1970.
-    Seconds(f64),
+    /// A timestamp: its value and the seconds per unit.
+    Stamp(i64, f64),
     Missing,
     Unsupported(DataType),
 }
@@ -208,6 +206,11 @@ fn value(col: &dyn Array, k: usize) -> Value {
         DataType::Int64 => Value::Number(col.as_primitive::<Int64Type>().value(k) as f64),
         DataType::Int32 => Value::Number(col.as_primitive::<Int32Type>().value(k) as f64),
         DataType::UInt32 => Value::Number(col.as_primitive::<UInt32Type>().value(k) as f64),
+        DataType::Int16 => Value::Number(col.as_primitive::<Int16Type>().value(k) as f64),
+        DataType::Int8 => Value::Number(col.as_primitive::<Int8Type>().value(k) as f64),
+        DataType::UInt64 => Value::Number(col.as_primitive::<UInt64Type>().value(k) as f64),
+        DataType::UInt16 => Value::Number(col.as_primitive::<UInt16Type>().value(k) as f64),
+        DataType::UInt8 => Value::Number(col.as_primitive::<UInt8Type>().value(k) as f64),
         DataType::Timestamp(unit, _) => {
             let (v, scale) = match unit {
                 TimeUnit::Second => (col.as_primitive::<TimestampSecondType>().value(k), 1.0),
@@ -223,7 +226,7 @@ fn value(col: &dyn Array, k: usize) -> Value {
                     (col.as_primitive::<TimestampNanosecondType>().value(k), 1e-9)
                 }
             };
-            Value::Seconds(v as f64 * scale)
+            Value::Stamp(v, scale)
         }
         other => Value::Unsupported(other.clone()),
     }

@@ -203,7 +203,9 @@ fn replay_into(
     let mut line = String::with_capacity(512);
     line.push_str(&COLUMNS[..ncol].join(","));
     line.push('\n');
-    let mut events: Vec<Event> = vec![];
+    // Events are streamed too: a chattering detector on a day's record makes millions.
+    let mut events_file = StreamedFile::create(&dir.join("events.csv"))?;
+    let mut event_lines = String::from("time_s,kind,detail\n");
     let mut thinned = Thinned {
         rows: Vec::with_capacity(PLOT_ROWS),
         stride: 1,
@@ -235,9 +237,19 @@ fn replay_into(
                 }
                 line.clear();
             }
-            events.extend_from_slice(evs);
+            for e in evs {
+                use std::fmt::Write as _;
+                let detail = e.detail.replace('"', "\"\"");
+                let _ = writeln!(event_lines, "{},{},\"{detail}\"", e.time_s, e.kind);
+            }
+            if event_lines.len() > 1 << 14 {
+                if let Err(e) = events_file.writer().write_all(event_lines.as_bytes()) {
+                    write_error.get_or_insert(e);
+                }
+                event_lines.clear();
+            }
             thinned.push(row);
-        });
+        })?;
         if let Some(b) = &bar {
             if replay.samples.is_multiple_of(65_536) {
                 b.set_message(format!(
@@ -254,6 +266,9 @@ fn replay_into(
     if let Err(e) = series.writer().write_all(line.as_bytes()) {
         write_error.get_or_insert(e);
     }
+    if let Err(e) = events_file.writer().write_all(event_lines.as_bytes()) {
+        write_error.get_or_insert(e);
+    }
     if let Some(e) = write_error {
         anyhow::bail!(
             "cannot write '{}': {e}",
@@ -262,20 +277,19 @@ fn replay_into(
     }
     let summary = replay.finish()?;
     let json = summary_json(record, &mapping, s, &summary);
-    let events_csv = events_csv(&events);
     let title = format!("replay of {} — {}", record.display(), s.name);
     let (svg, png) = overview(&title, &thinned.rows, has_truth)?;
     let files: Vec<(PathBuf, Vec<u8>)> = vec![
-        (dir.join("events.csv"), events_csv),
         (dir.join("summary.json"), json),
         (dir.join("overview.svg"), svg.into_bytes()),
         (dir.join("overview.png"), png),
     ];
     let set: Vec<(PathBuf, &[u8])> = files.iter().map(|(p, b)| (p.clone(), &b[..])).collect();
-    crate::output::atomic::write_set_with(vec![series], &set, &[])?;
+    crate::output::atomic::write_set_with(vec![series, events_file], &set, &[])?;
     if !quiet {
         print_summary(record, &mapping, &summary);
         println!("  wrote {}", dir.join("timeseries.csv").display());
+        println!("  wrote {}", dir.join("events.csv").display());
         for (p, _) in &files {
             println!("  wrote {}", p.display());
         }
@@ -318,6 +332,13 @@ fn print_summary(record: &Path, mapping: &Mapping, s: &Summary) {
             sc.stick_f1.map_or("–".into(), |f| format!("{f:.3}"))
         );
     }
+    if s.restarts > 0 {
+        println!(
+            "  note: the observer restarted {} times after gaps longer than {} s",
+            s.restarts,
+            drillsim::replay::MAX_GAP_S
+        );
+    }
     if e.max_input_age_s > 1.0 {
         println!(
             "  note: an input was {:.2} s old at some update (a gap in the record; see input_age_s)",
@@ -351,21 +372,6 @@ fn summary_json(
     let mut v = serde_json::to_vec_pretty(&out).expect("serialisable");
     v.push(b'\n');
     v
-}
-
-fn events_csv(events: &[Event]) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(vec![]);
-    w.write_record(["time_s", "kind", "detail"])
-        .expect("in-memory write");
-    for e in events {
-        w.write_record([
-            format!("{}", e.time_s),
-            e.kind.to_string(),
-            e.detail.clone(),
-        ])
-        .expect("in-memory write");
-    }
-    w.into_inner().expect("in-memory write")
 }
 
 /// The picture: speeds (table, bit now, bit at lag drawn at the time it is of, the record's
@@ -442,7 +448,7 @@ fn follow_stream<T: std::io::Read>(
             if let Err(e) = out.write_all(line.as_bytes()) {
                 failed.get_or_insert(e);
             }
-        });
+        })?;
         if let Some(e) = failed.take() {
             // A closed pipe downstream (`| head`) ends the twin quietly.
             if e.kind() == std::io::ErrorKind::BrokenPipe {
@@ -468,6 +474,8 @@ fn follow_stream<T: std::io::Read>(
             Err(e)
         }
     })?;
+    // A stream that never gave the observer what it needs is an error, not silence.
+    replay.finish()?;
     Ok(())
 }
 

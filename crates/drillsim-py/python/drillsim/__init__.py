@@ -165,8 +165,36 @@ def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optiona
         import os
 
         return ReplayResult(_drillsim.replay_file(scenario._inner, os.fspath(record), entries, win))
-    names = [str(c) for c in record.keys()]
-    columns = [np.asarray(record[c], dtype=np.float64).tolist() for c in record.keys()]
+    # Only the mapped columns (and the time) are converted: a log's text columns stay out.
+    def column_of(entry: str) -> str:
+        rest = entry.split("=", 1)[-1]
+        parts = rest.rsplit(":", 2)
+        if len(parts) == 3 and parts[2] in ("hold", "linear"):
+            return parts[0]
+        return rest.rsplit(":", 1)[0] if ":" in rest else rest
+
+    wanted = [column_of(e) for e in entries]
+    keys = [str(c) for c in record.keys()]
+    if not entries:
+        wanted = keys
+    elif not any(e.startswith("time=") for e in entries):
+        wanted += [c for c in ("time", "TIME", "time_s", "Time") if c in keys][:1]
+    names, columns = [], []
+    for c in record.keys():
+        if str(c) not in wanted:
+            continue
+        a = np.asarray(record[c])
+        if a.dtype.kind == "M":
+            # Timestamps: seconds from the first (as integers first, so no precision is lost).
+            ns = a.astype("datetime64[ns]").astype(np.int64)
+            a = (ns - ns[0]).astype(np.float64) * 1e-9 if len(ns) else ns.astype(np.float64)
+        elif a.dtype.kind not in "iuf":
+            raise ValueError(f"column {c!r} holds {a.dtype}, not numbers or timestamps")
+        a = a.astype(np.float64)
+        if np.isinf(a).any():
+            raise ValueError(f"column {c!r} holds an infinite value")
+        names.append(str(c))
+        columns.append(a.tolist())
     return ReplayResult(_drillsim.replay_columns(scenario._inner, names, columns, entries, win))
 
 

@@ -74,8 +74,8 @@ pub struct RecordReader<R: BufRead> {
     time_column: usize,
     time_name: String,
     time_format: Option<TimeFormat>,
-    /// Whole seconds of the first timestamp (its fraction stays in the first time).
-    origin: Option<i64>,
+    /// The first timestamp: whole seconds and fraction (times count from it).
+    origin: Option<(i64, f64)>,
     /// (field index, channel index, SI factor, column name), in field order.
     columns: Vec<(usize, usize, f64, String)>,
     /// The field count of the header.
@@ -380,7 +380,15 @@ impl<R: BufRead> RecordReader<R> {
             let (k, ch, factor, _) = self.columns[i];
             let field = self.field(k);
             match parse_value(field) {
-                Ok(v) => out.values[ch] = v * factor,
+                Ok(v) if (v * factor).is_finite() || v.is_nan() => out.values[ch] = v * factor,
+                Ok(v) => {
+                    let name = self.columns[i].3.clone();
+                    return Err(self.err(
+                        self.line,
+                        Some(&name),
+                        format!("{v} overflows in SI units"),
+                    ));
+                }
                 Err(()) => {
                     let text = String::from_utf8_lossy(field).into_owned();
                     let name = self.columns[i].3.clone();
@@ -452,12 +460,13 @@ impl<R: BufRead> RecordReader<R> {
                 }
                 let (secs, frac) = timestamp(text).ok_or_else(|| bad(self, "not a number"))?;
                 self.time_format = Some(TimeFormat::Timestamp);
-                self.origin = Some(secs);
-                Ok(frac)
+                self.origin = Some((secs, frac));
+                Ok(0.0)
             }
             Some(TimeFormat::Timestamp) | None => {
                 let (secs, frac) = timestamp(text).ok_or_else(|| bad(self, "not a timestamp"))?;
-                Ok((secs - self.origin.unwrap_or(secs)) as f64 + frac)
+                let (s0, f0) = self.origin.unwrap_or((secs, frac));
+                Ok((secs - s0) as f64 + (frac - f0))
             }
         }
     }
@@ -599,8 +608,8 @@ mod tests {
     fn timestamps_are_seconds_from_the_first() {
         let text = "time,rpm\n2026-12-17T23:59:59.5Z,1\n2026-12-18 00:00:00.25,2\n";
         let s = read(text, &["table_speed=rpm:rad/s"]).unwrap();
-        assert_eq!(s[0].t, 0.5);
-        assert!((s[1].t - 1.25).abs() < 1e-12);
+        assert_eq!(s[0].t, 0.0);
+        assert!((s[1].t - 0.75).abs() < 1e-12);
         // The same instant as the second row, in another zone: refused as a repeat.
         let again = format!("{text}2026-12-18T01:00:00.25+01:00,3\n");
         let e = read(&again, &["table_speed=rpm:rad/s"])

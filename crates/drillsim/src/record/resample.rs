@@ -14,6 +14,9 @@ pub struct Resampler {
     fill: [Fill; CHANNELS],
     /// Time and value of each channel's last valid sample (NaN time: none yet).
     last: [(f64, f64); CHANNELS],
+    /// Each channel's rate between its last two valid samples (0 before the second): a
+    /// derivative of the record's own samples, not of the held values a faster clock sees.
+    rate: [f64; CHANNELS],
 }
 
 impl Resampler {
@@ -26,6 +29,7 @@ impl Resampler {
         Resampler {
             fill,
             last: [(f64::NAN, f64::NAN); CHANNELS],
+            rate: [0.0; CHANNELS],
         }
     }
 
@@ -33,9 +37,19 @@ impl Resampler {
     pub fn commit(&mut self, s: &Sample) {
         for (k, v) in s.values.iter().enumerate() {
             if !v.is_nan() {
+                let (t0, v0) = self.last[k];
+                if !t0.is_nan() && s.t > t0 {
+                    self.rate[k] = (v - v0) / (s.t - t0);
+                }
                 self.last[k] = (s.t, *v);
             }
         }
+    }
+
+    /// Channel k's rate between its last two valid samples (per second).
+    #[inline]
+    pub fn rate(&self, k: usize) -> f64 {
+        self.rate[k]
     }
 
     /// Channel k at time t (after the committed samples, before `ahead`, the next one if it
@@ -92,6 +106,7 @@ mod tests {
         let mut s2 = Sample::empty(2.0);
         s2.values[w] = 4.0;
         r.commit(&s1);
+        assert_eq!(r.rate(w), 2.0);
         assert_eq!(r.at(h, 1.5, Some(&s2)), (20.0, 0.5));
         r.commit(&s2);
         assert_eq!(r.at(h, 2.5, None), (20.0, 1.5));

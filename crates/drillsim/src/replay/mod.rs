@@ -42,6 +42,9 @@ pub enum ReplayError {
     /// The observer's design failed.
     #[error("observer design")]
     Design(#[from] crate::linalg::care::CareError),
+    /// The record's clock cannot be followed.
+    #[error("{0}")]
+    Clock(String),
     /// The scenario with the inputs a record implies does not validate.
     #[error("the observer with the record's inputs: {0}")]
     Derived(String),
@@ -189,11 +192,17 @@ struct Inputs {
     surface_torque: f64,
     hook_load: f64,
     block_speed: f64,
-    block_position: f64,
     /// The table's acceleration, low-passed (rad/s²).
     acceleration: f64,
     age: f64,
 }
+
+/// A gap in a record longer than this (s) restarts the observer after it.
+pub const MAX_GAP_S: f64 = 10.0;
+
+/// The recorded bit speed scores an update only while its last sample is at most this old
+/// (s): a downhole tool that stops is not held as the truth.
+pub const MAX_TRUTH_AGE_S: f64 = 0.5;
 
 /// Time constant of the low-pass on a voltage derived from the armature equation (s).
 pub const VOLTAGE_FILTER_S: f64 = 0.5;
@@ -222,6 +231,8 @@ pub struct Replay {
     window: Window,
     /// Samples read.
     pub samples: u64,
+    /// Restarts of the observer after a gap in the record.
+    pub restarts: u64,
     first_t: Option<f64>,
     last_t: f64,
     has_truth: bool,
@@ -341,6 +352,7 @@ impl Replay {
             score: Accumulator::new(params.observer.stick_speed_rad_s),
             window,
             samples: 0,
+            restarts: 0,
             first_t: None,
             last_t: f64::NAN,
             has_truth: mapping.has(R::BitSpeed),
@@ -354,11 +366,29 @@ impl Replay {
 
     /// Takes the record's next sample; `out` receives every update it completes (the ones
     /// due before it and at it), with the events of each.
-    pub fn push(&mut self, s: &Sample, out: &mut impl FnMut(&Row, &[Event])) {
+    pub fn push(
+        &mut self,
+        s: &Sample,
+        out: &mut impl FnMut(&Row, &[Event]),
+    ) -> Result<(), ReplayError> {
         self.samples += 1;
         self.first_t.get_or_insert(s.t);
         self.last_t = s.t;
         let snap = 1e-6 * self.period;
+        if s.t + self.period == s.t {
+            return Err(ReplayError::Clock(format!(
+                "time {} s: one observer period ({} s) does not change it in floating point; map the time column with its unit, or give times from the record's start",
+                s.t, self.period
+            )));
+        }
+        // A gap in the record longer than MAX_GAP_S: the observer restarts at this sample
+        // (held values across it would be fiction, and a clock jump of days would mean
+        // millions of updates).
+        if self.next.is_some_and(|t| s.t - t > MAX_GAP_S) {
+            self.next = None;
+            self.prev = None;
+            self.restarts += 1;
+        }
         // The updates before this sample: the channels held (or interpolated towards it).
         while let Some(t) = self.next.filter(|&t| t < s.t - snap) {
             self.update(t, Some(s), out);
@@ -373,6 +403,7 @@ impl Replay {
             Some(t) if t <= s.t + snap => self.update(s.t, None, out),
             Some(_) => {}
         }
+        Ok(())
     }
 
     fn inputs(&mut self, t: f64, ahead: Option<&Sample>) -> Inputs {
@@ -381,6 +412,7 @@ impl Replay {
         let age = self
             .aged
             .iter()
+            .filter(|&&k| r.has(k))
             .map(|&k| r.at(k, t, ahead).1)
             .fold(0.0, f64::max);
         let d = self.drive;
@@ -392,7 +424,11 @@ impl Replay {
         let table_speed = at(R::TableSpeed);
         // The table's acceleration, low-passed: a difference of noisy speed samples over one
         // period, times the drive's inertia, would swamp the torque it corrects.
-        let raw = rate(table_speed, prev.map(|p| p.table_speed));
+        let raw = if prev.is_some() {
+            r.rate(R::TableSpeed.index())
+        } else {
+            0.0
+        };
         let h = prev.map_or(0.0, |p| t - p.t);
         let acceleration = prev.map_or(0.0, |p| {
             p.acceleration + h / (DERIVATIVE_FILTER_S + h) * (raw - p.acceleration)
@@ -418,7 +454,12 @@ impl Replay {
                 // chain observer harder than its current noise, so the armature equation's
                 // voltage is low-passed.
                 let raw = d.resistance * current
-                    + d.inductance * rate(current, prev.map(|p| p.current))
+                    + d.inductance
+                        * if self.sources.current == Source::Recorded {
+                            r.rate(R::Current.index())
+                        } else {
+                            rate(current, prev.map(|p| p.current))
+                        }
                     + d.k_n * table_speed;
                 match prev {
                     Some(p) if h > 0.0 => {
@@ -428,11 +469,10 @@ impl Replay {
                 }
             }
         };
-        let block_position = at(R::BlockPosition);
         let block_speed = match self.sources.block_speed {
             Source::Recorded => at(R::BlockSpeed),
             // The position is up, the speed down.
-            Source::BlockPosition => -rate(block_position, prev.map(|p| p.block_position)),
+            Source::BlockPosition => -r.rate(R::BlockPosition.index()),
             Source::Rop => at(R::Rop),
             _ => 0.0,
         };
@@ -449,7 +489,6 @@ impl Replay {
             surface_torque,
             hook_load: at(R::HookLoad),
             block_speed,
-            block_position,
             acceleration,
             age,
         }
@@ -488,10 +527,9 @@ impl Replay {
         let events: Vec<Event> =
             crate::sim::observer_events(t, &before, &self.observer.estimates).collect();
         // The recorded bit speed at the update, held like the other channels.
-        let truth = if self.has_truth {
-            self.resampler.at(R::BitSpeed.index(), t, ahead).0
-        } else {
-            f64::NAN
+        let truth = match self.resampler.at(R::BitSpeed.index(), t, ahead) {
+            (v, age) if self.has_truth && age <= MAX_TRUTH_AGE_S => v,
+            _ => f64::NAN,
         };
         let row = self.row(&i, truth);
         if self.window.contains(t) {
@@ -557,6 +595,11 @@ impl Replay {
                 "the record ends at {last} s, before the window's end: shorten the window or give a longer record"
             )));
         }
+        if self.score.n == 0 {
+            return Err(err(format!(
+                "no observer update of the record ({first} … {last} s) falls in it"
+            )));
+        }
         if w.start_s.is_finite() && w.start_s < first - self.period {
             return Err(err(format!(
                 "the record starts at {first} s, after the window's start"
@@ -564,6 +607,7 @@ impl Replay {
         }
         Ok(Summary {
             samples: self.samples,
+            restarts: self.restarts,
             start_s: first,
             end_s: last,
             observer_rate_hz: 1.0 / self.period,
@@ -583,6 +627,8 @@ impl Replay {
 pub struct Summary {
     /// Samples read.
     pub samples: u64,
+    /// Restarts of the observer after a gap in the record.
+    pub restarts: u64,
     /// The record's first and last times (s).
     pub start_s: f64,
     /// Last time (s).
