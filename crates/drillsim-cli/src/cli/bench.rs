@@ -569,14 +569,16 @@ pub fn follow(samples: u64) -> anyhow::Result<()> {
         let updates = std::io::BufReader::with_capacity(1 << 16, stdout)
             .lines()
             .count() as u64;
-        writer
+        let written = writer
             .join()
-            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))?;
+        // The child first: its failure explains a broken pipe on the writer's side.
         let (status, peak_kb) = wait_with_peak(&mut child)?;
         let wall = started.elapsed().as_secs_f64();
         if !status {
-            anyhow::bail!("the replay child failed");
+            anyhow::bail!("the replay child failed (its message is above)");
         }
+        written?;
         println!(
             "| {rate_hz} Hz | {n} | {wall:.2} | {:.0} | {:.0} | {:.1} |",
             n as f64 / wall,

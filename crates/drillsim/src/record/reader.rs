@@ -150,17 +150,46 @@ impl<R: BufRead> RecordReader<R> {
         let header_line = r.line;
         let text = String::from_utf8_lossy(&r.buf).into_owned();
         let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+        // The separator the header uses outside quotes (a quoted name may hold a comma).
+        let outside: Vec<u8> = {
+            let mut quoted = false;
+            text.bytes()
+                .filter(|&c| {
+                    if c == b'"' {
+                        quoted = !quoted;
+                    }
+                    !quoted
+                })
+                .collect()
+        };
         r.delimiter = [b',', b';', b'\t']
             .into_iter()
-            .find(|d| text.as_bytes().contains(d))
+            .find(|d| outside.contains(d))
             .unwrap_or(b',');
-        let names: Vec<String> = text
-            .split(r.delimiter as char)
-            .map(|n| unquote(n.trim()).to_string())
+        r.buf = text.as_bytes().to_vec();
+        r.split_fields();
+        let names: Vec<String> = (0..r.bounds.len())
+            .map(|k| String::from_utf8_lossy(r.field(k)).into_owned())
             .collect();
         r.fields = names.len();
         let found = names.join(", ");
         let find = |want: &str| names.iter().position(|n| n == want);
+        // A mapped name the header has twice is ambiguous.
+        let twice = |want: &str| names.iter().filter(|n| *n == want).count() > 1;
+        let mapped = mapping
+            .channels
+            .iter()
+            .map(|c| c.column.as_str())
+            .chain(mapping.time.column.as_deref());
+        for c in mapped {
+            if twice(c) {
+                return Err(r.err(
+                    header_line,
+                    None,
+                    format!("the header has two columns called `{c}`: rename one"),
+                ));
+            }
+        }
         if mapping.channels.is_empty() && mapping.time.column.is_none() {
             // No mapping: a record drillsim wrote, every channel under its own column.
             let own: Vec<RecordChannel> = RecordChannel::ALL
@@ -480,12 +509,6 @@ impl<T: std::io::Read> RecordReader<std::io::BufReader<T>> {
     }
 }
 
-fn unquote(s: &str) -> &str {
-    s.strip_prefix('"')
-        .and_then(|s| s.strip_suffix('"'))
-        .unwrap_or(s)
-}
-
 /// A value in a mapped column: a number, or missing (NaN).
 fn parse_value(field: &[u8]) -> Result<f64, ()> {
     if field.is_empty() {
@@ -602,6 +625,17 @@ mod tests {
         assert_eq!(s[2].t, 1.0);
         assert_eq!(s[2].get(RecordChannel::SurfaceTorque), 12_500.0);
         assert!(s[2].get(RecordChannel::Wob).is_nan());
+    }
+
+    #[test]
+    fn a_quoted_header_name_may_hold_the_separator_and_a_doubled_name_is_refused() {
+        let text = "\"Torque, kN.m\";TIME;RPM\n1.5;0;60\n";
+        let s = read(text, &["time=TIME:s", "surface_torque=Torque, kN.m:kN.m"]).unwrap();
+        assert_eq!(s[0].get(RecordChannel::SurfaceTorque), 1500.0);
+        let e = read("time,rpm,rpm\n0,1,2\n", &["table_speed=rpm:rpm"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("two columns called `rpm`"), "{e}");
     }
 
     #[test]
