@@ -574,14 +574,15 @@ fn replay_file(
     })
 }
 
-/// The observer on columns in memory (a DataFrame's): names and equal-length arrays.
+/// The observer on columns in memory (a DataFrame's): names and equal-length arrays, each
+/// as the bytes of native-endian f64 (8 bytes a value, not a Python float each).
 #[pyfunction]
 #[pyo3(signature = (scenario, names, columns, mapping, window=None))]
 fn replay_columns(
     py: Python<'_>,
     scenario: &PyScenario,
     names: Vec<String>,
-    columns: Vec<Vec<f64>>,
+    columns: Vec<Vec<u8>>,
     mapping: Vec<String>,
     window: Option<(f64, f64)>,
 ) -> PyResult<ReplayOut> {
@@ -618,6 +619,14 @@ fn replay_columns(
         })?;
         cols.push((k, c.channel.index(), c.unit.factor));
     }
+    let columns: Vec<Vec<f64>> = columns
+        .iter()
+        .map(|b| {
+            b.chunks_exact(8)
+                .map(|c| f64::from_ne_bytes(c.try_into().expect("8 bytes")))
+                .collect()
+        })
+        .collect();
     let n = columns.first().map_or(0, Vec::len);
     if columns.iter().any(|c| c.len() != n) || columns.len() != names.len() {
         return Err(PyValueError::new_err("columns of unequal length"));

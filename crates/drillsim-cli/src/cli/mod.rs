@@ -368,7 +368,7 @@ pub enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
-    /// The observer on a recorded log: a rig's surface channels (CSV) in, the bit's
+    /// The observer on a recorded log: a rig's surface channels (CSV or Parquet) in, the bit's
     /// estimated speed, torque and WOB, stick-slip and bounce out, now and at the wave's lag
     /// (docs/recorded-data.md). Writes timeseries.csv, events.csv, summary.json and
     /// overview.png/svg; with --follow, one JSON line per update on standard output.

@@ -194,7 +194,7 @@ def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optiona
         if np.isinf(a).any():
             raise ValueError(f"column {c!r} holds an infinite value")
         names.append(str(c))
-        columns.append(a.tolist())
+        columns.append(np.ascontiguousarray(a, dtype=np.float64).tobytes())
     return ReplayResult(_drillsim.replay_columns(scenario._inner, names, columns, entries, win))
 
 
