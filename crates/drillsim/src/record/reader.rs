@@ -87,6 +87,11 @@ pub struct RecordReader<R: BufRead> {
     done: bool,
     /// The mapping read: the one given, or drillsim's own columns found in the header.
     mapping: Mapping,
+    /// Bytes read from the source.
+    consumed: u64,
+    /// A followed file's path: its length is checked while waiting, so a file truncated or
+    /// rotated under the twin is reported rather than waited on for ever.
+    followed_path: Option<std::path::PathBuf>,
 }
 
 impl<R: BufRead> std::fmt::Debug for RecordReader<R> {
@@ -109,12 +114,16 @@ pub fn open(
         file: file.clone(),
         source,
     })?;
-    RecordReader::new(
+    let mut r = RecordReader::new(
         file,
         std::io::BufReader::with_capacity(1 << 16, f),
         mapping,
         follow,
-    )
+    )?;
+    if follow.is_some() {
+        r.followed_path = Some(path.to_path_buf());
+    }
+    Ok(r)
 }
 
 impl<R: BufRead> RecordReader<R> {
@@ -143,6 +152,8 @@ impl<R: BufRead> RecordReader<R> {
             bounds: Vec::with_capacity(32),
             done: false,
             mapping: mapping.clone(),
+            consumed: 0,
+            followed_path: None,
         };
         if !r.next_line()? {
             return Err(r.err(0, None, "empty: no header row and no samples".into()));
@@ -290,7 +301,10 @@ impl<R: BufRead> RecordReader<R> {
             let n = match std::io::Read::take(self.source.by_ref(), room)
                 .read_until(b'\n', &mut self.buf)
             {
-                Ok(n) => n,
+                Ok(n) => {
+                    self.consumed += n as u64;
+                    n
+                }
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 Err(source) => {
                     return Err(RecordError::Io {
@@ -313,6 +327,8 @@ impl<R: BufRead> RecordReader<R> {
                 idle_since = Instant::now();
             }
             match self.follow {
+                // A last line without its end of line is read (many exports end so); one cut
+                // short shows as a line with too few fields.
                 None => return Ok(!self.buf.is_empty()),
                 Some(f) => {
                     // At the end of what is there: wait for more (a half-written last line
@@ -322,6 +338,19 @@ impl<R: BufRead> RecordReader<R> {
                     }
                     if n == 0 && self.is_closed_pipe() {
                         return self.end_following();
+                    }
+                    if let Some(p) = &self.followed_path {
+                        let len = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+                        if n == 0 && len < self.consumed {
+                            return Err(self.err(
+                                self.line + 1,
+                                None,
+                                format!(
+                                    "the file shrank to {len} bytes after {} were read (truncated or rotated while followed): start the twin again on the new file",
+                                    self.consumed
+                                ),
+                            ));
+                        }
                     }
                     std::thread::sleep(f.poll);
                 }
@@ -686,6 +715,38 @@ mod tests {
         assert!(m.contains("`inf` is not a number"), "{m}");
         let long = format!("time,rpm\n0,{}\n", "1".repeat(MAX_LINE_BYTES + 10));
         assert!(e(&long).contains("longer than"));
+    }
+
+    #[test]
+    fn a_followed_file_that_shrinks_is_reported() {
+        let dir = std::env::temp_dir().join(format!("drillsim-follow-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("log.csv");
+        std::fs::write(&path, "time,rpm\n0,1\n1,2\n").unwrap();
+        let m = Mapping::parse(&["table_speed=rpm:rad/s"]).unwrap();
+        let follow = Follow {
+            poll: Duration::from_millis(1),
+            idle_exit: Some(Duration::from_secs(5)),
+        };
+        let mut r = open(&path, &m, Some(follow)).unwrap();
+        let mut s = Sample::empty(0.0);
+        assert!(r.next_sample(&mut s).unwrap() && r.next_sample(&mut s).unwrap());
+        // Rotated: a new, shorter file under the same name.
+        std::fs::write(&path, "time,rpm\n").unwrap();
+        let e = r.next_sample(&mut s).unwrap_err().to_string();
+        assert!(e.contains("shrank"), "{e}");
+        // Growing: a line appended is read.
+        std::fs::write(&path, "time,rpm\n0,1\n").unwrap();
+        let mut r = open(&path, &m, Some(follow)).unwrap();
+        assert!(r.next_sample(&mut s).unwrap());
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        std::io::Write::write_all(&mut f, b"0.5,3\n").unwrap();
+        assert!(r.next_sample(&mut s).unwrap());
+        assert_eq!((s.t, s.get(RecordChannel::TableSpeed)), (0.5, 3.0));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
