@@ -115,22 +115,7 @@ impl ScenarioArgs {
     /// (no `..`, no `/`, never empty), and with `--set` a suffix from the changes, so a
     /// changed run never overwrites the unchanged one's results.
     pub fn default_out(&self, s: &Scenario) -> PathBuf {
-        let mut name: String = s
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                    c
-                } else {
-                    '-'
-                }
-            })
-            .collect();
-        name = name.trim_matches('-').to_string();
-        if name.is_empty() {
-            name = "scenario".into();
-        }
-        name.truncate(80);
+        let mut name = safe_name(&s.name, "scenario");
         if !self.sets.is_empty() || self.preset.is_some() {
             let changes = format!("{:?}{}", self.preset, self.sets.join("\n"));
             let hash = drillsim::sweep::fnv1a(changes.as_bytes());
@@ -138,6 +123,27 @@ impl ScenarioArgs {
         }
         PathBuf::from("out").join(name)
     }
+}
+
+/// `text` as a safe folder name: ASCII letters, digits, `-` and `_` only (others become
+/// `-`), no leading or trailing `-`, at most 80 characters, `fallback` if nothing is left.
+pub fn safe_name(text: &str, fallback: &str) -> String {
+    let mut name: String = text
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    name = name.trim_matches('-').to_string();
+    if name.is_empty() {
+        name = fallback.into();
+    }
+    name.truncate(80);
+    name
 }
 
 /// The built-in scenario a bare name means, when no such file exists here.

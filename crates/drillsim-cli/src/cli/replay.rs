@@ -111,16 +111,7 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
             .file_stem()
             .and_then(|n| n.to_str())
             .unwrap_or("record");
-        let stem: String = stem
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                    c
-                } else {
-                    '-'
-                }
-            })
-            .collect();
+        let stem = super::safe_name(stem, "record");
         PathBuf::from("out").join(format!("replay-{stem}"))
     });
     let made = !dir.exists();
