@@ -290,3 +290,60 @@ fn a_parquet_record_replays_like_its_csv() {
     assert!(summary.contains("\"start_s\": 0.0"), "{summary}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn hostile_parquet_records_get_named_errors_and_leave_nothing() {
+    use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray};
+    use std::sync::Arc;
+    let dir = scratch("parquet-hostile");
+    let write = |name: &str, cols: Vec<(&str, ArrayRef)>| {
+        let path = dir.join(name);
+        let batch = RecordBatch::try_from_iter(cols).unwrap();
+        let mut f = std::fs::File::create(&path).unwrap();
+        let mut w = parquet::arrow::ArrowWriter::try_new(&mut f, batch.schema(), None).unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+        path
+    };
+    let f = |v: &[f64]| -> ArrayRef { Arc::new(Float64Array::from(v.to_vec())) };
+    let good = |t: &[f64]| {
+        vec![
+            ("time_s", f(t)),
+            ("table_speed_rad_s", f(&[15.0, 15.0, 15.0])),
+            ("current_a", f(&[250.0, 250.0, 250.0])),
+        ]
+    };
+    let mut repeat = good(&[0.0, 0.01, 0.01]);
+    repeat.push(("hook_load_n", f(&[9e5, 9e5, 9e5])));
+    let mut text = good(&[0.0, 0.01, 0.02]);
+    text.push((
+        "hook_load_n",
+        Arc::new(StringArray::from(vec!["a", "b", "c"])),
+    ));
+    let cases = [
+        (write("repeat.parquet", repeat), "repeats the row before's"),
+        (
+            write("nohook.parquet", good(&[0.0, 0.01, 0.02])),
+            "hook load",
+        ),
+        (write("text.parquet", text), "channels are numbers"),
+    ];
+    std::fs::write(dir.join("junk.parquet"), b"not parquet at all").unwrap();
+    let mut all: Vec<(PathBuf, &str)> = cases.into_iter().collect();
+    all.push((dir.join("junk.parquet"), "not a readable Parquet file"));
+    for (k, (path, says)) in all.iter().enumerate() {
+        let out = dir.join(format!("out-{k}"));
+        let o = drillsim()
+            .arg("replay")
+            .arg(path)
+            .args(["--scenario", "fig10-observer", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "case {k} should fail");
+        assert!(err.contains(says), "case {k}: stderr lacks '{says}': {err}");
+        assert!(!out.exists(), "case {k} left {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

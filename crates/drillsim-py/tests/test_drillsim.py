@@ -319,3 +319,19 @@ def test_replay_a_record_from_a_file_and_from_columns_like_the_cli(tmp_path):
     with pytest.raises(ValueError, match="hook load"):
         drillsim.replay({"TIME": [0.0, 0.01], "RPM": [1.0, 1.0], "I": [1.0, 1.0]}, s,
                         {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A"})
+
+
+def test_replay_refuses_hostile_columns_by_name():
+    s = drillsim.Scenario.from_file(str(ROOT / "scenarios" / "fig10-observer.toml"))
+    base = {"TIME": [0.0, 0.01, 0.02], "RPM": [150.0] * 3, "I": [250.0] * 3, "H": [900.0] * 3}
+    mapping = {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A", "hook_load": "H:kN"}
+    with pytest.raises(ValueError, match="does not increase"):
+        drillsim.replay({**base, "TIME": [0.0, 0.01, 0.01]}, s, mapping)
+    with pytest.raises(ValueError, match="'H'"):
+        drillsim.replay({**base, "H": ["a", "b", "c"]}, s, mapping)
+    with pytest.raises(ValueError, match="infinite"):
+        drillsim.replay({**base, "H": [900.0, float("inf"), 900.0]}, s, mapping)
+    with pytest.raises(ValueError, match="unknown unit"):
+        drillsim.replay(base, s, {**mapping, "hook_load": "H:stone"})
+    with pytest.raises(ValueError, match="no column"):
+        drillsim.replay(base, s, {**mapping, "hook_load": "HKLD:kN"})
