@@ -25,6 +25,7 @@
 pub mod analysis;
 pub mod bitlaws;
 pub mod bondgraph;
+pub mod calibrate;
 pub mod controllers;
 pub mod drives;
 pub mod linalg;

@@ -26,7 +26,7 @@ pub struct ReplayOptions {
 }
 
 /// `A:B` (either side may be empty: from the start, to the end).
-fn parse_window(text: &str) -> anyhow::Result<Window> {
+pub(super) fn parse_window(text: &str) -> anyhow::Result<Window> {
     let (a, b) = text.split_once(':').ok_or_else(|| {
         anyhow::anyhow!(
             "--window {text}: expected START:END in seconds, e.g. 40:60 (either may be empty)"

@@ -85,6 +85,12 @@ pub struct Recorded {
     /// The record time (s) that is simulation time 0; absent: the record's first time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start_s: Option<f64>,
+    /// The width (s) of a centred moving average taken of the imposed channel; absent or
+    /// 0: the record as it is. A noisy record's first sample is where the run starts from
+    /// steady drilling: averaging makes that start the record's level, not one noise draw
+    /// (`drillsim calibrate` takes 0.2 s, docs/recorded-data.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub smoothing_s: Option<f64>,
     /// The table read by the validation, for the design.
     #[serde(skip)]
     loaded: Loaded,
@@ -118,6 +124,7 @@ struct Key {
     map: Vec<String>,
     imposes: Imposes,
     start_s: Option<f64>,
+    smoothing_s: Option<f64>,
     span: Option<(f64, f64)>,
 }
 
@@ -152,12 +159,18 @@ pub struct Problem {
 }
 
 impl Recorded {
+    /// The moving average's width (s), 0 for none.
+    pub fn smoothing(&self) -> f64 {
+        self.smoothing_s.unwrap_or(0.0)
+    }
+
     fn key(&self, span: Option<(f64, f64)>) -> Key {
         Key {
             record: self.record.clone(),
             map: self.map.clone(),
             imposes: self.imposes,
             start_s: self.start_s,
+            smoothing_s: self.smoothing_s,
             span,
         }
     }
@@ -262,6 +275,9 @@ impl Recorded {
             });
         };
         let k = channel.index();
+        // The average at a span's edge needs the samples half a width beyond it.
+        let half = 0.5 * self.smoothing();
+        let span = span.map(|(a, b)| (a - half, b + half));
         let mut sample = Sample::empty(0.0);
         let (mut t, mut v) = (vec![], vec![]);
         let mut start = self.start_s;
@@ -324,6 +340,9 @@ impl Recorded {
                     if first.is_nan() { "s" } else { "" }
                 ),
             });
+        }
+        if half > 0.0 {
+            v = moving_average(&t, &v, half);
         }
         Ok(Table {
             t,
@@ -442,7 +461,7 @@ impl Recorded {
 
 impl DriveKind for Recorded {
     const NAME: &'static str = "recorded";
-    const FIELDS: &'static [&'static str] = &["record", "map", "imposes", "start_s"];
+    const FIELDS: &'static [&'static str] = &["record", "map", "imposes", "start_s", "smoothing_s"];
     const SUMMARY: &'static str =
         "a recorded top drive: the record's table speed (an ideal speed source) or motor voltage imposed on the model";
     type Law = RecordedLaw;
@@ -461,12 +480,18 @@ impl DriveKind for Recorded {
         if let Some(s) = self.start_s {
             c.finite(&format!("{p}.start_s"), s);
         }
+        if let Some(w) = self.smoothing_s {
+            c.range(&format!("{p}.smoothing_s"), w, 0.0, MAX_SMOOTHING_S);
+        }
     }
 
     fn check_run(&self, c: &mut dyn FieldCheck, p: &str, run: &RunSpan) {
         let fine = !self.record.trim().is_empty()
             && self.mapping().is_ok()
             && self.start_s.is_none_or(f64::is_finite)
+            && self
+                .smoothing_s
+                .is_none_or(|w| (0.0..=MAX_SMOOTHING_S).contains(&w))
             && run.from_s.is_finite()
             && run.to_s.is_finite()
             && run.from_s <= run.to_s;
@@ -511,10 +536,36 @@ impl DriveKind for Recorded {
     }
 }
 
+/// The widest moving average a recorded drive takes (s): wider would smooth away the
+/// string's own torsional periods.
+pub const MAX_SMOOTHING_S: f64 = 10.0;
+
+/// The mean of the samples within `half` of each sample's time (fewer at the ends), by
+/// running sums: O(n) for any width.
+pub fn moving_average(t: &[f64], v: &[f64], half: f64) -> Vec<f64> {
+    let mut sums = Vec::with_capacity(v.len() + 1);
+    sums.push(0.0);
+    for x in v {
+        sums.push(sums.last().copied().unwrap_or(0.0) + x);
+    }
+    let (mut lo, mut hi) = (0, 0);
+    t.iter()
+        .map(|&ti| {
+            while t[lo] < ti - half {
+                lo += 1;
+            }
+            while hi < t.len() && t[hi] <= ti + half {
+                hi += 1;
+            }
+            (sums[hi] - sums[lo]) / (hi - lo) as f64
+        })
+        .collect()
+}
+
 /// Linear interpolation in (t, v) at `x`, from the interval `*i` on (updated): the
 /// neighbouring intervals are tried before a binary search; held at the ends.
 #[inline]
-fn interpolate(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
+pub fn interpolate(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
     let n = t.len();
     let mut k = (*i).min(n - 2);
     if !(t[k] <= x && x < t[k + 1]) {
@@ -598,6 +649,30 @@ impl DriveLaw for RecordedLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_moving_average_keeps_a_ramp_inside_and_averages_noise() {
+        let t: Vec<f64> = (0..101).map(|i| i as f64 * 0.01).collect();
+        let ramp: Vec<f64> = t.iter().map(|t| 3.0 + 2.0 * t).collect();
+        let m = moving_average(&t, &ramp, 0.1 + 1e-9);
+        for k in 10..91 {
+            assert!(
+                (m[k] - ramp[k]).abs() < 1e-12,
+                "{k}: {} vs {}",
+                m[k],
+                ramp[k]
+            );
+        }
+        // At the start only the samples after it: the mean of t in [0, 0.1].
+        assert!((m[0] - (3.0 + 2.0 * 0.05)).abs() < 1e-12);
+        let alternating: Vec<f64> = (0..101)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let a = moving_average(&t, &alternating, 0.1 + 1e-9);
+        assert!(a[50].abs() <= 1.0 / 21.0 + 1e-12, "{}", a[50]);
+        let same = moving_average(&t, &ramp, 0.0);
+        assert!(same.iter().zip(&ramp).all(|(a, b)| (a - b).abs() < 1e-12));
+    }
 
     #[test]
     fn interpolation_follows_the_table_and_holds_at_the_ends() {

@@ -8,7 +8,7 @@
 //! command on a sweep starts from. Parallelism, resumption, result files, shards and maps
 //! belong to the front end (the CLI's `sweep` and `merge`).
 
-mod sample;
+pub(crate) mod sample;
 
 pub use sample::{latin_hypercube, normal_quantile, SplitMix64};
 

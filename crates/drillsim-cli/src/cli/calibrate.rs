@@ -1,0 +1,511 @@
+//! `drillsim calibrate`: fit scenario fields to a record, then write the calibrated
+//! scenario, a report and the overlay of record and model.
+
+use super::ScenarioArgs;
+use crate::output::plot::{self, TimePanel};
+use drillsim::calibrate::{
+    self, features, record_channel, Calibration, FitField, Match, Options, Problem, Setup,
+};
+use drillsim::drives::recorded::Imposes;
+use drillsim::record::RecordChannel;
+use drillsim::scenario::Scenario;
+use drillsim::sim::Column;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub struct CalibrateOptions {
+    pub scenario: ScenarioArgs,
+    pub record: PathBuf,
+    pub maps: Vec<String>,
+    pub fits: Vec<String>,
+    pub matches: Vec<String>,
+    pub window: Option<String>,
+    pub drive_from: String,
+    pub smoothing_s: f64,
+    pub features: bool,
+    pub global: usize,
+    pub stages: usize,
+    pub iterations: usize,
+    pub seed: u64,
+    pub jobs: Option<usize>,
+    pub out: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+/// The window: `A:B`, either side empty for the record's start or end.
+fn window(text: Option<&str>, setup: &Setup) -> anyhow::Result<(f64, f64)> {
+    let (first, last) = record_span(setup)?;
+    let Some(text) = text else {
+        return Ok((first, last));
+    };
+    let parsed = super::replay::parse_window(text)?;
+    let w = (
+        if parsed.start_s.is_finite() {
+            parsed.start_s
+        } else {
+            first
+        },
+        if parsed.end_s.is_finite() {
+            parsed.end_s
+        } else {
+            last
+        },
+    );
+    if w.1 <= w.0 {
+        anyhow::bail!("--window {text}: the end must be after the start");
+    }
+    if w.0 < first || w.1 > last {
+        anyhow::bail!(
+            "--window {text}: the record '{}' spans {first} s to {last} s; choose a window inside it",
+            setup.record.display()
+        );
+    }
+    Ok(w)
+}
+
+/// The record's first and last time (s).
+fn record_span(setup: &Setup) -> anyhow::Result<(f64, f64)> {
+    let mapping = drillsim::record::Mapping::parse(&setup.map)?;
+    let mut r = drillsim::record::reader::open(&setup.record, &mapping, None)?;
+    let mut s = drillsim::record::Sample::empty(0.0);
+    let (mut first, mut last) = (f64::NAN, f64::NAN);
+    while r.next_sample(&mut s)? {
+        if first.is_nan() {
+            first = s.t;
+        }
+        last = s.t;
+    }
+    if last.is_nan() || last <= first {
+        anyhow::bail!(
+            "record '{}': fewer than two samples",
+            setup.record.display()
+        );
+    }
+    Ok((first, last))
+}
+
+#[derive(Serialize)]
+struct ChannelReport {
+    channel: &'static str,
+    weight: f64,
+    /// The record's standard deviation over the window (the normalisation, SI).
+    record_std: f64,
+    rms_start: f64,
+    rms_calibrated: f64,
+}
+
+#[derive(Serialize)]
+struct FeatureReport {
+    record: features::StickSlip,
+    start: features::StickSlip,
+    calibrated: features::StickSlip,
+    /// (calibrated − record) / record of the period, and of the mean slip peak.
+    period_error: Option<f64>,
+    slip_peak_error: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    scenario: &'a str,
+    record: String,
+    window_s: (f64, f64),
+    drive_from: &'static str,
+    smoothing_s: f64,
+    jobs: usize,
+    wall_time_s: f64,
+    calibration: &'a Calibration,
+    channels: Vec<ChannelReport>,
+    /// The bit's stick-slip where the record has its speed.
+    bit_speed: Option<FeatureReport>,
+}
+
+pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
+    let began = Instant::now();
+    let scenario = o.scenario.resolve()?;
+    let drive_from = match o.drive_from.as_str() {
+        "table_speed" => Imposes::TableSpeed,
+        "voltage" => Imposes::Voltage,
+        other => anyhow::bail!(
+            "--drive-from {other}: the channel that drives the model is table_speed or voltage"
+        ),
+    };
+    if super::record_parquet::is_parquet(&o.record) {
+        anyhow::bail!(
+            "--record {}: calibrate reads CSV records (the recorded drive streams the file at every run); convert the Parquet file to CSV",
+            o.record.display()
+        );
+    }
+    if !o.record.is_file() {
+        anyhow::bail!("--record {}: no such file", o.record.display());
+    }
+    let record = std::path::absolute(&o.record).unwrap_or(o.record.clone());
+    let fit = o
+        .fits
+        .iter()
+        .map(|f| FitField::parse(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let matches = o
+        .matches
+        .iter()
+        .map(|m| Match::parse(m))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut setup = Setup {
+        scenario: scenario.clone(),
+        record,
+        map: o.maps.clone(),
+        fit,
+        matches,
+        window: (0.0, 0.0),
+        drive_from,
+        smoothing_s: o.smoothing_s,
+        features: o.features,
+    };
+    setup.window = window(o.window.as_deref(), &setup)?;
+    let problem = Problem::new(&setup)?;
+    let dir = o.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out").join(format!(
+            "calibrate-{}",
+            super::safe_name(&scenario.name, "scenario")
+        ))
+    });
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    let jobs = o
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let options = Options {
+        jobs,
+        global_evaluations: o.global,
+        stages: o.stages,
+        max_iterations: o.iterations,
+        seed: o.seed,
+        checkpoint: Some(dir.join("checkpoint.json")),
+    };
+    let bar = if o.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        b
+    };
+    let mut tell = |p: &calibrate::Progress| {
+        bar.set_message(format!(
+            "{} {}/{} (window {:.1} s): {} runs, misfit {:.4}",
+            p.phase,
+            p.stage + 1,
+            p.stages,
+            p.window_s,
+            p.evaluations,
+            p.misfit
+        ));
+        bar.tick();
+        true
+    };
+    let c = calibrate::calibrate(&problem, &options, &mut tell)?;
+    bar.finish_and_clear();
+    // The record against the model at the start and at the answer, over the whole window.
+    let run_start = problem
+        .run(&problem.start, problem.duration())
+        .map_err(|e| anyhow::anyhow!("the model at the start values: {e}"))?;
+    let run_end = problem
+        .run(&c.values, problem.duration())
+        .map_err(|e| anyhow::anyhow!("the model at the fitted values: {e}"))?;
+    let fits_start = problem.channel_fits(&run_start);
+    let fits_end = problem.channel_fits(&run_end);
+    let channels: Vec<ChannelReport> = problem
+        .series
+        .iter()
+        .zip(fits_start.iter().zip(&fits_end))
+        .map(|(s, (a, b))| ChannelReport {
+            channel: s.channel.name(),
+            weight: s.weight,
+            record_std: s.scale,
+            rms_start: a.0,
+            rms_calibrated: b.0,
+        })
+        .collect();
+    let bit = record_channel(&setup, RecordChannel::BitSpeed)?;
+    let bit_speed = bit.as_ref().map(|(t, v)| {
+        let model = |r| calibrate::sample_rows(r, Column::BitSpeedRadS, t);
+        let record = features::stick_slip(t, v);
+        let start = features::stick_slip(t, &model(&run_start));
+        let calibrated = features::stick_slip(t, &model(&run_end));
+        let rel = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) if b != 0.0 => Some((a - b) / b),
+            _ => None,
+        };
+        FeatureReport {
+            period_error: rel(calibrated.period_s, record.period_s),
+            slip_peak_error: rel(calibrated.mean_slip_peak_rad_s, record.mean_slip_peak_rad_s),
+            record,
+            start,
+            calibrated,
+        }
+    });
+    // The user's scenario with the fitted values: every command takes it.
+    let values: Vec<(String, toml::Value)> = c
+        .fields
+        .iter()
+        .map(|f| (f.field.clone(), toml::Value::Float(f.best_fit)))
+        .collect();
+    let mut calibrated: Scenario = scenario.clone();
+    calibrated.set_values(&values)?;
+    calibrated.description = format!(
+        "{} [calibrated to {}]",
+        scenario.description,
+        o.record.display()
+    );
+    let driven = problem
+        .scenario_at(&c.values)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let report = Report {
+        scenario: &scenario.name,
+        record: o.record.display().to_string(),
+        window_s: setup.window,
+        drive_from: drive_from.name(),
+        smoothing_s: o.smoothing_s,
+        jobs,
+        wall_time_s: began.elapsed().as_secs_f64(),
+        calibration: &c,
+        channels,
+        bit_speed,
+    };
+    let header = scenario_header(&c, &o.record, setup.window);
+    let csv = fit_csv(
+        &problem,
+        &fits_start,
+        &fits_end,
+        bit.as_ref(),
+        &run_start,
+        &run_end,
+    );
+    let (svg, png) = overlay(
+        &problem,
+        &fits_start,
+        &fits_end,
+        bit.as_ref(),
+        &run_start,
+        &run_end,
+    )?;
+    let files = vec![
+        ("calibrated.toml", format!("{header}{}", calibrated.to_toml()).into_bytes()),
+        (
+            "calibrated-recorded.toml",
+            format!(
+                "{header}# The calibrated model driven by the record over the window, as fitted.\n{}",
+                driven.to_toml()
+            )
+            .into_bytes(),
+        ),
+        ("report.json", serde_json::to_vec_pretty(&report)?),
+        ("report.md", report_md(&report).into_bytes()),
+        ("fit.csv", csv),
+        ("overlay.svg", svg.into_bytes()),
+        ("overlay.png", png),
+    ];
+    let written = crate::output::write_files(&dir, files)?;
+    if !o.quiet {
+        print!("{}", report_md(&report));
+        for p in written {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn scenario_header(c: &Calibration, record: &std::path::Path, window: (f64, f64)) -> String {
+    let mut h = format!(
+        "# Calibrated by drillsim calibrate to {} over {}:{} s (misfit {:.4} -> {:.4}).\n",
+        record.display(),
+        window.0,
+        window.1,
+        c.misfit_start,
+        c.misfit_final
+    );
+    for f in &c.fields {
+        if f.value.is_none() {
+            let _ = writeln!(
+                h,
+                "# {} = {} is the search's end, NOT determined by the record: {}",
+                f.field, f.best_fit, f.note
+            );
+        }
+    }
+    h
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".into(), |v| format!("{v:.digits$}"))
+}
+
+fn report_md(r: &Report) -> String {
+    let c = r.calibration;
+    let mut s = format!(
+        "# Calibration of {} to {}\n\nWindow {}:{} s, driven by the record's {}; {} model runs ({} failed) in {:.1} s on {} jobs. Misfit (normalised RMS, 1 = the record's own standard deviation) {:.4} at the start, {:.4} calibrated.\n\n",
+        r.scenario,
+        r.record,
+        r.window_s.0,
+        r.window_s.1,
+        r.drive_from,
+        c.evaluations,
+        c.failed_evaluations,
+        r.wall_time_s,
+        r.jobs,
+        c.misfit_start,
+        c.misfit_final
+    );
+    s.push_str("| field | start | fitted | ± 1σ | bounds |\n|---|---|---|---|---|\n");
+    for f in &c.fields {
+        let value = match f.value {
+            Some(v) => format!("{v:.6e}{}", if f.at_bound { " (at a bound)" } else { "" }),
+            None => "not determined".into(),
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {:.6e} | {} | {} | {:e}:{:e} |",
+            f.field,
+            f.start,
+            value,
+            f.std.map_or("—".into(), |v| format!(
+                "{v:.2e} ({:.2} %)",
+                100.0 * f.relative_std.unwrap_or(f64::NAN)
+            )),
+            f.lo,
+            f.hi
+        );
+    }
+    if !c.unidentified.is_empty() {
+        s.push_str("\nNot determined by the matched channels:\n\n");
+        for u in &c.unidentified {
+            let _ = writeln!(s, "- {u}");
+        }
+    }
+    s.push_str(
+        "\n| channel | weight | record σ | RMS start | RMS calibrated |\n|---|---|---|---|---|\n",
+    );
+    for ch in &r.channels {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4e} | {:.4e} | {:.4e} |",
+            ch.channel, ch.weight, ch.record_std, ch.rms_start, ch.rms_calibrated
+        );
+    }
+    if let Some(b) = r.bit_speed.as_ref().filter(|b| b.record.period_s.is_some()) {
+        let _ = writeln!(
+            s,
+            "\nBit speed (the record's downhole channel): stick-slip period {} s recorded, {} s calibrated ({} %); mean slip peak {} rad/s recorded, {} rad/s calibrated ({} %).",
+            fmt_opt(b.record.period_s, 2),
+            fmt_opt(b.calibrated.period_s, 2),
+            fmt_opt(b.period_error.map(|e| 100.0 * e), 1),
+            fmt_opt(b.record.mean_slip_peak_rad_s, 1),
+            fmt_opt(b.calibrated.mean_slip_peak_rad_s, 1),
+            fmt_opt(b.slip_peak_error.map(|e| 100.0 * e), 1),
+        );
+    }
+    s
+}
+
+type Fits = [(f64, Vec<f64>)];
+
+fn fit_csv(
+    p: &Problem,
+    start: &Fits,
+    end: &Fits,
+    bit: Option<&(Vec<f64>, Vec<f64>)>,
+    run_start: &drillsim::sim::RunResult,
+    run_end: &drillsim::sim::RunResult,
+) -> Vec<u8> {
+    // One table per channel's own times, stacked long: time, channel, record, start,
+    // calibrated (channels may have different rates).
+    let mut s = String::from("time_s,channel,record,start,calibrated\n");
+    for (k, series) in p.series.iter().enumerate() {
+        for i in 0..series.t.len() {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{}",
+                series.t[i] + p.window.0,
+                series.channel.name(),
+                series.v[i],
+                start[k].1[i],
+                end[k].1[i]
+            );
+        }
+    }
+    if let Some((t, v)) = bit {
+        if !p
+            .series
+            .iter()
+            .any(|s| s.channel == RecordChannel::BitSpeed)
+        {
+            let a = calibrate::sample_rows(run_start, Column::BitSpeedRadS, t);
+            let b = calibrate::sample_rows(run_end, Column::BitSpeedRadS, t);
+            for i in 0..t.len() {
+                let _ = writeln!(
+                    s,
+                    "{},bit_speed,{},{},{}",
+                    t[i] + p.window.0,
+                    v[i],
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+    s.into_bytes()
+}
+
+fn overlay(
+    p: &Problem,
+    start: &Fits,
+    end: &Fits,
+    bit: Option<&(Vec<f64>, Vec<f64>)>,
+    run_start: &drillsim::sim::RunResult,
+    run_end: &drillsim::sim::RunResult,
+) -> anyhow::Result<(String, Vec<u8>)> {
+    let a = p.window.0;
+    let curve = |t: &[f64], v: &[f64]| -> Vec<(f64, f64)> {
+        t.iter().zip(v).map(|(t, v)| (t + a, *v)).collect()
+    };
+    let mut panels: Vec<TimePanel> = p
+        .series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| TimePanel {
+            ylabel: drillsim::record::own_column(s.channel),
+            curves: vec![
+                ("record".into(), curve(&s.t, &s.v)),
+                ("start".into(), curve(&s.t, &start[k].1)),
+                ("calibrated".into(), curve(&s.t, &end[k].1)),
+            ],
+        })
+        .collect();
+    if let Some((t, v)) = bit {
+        if !p
+            .series
+            .iter()
+            .any(|s| s.channel == RecordChannel::BitSpeed)
+        {
+            panels.push(TimePanel {
+                ylabel: "bit_speed_rad_s (not matched)".into(),
+                curves: vec![
+                    ("record".into(), curve(t, v)),
+                    (
+                        "start".into(),
+                        curve(
+                            t,
+                            &calibrate::sample_rows(run_start, Column::BitSpeedRadS, t),
+                        ),
+                    ),
+                    (
+                        "calibrated".into(),
+                        curve(t, &calibrate::sample_rows(run_end, Column::BitSpeedRadS, t)),
+                    ),
+                ],
+            });
+        }
+    }
+    plot::time_panels_files("record, start and calibrated model", &panels, &[])
+}

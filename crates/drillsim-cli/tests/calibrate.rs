@@ -1,0 +1,163 @@
+//! `drillsim calibrate` end to end: a record of a run, one field fitted, the folder's
+//! files written and the calibrated scenario taken by `drillsim run`; bad arguments
+//! refused with the argument named and no folder left.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn drillsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_drillsim"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "drillsim-cli-calibrate-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_record_is_fitted_and_the_calibrated_scenario_runs() {
+    let dir = scratch("e2e");
+    let run = dir.join("run");
+    let ok = drillsim()
+        .args(["run", "fig10-observer", "--quiet", "--out"])
+        .arg(&run)
+        .args([
+            "--set",
+            "simulation.duration_s=8",
+            "--set",
+            "simulation.metrics_window_s=8",
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let out = dir.join("cal");
+    let o = drillsim()
+        .args(["calibrate", "fig10", "--quiet", "--record"])
+        .arg(run.join("record.csv"))
+        .args([
+            "--set",
+            "rock.friction_mu0=0.08",
+            "--fit",
+            "rock.friction_mu0:0.02:0.2",
+            "--match",
+            "surface_torque",
+            "--window",
+            "0:7.9",
+            "--global",
+            "6",
+            "--stages",
+            "2",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "calibrated.toml",
+        "calibrated-recorded.toml",
+        "report.json",
+        "report.md",
+        "fit.csv",
+        "overlay.png",
+        "overlay.svg",
+        "checkpoint.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let mu0 = report["calibration"]["fields"][0]["value"]
+        .as_f64()
+        .unwrap();
+    assert!((mu0 - 0.06).abs() < 0.003, "{mu0}");
+    let ok = drillsim()
+        .args([
+            "run",
+            "--quiet",
+            "--set",
+            "simulation.duration_s=1",
+            "--set",
+            "simulation.metrics_window_s=1",
+            "--out",
+        ])
+        .arg(dir.join("again"))
+        .arg(out.join("calibrated.toml"))
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_arguments_name_themselves_and_leave_no_folder() {
+    let dir = scratch("bad");
+    let record = dir.join("r.csv");
+    std::fs::write(
+        &record,
+        "time_s,table_speed_rad_s,surface_torque_n_m\n0,15,4000\n0.01,15,4001\n0.02,15,4002\n",
+    )
+    .unwrap();
+    let parquet = dir.join("r.parquet");
+    std::fs::write(&parquet, b"PAR1").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--fit".into(), "rock.friction_mu0".into()],
+            "--fit rock.friction_mu0: expected FIELD:LO:HI",
+        ),
+        (
+            vec![
+                "--fit".into(),
+                "rock.friction_mu0:0.02:0.2".into(),
+                "--window".into(),
+                "0:9".into(),
+            ],
+            "choose a window inside it",
+        ),
+        (
+            vec![
+                "--fit".into(),
+                "rock.friction_mu0:0.02:0.2".into(),
+                "--drive-from".into(),
+                "torque".into(),
+            ],
+            "--drive-from torque",
+        ),
+    ];
+    for (extra, want) in cases {
+        let out = dir.join("out");
+        let o = drillsim()
+            .args(["calibrate", "fig10", "--quiet", "--record"])
+            .arg(&record)
+            .args(["--match", "surface_torque"])
+            .args(&extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(want),
+            "{extra:?}: {err}"
+        );
+        assert!(!out.exists(), "{extra:?} left a folder");
+    }
+    let o = drillsim()
+        .args(["calibrate", "fig10", "--quiet", "--record"])
+        .arg(&parquet)
+        .args([
+            "--match",
+            "surface_torque",
+            "--fit",
+            "rock.friction_mu0:0.02:0.2",
+        ])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("convert the Parquet file to CSV"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,689 @@
+//! The search: differential evolution over the bounds on the first window, then
+//! Levenberg–Marquardt over windows that double up to the whole one.
+//!
+//! Why these two. The misfit of a stick-slipping string against a record is smooth near
+//! the answer but rugged far from it: a stiffness 50 % off shifts the torsional period by
+//! 20 %, so over a 60 s window the model's cycles fall between the record's and the
+//! misfit has a minimum at every whole period of shift. Over the first window (about one
+//! torsional period) it has one basin, which a population search of a few dozen runs
+//! finds without gradients or a good start (differential evolution: robust to the few
+//! runs that fail, and its generations run in parallel). Each doubling of the window then
+//! keeps the answer within the basin of the next, where a Gauss–Newton method converges
+//! in a few steps and its Jacobian is what the uncertainty needs. Both are a few dozen
+//! lines; no maintained crate offers bounded LM with batched parallel residuals and a
+//! resumable state, so they are written here.
+//!
+//! Parameters are searched in u = (x − lo)/(hi − lo) ∈ [0, 1]. Every step is
+//! deterministic (the population's random numbers are seeded per generation), so a run
+//! resumed from its checkpoint gives the same answer as one never stopped.
+
+use super::uncertainty::{self, Uncertainty};
+use super::{misfit, CalibrateError, Problem};
+use crate::sweep::sample::{latin_hypercube, SplitMix64};
+use faer::linalg::solvers::Solve;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// How the search runs.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Parallel model runs.
+    pub jobs: usize,
+    /// Runs of the global search (0: none, start from the scenario's values).
+    pub global_evaluations: usize,
+    /// Windows of the local refinement: the last is the whole window, each one before it
+    /// half the next.
+    pub stages: usize,
+    /// Levenberg–Marquardt iterations per window at most.
+    pub max_iterations: usize,
+    /// The global search's seed.
+    pub seed: u64,
+    /// Where the state is kept after every generation and iteration (resumable).
+    pub checkpoint: Option<PathBuf>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            global_evaluations: 48,
+            stages: 4,
+            max_iterations: 8,
+            seed: 1,
+            checkpoint: None,
+        }
+    }
+}
+
+/// Where the search is, for a progress display.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    /// `global` or `local`.
+    pub phase: &'static str,
+    /// The local window (0-based) and their number.
+    pub stage: usize,
+    /// The number of windows.
+    pub stages: usize,
+    /// The window's end (s from its start).
+    pub window_s: f64,
+    /// Model runs so far.
+    pub evaluations: u64,
+    /// The best misfit on the current window.
+    pub misfit: f64,
+}
+
+/// One window of the refinement, as it ended.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StageReport {
+    /// The window's end (s from its start).
+    pub window_s: f64,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// The misfit at its start and end.
+    pub misfit_start: f64,
+    /// The misfit at its end.
+    pub misfit_end: f64,
+}
+
+/// A fitted field.
+#[derive(Clone, Debug, Serialize)]
+pub struct Fitted {
+    /// The field's path.
+    pub field: String,
+    /// The start (the scenario's value).
+    pub start: f64,
+    /// The bounds.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// The fitted value; absent where the matched channels do not determine it.
+    pub value: Option<f64>,
+    /// The value the search ended at (the calibrated scenario's), determined or not.
+    pub best_fit: f64,
+    /// One standard deviation, from the local Jacobian.
+    pub std: Option<f64>,
+    /// `std` relative to the value.
+    pub relative_std: Option<f64>,
+    /// Whether the value lies on a bound.
+    pub at_bound: bool,
+    /// Why a value is not determined, or empty.
+    pub note: String,
+}
+
+/// A calibration's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct Calibration {
+    /// The fields.
+    pub fields: Vec<Fitted>,
+    /// Their correlations from the local covariance (None where undetermined).
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// The combinations of fields the data do not determine, in words.
+    pub unidentified: Vec<String>,
+    /// The misfit over the whole window at the start and at the end (normalised RMS: 1
+    /// is the record's own standard deviation).
+    pub misfit_start: f64,
+    /// The misfit at the end.
+    pub misfit_final: f64,
+    /// The global search's best misfit on its window, and its runs.
+    pub global_misfit: Option<f64>,
+    /// Model runs.
+    pub evaluations: u64,
+    /// Runs that failed (a bound the model refuses, a blow-up): counted as infinitely bad.
+    pub failed_evaluations: u64,
+    /// The refinement's windows.
+    pub stages: Vec<StageReport>,
+    /// The fitted values in the order of the fields.
+    pub values: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Population {
+    generation: usize,
+    members: Vec<Vec<f64>>,
+    misfits: Vec<f64>,
+}
+
+/// The whole state between two steps: what the checkpoint holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct State {
+    fingerprint: String,
+    options: String,
+    evaluations: u64,
+    failed: u64,
+    misfit_start: Option<f64>,
+    population: Option<Population>,
+    global_done: bool,
+    global_misfit: Option<f64>,
+    u: Vec<f64>,
+    stage: usize,
+    iteration: usize,
+    lambda: f64,
+    /// The misfit at `u` on the current stage's window (None: to evaluate).
+    misfit: Option<f64>,
+    stage_misfit_start: Option<f64>,
+    stages: Vec<StageReport>,
+    done: bool,
+}
+
+/// The residuals at a point, the Jacobian's columns there and their steps.
+type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<f64>);
+
+/// The finite-difference step in u.
+const FD_STEP: f64 = 1e-3;
+/// The Levenberg–Marquardt damping at the start of each window.
+const LAMBDA_START: f64 = 1e-2;
+/// A window's refinement ends when an accepted step improves the misfit by less than
+/// this fraction.
+const RELATIVE_IMPROVEMENT: f64 = 1e-4;
+
+struct Searcher<'a> {
+    problem: &'a Problem,
+    options: &'a Options,
+    state: State,
+    progress: &'a mut dyn FnMut(&Progress) -> bool,
+    /// The last accepted point's residuals (u, window, r): the next Jacobian's centre.
+    last: Option<(Vec<f64>, f64, Vec<f64>)>,
+}
+
+/// Runs the calibration; `progress` is told after each batch of runs and stops the
+/// search (its state kept in the checkpoint) by answering false.
+pub fn calibrate(
+    problem: &Problem,
+    options: &Options,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<Calibration, CalibrateError> {
+    let options_key = format!(
+        "{}/{}/{}/{}",
+        options.global_evaluations, options.stages, options.max_iterations, options.seed
+    );
+    let fingerprint = format!("{:016x}", problem.fingerprint);
+    let u0: Vec<f64> = problem
+        .fit
+        .iter()
+        .zip(&problem.start)
+        .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
+        .collect();
+    let fresh = State {
+        fingerprint: fingerprint.clone(),
+        options: options_key.clone(),
+        evaluations: 0,
+        failed: 0,
+        misfit_start: None,
+        population: None,
+        global_done: options.global_evaluations == 0,
+        global_misfit: None,
+        u: u0,
+        stage: 0,
+        iteration: 0,
+        lambda: LAMBDA_START,
+        misfit: None,
+        stage_misfit_start: None,
+        stages: vec![],
+        done: false,
+    };
+    let state = match &options.checkpoint {
+        Some(path) if path.exists() => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                CalibrateError::Checkpoint(format!("checkpoint '{}': {e}", path.display()))
+            })?;
+            let s: State = serde_json::from_str(&text).map_err(|e| {
+                CalibrateError::Checkpoint(format!(
+                    "checkpoint '{}' cannot be read ({e}): remove it to start afresh",
+                    path.display()
+                ))
+            })?;
+            if s.fingerprint != fingerprint || s.options != options_key {
+                return Err(CalibrateError::Checkpoint(format!(
+                    "checkpoint '{}' is of another calibration (other scenario, record, fields, window or search options): remove it, or choose another output folder",
+                    path.display()
+                )));
+            }
+            s
+        }
+        _ => fresh,
+    };
+    if options.stages == 0 || options.jobs == 0 {
+        return Err(CalibrateError::Argument {
+            flag: "--stages/--jobs",
+            value: format!("{}/{}", options.stages, options.jobs),
+            message: "both must be at least 1".into(),
+        });
+    }
+    let mut s = Searcher {
+        problem,
+        options,
+        state,
+        progress,
+        last: None,
+    };
+    s.run()
+}
+
+impl Searcher<'_> {
+    fn x_of(&self, u: &[f64]) -> Vec<f64> {
+        self.problem
+            .fit
+            .iter()
+            .zip(u)
+            .map(|(f, u)| f.lo + u.clamp(0.0, 1.0) * (f.hi - f.lo))
+            .collect()
+    }
+
+    fn window(&self, stage: usize) -> f64 {
+        let k = self.options.stages - 1 - stage.min(self.options.stages - 1);
+        self.problem.duration() / (1u64 << k.min(30)) as f64
+    }
+
+    /// The residuals at each point, `jobs` runs at a time.
+    fn batch(&mut self, us: &[Vec<f64>], until: f64) -> Vec<Option<Vec<f64>>> {
+        let xs: Vec<Vec<f64>> = us.iter().map(|u| self.x_of(u)).collect();
+        let next = AtomicUsize::new(0);
+        let problem = self.problem;
+        let mut out: Vec<Option<Vec<f64>>> = vec![None; xs.len()];
+        let jobs = self.options.jobs.min(xs.len()).max(1);
+        let results: Vec<Vec<(usize, Option<Vec<f64>>)>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..jobs)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = vec![];
+                        loop {
+                            let k = next.fetch_add(1, Ordering::Relaxed);
+                            if k >= xs.len() {
+                                break;
+                            }
+                            mine.push((k, problem.residuals(&xs[k], until).ok()));
+                        }
+                        mine
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("a calibration worker panicked"))
+                .collect()
+        });
+        for (k, r) in results.into_iter().flatten() {
+            out[k] = r;
+        }
+        self.state.evaluations += us.len() as u64;
+        self.state.failed += out.iter().filter(|r| r.is_none()).count() as u64;
+        out
+    }
+
+    fn save(&self) -> Result<(), CalibrateError> {
+        let Some(path) = &self.options.checkpoint else {
+            return Ok(());
+        };
+        let text = serde_json::to_string(&self.state).expect("state serialises");
+        let tmp = path.with_extension("json.partial");
+        let io = |e: std::io::Error| {
+            CalibrateError::Checkpoint(format!("checkpoint '{}': {e}", path.display()))
+        };
+        std::fs::write(&tmp, text).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    fn tell(&mut self, phase: &'static str, misfit: f64) -> Result<(), CalibrateError> {
+        self.save()?;
+        let p = Progress {
+            phase,
+            stage: self.state.stage,
+            stages: self.options.stages,
+            window_s: self.window(self.state.stage),
+            evaluations: self.state.evaluations,
+            misfit,
+        };
+        if (self.progress)(&p) {
+            Ok(())
+        } else {
+            Err(CalibrateError::Checkpoint(
+                "stopped; the state is kept in the checkpoint, and the same command resumes".into(),
+            ))
+        }
+    }
+
+    fn run(&mut self) -> Result<Calibration, CalibrateError> {
+        let full = self.problem.duration();
+        if self.state.misfit_start.is_none() {
+            let u = self.state.u.clone();
+            let r = self.batch(&[u], full).remove(0).ok_or_else(|| {
+                let e = self
+                    .problem
+                    .residuals(&self.problem.start, full)
+                    .err()
+                    .unwrap_or_default();
+                CalibrateError::Scenario(format!("the model fails at the start values: {e}"))
+            })?;
+            self.state.misfit_start = Some(misfit(&r));
+            self.tell("start", misfit(&r))?;
+        }
+        if !self.state.global_done {
+            self.global()?;
+        }
+        while !self.state.done {
+            self.local_step()?;
+        }
+        self.finish()
+    }
+
+    /// Differential evolution (rand/1/bin, F 0.7, CR 0.9) on the first window; the start
+    /// point is a member of the first generation, so the search never ends worse than it.
+    fn global(&mut self) -> Result<(), CalibrateError> {
+        let p = self.problem.dim();
+        let size = (4 * p)
+            .clamp(8, 40)
+            .min(self.options.global_evaluations.max(2));
+        let generations = (self.options.global_evaluations / size).max(1);
+        let until = self.window(0);
+        let fitness = |r: &Option<Vec<f64>>| r.as_ref().map_or(f64::INFINITY, |r| misfit(r));
+        if self.state.population.is_none() {
+            let mut rng = SplitMix64::new(self.options.seed);
+            let columns: Vec<Vec<f64>> = (0..p)
+                .map(|_| latin_hypercube(size - 1, &mut rng))
+                .collect();
+            let mut members = vec![self.state.u.clone()];
+            members.extend((0..size - 1).map(|i| columns.iter().map(|c| c[i]).collect()));
+            let misfits = self.batch(&members, until).iter().map(fitness).collect();
+            self.state.population = Some(Population {
+                generation: 1,
+                members,
+                misfits,
+            });
+            let best = self.best_member().1;
+            self.tell("global", best)?;
+        }
+        while self.state.population.as_ref().expect("set").generation < generations {
+            let pop = self.state.population.clone().expect("set");
+            let mut rng = SplitMix64::new(
+                self.options.seed ^ (pop.generation as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+            );
+            let trials: Vec<Vec<f64>> = (0..size)
+                .map(|i| {
+                    let pick = |rng: &mut SplitMix64, not: &[usize]| loop {
+                        let k = rng.below(size);
+                        if !not.contains(&k) {
+                            break k;
+                        }
+                    };
+                    let a = pick(&mut rng, &[i]);
+                    let b = pick(&mut rng, &[i, a]);
+                    let c = pick(&mut rng, &[i, a, b]);
+                    let forced = rng.below(p);
+                    (0..p)
+                        .map(|j| {
+                            if j == forced || rng.uniform() < 0.9 {
+                                let v = pop.members[a][j]
+                                    + 0.7 * (pop.members[b][j] - pop.members[c][j]);
+                                // Reflected into the box, not clamped onto its faces.
+                                let v = if v < 0.0 {
+                                    -v
+                                } else if v > 1.0 {
+                                    2.0 - v
+                                } else {
+                                    v
+                                };
+                                v.clamp(0.0, 1.0)
+                            } else {
+                                pop.members[i][j]
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let scores: Vec<f64> = self.batch(&trials, until).iter().map(fitness).collect();
+            let mut next = pop.clone();
+            for i in 0..size {
+                if scores[i] <= next.misfits[i] {
+                    next.members[i] = trials[i].clone();
+                    next.misfits[i] = scores[i];
+                }
+            }
+            next.generation += 1;
+            self.state.population = Some(next);
+            let best = self.best_member().1;
+            self.tell("global", best)?;
+        }
+        let (u, best) = self.best_member();
+        self.state.u = u;
+        self.state.global_misfit = Some(best);
+        self.state.global_done = true;
+        self.state.misfit = None;
+        Ok(())
+    }
+
+    fn best_member(&self) -> (Vec<f64>, f64) {
+        let pop = self.state.population.as_ref().expect("set");
+        let (k, m) = pop
+            .misfits
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |b, (k, &m)| if m < b.1 { (k, m) } else { b },
+            );
+        (pop.members[k].clone(), m)
+    }
+
+    /// The Jacobian of the residuals at u (forward differences, backward at an upper
+    /// bound), with the residuals there.
+    fn jacobian(&mut self, u: &[f64], until: f64) -> Option<Jacobian> {
+        let p = u.len();
+        let cached = match &self.last {
+            Some((v, w, r)) if v.as_slice() == u && *w == until => Some(r.clone()),
+            _ => None,
+        };
+        let mut points = if cached.is_some() {
+            vec![]
+        } else {
+            vec![u.to_vec()]
+        };
+        let mut steps = vec![];
+        for j in 0..p {
+            let h = if u[j] + FD_STEP <= 1.0 {
+                FD_STEP
+            } else {
+                -FD_STEP
+            };
+            let mut v = u.to_vec();
+            v[j] += h;
+            points.push(v);
+            steps.push(h);
+        }
+        let mut rs = self.batch(&points, until);
+        let r0 = match cached {
+            Some(r) => r,
+            None => rs.remove(0)?,
+        };
+        let columns = rs
+            .into_iter()
+            .zip(&steps)
+            .map(|(r, h)| match r {
+                Some(r) if r.len() == r0.len() => {
+                    r.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect()
+                }
+                _ => vec![0.0; r0.len()],
+            })
+            .collect();
+        Some((r0, columns, steps))
+    }
+
+    /// One Levenberg–Marquardt iteration on the current window (or the move to the next).
+    fn local_step(&mut self) -> Result<(), CalibrateError> {
+        let until = self.window(self.state.stage);
+        let u = self.state.u.clone();
+        let Some((r0, jac, _)) = self.jacobian(&u, until) else {
+            return Err(CalibrateError::Scenario(format!(
+                "the model fails at the search's point {:?}",
+                self.x_of(&u)
+            )));
+        };
+        let m0 = misfit(&r0);
+        if self.state.stage_misfit_start.is_none() {
+            self.state.stage_misfit_start = Some(m0);
+        }
+        let p = u.len();
+        let mut a = vec![vec![0.0; p]; p];
+        let mut g = vec![0.0; p];
+        for i in 0..p {
+            g[i] = jac[i].iter().zip(&r0).map(|(j, r)| j * r).sum();
+            for k in 0..=i {
+                let v: f64 = jac[i].iter().zip(&jac[k]).map(|(x, y)| x * y).sum();
+                a[i][k] = v;
+                a[k][i] = v;
+            }
+        }
+        let mut lambda = self.state.lambda;
+        let mut accepted: Option<(Vec<f64>, f64, f64)> = None;
+        let mut step_size = 0.0;
+        for _round in 0..4 {
+            let lambdas: Vec<f64> = (0..self.options.jobs.max(1))
+                .map(|i| lambda * 4f64.powi(i as i32))
+                .collect();
+            let candidates: Vec<Vec<f64>> = lambdas
+                .iter()
+                .map(|&l| {
+                    let delta = damped_step(&a, &g, l);
+                    u.iter()
+                        .zip(&delta)
+                        .map(|(x, d)| (x + d).clamp(0.0, 1.0))
+                        .collect()
+                })
+                .collect();
+            let results = self.batch(&candidates, until);
+            for ((c, r), l) in candidates.iter().zip(&results).zip(&lambdas) {
+                if let Some(r) = r {
+                    let m = misfit(r);
+                    if m < m0 && accepted.as_ref().is_none_or(|best| m < best.1) {
+                        accepted = Some((c.clone(), m, *l));
+                        self.last = Some((c.clone(), until, r.clone()));
+                    }
+                }
+            }
+            if accepted.is_some() {
+                break;
+            }
+            lambda *= 4f64.powi(lambdas.len() as i32);
+        }
+        self.state.iteration += 1;
+        let mut converged = true;
+        if let Some((c, m, l)) = accepted {
+            step_size = c
+                .iter()
+                .zip(&u)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            converged = m > m0 * (1.0 - RELATIVE_IMPROVEMENT) || step_size < 1e-4;
+            self.state.u = c;
+            self.state.misfit = Some(m);
+            self.state.lambda = (l / 3.0).max(1e-9);
+        } else {
+            self.state.misfit = Some(m0);
+        }
+        let _ = step_size;
+        let misfit_now = self.state.misfit.expect("set");
+        if converged || self.state.iteration >= self.options.max_iterations {
+            self.state.stages.push(StageReport {
+                window_s: until,
+                iterations: self.state.iteration,
+                misfit_start: self.state.stage_misfit_start.unwrap_or(m0),
+                misfit_end: misfit_now,
+            });
+            self.state.stage += 1;
+            self.state.iteration = 0;
+            self.state.lambda = LAMBDA_START;
+            self.state.misfit = None;
+            self.state.stage_misfit_start = None;
+            if self.state.stage >= self.options.stages {
+                self.state.done = true;
+            }
+        }
+        self.tell("local", misfit_now)
+    }
+
+    fn finish(&mut self) -> Result<Calibration, CalibrateError> {
+        let full = self.problem.duration();
+        let u = self.state.u.clone();
+        let x = self.x_of(&u);
+        let (r, jac_u, _) = self.jacobian(&u, full).ok_or_else(|| {
+            CalibrateError::Scenario("the model fails at the fitted values".into())
+        })?;
+        // The Jacobian in the fields' own units.
+        let jac_x: Vec<Vec<f64>> = jac_u
+            .iter()
+            .zip(&self.problem.fit)
+            .map(|(c, f)| c.iter().map(|v| v / (f.hi - f.lo)).collect())
+            .collect();
+        let names: Vec<String> = self.problem.fit.iter().map(|f| f.field.clone()).collect();
+        let Uncertainty {
+            std,
+            correlation,
+            undetermined,
+            combinations,
+        } = uncertainty::analyse(&jac_x, &r, &x, &names);
+        let fields = self
+            .problem
+            .fit
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let at_bound = u[k] <= 1e-9 || u[k] >= 1.0 - 1e-9;
+                let determined = undetermined[k].is_empty();
+                Fitted {
+                    field: f.field.clone(),
+                    start: self.problem.start[k],
+                    lo: f.lo,
+                    hi: f.hi,
+                    value: determined.then_some(x[k]),
+                    best_fit: x[k],
+                    std: determined.then_some(std[k]).flatten(),
+                    relative_std: determined
+                        .then(|| std[k].map(|s| s / x[k].abs().max(f64::MIN_POSITIVE)))
+                        .flatten(),
+                    at_bound,
+                    note: undetermined[k].clone(),
+                }
+            })
+            .collect();
+        let c = Calibration {
+            fields,
+            correlation,
+            unidentified: combinations,
+            misfit_start: self.state.misfit_start.unwrap_or(f64::NAN),
+            misfit_final: misfit(&r),
+            global_misfit: self.state.global_misfit,
+            evaluations: self.state.evaluations,
+            failed_evaluations: self.state.failed,
+            stages: self.state.stages.clone(),
+            values: x,
+        };
+        Ok(c)
+    }
+}
+
+/// The step δ of (A + λ diag A) δ = −g (Marquardt's scaling: the damping is relative to
+/// each parameter's own curvature); a parameter with no curvature does not move.
+fn damped_step(a: &[Vec<f64>], g: &[f64], lambda: f64) -> Vec<f64> {
+    let p = g.len();
+    let scale = a.iter().enumerate().map(|(i, r)| r[i]).fold(0.0, f64::max);
+    let m = faer::Mat::<f64>::from_fn(p, p, |i, j| {
+        let d = if i == j {
+            lambda * a[i][i] + 1e-12 * scale + f64::MIN_POSITIVE
+        } else {
+            0.0
+        };
+        a[i][j] + d
+    });
+    let mut rhs = faer::Mat::<f64>::from_fn(p, 1, |i, _| -g[i]);
+    m.partial_piv_lu().solve_in_place(&mut rhs);
+    (0..p)
+        .map(|i| {
+            let d = rhs[(i, 0)];
+            if d.is_finite() {
+                d
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
