@@ -555,6 +555,87 @@ fn replay_samples(
     ))
 }
 
+/// `drillsim calibrate` on a CSV record: the calibration's result as JSON text and the
+/// calibrated scenario (the given one with the fitted values).
+#[pyfunction]
+#[pyo3(signature = (scenario, path, fit, matches, mapping, window, drive_from, smoothing, features, global_evaluations, stages, iterations, starts, seed, jobs, checkpoint))]
+#[allow(clippy::too_many_arguments)]
+fn calibrate(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    path: &str,
+    fit: Vec<(String, f64, f64)>,
+    matches: Vec<(String, f64)>,
+    mapping: Vec<String>,
+    window: (f64, f64),
+    drive_from: &str,
+    smoothing: f64,
+    features: bool,
+    global_evaluations: usize,
+    stages: usize,
+    iterations: usize,
+    starts: usize,
+    seed: u64,
+    jobs: Option<usize>,
+    checkpoint: Option<String>,
+) -> PyResult<(String, PyScenario)> {
+    use drillsim::calibrate::{FitField, Match, Options, Problem, Setup};
+    let drive_from = match drive_from {
+        "table_speed" => drillsim::drives::recorded::Imposes::TableSpeed,
+        "voltage" => drillsim::drives::recorded::Imposes::Voltage,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "drive_from = {other:?}: the channel that drives the model is \"table_speed\" or \"voltage\""
+            )))
+        }
+    };
+    let fit = fit
+        .into_iter()
+        .map(|(field, lo, hi)| FitField::parse(&format!("{field}:{lo}:{hi}")))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| value_error(&e))?;
+    let matches = matches
+        .into_iter()
+        .map(|(c, w)| Match::parse(&format!("{c}:{w}")))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| value_error(&e))?;
+    let setup = Setup {
+        scenario: scenario.inner.clone(),
+        record: std::path::absolute(path).unwrap_or_else(|_| path.into()),
+        map: mapping,
+        fit,
+        matches,
+        window,
+        drive_from,
+        smoothing_s: smoothing,
+        features,
+    };
+    let options = Options {
+        jobs: jobs.unwrap_or_else(|| Options::default().jobs).max(1),
+        global_evaluations,
+        stages,
+        max_iterations: iterations,
+        starts,
+        seed,
+        checkpoint: checkpoint.map(std::path::PathBuf::from),
+    };
+    let result = py.detach(|| {
+        let problem = Problem::new(&setup)?;
+        drillsim::calibrate::calibrate(&problem, &options, &mut |_| true)
+    });
+    let c = result.map_err(|e| value_error(&e))?;
+    let mut calibrated = scenario.inner.clone();
+    let values: Vec<(String, toml::Value)> = c
+        .fields
+        .iter()
+        .map(|f| (f.field.clone(), toml::Value::Float(f.best_fit)))
+        .collect();
+    calibrated
+        .set_values(&values)
+        .map_err(|e| value_error(&e))?;
+    Ok((erased::Json::json(&c), PyScenario { inner: calibrated }))
+}
+
 /// The observer on a CSV record file (`drillsim replay`).
 #[pyfunction]
 #[pyo3(signature = (scenario, path, mapping, window=None))]
@@ -671,6 +752,7 @@ fn _drillsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lqr_gains, m)?)?;
     m.add_function(wrap_pyfunction!(threshold, m)?)?;
     m.add_function(wrap_pyfunction!(replay_file, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(replay_columns, m)?)?;
     Ok(())
 }

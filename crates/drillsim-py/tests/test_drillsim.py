@@ -335,3 +335,44 @@ def test_replay_refuses_hostile_columns_by_name():
         drillsim.replay(base, s, {**mapping, "hook_load": "H:stone"})
     with pytest.raises(ValueError, match="no column"):
         drillsim.replay(base, s, {**mapping, "hook_load": "HKLD:kN"})
+
+
+def test_calibrate_recovers_a_friction_and_matches_the_cli(tmp_path):
+    run = tmp_path / "run"
+    subprocess.run(
+        [str(CLI), "run", "fig10-observer", "--quiet", "--out", str(run),
+         "--set", "simulation.duration_s=8", "--set", "simulation.metrics_window_s=8"],
+        check=True,
+    )
+    s = drillsim.Scenario.default().set("rock.friction_mu0", 0.08)
+    out = drillsim.calibrate(
+        s, run / "record.csv", fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"],
+        window=(0.0, 7.9), global_evaluations=6, stages=2,
+    )
+    field = out["fields"][0]
+    assert field["field"] == "rock.friction_mu0"
+    assert abs(field["value"] - 0.06) < 0.003
+    assert out["misfit_final"] < out["misfit_start"]
+    assert out["scenario"].to_dict()["rock"]["friction_mu0"] == field["best_fit"]
+    cli = tmp_path / "cli"
+    subprocess.run(
+        [str(CLI), "calibrate", "--quiet", "--record", str(run / "record.csv"),
+         "--set", "rock.friction_mu0=0.08", "--fit", "rock.friction_mu0:0.02:0.2",
+         "--match", "surface_torque", "--window", "0:7.9", "--global", "6", "--stages", "2",
+         "--out", str(cli)],
+        check=True,
+    )
+    report = json.loads((cli / "report.json").read_text())
+    assert report["calibration"]["values"] == out["values"]
+
+
+def test_calibrate_refuses_bad_arguments_by_name(tmp_path):
+    record = tmp_path / "r.csv"
+    record.write_text("time_s,table_speed_rad_s,surface_torque_n_m\n0,15,4000\n0.01,15,4001\n0.02,15,4002\n")
+    s = drillsim.Scenario.default()
+    with pytest.raises(ValueError, match="--fit"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.2, 0.02)}, match=["surface_torque"])
+    with pytest.raises(ValueError, match="drives the model"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["table_speed"])
+    with pytest.raises(ValueError, match="drive_from"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], drive_from="torque")

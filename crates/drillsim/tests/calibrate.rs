@@ -76,19 +76,19 @@ fn setup(record: PathBuf, fit: &[&str], window: (f64, f64)) -> Setup {
     }
 }
 
-/// μ₀ and the shear modulus from starts 50 % off, over the first 20 s (steady drilling
+/// μ₀ and the shear modulus from starts 50 % off, over the first 30 s (steady drilling
 /// and the oscillation's growth), within 5 %.
 #[test]
 fn friction_and_stiffness_are_recovered_from_starts_half_off() {
     let dir = scratch("recover");
-    let rec = record(&dir, 20.0);
+    let rec = record(&dir, 30.0);
     let mut s = setup(
         rec,
         &[
             "rock.friction_mu0:0.02:0.2",
             "material.shear_modulus_pa:3e10:2e11",
         ],
-        (0.0, 19.9),
+        (0.0, 29.9),
     );
     s.scenario.rock.friction_mu0 = 0.09;
     s.scenario.material.shear_modulus_pa = 1.2e11;

@@ -18,7 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["observer"],
     &["sim"],
     &["analysis", "replay"],
-    &["sweep"],
+    &["sweep", "calibrate"],
 ];
 
 fn manifest_dir() -> &'static Path {

@@ -28,6 +28,7 @@ pub struct CalibrateOptions {
     pub global: usize,
     pub stages: usize,
     pub iterations: usize,
+    pub starts: usize,
     pub seed: u64,
     pub jobs: Option<usize>,
     pub out: Option<PathBuf>,
@@ -181,6 +182,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         global_evaluations: o.global,
         stages: o.stages,
         max_iterations: o.iterations,
+        starts: o.starts,
         seed: o.seed,
         checkpoint: Some(dir.join("checkpoint.json")),
     };

@@ -467,13 +467,13 @@ pub enum Command {
         /// start level is its mean, not one noise draw.
         #[arg(long, value_name = "S", default_value_t = drillsim::calibrate::DEFAULT_SMOOTHING_S)]
         smoothing: f64,
-        /// Compare each matched channel sample by sample only until the record's stick-slip
-        /// begins (where it first rises halfway to its peak), and after it by the cycles'
-        /// mean, peak, trough and period: a model driven by a noisy record slips a few
-        /// tenths of a second off the record's timing, cycle after cycle, even at the true
-        /// values.
+        /// Compare each matched channel sample by sample everywhere. By default, once the
+        /// record's stick-slip begins (where the channel first rises halfway to its peak),
+        /// the cycles are compared by their mean, breakaway peak, trough and period
+        /// instead: a model driven by a noisy record slips tenths of a second off the
+        /// record's timing, cycle after cycle, even at the true values.
         #[arg(long)]
-        features: bool,
+        no_features: bool,
         /// Model runs of the global search (0: start the refinement from the scenario's values).
         #[arg(long, value_name = "N", default_value_t = 48)]
         global: usize,
@@ -481,8 +481,13 @@ pub enum Command {
         #[arg(long, value_name = "K", default_value_t = 4)]
         stages: usize,
         /// Levenberg–Marquardt iterations per window at most.
-        #[arg(long, value_name = "N", default_value_t = 8)]
+        #[arg(long, value_name = "N", default_value_t = 16)]
         iterations: usize,
+        /// Refinements from different starts (the global search's best members that lie
+        /// apart); fields on which those that fit equally well disagree are reported as not
+        /// determined.
+        #[arg(long, value_name = "N", default_value_t = 3)]
+        starts: usize,
         /// The global search's seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -688,10 +693,11 @@ pub fn main() -> anyhow::Result<()> {
             window,
             drive_from,
             smoothing,
-            features,
+            no_features,
             global,
             stages,
             iterations,
+            starts,
             seed,
             jobs,
             out,
@@ -705,10 +711,11 @@ pub fn main() -> anyhow::Result<()> {
             window,
             drive_from,
             smoothing_s: smoothing,
-            features,
+            features: !no_features,
             global,
             stages,
             iterations,
+            starts,
             seed,
             jobs,
             out,

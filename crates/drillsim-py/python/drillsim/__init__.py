@@ -198,6 +198,82 @@ def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optiona
     return ReplayResult(_drillsim.replay_columns(scenario._inner, names, columns, entries, win))
 
 
+def calibrate(
+    scenario: Scenario,
+    record: Any,
+    fit: dict,
+    match: Any,
+    mapping: Any = None,
+    window: Optional[tuple] = None,
+    drive_from: str = "table_speed",
+    smoothing: float = 1.0,
+    features: bool = True,
+    global_evaluations: int = 48,
+    stages: int = 4,
+    iterations: int = 16,
+    starts: int = 3,
+    seed: int = 1,
+    jobs: Optional[int] = None,
+    checkpoint: Any = None,
+) -> dict:
+    """Fits scenario fields to a recorded log, as `drillsim calibrate` does
+    (docs/recorded-data.md). `record` is a CSV file's path; `fit` maps each field to its
+    bounds, {"rock.friction_mu0": (0.02, 0.2)} (the scenario's value is the start);
+    `match` is a list of channels or a dict of channel → weight; `mapping` as in
+    `replay`; `window` = (start_s, end_s) of the record [default: all of it]. Returns a
+    dict: the calibration (fields with value, std and note; correlation; misfits;
+    refinements) and "scenario", the given scenario with the fitted values."""
+    import json
+    import os
+
+    if mapping is None:
+        entries = []
+    elif isinstance(mapping, dict):
+        entries = [f"{k}={v}" for k, v in mapping.items()]
+    else:
+        entries = list(mapping)
+    matches = list(match.items()) if isinstance(match, dict) else [(m, 1.0) for m in match]
+    fits = [(str(k), float(lo), float(hi)) for k, (lo, hi) in fit.items()]
+    path = os.fspath(record)
+    if window is None:
+        import csv
+
+        # The record's first and last time, as the CLI takes them.
+        win = None
+        with open(path, newline="") as f:
+            rows = csv.reader(line for line in f if line.strip() and not line.startswith("#"))
+            header = next(rows)
+            time_col = next(
+                (e.split("=", 1)[1].rsplit(":", 1)[0] for e in entries if e.startswith("time=")),
+                next((c for c in ("time", "TIME", "time_s", "Time") if c in header), None),
+            )
+            if time_col is None or time_col not in header:
+                raise ValueError(f"{path}: no time column; give window=(start_s, end_s)")
+            k = header.index(time_col)
+            first = last = None
+            for r in rows:
+                try:
+                    t = float(r[k])
+                except (ValueError, IndexError):
+                    raise ValueError(f"{path}: give window=(start_s, end_s) (times are not plain seconds)")
+                first = t if first is None else first
+                last = t
+            if first is None or last == first:
+                raise ValueError(f"{path}: fewer than two samples")
+            win = (0.0, last - first)
+    else:
+        win = (float(window[0]), float(window[1]))
+    text, calibrated = _drillsim.calibrate(
+        scenario._inner, path, fits, [(str(c), float(w)) for c, w in matches], entries, win,
+        drive_from, float(smoothing), bool(features), int(global_evaluations), int(stages),
+        int(iterations), int(starts), int(seed), jobs,
+        None if checkpoint is None else os.fspath(checkpoint),
+    )
+    out = json.loads(text)
+    out["scenario"] = Scenario(calibrated)
+    return out
+
+
 class Stepper:
     """A run in steps, for co-simulation: `advance_to(t)`, read `time`, `state` and
     `measurements()`, change the set point or the drive, continue, then `finish()` for the

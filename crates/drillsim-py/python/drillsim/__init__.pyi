@@ -72,3 +72,22 @@ def replay(
     mapping: dict[str, str] | list[str] | None = ...,
     window: tuple[float, float] | None = ...,
 ) -> ReplayResult: ...
+
+def calibrate(
+    scenario: Scenario,
+    record: Any,
+    fit: dict[str, tuple[float, float]],
+    match: list[str] | dict[str, float],
+    mapping: dict[str, str] | list[str] | None = ...,
+    window: tuple[float, float] | None = ...,
+    drive_from: str = ...,
+    smoothing: float = ...,
+    features: bool = ...,
+    global_evaluations: int = ...,
+    stages: int = ...,
+    iterations: int = ...,
+    starts: int = ...,
+    seed: int = ...,
+    jobs: int | None = ...,
+    checkpoint: Any = ...,
+) -> dict: ...

@@ -142,40 +142,143 @@ impl Cycles {
         ]
     }
 
-    /// Mean, peak, trough and period of the smoothed series. The period is the mean time
-    /// between rises through `halfway` (re-armed below the midpoint of `level` and
-    /// `halfway`); with fewer than two rises, the span itself, so that a model that does
-    /// not cycle is a long period, not a missing one.
+    /// Mean, peak, trough and period of the smoothed series, each taken so that the
+    /// cycles' phase does not move it. The period is the lag of the autocorrelation's
+    /// first maximum after its first zero (refined by a parabola through the three lags
+    /// around it); with no such maximum, the span itself: a model that does not cycle is a
+    /// long period, not a missing one. The peaks are the breakaways (maxima above
+    /// `halfway`, at least half a period apart); over the whole cycles between the first
+    /// and the last of them, the features are the mean of the later peaks, of the troughs
+    /// between them and of each cycle's mean. With fewer than two peaks, the span's mean
+    /// and its [`UPPER_QUANTILE`] and 1 − [`UPPER_QUANTILE`] quantiles.
     fn levels(&self, t: &[f64], v: &[f64]) -> [f64; 4] {
         let s = crate::drives::recorded::moving_average(t, v, 0.5 * FEATURE_SMOOTHING_S);
-        let n = s.len() as f64;
-        let mean = s.iter().sum::<f64>() / n;
-        let peak = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let trough = s.iter().copied().fold(f64::INFINITY, f64::min);
-        let rearm = 0.5 * (self.level + self.halfway);
-        let mut rises = vec![];
-        let mut armed = false;
-        for (x, tk) in s.iter().zip(t) {
-            if *x < rearm {
-                armed = true;
-            } else if armed && *x >= self.halfway {
-                rises.push(*tk);
-                armed = false;
+        let n = s.len();
+        let mean = s.iter().sum::<f64>() / n as f64;
+        let mut sorted = s.clone();
+        sorted.sort_by(f64::total_cmp);
+        let quantile = |q: f64| sorted[((n - 1) as f64 * q).round() as usize];
+        let span = t[n - 1] - t[0];
+        let dt = span / (n - 1) as f64;
+        let d: Vec<f64> = s.iter().map(|x| x - mean).collect();
+        let r = |lag: usize| -> f64 {
+            d[..n - lag]
+                .iter()
+                .zip(&d[lag..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / (n - lag) as f64
+        };
+        let max_lag = ((n as f64) * MAX_LAG_FRACTION) as usize;
+        let mut period = span;
+        let mut crossed = false;
+        let mut prev = (r(0), r(1));
+        for lag in 2..max_lag {
+            let now = r(lag);
+            if prev.1 < 0.0 {
+                crossed = true;
+            }
+            if crossed && prev.1 > prev.0 && prev.1 >= now && prev.1 > 0.0 {
+                // The maximum at lag − 1, refined.
+                let (a, b, c) = (prev.0, prev.1, now);
+                let den = a - 2.0 * b + c;
+                let shift = if den != 0.0 { 0.5 * (a - c) / den } else { 0.0 };
+                period = ((lag - 1) as f64 + shift.clamp(-0.5, 0.5)) * dt;
+                break;
+            }
+            prev = (prev.1, now);
+        }
+        // The breakaways: maxima above halfway, at least half a period apart; each
+        // cycle's trough lies between two of them.
+        let min_gap = ((0.5 * period / dt) as usize).max(1);
+        let mut peaks: Vec<usize> = vec![];
+        for k in 1..n.saturating_sub(1) {
+            if s[k] >= self.halfway && s[k] >= s[k - 1] && s[k] > s[k + 1] {
+                match peaks.last() {
+                    Some(&j) if k - j < min_gap => {
+                        if s[k] > s[j] {
+                            *peaks.last_mut().expect("non-empty") = k;
+                        }
+                    }
+                    _ => peaks.push(k),
+                }
             }
         }
-        let span = t[t.len() - 1] - t[0];
-        let period = if rises.len() >= 2 {
-            (rises[rises.len() - 1] - rises[0]) / (rises.len() - 1) as f64
-        } else {
-            span
-        };
-        [mean, peak, trough, period]
+        if peaks.len() < 2 {
+            let _ = quantile;
+            return [
+                mean,
+                quantile(UPPER_QUANTILE),
+                quantile(1.0 - UPPER_QUANTILE),
+                period,
+            ];
+        }
+        let cycles = (peaks.len() - 1) as f64;
+        let mut peak = 0.0;
+        let mut trough = 0.0;
+        let mut whole = 0.0;
+        for w in peaks.windows(2) {
+            let part = &s[w[0]..=w[1]];
+            peak += s[w[1]] / cycles;
+            trough += part.iter().copied().fold(f64::INFINITY, f64::min) / cycles;
+            whole += part.iter().sum::<f64>() / part.len() as f64 / cycles;
+        }
+        [whole, peak, trough, period]
     }
 }
+
+/// The quantile taken as the cycles' peak (and its complement as their trough).
+pub const UPPER_QUANTILE: f64 = 0.95;
+
+/// The longest lag searched for the period, as a fraction of the span: beyond it the
+/// autocorrelation rests on too few products.
+pub const MAX_LAG_FRACTION: f64 = 0.75;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A torque that is steady for 10 s and then cycles (a slow wind-up, a sharp drop, a
+    /// trough) with period 7 s: the onset is found, the period comes back from the
+    /// autocorrelation, and the same cycles shifted by 0.4 s give the same features to a
+    /// few per cent of their swing (the phase does not move them).
+    #[test]
+    fn cycles_give_their_period_and_levels_whatever_their_phase() {
+        let dt = 0.01;
+        let t: Vec<f64> = (0..6000).map(|i| i as f64 * dt).collect();
+        let torque = |shift: f64| -> Vec<f64> {
+            t.iter()
+                .map(|&t| {
+                    if t < 10.0 {
+                        return 5000.0;
+                    }
+                    let phase = (t - 10.0 + shift) % 7.0;
+                    if phase < 5.0 {
+                        5000.0 + 8000.0 * phase / 5.0
+                    } else {
+                        13000.0 - 18000.0 * ((phase - 5.0) / 2.0).sin()
+                    }
+                })
+                .collect()
+        };
+        let record = torque(0.0);
+        let c = Cycles::of_record(&t, &record).unwrap();
+        assert!((10.0..16.0).contains(&c.onset_s), "{c:?}");
+        let a = c.levels(
+            &t[t.partition_point(|&x| x <= c.onset_s)..],
+            &record[t.partition_point(|&x| x <= c.onset_s)..],
+        );
+        assert!((a[3] - 7.0).abs() < 0.05, "period {}", a[3]);
+        let k = t.partition_point(|&x| x <= c.onset_s);
+        let shifted = torque(0.4);
+        let b = c.levels(&t[k..], &shifted[k..]);
+        for i in 0..3 {
+            assert!((a[i] - b[i]).abs() < 0.03 * 18000.0, "{i}: {a:?} vs {b:?}");
+        }
+        assert!((a[3] - b[3]).abs() < 0.05);
+        // Steady drilling has no cycles.
+        assert!(Cycles::of_record(&t, &vec![5000.0; t.len()]).is_none());
+    }
 
     /// A sawtooth-like cycle: stuck for 4 s, then a half-sine slip of peak 40 rad/s for
     /// 3 s; period 7 s.

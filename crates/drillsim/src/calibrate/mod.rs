@@ -136,11 +136,13 @@ pub struct Setup {
     pub features: bool,
 }
 
-/// The moving average taken of the driving channel by default (s): it removes a
-/// measurement's noise from the start level (the run starts from steady drilling at the
-/// recorded speed at the window's start) while keeping everything below 5 Hz, far above
-/// the string's torsional modes that matter (0.13–0.8 Hz on the Fig. 10 string).
-pub const DEFAULT_SMOOTHING_S: f64 = 0.2;
+/// The moving average taken of the driving channel by default (s). A record's noise,
+/// imposed on the model, is a torque noise that an unstable steady drilling amplifies:
+/// on the Fig. 10 record (docs/recorded-data.md) the model at the true values misfits the
+/// torque over 0–50 s by 5.4 kN·m RMS as recorded, 2.0 kN·m averaged over 0.2 s and
+/// 0.59 kN·m over 1 s. A 1 s average passes the stick-slip's and the first torsional
+/// mode's frequencies (0.07–0.13 Hz there) at 97 % or more; its first zero is at 1 Hz.
+pub const DEFAULT_SMOOTHING_S: f64 = 1.0;
 
 /// Failures of a calibration's setup or search.
 #[derive(Debug, thiserror::Error)]

@@ -37,6 +37,9 @@ pub struct Options {
     pub stages: usize,
     /// Levenberg–Marquardt iterations per window at most.
     pub max_iterations: usize,
+    /// Refinements from different starts: the global search's best members that lie
+    /// apart. Their ends, compared, show a value the data do not fix.
+    pub starts: usize,
     /// The global search's seed.
     pub seed: u64,
     /// Where the state is kept after every generation and iteration (resumable).
@@ -49,7 +52,8 @@ impl Default for Options {
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
             global_evaluations: 48,
             stages: 4,
-            max_iterations: 8,
+            max_iterations: 16,
+            starts: 3,
             seed: 1,
             checkpoint: None,
         }
@@ -131,8 +135,10 @@ pub struct Calibration {
     pub evaluations: u64,
     /// Runs that failed (a bound the model refuses, a blow-up): counted as infinitely bad.
     pub failed_evaluations: u64,
-    /// The refinement's windows.
+    /// The best refinement's windows.
     pub stages: Vec<StageReport>,
+    /// Every refinement's end, the best first.
+    pub refinements: Vec<Refinement>,
     /// The fitted values in the order of the fields.
     pub values: Vec<f64>,
 }
@@ -163,11 +169,49 @@ struct State {
     misfit: Option<f64>,
     stage_misfit_start: Option<f64>,
     stages: Vec<StageReport>,
+    /// The refinements' starting points (u), chosen after the global search.
+    starts: Vec<Vec<f64>>,
+    /// The refinements that ended.
+    ends: Vec<End>,
     done: bool,
+}
+
+/// Where one refinement ended.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct End {
+    start: Vec<f64>,
+    u: Vec<f64>,
+    misfit: f64,
+    stages: Vec<StageReport>,
+}
+
+/// One refinement's end, in the fields' units.
+#[derive(Clone, Debug, Serialize)]
+pub struct Refinement {
+    /// Where it started.
+    pub start: Vec<f64>,
+    /// Where it ended.
+    pub values: Vec<f64>,
+    /// Its misfit over the whole window.
+    pub misfit: f64,
 }
 
 /// The residuals at a point, the Jacobian's columns there and their steps.
 type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<f64>);
+
+/// Dampings tried at once in each Levenberg–Marquardt round.
+const LAMBDA_CANDIDATES: usize = 2;
+
+/// Refinements start at least this far apart (in u, in some coordinate).
+const START_SEPARATION: f64 = 0.15;
+/// Refinements whose misfits lie within this fraction of the best one's fit as well.
+pub const EQUAL_MISFIT: f64 = 0.1;
+/// A field on which refinements that fit as well disagree by more than this fraction of
+/// its value is not determined by the data.
+pub const END_SPREAD: f64 = 0.05;
+
+/// The relative change of each value by which the uncertainty's Jacobian is taken.
+pub const UNCERTAINTY_STEP: f64 = 0.05;
 
 /// The finite-difference step in u.
 const FD_STEP: f64 = 1e-3;
@@ -194,8 +238,12 @@ pub fn calibrate(
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Calibration, CalibrateError> {
     let options_key = format!(
-        "{}/{}/{}/{}",
-        options.global_evaluations, options.stages, options.max_iterations, options.seed
+        "{}/{}/{}/{}/{}",
+        options.global_evaluations,
+        options.stages,
+        options.max_iterations,
+        options.seed,
+        options.starts
     );
     let fingerprint = format!("{:016x}", problem.fingerprint);
     let u0: Vec<f64> = problem
@@ -213,6 +261,11 @@ pub fn calibrate(
         population: None,
         global_done: options.global_evaluations == 0,
         global_misfit: None,
+        starts: if options.global_evaluations == 0 {
+            vec![u0.clone()]
+        } else {
+            vec![]
+        },
         u: u0,
         stage: 0,
         iteration: 0,
@@ -220,6 +273,7 @@ pub fn calibrate(
         misfit: None,
         stage_misfit_start: None,
         stages: vec![],
+        ends: vec![],
         done: false,
     };
     let state = match &options.checkpoint {
@@ -447,9 +501,41 @@ impl Searcher<'_> {
         let (u, best) = self.best_member();
         self.state.u = u;
         self.state.global_misfit = Some(best);
+        self.state.starts = self.distinct_members();
         self.state.global_done = true;
         self.state.misfit = None;
         Ok(())
+    }
+
+    /// The population's best members, each at least [`START_SEPARATION`] (in u, any
+    /// coordinate) from those chosen before it, up to `starts` of them.
+    fn distinct_members(&self) -> Vec<Vec<f64>> {
+        let pop = self.state.population.as_ref().expect("set");
+        let mut order: Vec<usize> = (0..pop.members.len())
+            .filter(|&k| pop.misfits[k].is_finite())
+            .collect();
+        order.sort_by(|&a, &b| pop.misfits[a].total_cmp(&pop.misfits[b]));
+        let mut chosen: Vec<Vec<f64>> = vec![];
+        for k in order {
+            let m = &pop.members[k];
+            let apart = chosen.iter().all(|c| {
+                c.iter()
+                    .zip(m)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+                    > START_SEPARATION
+            });
+            if apart {
+                chosen.push(m.clone());
+            }
+            if chosen.len() >= self.options.starts.max(1) {
+                break;
+            }
+        }
+        if chosen.is_empty() {
+            chosen.push(self.state.u.clone());
+        }
+        chosen
     }
 
     fn best_member(&self) -> (Vec<f64>, f64) {
@@ -463,6 +549,46 @@ impl Searcher<'_> {
                 |b, (k, &m)| if m < b.1 { (k, m) } else { b },
             );
         (pop.members[k].clone(), m)
+    }
+
+    /// The Jacobian for the uncertainty: central differences of ±[`UNCERTAINTY_STEP`] of
+    /// each value (one-sided at a bound). The search's own steps (a thousandth of the
+    /// range) see the misfit's fine roughness — the located events, the features' lags —
+    /// and would make a flat valley look sharp; at a few per cent they measure the slope a
+    /// change of that size really has.
+    fn wide_jacobian(
+        &mut self,
+        u: &[f64],
+        x: &[f64],
+        until: f64,
+    ) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
+        let p = u.len();
+        let mut points = vec![u.to_vec()];
+        let mut steps = vec![];
+        for j in 0..p {
+            let f = &self.problem.fit[j];
+            let h = (UNCERTAINTY_STEP * x[j].abs() / (f.hi - f.lo)).max(FD_STEP);
+            let (up, down) = ((u[j] + h).min(1.0), (u[j] - h).max(0.0));
+            for v in [up, down] {
+                let mut w = u.to_vec();
+                w[j] = v;
+                points.push(w);
+            }
+            steps.push(up - down);
+        }
+        let mut rs = self.batch(&points, until).into_iter();
+        let r0 = rs.next()??;
+        let mut columns = vec![];
+        for h in steps {
+            let (a, b) = (rs.next()?, rs.next()?);
+            columns.push(match (a, b) {
+                (Some(a), Some(b)) if a.len() == r0.len() && b.len() == r0.len() && h > 0.0 => {
+                    a.iter().zip(&b).map(|(a, b)| (a - b) / h).collect()
+                }
+                _ => vec![0.0; r0.len()],
+            });
+        }
+        Some((r0, columns))
     }
 
     /// The Jacobian of the residuals at u (forward differences, backward at an upper
@@ -537,7 +663,9 @@ impl Searcher<'_> {
         let mut accepted: Option<(Vec<f64>, f64, f64)> = None;
         let mut step_size = 0.0;
         for _round in 0..4 {
-            let lambdas: Vec<f64> = (0..self.options.jobs.max(1))
+            // A fixed number of dampings tried together (not one per job), so that the
+            // answer is the same on any machine.
+            let lambdas: Vec<f64> = (0..LAMBDA_CANDIDATES)
                 .map(|i| lambda * 4f64.powi(i as i32))
                 .collect();
             let candidates: Vec<Vec<f64>> = lambdas
@@ -595,7 +723,19 @@ impl Searcher<'_> {
             self.state.misfit = None;
             self.state.stage_misfit_start = None;
             if self.state.stage >= self.options.stages {
-                self.state.done = true;
+                let stages = std::mem::take(&mut self.state.stages);
+                let start = self.state.starts[self.state.ends.len()].clone();
+                self.state.ends.push(End {
+                    start,
+                    u: self.state.u.clone(),
+                    misfit: misfit_now,
+                    stages,
+                });
+                self.state.stage = 0;
+                match self.state.starts.get(self.state.ends.len()) {
+                    Some(next) => self.state.u = next.clone(),
+                    None => self.state.done = true,
+                }
             }
         }
         self.tell("local", misfit_now)
@@ -603,9 +743,12 @@ impl Searcher<'_> {
 
     fn finish(&mut self) -> Result<Calibration, CalibrateError> {
         let full = self.problem.duration();
-        let u = self.state.u.clone();
+        let mut ends = self.state.ends.clone();
+        ends.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
+        let u = ends[0].u.clone();
+        let best_misfit = ends[0].misfit;
         let x = self.x_of(&u);
-        let (r, jac_u, _) = self.jacobian(&u, full).ok_or_else(|| {
+        let (r, jac_u) = self.wide_jacobian(&u, &x, full).ok_or_else(|| {
             CalibrateError::Scenario("the model fails at the fitted values".into())
         })?;
         // The Jacobian in the fields' own units.
@@ -618,9 +761,71 @@ impl Searcher<'_> {
         let Uncertainty {
             std,
             correlation,
-            undetermined,
-            combinations,
+            mut undetermined,
+            mut combinations,
         } = uncertainty::analyse(&jac_x, &r, &x, &names);
+        // The valley probe: along each direction of the local fit, a change of a tenth of
+        // the values, both ways; a direction along which the misfit falls, or rises by
+        // less than its noise, is not determined, whatever the local covariance says (the
+        // misfit's fine roughness makes it sharp).
+        let best_here = misfit(&r);
+        let spread = uncertainty::misfit_noise(&r);
+        let dirs = uncertainty::directions(&jac_x, &x);
+        let mut probes = vec![];
+        for v in &dirs {
+            for sign in [1.0, -1.0] {
+                let point: Vec<f64> = (0..x.len())
+                    .map(|i| {
+                        let f = &self.problem.fit[i];
+                        let xi = x[i] * (1.0 + sign * uncertainty::PROBE_STEP * v[i]);
+                        (xi.clamp(f.lo, f.hi) - f.lo) / (f.hi - f.lo)
+                    })
+                    .collect();
+                probes.push(point);
+            }
+        }
+        let probed = self.batch(&probes, full);
+        for (k, v) in dirs.iter().enumerate() {
+            let rise = [&probed[2 * k], &probed[2 * k + 1]]
+                .iter()
+                .map(|r| {
+                    r.as_ref()
+                        .map_or(f64::INFINITY, |r| misfit(r) / best_here - 1.0)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if let Some((members, text)) = uncertainty::valley(v, &names, rise, spread) {
+                for i in members {
+                    if undetermined[i].is_empty() {
+                        undetermined[i] = text.clone();
+                    }
+                }
+                combinations.push(text);
+            }
+        }
+        // Refinements from other starts that end as well as the best one but elsewhere:
+        // the data do not fix the fields they disagree on.
+        let equal: Vec<Vec<f64>> = ends
+            .iter()
+            .filter(|e| e.misfit <= best_misfit * (1.0 + EQUAL_MISFIT))
+            .map(|e| self.x_of(&e.u))
+            .collect();
+        if equal.len() > 1 {
+            for (j, name) in names.iter().enumerate() {
+                let lo = equal.iter().map(|v| v[j]).fold(f64::INFINITY, f64::min);
+                let hi = equal.iter().map(|v| v[j]).fold(f64::NEG_INFINITY, f64::max);
+                if hi - lo > END_SPREAD * x[j].abs().max(f64::MIN_POSITIVE) {
+                    let text = format!(
+                        "{name}: {} refinements from different starts end within {:.0} % of the best misfit with {name} from {lo:.4e} to {hi:.4e}",
+                        equal.len(),
+                        100.0 * EQUAL_MISFIT
+                    );
+                    if undetermined[j].is_empty() {
+                        undetermined[j] = text.clone();
+                    }
+                    combinations.push(text);
+                }
+            }
+        }
         let fields = self
             .problem
             .fit
@@ -654,7 +859,15 @@ impl Searcher<'_> {
             global_misfit: self.state.global_misfit,
             evaluations: self.state.evaluations,
             failed_evaluations: self.state.failed,
-            stages: self.state.stages.clone(),
+            stages: ends[0].stages.clone(),
+            refinements: ends
+                .iter()
+                .map(|e| Refinement {
+                    start: self.x_of(&e.start),
+                    values: self.x_of(&e.u),
+                    misfit: e.misfit,
+                })
+                .collect(),
             values: x,
         };
         Ok(c)

@@ -146,6 +146,69 @@ fn short(v: f64) -> String {
     format!("{v:.3e}")
 }
 
+/// The eigenvectors of JᵀJ in relative units (each column scaled by its value), the
+/// flattest first: the directions along which a change of the values moves the fit least.
+pub fn directions(jac: &[Vec<f64>], x: &[f64]) -> Vec<Vec<f64>> {
+    let p = x.len();
+    let unit = |j: usize| if x[j] != 0.0 { x[j].abs() } else { 1.0 };
+    let f = faer::Mat::<f64>::from_fn(p, p, |i, k| {
+        jac[i].iter().zip(&jac[k]).map(|(a, b)| a * b).sum::<f64>() * unit(i) * unit(k)
+    });
+    let Ok(eig) = f.self_adjoint_eigen(faer::Side::Lower) else {
+        return vec![];
+    };
+    // faer orders the eigenvalues ascending.
+    (0..p)
+        .map(|k| (0..p).map(|i| eig.U()[(i, k)]).collect())
+        .collect()
+}
+
+/// Whether a direction is left undetermined by the valley probe, and the words for it.
+/// `rise` is the smaller relative change of the misfit of the two probes along `v`,
+/// `spread` the misfit²'s relative noise ([`misfit_noise`]). Undetermined: a probe fits
+/// better than the answer (the search stopped short along a flat valley), or the misfit²
+/// rises by less than twice its noise.
+pub fn valley(v: &[f64], names: &[String], rise: f64, spread: f64) -> Option<(Vec<usize>, String)> {
+    let gain = (1.0 + rise).powi(2) - 1.0;
+    let why = if rise < 0.0 {
+        format!(
+            "a {:.0} % change along it lowers the misfit by {:.1} %: the search stopped short in a flat valley",
+            100.0 * PROBE_STEP,
+            -100.0 * rise
+        )
+    } else if gain < 2.0 * spread {
+        format!(
+            "a {:.0} % change along it raises the misfit by only {:.2} %, within the record's noise",
+            100.0 * PROBE_STEP,
+            100.0 * rise
+        )
+    } else {
+        return None;
+    };
+    let members: Vec<usize> = (0..v.len()).filter(|&i| v[i].abs() > 0.3).collect();
+    let what = if members.len() == 1 {
+        names[members[0]].clone()
+    } else {
+        let terms: Vec<String> = members
+            .iter()
+            .map(|&i| format!("{:+.2}·{}", v[i], names[i]))
+            .collect();
+        format!("the combination {} (relative changes)", terms.join(" "))
+    };
+    Some((members, format!("{what}: {why}")))
+}
+
+/// The relative noise of a misfit²: √(2 / n) for n independent residuals (a χ² of n
+/// degrees of freedom), n counted as in [`analyse`].
+pub fn misfit_noise(r: &[f64]) -> f64 {
+    let rho = lag_one_correlation(r).clamp(0.0, 0.99);
+    let n_eff = (r.len() as f64 * (1.0 - rho) / (1.0 + rho)).max(1.0);
+    (2.0 / n_eff).sqrt()
+}
+
+/// The relative step of the valley probe.
+pub const PROBE_STEP: f64 = 0.1;
+
 /// The lag-one autocorrelation of a sequence.
 fn lag_one_correlation(r: &[f64]) -> f64 {
     if r.len() < 3 {
