@@ -2,6 +2,8 @@
 
 mod cli;
 mod output;
+mod scenarios;
+mod serve;
 
 fn main() {
     // Output piped into `head` and closed early ends the program quietly, as for any Unix tool.

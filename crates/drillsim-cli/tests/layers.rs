@@ -1,4 +1,5 @@
-//! The CLI's layers (docs/architecture.md): `output` (files, plots, maps) below `cli` (the
+//! The CLI's layers (docs/architecture.md): `output` (files, plots, maps) and `scenarios`
+//! (the built-in scenarios) below `serve` (the browser console) below `cli` (the
 //! commands) below `main`; no modules, nor the files of one folder (the commands of
 //! `cli/`), use each other in a circle. The scanner is the library's
 //! (crates/drillsim/tests/source_scan).
@@ -10,7 +11,7 @@ use std::path::Path;
 
 /// The CLI's layers, lowest first; `main` is the crate root (main.rs). The same table as
 /// "Layers of the CLI" in docs/architecture.md.
-const LAYERS: &[&[&str]] = &[&["output"], &["cli"], &["main"]];
+const LAYERS: &[&[&str]] = &[&["output", "scenarios"], &["serve"], &["cli"], &["main"]];
 
 #[test]
 fn no_module_uses_a_higher_layer_and_none_a_circle() {

@@ -11,7 +11,7 @@ mod sweep;
 
 use clap::{Args, Parser, Subcommand};
 use drillsim::model::Drillstring;
-use drillsim::scenario::{validate, Scenario, PRESETS};
+use drillsim::scenario::{Scenario, PRESETS};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -41,51 +41,7 @@ pub struct ScenarioArgs {
     pub sets: Vec<String>,
 }
 
-/// The scenarios of `scenarios/`, built into the binary: a name (`fig11`) that is not a
-/// file in the working directory means the built-in one, so the commands work from any
-/// folder.
-pub const BUILT_IN: &[(&str, &str)] = &[
-    ("fig10", include_str!("../../../../scenarios/fig10.toml")),
-    (
-        "fig10-observer",
-        include_str!("../../../../scenarios/fig10-observer.toml"),
-    ),
-    ("fig11", include_str!("../../../../scenarios/fig11.toml")),
-    (
-        "fig11-observer",
-        include_str!("../../../../scenarios/fig11-observer.toml"),
-    ),
-    (
-        "fig11-z-torque",
-        include_str!("../../../../scenarios/fig11-z-torque.toml"),
-    ),
-    ("fig12", include_str!("../../../../scenarios/fig12.toml")),
-    ("fig13", include_str!("../../../../scenarios/fig13.toml")),
-    ("j-well", include_str!("../../../../scenarios/j-well.toml")),
-    (
-        "mitigate-rpm",
-        include_str!("../../../../scenarios/mitigate-rpm.toml"),
-    ),
-    (
-        "mitigate-wob",
-        include_str!("../../../../scenarios/mitigate-wob.toml"),
-    ),
-    (
-        "offbottom-startup",
-        include_str!("../../../../scenarios/offbottom-startup.toml"),
-    ),
-    (
-        "observer-formation",
-        include_str!("../../../../scenarios/observer-formation.toml"),
-    ),
-    ("rgd", include_str!("../../../../scenarios/rgd.toml")),
-    ("stall", include_str!("../../../../scenarios/stall.toml")),
-    ("stand", include_str!("../../../../scenarios/stand.toml")),
-    (
-        "table-c1",
-        include_str!("../../../../scenarios/table-c1.toml"),
-    ),
-];
+pub use crate::scenarios::BUILT_IN;
 
 impl ScenarioArgs {
     /// Defaults ← file (or built-in scenario) ← preset ← --set, then validation. A
@@ -100,14 +56,7 @@ impl ScenarioArgs {
             },
             None => Scenario::default(),
         };
-        if let Some(p) = &self.preset {
-            s.apply_preset(p)?;
-        }
-        s.set_all(&self.sets)?;
-        if !self.sets.is_empty() {
-            s.description = format!("{} [changed: {}]", s.description, self.sets.join(", "));
-        }
-        validate(&s)?;
+        crate::scenarios::change(&mut s, self.preset.as_deref(), &self.sets)?;
         Ok(s)
     }
 
@@ -374,6 +323,22 @@ pub enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// A driller's console in the browser: serves one page and a JSON API (docs/serve.md)
+    /// to set up a scenario, run it live, steer it and download its files. Runs until
+    /// interrupted (Ctrl-C).
+    Serve {
+        /// TCP port (0: any free port; the address is printed).
+        #[arg(long, default_value_t = 8080, value_name = "PORT")]
+        port: u16,
+        /// Address to listen on. Anything but loopback (127.0.0.1, ::1) is reachable from
+        /// other machines: the server then warns and every request needs the token it
+        /// prints at start-up.
+        #[arg(long, default_value = "127.0.0.1", value_name = "ADDR")]
+        listen: std::net::IpAddr,
+        /// Most simulations running at once; more are answered 503 "busy".
+        #[arg(long, default_value_t = 24, value_name = "N")]
+        max_runs: usize,
+    },
     /// The observer on a recorded log: a rig's surface channels (CSV or Parquet) in, the bit's
     /// estimated speed, torque and WOB, stick-slip and bounce out, now and at the wave's lag
     /// (docs/recorded-data.md). Writes timeseries.csv, events.csv, summary.json and
@@ -579,6 +544,15 @@ pub fn main() -> anyhow::Result<()> {
             timeseries,
             plot,
             quiet,
+        }),
+        Command::Serve {
+            port,
+            listen,
+            max_runs,
+        } => crate::serve::serve(&crate::serve::Options {
+            port,
+            listen,
+            max_runs,
         }),
         Command::Replay {
             record,

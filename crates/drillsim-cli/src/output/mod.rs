@@ -145,6 +145,15 @@ pub fn write_run(
     result: &RunResult,
 ) -> anyhow::Result<Vec<PathBuf>> {
     // Render everything first, then move the files into place.
+    write_files_replacing(dir, run_files(scenario, result)?, &["record.csv"])
+}
+
+/// A run's files, rendered: timeseries.csv, events.csv, summary.json, overview.svg,
+/// overview.png and, with an observer, record.csv.
+pub fn run_files(
+    scenario: &Scenario,
+    result: &RunResult,
+) -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
     let csv = timeseries_csv(result);
     let json = summary_json(scenario, result);
     let title = format!("{} — {}", scenario.name, scenario.description);
@@ -206,7 +215,7 @@ pub fn write_run(
     if !result.observer_inputs.is_empty() {
         files.push(("record.csv", record_csv(result)));
     }
-    write_files_replacing(dir, files, &["record.csv"])
+    Ok(files)
 }
 
 /// What the observer read at each update, as a rig's record: the surface channels

@@ -336,6 +336,28 @@ impl Operation {
         first..self.next_entry
     }
 
+    /// Adds an entry not yet due (a live run's) in its place by time among the entries
+    /// still to come, with its breakpoints; returns its index.
+    pub fn insert_entry(&mut self, e: ScheduleEntry) -> usize {
+        let k = self.next_entry
+            + self.schedule[self.next_entry..]
+                .iter()
+                .take_while(|o| o.at_s <= e.at_s)
+                .count();
+        let mut points = vec![e.at_s];
+        if e.ramp_s > 0.0 {
+            points.push(e.at_s + e.ramp_s);
+        }
+        self.schedule.insert(k, e);
+        let mut pending = self.breakpoints[self.next_breakpoint..].to_vec();
+        pending.extend(points);
+        pending.sort_by(f64::total_cmp);
+        pending.dedup();
+        self.breakpoints.truncate(self.next_breakpoint);
+        self.breakpoints.extend(pending);
+        k
+    }
+
     /// Schedule entry k.
     pub fn entry(&self, k: usize) -> &ScheduleEntry {
         &self.schedule[k]

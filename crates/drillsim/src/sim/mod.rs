@@ -12,6 +12,7 @@ pub use columns::{column, Column, Event, EventKind, COLUMNS, NCOL, NCOL_WITHOUT_
 use probes::{KellyProbe, MiddleProbe};
 use stepper::set_filters;
 pub use stepper::{run, start_state, Stepper};
+// `LiveHook` and `Steer` are defined below, beside the simulation that calls them.
 
 use crate::bitlaws::{BitLaw, BitRock};
 use crate::controllers::channels::{period, Channels};
@@ -88,6 +89,29 @@ pub struct Simulation {
     pub(crate) acc: MetricsAccumulator,
     /// The drilled depth against the bit's angle, for a bit–rock law with memory.
     cut_history: Option<CutHistory>,
+    /// A live run's watcher (`Stepper::watch`): each new row, and what it steers.
+    live: Option<LiveHook>,
+    /// Whether the watcher asked the run to stop (it stops after the step).
+    live_stop: bool,
+    /// The end of the last accepted step: a live entry must come after it.
+    accepted_t: f64,
+    /// The entries the watcher scheduled, in the order they were given.
+    pub(crate) live_entries: Vec<crate::scenario::ScheduleEntry>,
+}
+
+/// A live run's watcher: called with each new row and the events so far; it answers
+/// schedule entries to add (each after the row's time) and whether to stop.
+pub type LiveHook = Box<dyn FnMut(&[f64; NCOL], &[Event]) -> Steer>;
+
+/// What a watcher answers at a row.
+#[derive(Clone, Debug, Default)]
+pub struct Steer {
+    /// Entries to add to the schedule, as `[[schedule]]` entries of the scenario would be:
+    /// each `at_s` later than the integrator's current step, so that the run applies it as
+    /// an event exactly as a run of the scenario with these entries would.
+    pub entries: Vec<crate::scenario::ScheduleEntry>,
+    /// Stop the run (it ends with [`SolveError::Stopped`]).
+    pub stop: bool,
 }
 
 impl Simulation {
@@ -155,6 +179,10 @@ impl Simulation {
             rows: vec![],
             acc,
             cut_history: None,
+            live: None,
+            live_stop: false,
+            accepted_t: 0.0,
+            live_entries: vec![],
         })
     }
 
@@ -467,6 +495,31 @@ impl Simulation {
         });
     }
 
+    /// Adds a schedule entry during the run (a watcher's): after the current step, so that
+    /// the integrator locates it as it would an entry of the scenario. One that comes too
+    /// late, or that switches the drive (built before the run), stops the run with its reason.
+    fn add_entry(&mut self, e: crate::scenario::ScheduleEntry) {
+        let after = self.accepted_t;
+        let refused = if !e.at_s.is_finite() || e.at_s <= after {
+            Some(format!(
+                "a live schedule entry at {} s is not after the run's time {after} s",
+                e.at_s
+            ))
+        } else if e.drive.is_some() {
+            Some("a live schedule entry cannot switch the drive".to_string())
+        } else {
+            None
+        };
+        match refused {
+            Some(message) => self.controller_failure = Some((after, message)),
+            None => {
+                let k = self.operation.insert_entry(e.clone());
+                self.scheduled_drives.insert(k, None);
+                self.live_entries.push(e);
+            }
+        }
+    }
+
     /// Applies the schedule entries due at t (at t = 0 before the run, later as events).
     pub fn apply_schedule(&mut self, t: f64, x: &mut [f64]) {
         self.evaluate(t, x);
@@ -690,9 +743,13 @@ impl HybridSystem for Simulation {
         let w = self.bit_speed(x);
         let depth = self.face_depth(x);
         self.acc.step(t, w, depth, self.stuck);
+        self.accepted_t = t;
     }
 
     fn halt(&self, t: f64, x: &[f64]) -> Option<SolveError> {
+        if self.live_stop {
+            return Some(SolveError::Stopped { t });
+        }
         if let Some((at, message)) = &self.controller_failure {
             return Some(SolveError::ControllerFailed {
                 t: *at,
@@ -837,6 +894,13 @@ impl HybridSystem for Simulation {
         }
         self.acc.sample(&row);
         self.rows.push(row);
+        if let Some(hook) = &mut self.live {
+            let answer = hook(&row, &self.events);
+            self.live_stop |= answer.stop;
+            for e in answer.entries {
+                self.add_entry(e);
+            }
+        }
     }
 
     fn state_name(&self, i: usize) -> String {

@@ -216,6 +216,20 @@ impl Stepper {
         self.sim.held = None;
     }
 
+    /// Watches the run from now on: `hook` receives each new row and the events so far, and
+    /// may add schedule entries (applied as events, as the same entries in the scenario's
+    /// `[[schedule]]` would be: a run of the scenario with [`live_entries`](Self::live_entries)
+    /// added repeats this one) or stop the run. A live front end paces and steers a run
+    /// through it, inside one [`advance_to`](Self::advance_to).
+    pub fn watch(&mut self, hook: super::LiveHook) {
+        self.sim.live = Some(hook);
+    }
+
+    /// The schedule entries the watcher added, in the order it gave them.
+    pub fn live_entries(&self) -> &[crate::scenario::ScheduleEntry] {
+        &self.sim.live_entries
+    }
+
     /// Replaces the drive's law by `controller` from now on (the scenario's drive must act
     /// through the DC motor). The first update is at the current time.
     pub fn set_controller(

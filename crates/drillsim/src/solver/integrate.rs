@@ -205,6 +205,12 @@ pub enum SolveError {
         /// What ran away.
         what: String,
     },
+    #[error("the run was stopped at t = {t:.6} s")]
+    /// A live run's watcher stopped it.
+    Stopped {
+        /// Time (s).
+        t: f64,
+    },
     #[error("the controller failed at t = {t:.6} s: {message}")]
     /// A user controller returned an error.
     ControllerFailed {

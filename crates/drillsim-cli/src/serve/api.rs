@@ -1,0 +1,306 @@
+//! The routes: the page's files and the JSON API under /api/ (docs/serve.md). Each
+//! handler is a few library calls; the model, the runs and the files are the library's
+//! and the CLI's own.
+
+use super::http::{Request, Response};
+use super::runs::{status_name, Registry, Run, Status, SteerRequest};
+use drillsim::scenario::Scenario;
+use serde_json::{json, Value};
+use std::sync::Arc;
+
+const INDEX: &str = include_str!("page/index.html");
+const APP_JS: &str = include_str!("page/app.js");
+const APP_CSS: &str = include_str!("page/app.css");
+
+/// The columns a page is sent (the downloads have them all).
+pub const STREAMED: &[&str] = &[
+    "time_s",
+    "table_speed_rad_s",
+    "bit_speed_rad_s",
+    "rotary_speed_set_rad_s",
+    "surface_torque_n_m",
+    "wob_n",
+    "tob_n_m",
+    "hook_load_n",
+    "stuck",
+];
+/// And with the observer on, its estimates.
+pub const STREAMED_OBSERVER: &[&str] = &[
+    "bit_speed_est_rad_s",
+    "bit_speed_lagged_rad_s",
+    "tob_est_n_m",
+    "wob_est_n",
+    "stuck_est",
+];
+
+/// The files of a finished run, by name.
+const FILES: &[&str] = &[
+    "timeseries.csv",
+    "events.csv",
+    "summary.json",
+    "overview.png",
+    "overview.svg",
+    "record.csv",
+    "scenario.toml",
+];
+
+/// Answers one request (not a stream).
+pub fn handle(req: &Request, runs: &Registry) -> Response {
+    let segments: Vec<&str> = req.path.trim_start_matches('/').split('/').collect();
+    match (req.method.as_str(), segments.as_slice()) {
+        ("GET", [""] | ["index.html"]) => Response::bytes("text/html; charset=utf-8", INDEX.into()),
+        ("GET", ["app.js"]) => Response::bytes("text/javascript; charset=utf-8", APP_JS.into()),
+        ("GET", ["app.css"]) => Response::bytes("text/css; charset=utf-8", APP_CSS.into()),
+        ("GET", ["api", "health"]) => Response::json(
+            200,
+            &json!({ "ok": true, "running": runs.running(), "max_running": runs.max_running }),
+        ),
+        ("GET", ["api", "scenarios"]) => Response::json(
+            200,
+            &json!(crate::scenarios::BUILT_IN
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()),
+        ),
+        ("GET", ["api", "scenarios", name]) => {
+            let name = name.strip_suffix(".toml").unwrap_or(name);
+            match crate::scenarios::named(name) {
+                Some(text) => Response::json(200, &json!({ "name": name, "text": text })),
+                None => Response::error(404, format!("no built-in scenario '{name}'")),
+            }
+        }
+        ("POST", ["api", "scenario"]) => match scenario_of(req) {
+            Ok((s, _, _)) => match resolved(&s) {
+                Ok(v) => Response::json(200, &v),
+                Err(r) => r,
+            },
+            Err(r) => r,
+        },
+        ("POST", ["api", "runs"]) => create_run(req, runs),
+        ("GET", ["api", "runs", id]) => {
+            with_run(runs, id, |run| Response::json(200, &describe(run)))
+        }
+        ("POST", ["api", "runs", id, "steer"]) => with_run(runs, id, |run| steer(req, run)),
+        ("POST", ["api", "runs", id, "cancel"]) => with_run(runs, id, |run| {
+            run.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+            run.changed.notify_all();
+            Response::json(200, &json!({ "cancelled": true }))
+        }),
+        ("GET", ["api", "runs", id, "files", name]) => with_run(runs, id, |run| file(run, name)),
+        (_, [""] | ["index.html"] | ["app.js"] | ["app.css"] | ["api", "health"])
+        | (_, ["api", "scenarios", ..])
+        | (_, ["api", "scenario"])
+        | (_, ["api", "runs", ..]) => Response::error(
+            405,
+            format!("{} is not allowed on {}", req.method, req.path),
+        ),
+        _ => Response::error(404, format!("no such page or API: {}", req.path)),
+    }
+}
+
+/// The run of an id in the path.
+fn with_run(runs: &Registry, id: &str, f: impl FnOnce(&Arc<Run>) -> Response) -> Response {
+    match id.parse::<u64>().ok().and_then(|i| runs.get(i)) {
+        Some(run) => f(&run),
+        None => Response::error(404, format!("no run '{id}'")),
+    }
+}
+
+/// A request's scenario: a JSON body {"text" or "builtin", "sets", ...} or a bare TOML
+/// text; changed and validated as the CLI does. Also answers the JSON body.
+pub fn scenario_of(req: &Request) -> Result<(Scenario, Value, String), Response> {
+    let body = std::str::from_utf8(&req.body)
+        .map_err(|_| Response::error(400, "the body is not UTF-8 text"))?;
+    let is_json = req
+        .header("content-type")
+        .is_some_and(|c| c.starts_with("application/json"));
+    let doc: Value = if is_json {
+        serde_json::from_str(body)
+            .map_err(|e| Response::error(400, format!("the body is not JSON: {e}")))?
+    } else {
+        json!({ "text": body })
+    };
+    let sets: Vec<String> = match doc.get("sets") {
+        None | Some(Value::Null) => vec![],
+        Some(v) => serde_json::from_value(v.clone())
+            .map_err(|_| Response::error(400, "sets: must be a list of \"path=value\" texts"))?,
+    };
+    let (text, origin) = match (doc.get("text"), doc.get("builtin")) {
+        (Some(Value::String(t)), None) => (t.clone(), "the uploaded scenario".to_string()),
+        (None, Some(Value::String(n))) => match crate::scenarios::named(n) {
+            Some(t) => (t.to_string(), format!("built-in scenario {n}")),
+            None => return Err(Response::error(404, format!("no built-in scenario '{n}'"))),
+        },
+        (None, None) => (String::new(), "the built-in default".to_string()),
+        _ => {
+            return Err(Response::error(
+                400,
+                "give the scenario as \"text\" (a TOML text) or \"builtin\" (a name), not both",
+            ))
+        }
+    };
+    let mut s = if text.trim().is_empty() {
+        Scenario::default()
+    } else {
+        Scenario::from_toml(&text, &origin).map_err(|e| invalid(&drillsim::error_chain(&e)))?
+    };
+    crate::scenarios::change(&mut s, None, &sets).map_err(|e| invalid(&format!("{e:#}")))?;
+    Ok((s, doc, text))
+}
+
+/// A scenario refused: the CLI's message, the line it names (if any) and the field.
+fn invalid(message: &str) -> Response {
+    let line = message.find("line ").and_then(|i| {
+        let digits: String = message[i + 5..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        digits.parse::<u64>().ok()
+    });
+    Response::json(422, &json!({ "error": message, "line": line }))
+}
+
+fn resolved(s: &Scenario) -> Result<Value, Response> {
+    let toml = toml::to_string(s).map_err(|e| Response::error(500, e.to_string()))?;
+    Ok(json!({ "scenario": s, "toml": toml }))
+}
+
+fn create_run(req: &Request, runs: &Registry) -> Response {
+    let (s, doc, _) = match scenario_of(req) {
+        Ok(v) => v,
+        Err(r) => return r,
+    };
+    let speed = match doc.get("speed") {
+        None | Some(Value::Null) => 1.0,
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() && x >= 0.0 => x,
+            _ => {
+                return Response::error(
+                    400,
+                    format!("speed = {v}: must be a number ≥ 0 (0 = as fast as possible)"),
+                )
+            }
+        },
+    };
+    let pause_at_s = match doc.get("pause_at_s") {
+        None | Some(Value::Null) => None,
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() && x >= 0.0 => Some(x),
+            _ => return Response::error(400, format!("pause_at_s = {v}: must be a time ≥ 0 (s)")),
+        },
+    };
+    match runs.start(s, speed, pause_at_s) {
+        Ok(run) => {
+            let mut v = describe(&run);
+            v["columns"] = json!(streamed_columns(&run.scenario));
+            Response::json(201, &v)
+        }
+        Err((status, message)) => Response::error(status, message),
+    }
+}
+
+/// The columns streamed for a run's scenario.
+pub fn streamed_columns(s: &Scenario) -> Vec<&'static str> {
+    let mut c = STREAMED.to_vec();
+    if s.observer.enabled {
+        c.extend_from_slice(STREAMED_OBSERVER);
+    }
+    c
+}
+
+/// A run's state as JSON.
+pub fn describe(run: &Run) -> Value {
+    let st = run.lock();
+    describe_locked(run, &st)
+}
+
+/// A run's state as JSON, its state locked by the caller.
+pub fn describe_locked(run: &Run, st: &super::runs::State) -> Value {
+    let s = &run.scenario;
+    let mut v = json!({
+        "id": run.id,
+        "name": s.name,
+        "description": s.description,
+        "status": status_name(&st.status),
+        "time_s": st.rows.last().map_or(0.0, |r| r[0]),
+        "duration_s": s.simulation.duration_s,
+        "rows": st.rows.len(),
+        "speed": st.speed,
+        "paused": st.paused,
+        "pause_at_s": st.pause_at_s,
+        "observer": s.observer.enabled,
+        "metrics_window_s": s.simulation.metrics_window_s,
+        "live_entries": st.entries,
+        "steer_latency_ms": st.latencies_s.iter().map(|l| l * 1e3).collect::<Vec<_>>(),
+    });
+    if let Some(f) = &st.files {
+        v["metrics"] = f.metrics.clone();
+        v["files"] = json!(f
+            .files
+            .iter()
+            .map(|(n, _)| *n)
+            .chain(["scenario.toml"])
+            .collect::<Vec<_>>());
+    }
+    v
+}
+
+fn steer(req: &Request, run: &Run) -> Response {
+    let parsed: Result<SteerRequest, _> = serde_json::from_slice(&req.body);
+    let r = match parsed {
+        Ok(r) => r,
+        Err(e) => return Response::error(400, format!("steer: {e}")),
+    };
+    match run.steer(&r) {
+        Ok(at) => Response::json(200, &json!({ "at_s": at })),
+        Err(message) => Response::json(422, &json!({ "error": message })),
+    }
+}
+
+fn file(run: &Run, name: &str) -> Response {
+    if !FILES.contains(&name) {
+        return Response::error(
+            404,
+            format!("no file '{name}' (files: {})", FILES.join(", ")),
+        );
+    }
+    let st = run.lock();
+    let Some(f) = &st.files else {
+        return Response::error(
+            409,
+            format!(
+                "the run is {}: its files are there when it is done",
+                status_name(&st.status)
+            ),
+        );
+    };
+    let body = if name == "scenario.toml" {
+        Some(f.scenario_as_run.clone().into_bytes())
+    } else {
+        f.files
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, b)| b.clone())
+    };
+    let Some(body) = body else {
+        return Response::error(404, format!("this run has no {name}"));
+    };
+    let content_type = match name.rsplit('.').next() {
+        Some("csv") => "text/csv; charset=utf-8",
+        Some("json") => "application/json",
+        Some("png") => "image/png",
+        Some("svg") => "image/svg+xml",
+        _ => "text/plain; charset=utf-8",
+    };
+    let mut r = Response::bytes(content_type, body);
+    // Pictures show in the page; the others are saved under the names a run writes.
+    if !(name.ends_with(".png") || name.ends_with(".svg")) {
+        r.download = Some(name.to_string());
+    }
+    r
+}
+
+/// Whether a status is a finished run's.
+pub fn finished(s: &Status) -> bool {
+    !matches!(s, Status::Running | Status::Paused)
+}
