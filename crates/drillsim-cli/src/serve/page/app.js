@@ -1,0 +1,453 @@
+// drillsim's console: the scenario form, the live run's stream, the charts (canvas, own
+// code: min/max decimation per pixel column), the sliders that steer the run.
+'use strict';
+
+const token = new URLSearchParams(location.search).get('token');
+const $ = (id) => document.getElementById(id);
+
+function url(path) {
+  return token ? path + (path.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token) : path;
+}
+
+async function api(path, body) {
+  const init = body === undefined ? {} : {
+    method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body),
+  };
+  const r = await fetch(url(path), init);
+  const data = await r.json().catch(() => ({ error: 'HTTP ' + r.status }));
+  if (!r.ok) { const e = new Error(data.error || 'HTTP ' + r.status); e.data = data; throw e; }
+  return data;
+}
+
+// ---- units of the scenario's fields, from their names' endings (longest first)
+const UNITS = [
+  ['_n_m_s_rad', 'N·m·s/rad'], ['_n_m_rad', 'N·m/rad'], ['_n_m_s', 'N·m·s'], ['_n_s_m', 'N·s/m'],
+  ['_kg_m2', 'kg·m²'], ['_kg_m3', 'kg/m³'], ['_m3_s', 'm³/s'], ['_m_s2', 'm/s²'], ['_rad_s', 'rad/s'],
+  ['_n_m_a', 'N·m/A'], ['_n_m', 'N·m'], ['_m_s', 'm/s'], ['_m_h', 'm/h'], ['_pa_s', 'Pa·s'], ['_pa', 'Pa'],
+  ['_ohm', 'Ω'], ['_hz', 'Hz'], ['_kg', 'kg'], ['_deg', '°'], ['_n', 'N'], ['_m', 'm'], ['_s', 's'],
+  ['_a', 'A'], ['_v', 'V'], ['_h', 'H'],
+];
+function unitOf(name) {
+  for (const [end, unit] of UNITS) if (name.endsWith(end)) return unit;
+  return '';
+}
+
+// ---- the scenario: its text, the form's changes (as --set), validation by the server
+const setup = { text: '', builtin: 'fig10', sets: new Map(), scenario: null, lastField: null };
+
+async function loadBuiltins() {
+  const names = await api('/api/scenarios');
+  const sel = $('builtin');
+  for (const n of names) sel.add(new Option(n, n, n === 'fig10', n === 'fig10'));
+  sel.onchange = () => { setup.builtin = sel.value; setup.text = ''; setup.sets.clear(); validate(); };
+  $('upload').onchange = async (ev) => {
+    const f = ev.target.files[0];
+    if (!f) return;
+    setup.text = await f.text(); setup.builtin = null; setup.sets.clear(); validate();
+  };
+  await validate();
+}
+
+function scenarioBody() {
+  const b = setup.builtin ? { builtin: setup.builtin } : { text: setup.text };
+  b.sets = [...setup.sets].map(([k, v]) => k + '=' + v);
+  return b;
+}
+
+async function validate() {
+  const err = $('scenario-error');
+  document.querySelectorAll('.field.bad').forEach((f) => { f.classList.remove('bad'); f.querySelector('.msg')?.remove(); });
+  try {
+    const r = await api('/api/scenario', scenarioBody());
+    err.hidden = true;
+    setup.scenario = r.scenario;
+    $('description').textContent = r.scenario.description;
+    buildForm(r.scenario);
+    drawSchematic(r.scenario);
+    setSliders(r.scenario.operation.rotary_speed_rad_s, r.scenario.operation.wob_n);
+    return true;
+  } catch (e) {
+    const field = setup.lastField && document.querySelector(`.field[data-path="${CSS.escape(setup.lastField)}"]`);
+    if (field && e.message.includes(setup.lastField)) {
+      field.classList.add('bad');
+      const m = document.createElement('div'); m.className = 'msg'; m.textContent = e.message; field.append(m);
+    } else {
+      err.hidden = false;
+      err.textContent = e.message + (e.data && e.data.line ? `  (line ${e.data.line})` : '');
+    }
+    return false;
+  }
+}
+
+function buildForm(s) {
+  const form = $('form');
+  const open = new Set([...form.querySelectorAll('details[open]')].map((d) => d.dataset.path));
+  form.textContent = '';
+  for (const [key, value] of Object.entries(s)) {
+    if (key === 'name' || key === 'description') continue;
+    const d = document.createElement('details');
+    d.dataset.path = key;
+    d.open = open.has(key) || key === 'operation';
+    const sum = document.createElement('summary'); sum.textContent = key; d.append(sum);
+    addFields(d, key, value);
+    form.append(d);
+  }
+}
+
+function addFields(parent, path, value) {
+  if (Array.isArray(value)) {
+    if (value.length && typeof value[0] === 'object') value.forEach((v, i) => addFields(parent, `${path}[${i}]`, v));
+    else parent.append(fieldRow(path, JSON.stringify(value), true));
+  } else if (value && typeof value === 'object') {
+    for (const [k, v] of Object.entries(value)) addFields(parent, `${path}.${k}`, v);
+  } else {
+    parent.append(fieldRow(path, value, false));
+  }
+}
+
+function fieldRow(path, value, readOnly) {
+  const row = document.createElement('div');
+  row.className = 'field'; row.dataset.path = path;
+  const name = path.split('.').slice(1).join('.') || path;
+  const label = document.createElement('span'); label.textContent = name; label.title = path;
+  let input;
+  if (typeof value === 'boolean') {
+    input = document.createElement('select');
+    input.add(new Option('true', 'true', value, value)); input.add(new Option('false', 'false', !value, !value));
+  } else {
+    input = document.createElement('input');
+    input.value = value === null ? '' : value;
+    input.readOnly = readOnly;
+  }
+  input.name = path;
+  input.onchange = () => {
+    const v = typeof value === 'string' && !readOnly ? JSON.stringify(input.value) : input.value;
+    setup.sets.set(path, v); setup.lastField = path; validate();
+  };
+  const unit = document.createElement('span'); unit.className = 'unit'; unit.textContent = unitOf(path);
+  row.append(label, input, unit);
+  return row;
+}
+
+// The string in the hole, to scale in depth: kelly, pipe, collars, bit.
+function drawSchematic(s) {
+  const c = $('schematic'), g = c.getContext('2d');
+  g.clearRect(0, 0, c.width, c.height);
+  const depth = s.string.depth_m, top = 14, h = c.height - 30, x = 60;
+  const y = (md) => top + h * md / depth;
+  g.fillStyle = '#c9b58f'; g.fillRect(x - 22, top, 44, h + 6);
+  g.fillStyle = '#8a6d3b'; g.fillRect(x - 22, top + h, 44, 6);
+  const collar = s.string.collar ? s.string.collar.length_m : 0;
+  const parts = [['kelly', 0, s.string.kelly ? s.string.kelly.length_m : 0, 10, '#444'],
+    ['drill pipe', 0, depth - collar, 6, '#1f6feb'], ['collars', depth - collar, depth, 12, '#c62828']];
+  g.font = '11px sans-serif';
+  for (const [name, a, b, w, col] of parts) {
+    if (b <= a) continue;
+    g.fillStyle = col; g.fillRect(x - w / 2, y(a), w, Math.max(2, y(b) - y(a)));
+    g.fillText(`${name} ${(b - a).toFixed(0)} m`, x + 30, (y(a) + y(b)) / 2 + 4);
+  }
+  g.fillStyle = '#000'; g.beginPath(); g.moveTo(x - 8, y(depth)); g.lineTo(x + 8, y(depth)); g.lineTo(x, y(depth) + 7); g.fill();
+  g.fillText(`bit at ${depth} m`, x + 30, y(depth) + 6);
+  if (s.well && s.well.survey && s.well.survey.length) g.fillText('(well path: survey, not to scale)', 8, c.height - 3);
+}
+
+// ---- the data: columns as growing typed arrays
+class Series {
+  constructor(columns) {
+    this.names = columns; this.n = 0; this.cap = 4096;
+    this.cols = columns.map(() => new Float64Array(this.cap));
+  }
+  col(name) { const i = this.names.indexOf(name); return i < 0 ? null : this.cols[i]; }
+  push(rows) {
+    while (this.n + rows.length > this.cap) {
+      this.cap *= 2;
+      this.cols = this.cols.map((c) => { const d = new Float64Array(this.cap); d.set(c.subarray(0, this.n)); return d; });
+    }
+    for (const r of rows) { for (let j = 0; j < r.length; j++) this.cols[j][this.n] = r[j]; this.n++; }
+  }
+  // First index with time >= t.
+  index(t) {
+    const time = this.cols[0]; let lo = 0, hi = this.n;
+    while (lo < hi) { const m = (lo + hi) >> 1; if (time[m] < t) lo = m + 1; else hi = m; }
+    return lo;
+  }
+}
+
+const PANELS = [
+  { title: 'speed (rad/s)', shade: 'stuck', series: [
+    ['table_speed_rad_s', 'table', '#1f6feb'], ['bit_speed_rad_s', 'bit', '#c62828'],
+    ['rotary_speed_set_rad_s', 'set point', '#888'], ['bit_speed_est_rad_s', 'bit est.', '#2e7d32'],
+    ['bit_speed_lagged_rad_s', 'bit at lag', '#f9a825']] },
+  { title: 'surface torque (kN·m)', scale: 1e-3, series: [['surface_torque_n_m', 'surface torque', '#6a1b9a']] },
+  { title: 'WOB (kN) / TOB (kN·m)', shade: 'off', scale: 1e-3, series: [
+    ['wob_n', 'WOB', '#00838f'], ['tob_n_m', 'TOB', '#ef6c00'], ['wob_est_n', 'WOB est.', '#2e7d32'],
+    ['tob_est_n_m', 'TOB est.', '#9e9d24']] },
+  { title: 'hook load (kN)', scale: 1e-3, series: [['hook_load_n', 'hook load', '#37474f']] },
+];
+
+const view = { x0: 0, x1: 100, auto: true, cursor: null };
+let data = null, previous = null, duration = 100, dirty = true;
+
+function buildCharts() {
+  const box = $('charts');
+  box.textContent = '';
+  for (const p of PANELS) {
+    const div = document.createElement('div'); div.className = 'chart';
+    const c = document.createElement('canvas');
+    const legend = document.createElement('div'); legend.className = 'legend';
+    const tip = document.createElement('div'); tip.className = 'tip'; tip.hidden = true;
+    div.append(c, legend, tip); box.append(div);
+    p.canvas = c; p.legend = legend; p.tip = tip;
+    attachZoom(c);
+  }
+}
+
+const PAD = { l: 52, r: 8, t: 8, b: 18 };
+
+function attachZoom(c) {
+  let drag = null;
+  const tOf = (ev) => {
+    const r = c.getBoundingClientRect();
+    const f = (ev.clientX - r.left - PAD.l) / (r.width - PAD.l - PAD.r);
+    return view.x0 + f * (view.x1 - view.x0);
+  };
+  c.addEventListener('wheel', (ev) => {
+    ev.preventDefault();
+    const t = tOf(ev), k = ev.deltaY > 0 ? 1.25 : 0.8;
+    view.x0 = t - (t - view.x0) * k; view.x1 = t + (view.x1 - t) * k; view.auto = false; clampView(); dirty = true;
+  }, { passive: false });
+  c.addEventListener('mousedown', (ev) => { drag = { x: ev.clientX, x0: view.x0, x1: view.x1 }; });
+  window.addEventListener('mouseup', () => { drag = null; });
+  c.addEventListener('mousemove', (ev) => {
+    if (drag) {
+      const r = c.getBoundingClientRect();
+      const dt = (ev.clientX - drag.x) / (r.width - PAD.l - PAD.r) * (drag.x1 - drag.x0);
+      view.x0 = drag.x0 - dt; view.x1 = drag.x1 - dt; view.auto = false; clampView();
+    }
+    view.cursor = tOf(ev); dirty = true;
+  });
+  c.addEventListener('mouseleave', () => { view.cursor = null; dirty = true; });
+  c.addEventListener('dblclick', () => { view.auto = true; view.x0 = 0; view.x1 = duration; dirty = true; });
+}
+
+function clampView() {
+  const span = Math.min(Math.max(view.x1 - view.x0, 1e-3), duration);
+  if (view.x0 < 0) view.x0 = 0;
+  view.x1 = view.x0 + span;
+  if (view.x1 > duration) { view.x1 = duration; view.x0 = duration - span; }
+}
+
+// Min and max of column `y` in each pixel column between x0 and x1: at most 2 points a
+// pixel are drawn, whatever the number of rows.
+function buckets(d, y, x0, x1, w) {
+  const lo = new Float64Array(w).fill(NaN), hi = new Float64Array(w).fill(NaN);
+  const time = d.cols[0], n = d.n;
+  const i0 = Math.max(0, d.index(x0) - 1), i1 = Math.min(n, d.index(x1) + 1);
+  const k = w / (x1 - x0);
+  for (let i = i0; i < i1; i++) {
+    const p = Math.floor((time[i] - x0) * k);
+    if (p < 0 || p >= w) continue;
+    const v = y[i];
+    if (!(v >= lo[p])) lo[p] = isNaN(lo[p]) ? v : Math.min(lo[p], v);
+    if (!(v <= hi[p])) hi[p] = isNaN(hi[p]) ? v : Math.max(hi[p], v);
+  }
+  return [lo, hi];
+}
+
+function drawPanel(p) {
+  const c = p.canvas, dpr = window.devicePixelRatio || 1;
+  const cw = c.clientWidth, ch = c.clientHeight;
+  if (c.width !== Math.round(cw * dpr)) { c.width = Math.round(cw * dpr); c.height = Math.round(ch * dpr); }
+  const g = c.getContext('2d');
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
+  g.clearRect(0, 0, cw, ch);
+  const w = Math.max(10, Math.floor(cw - PAD.l - PAD.r)), h = ch - PAD.t - PAD.b;
+  const { x0, x1 } = view, scale = p.scale || 1;
+  const sets = [];
+  let ymin = Infinity, ymax = -Infinity;
+  for (const [d, ghost] of [[previous, true], [data, false]]) {
+    if (!d || (ghost && !$('overlay').checked)) continue;
+    for (const [name, label, color] of p.series) {
+      const y = d.col(name);
+      if (!y) continue;
+      const [lo, hi] = buckets(d, y, x0, x1, w);
+      for (let i = 0; i < w; i++) if (!isNaN(lo[i])) { ymin = Math.min(ymin, lo[i] * scale); ymax = Math.max(ymax, hi[i] * scale); }
+      sets.push({ lo, hi, color, label, ghost });
+    }
+  }
+  if (!(ymin < ymax)) { ymin = (isFinite(ymin) ? ymin : 0) - 1; ymax = (isFinite(ymax) ? ymax : 0) + 1; }
+  const pad = 0.05 * (ymax - ymin); ymin -= pad; ymax += pad;
+  const X = (px) => PAD.l + px, Y = (v) => PAD.t + h * (1 - (v * scale - ymin) / (ymax - ymin));
+  const T = (t) => PAD.l + (t - x0) / (x1 - x0) * w;
+  // Shading: the bit stuck, or off bottom (WOB zero), per pixel column.
+  if (data && p.shade) {
+    const col = data.col(p.shade === 'stuck' ? 'stuck' : 'wob_n');
+    const [lo, hi] = buckets(data, col, x0, x1, w);
+    g.fillStyle = p.shade === 'stuck' ? 'rgba(214,39,40,.13)' : 'rgba(148,103,189,.2)';
+    for (let i = 0; i < w; i++) {
+      const on = p.shade === 'stuck' ? hi[i] > 0.5 : lo[i] <= 0;
+      if (on) g.fillRect(X(i), PAD.t, 1, h);
+    }
+  }
+  // Axes and ticks.
+  g.strokeStyle = '#d5d9df'; g.fillStyle = '#66707c'; g.font = '10px sans-serif'; g.lineWidth = 1;
+  g.strokeRect(PAD.l, PAD.t, w, h);
+  for (const v of ticks(ymin, ymax, 5)) {
+    const yy = PAD.t + h * (1 - (v - ymin) / (ymax - ymin));
+    g.beginPath(); g.moveTo(PAD.l, yy); g.lineTo(PAD.l + w, yy); g.stroke();
+    g.fillText(fmt(v), 4, yy + 3);
+  }
+  for (const t of ticks(x0, x1, 8)) {
+    const xx = T(t);
+    g.fillText(fmt(t) + ' s', xx - 8, ch - 4);
+  }
+  g.fillStyle = '#1d2530'; g.font = '11px sans-serif'; g.fillText(p.title, PAD.l + 4, PAD.t + 12);
+  for (const s of sets) {
+    g.strokeStyle = s.ghost ? 'rgba(120,120,120,.45)' : s.color; g.lineWidth = s.ghost ? 1 : 1.3;
+    g.beginPath();
+    let pen = false;
+    for (let i = 0; i < w; i++) {
+      if (isNaN(s.lo[i])) { pen = false; continue; }
+      const a = Y(s.lo[i] / scale * scale), b = Y(s.hi[i] / scale * scale);
+      if (!pen) { g.moveTo(X(i), a); pen = true; } else g.lineTo(X(i), a);
+      if (b !== a) g.lineTo(X(i), b);
+    }
+    g.stroke();
+  }
+  p.legend.innerHTML = sets.filter((s) => !s.ghost).map((s) => `<span style="color:${s.color}">━ ${s.label}</span>`).join('')
+    + (sets.some((s) => s.ghost) ? '<span style="color:#888">━ previous run</span>' : '');
+  // The value under the cursor.
+  if (view.cursor !== null && data && data.n) {
+    const i = Math.min(data.n - 1, data.index(view.cursor));
+    const t = data.cols[0][i], xx = T(t);
+    g.strokeStyle = '#1d2530'; g.beginPath(); g.moveTo(xx, PAD.t); g.lineTo(xx, PAD.t + h); g.stroke();
+    const lines = [`t = ${t.toFixed(2)} s`];
+    for (const [name, label] of p.series) { const y = data.col(name); if (y) lines.push(`${label}: ${fmt(y[i] * scale)}`); }
+    p.tip.textContent = lines.join('\n'); p.tip.hidden = false;
+    p.tip.style.left = Math.min(xx + 8, cw - 150) + 'px'; p.tip.style.top = '18px';
+  } else p.tip.hidden = true;
+}
+
+function ticks(a, b, n) {
+  const step0 = (b - a) / n, mag = Math.pow(10, Math.floor(Math.log10(step0)));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= step0) || step0;
+  const out = [];
+  for (let v = Math.ceil(a / step) * step; v <= b; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
+  return out;
+}
+
+function fmt(v) {
+  const a = Math.abs(v);
+  return a >= 1e4 || (a > 0 && a < 1e-2) ? v.toExponential(2) : +v.toPrecision(4) + '';
+}
+
+function frame() {
+  if (dirty) { dirty = false; PANELS.forEach(drawPanel); }
+  requestAnimationFrame(frame);
+}
+
+// ---- a run: start, stream, steer, results
+let run = null, stream = null;
+
+async function start() {
+  if (!(await validate())) return;
+  const body = scenarioBody();
+  body.speed = +$('speed').value;
+  const pause = $('pause-at').value;
+  if (pause !== '') body.pause_at_s = +pause;
+  let r;
+  try { r = await api('/api/runs', body); } catch (e) { $('status').textContent = 'refused: ' + e.message; return; }
+  if (data && data.n) previous = data;
+  run = r; duration = r.duration_s; view.x0 = 0; view.x1 = duration; view.auto = true;
+  data = new Series(r.columns);
+  $('alarms').textContent = ''; $('metrics').innerHTML = '<tbody><tr><td class="note">after the run</td></tr></tbody>';
+  $('downloads').innerHTML = '<li class="note">after the run</li>'; $('overview').hidden = true;
+  $('start').disabled = true; $('pause').disabled = false; $('cancel').disabled = false;
+  $('pause').textContent = 'Pause';
+  setSliders(setup.scenario.operation.rotary_speed_rad_s, setup.scenario.operation.wob_n);
+  listen(r.id);
+}
+
+function listen(id) {
+  stream = new EventSource(url(`/api/runs/${id}/stream`));
+  stream.addEventListener('rows', (ev) => { const m = JSON.parse(ev.data); data.push(m.rows); dirty = true; showTime(); });
+  stream.addEventListener('events', (ev) => { for (const e of JSON.parse(ev.data)) alarm(e); });
+  stream.addEventListener('status', (ev) => {
+    const m = JSON.parse(ev.data);
+    run.status = m.status; showTime();
+    $('pause').textContent = m.status === 'paused' ? 'Resume' : 'Pause';
+    document.body.dataset.status = m.status;
+  });
+  stream.addEventListener('done', (ev) => { stream.close(); finished(JSON.parse(ev.data)); });
+  stream.onerror = () => { if (stream.readyState !== EventSource.CLOSED) { stream.close(); $('status').textContent += ' (stream lost)'; } };
+}
+
+function showTime() {
+  const t = data && data.n ? data.cols[0][data.n - 1] : 0;
+  $('status').textContent = `run ${run.id} ${run.name}: ${run.status || 'running'} · t = ${t.toFixed(2)} / ${duration} s`;
+}
+
+const ALARMS = { 'stick': 'bit stuck', 'lift-off': 'bit off bottom', 'stick-detected': 'observer: stick-slip',
+  'bounce-detected': 'observer: bit-bounce', 'stick-detected-lagged': 'observer (at lag): stick', 'bounce-detected-lagged': 'observer (at lag): bounce',
+  'schedule': 'set point', 'drive': 'drive', 'stall': 'stall', 'layer': 'layer' };
+const counts = {};
+function alarm(e) {
+  if (!ALARMS[e.kind]) return;
+  counts[e.kind] = (counts[e.kind] || 0) + 1;
+  // Frequent ones (each stick) are shown the first time and then every tenth.
+  if (['stick', 'lift-off'].includes(e.kind) && counts[e.kind] % 10 !== 1) return;
+  const li = document.createElement('li');
+  li.textContent = `${e.t.toFixed(2)} s  ${ALARMS[e.kind]}${e.detail ? ': ' + e.detail : ''}${counts[e.kind] > 1 && ['stick', 'lift-off'].includes(e.kind) ? ` (#${counts[e.kind]})` : ''}`;
+  li.dataset.kind = e.kind;
+  $('alarms').prepend(li);
+}
+
+function finished(r) {
+  run.status = r.status; showTime();
+  document.body.dataset.status = r.status;
+  $('start').disabled = false; $('pause').disabled = true; $('cancel').disabled = true;
+  if (!r.metrics) { $('metrics').innerHTML = `<tbody><tr><td class="error">${r.status}</td></tr></tbody>`; return; }
+  const m = r.metrics, yes = (b) => (b ? 'yes' : 'no');
+  $('window').textContent = `(${m.window_start_s}–${m.window_end_s} s)`;
+  const rows = [
+    ['stick_slip', 'stick-slip', yes(m.stick_slip)], ['ssi', 'SSI', m.ssi.toFixed(3)],
+    ['stuck_fraction', 'stuck fraction', m.stuck_fraction.toFixed(3)], ['bit_bounce', 'bit-bounce', yes(m.bit_bounce)],
+    ['lift_offs', 'lift-offs', m.lift_offs], ['off_bottom', 'off bottom', (100 * m.off_bottom_fraction).toFixed(2) + ' %'],
+    ['bit_speed', 'bit speed min / max / mean (rad/s)', `${m.bit_speed_min_rad_s.toFixed(2)} / ${m.bit_speed_max_rad_s.toFixed(2)} / ${m.bit_speed_mean_rad_s.toFixed(2)}`],
+    ['rop', 'mean ROP (m/h)', m.mean_rop_m_h.toFixed(1)],
+  ];
+  $('metrics').innerHTML = '<tbody>' + rows.map(([k, l, v]) => `<tr><td>${l}</td><td id="m-${k}">${v}</td></tr>`).join('') + '</tbody>';
+  const names = { 'timeseries.csv': 'time series (CSV)', 'summary.json': 'summary (JSON)', 'events.csv': 'events (CSV)',
+    'scenario.toml': 'scenario as run (TOML, the live changes as [[schedule]])', 'overview.png': 'overview picture (PNG)',
+    'overview.svg': 'overview picture (SVG)', 'record.csv': 'surface record (CSV)' };
+  $('downloads').innerHTML = r.files.map((f) => `<li><a id="dl-${f.replace('.', '-')}" href="${url(`/api/runs/${r.id}/files/${f}`)}" ${f.endsWith('.png') || f.endsWith('.svg') ? 'target="_blank"' : 'download'}>${names[f] || f}</a></li>`).join('');
+  $('overview').src = url(`/api/runs/${r.id}/files/overview.png`); $('overview').hidden = false;
+}
+
+function setSliders(w, wob) {
+  $('rpm').value = w; $('rpm-value').textContent = `${(+w).toFixed(1)} rad/s`;
+  $('wob').value = wob / 1e3; $('wob-value').textContent = `${(wob / 1e3).toFixed(0)} kN`;
+}
+
+async function steer(change) {
+  if (!run || !['running', 'paused'].includes(run.status || 'running')) return;
+  try {
+    const r = await api(`/api/runs/${run.id}/steer`, change);
+    $('steer-note').textContent = r.at_s !== null ? `applied at t = ${r.at_s} s` : '';
+  } catch (e) { $('steer-note').textContent = e.message; }
+}
+
+function bind() {
+  $('start').onclick = start;
+  $('cancel').onclick = () => run && api(`/api/runs/${run.id}/cancel`, {});
+  $('pause').onclick = () => run && steer({ paused: run.status !== 'paused' });
+  $('speed').onchange = () => steer({ speed: +$('speed').value });
+  $('rpm').oninput = () => { $('rpm-value').textContent = `${(+$('rpm').value).toFixed(1)} rad/s`; };
+  $('wob').oninput = () => { $('wob-value').textContent = `${(+$('wob').value).toFixed(0)} kN`; };
+  $('rpm').onchange = () => steer({ rotary_speed_rad_s: +$('rpm').value, ramp_s: +$('ramp').value || 0 });
+  $('wob').onchange = () => steer({ wob_n: +$('wob').value * 1e3, ramp_s: +$('ramp').value || 0 });
+  $('overlay').onchange = () => { dirty = true; };
+  window.addEventListener('resize', () => { dirty = true; });
+}
+
+buildCharts(); bind(); loadBuiltins(); requestAnimationFrame(frame);
