@@ -62,18 +62,25 @@ pub fn serve(o: &Options) -> anyhow::Result<()> {
         IpAddr::V6(ip) => format!("[{ip}]:{}", local.port()),
         IpAddr::V4(ip) => format!("{ip}:{}", local.port()),
     };
+    // Written, not printed: a closed standard output (a test that read the address and
+    // went) must not stop the server.
+    let say = |line: String| {
+        use std::io::Write;
+        let mut out = std::io::stdout();
+        let _ = writeln!(out, "{line}").and_then(|_| out.flush());
+    };
     match &token {
-        None => println!("drillsim serve: http://{shown}/"),
+        None => say(format!("drillsim serve: http://{shown}/")),
         Some(t) => {
             eprintln!(
                 "warning: listening on {} — reachable from other machines; every request needs the token below",
                 o.listen
             );
-            println!("drillsim serve: http://{shown}/?token={t}");
-            println!("token: {t}");
+            say(format!("drillsim serve: http://{shown}/?token={t}"));
+            say(format!("token: {t}"));
         }
     }
-    println!("(Ctrl-C stops the server; docs/serve.md describes the page and the API)");
+    say("(Ctrl-C stops the server; docs/serve.md describes the page and the API)".into());
     let server = Arc::new(Server {
         runs: Registry::new(o.max_runs),
         token,

@@ -1,0 +1,378 @@
+//! `drillsim serve` from outside, over loopback: every hostile request gets a clear 4xx (or
+//! a 503 "busy") and the next normal request is answered; 20 runs at once each repeat their
+//! own scenario as run; a run whose stream closes is cancelled; the steering latency and the
+//! delivery of rows at 1× real time are measured and printed (`--nocapture`; docs/serve.md).
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Server {
+    child: Child,
+    addr: String,
+    _stdout: BufReader<std::process::ChildStdout>,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn server(args: &[&str]) -> Server {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_drillsim"))
+        .args(["serve", "--port", "0"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("drillsim serve starts");
+    let mut line = String::new();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    stdout.read_line(&mut line).unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("drillsim serve: http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("address line: {line}"))
+        .to_string();
+    Server {
+        child,
+        addr,
+        _stdout: stdout,
+    }
+}
+
+/// One request: (status, body).
+fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let head = format!(
+        "{method} {path} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes()).unwrap();
+    s.write_all(body.as_bytes()).unwrap();
+    read_answer(&mut s)
+}
+
+fn read_answer(s: &mut TcpStream) -> (u16, String) {
+    let mut text = String::new();
+    let _ = s.read_to_string(&mut text);
+    let status = text
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = text
+        .split_once("\r\n\r\n")
+        .map_or("", |(_, b)| b)
+        .to_string();
+    (status, body)
+}
+
+fn json(body: &str) -> serde_json::Value {
+    serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+}
+
+fn healthy(addr: &str) {
+    let (status, body) = request(addr, "GET", "/api/health", "");
+    assert_eq!(status, 200, "{body}");
+}
+
+fn wait_done(addr: &str, id: u64) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let (_, body) = request(addr, "GET", &format!("/api/runs/{id}"), "");
+        let v = json(&body);
+        if v["status"] != "running" && v["status"] != "paused" {
+            return v;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "run {id} never ended"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn hostile_requests_get_a_clear_4xx_and_change_nothing() {
+    let srv = server(&[]);
+    let addr = srv.addr.clone();
+    // A slow client: half a request line, then nothing (answered 408 after 10 s).
+    let slow = {
+        let addr = addr.clone();
+        std::thread::spawn(move || {
+            let mut s = TcpStream::connect(&addr).unwrap();
+            s.write_all(b"GET /api/health HT").unwrap();
+            read_answer(&mut s)
+        })
+    };
+    let cases: &[(&str, &str, String, u16, &str)] = &[
+        ("GET", "/nowhere", String::new(), 404, "no such page"),
+        ("DELETE", "/api/runs", String::new(), 405, "not allowed"),
+        ("GET", "/../../etc/passwd", String::new(), 400, "refused"),
+        ("GET", "/api/scenarios/..%2f..%2fetc%2fpasswd", String::new(), 400, "refused"),
+        ("GET", "/api/runs/1/files/..%2Fsummary.json", String::new(), 400, "refused"),
+        ("GET", "/api/scenarios/nosuch", String::new(), 404, "no built-in scenario"),
+        ("POST", "/api/scenario", r#"{"text": "[operation\nwob_n = 5"}"#.into(), 422, "line 1"),
+        (
+            "POST",
+            "/api/scenario",
+            r#"{"builtin": "fig10", "sets": ["operation.wob_n=-5"]}"#.into(),
+            422,
+            "operation.wob_n = -5: must be a finite number > 0",
+        ),
+        ("POST", "/api/scenario", "{not json".into(), 400, "not JSON"),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"builtin": "fig10", "sets": ["simulation.duration_s=1e9"]}"#.into(),
+            422,
+            "makes the run take at least 2.0e11 steps (simulation.duration_s / max_step_s), beyond the limit of 2e8",
+        ),
+        ("POST", "/api/runs", r#"{"builtin": "fig10", "speed": -1}"#.into(), 400, "speed"),
+        ("POST", "/api/runs/999/steer", "{}".into(), 404, "no run"),
+        ("GET", "/api/runs/1/files/summary.json", String::new(), 404, "no run"),
+    ];
+    for (method, path, body, want, text) in cases {
+        let (status, answer) = request(&addr, method, path, body);
+        assert_eq!(status, *want, "{method} {path}: {answer}");
+        assert!(answer.contains(text), "{method} {path}: {answer}");
+        healthy(&addr);
+    }
+    // An oversized upload: refused from its Content-Length, before the body is read.
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.write_all(b"POST /api/scenario HTTP/1.1\r\nContent-Length: 2000000\r\n\r\nname = \"x\"\n")
+        .unwrap();
+    let (status, answer) = read_answer(&mut s);
+    assert_eq!(status, 413, "{answer}");
+    assert!(
+        answer.contains("over the limit of 1048576 bytes"),
+        "{answer}"
+    );
+    healthy(&addr);
+    // A head without end.
+    let mut s = TcpStream::connect(&addr).unwrap();
+    let _ = s.write_all(&vec![b'a'; 20_000]);
+    assert_eq!(read_answer(&mut s).0, 431);
+    healthy(&addr);
+    // A flood: 150 idle connections at once fill the workers and the queue; those beyond
+    // are answered 503 at once, and when the flood goes the server answers again.
+    let mut flood = vec![];
+    for _ in 0..150 {
+        flood.push(TcpStream::connect(&addr).unwrap());
+    }
+    let mut busy = 0;
+    for s in &mut flood {
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+        let mut buf = [0u8; 64];
+        if let Ok(n) = s.read(&mut buf) {
+            if String::from_utf8_lossy(&buf[..n]).contains(" 503 ") {
+                busy += 1;
+            }
+        }
+    }
+    drop(flood);
+    println!("flood: 150 idle connections, {busy} answered 503 at once");
+    assert!(busy > 0);
+    std::thread::sleep(Duration::from_millis(300));
+    healthy(&addr);
+    let (status, answer) = slow.join().unwrap();
+    assert_eq!(status, 408, "{answer}");
+    healthy(&addr);
+    // And a normal run still runs.
+    let (status, body) = request(
+        &addr,
+        "POST",
+        "/api/runs",
+        r#"{"builtin": "fig10", "speed": 0, "sets": ["simulation.duration_s=4", "simulation.metrics_window_s=2"]}"#,
+    );
+    assert_eq!(status, 201, "{body}");
+    let id = json(&body)["id"].as_u64().unwrap();
+    assert_eq!(wait_done(&addr, id)["status"], "done");
+}
+
+#[test]
+fn the_number_of_runs_is_capped_and_a_closed_stream_cancels_its_run() {
+    let srv = server(&["--max-runs", "2"]);
+    let addr = &srv.addr;
+    let slow = r#"{"builtin": "fig10", "speed": 1}"#;
+    let a = json(&request(addr, "POST", "/api/runs", slow).1)["id"]
+        .as_u64()
+        .unwrap();
+    let (status, _) = request(addr, "POST", "/api/runs", slow);
+    assert_eq!(status, 201);
+    let (status, body) = request(addr, "POST", "/api/runs", slow);
+    assert_eq!(status, 503, "{body}");
+    assert!(body.contains("busy: 2 simulations are running"), "{body}");
+    // A page listens to run a, then closes: the run is cancelled.
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.write_all(format!("GET /api/runs/{a}/stream HTTP/1.1\r\n\r\n").as_bytes())
+        .unwrap();
+    let mut buf = [0u8; 4096];
+    let n = s.read(&mut buf).unwrap();
+    assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
+    std::thread::sleep(Duration::from_millis(500));
+    drop(s);
+    let v = wait_done(addr, a);
+    assert_eq!(v["status"], "cancelled", "{v}");
+    assert!(v["time_s"].as_f64().unwrap() < 10.0, "{v}");
+    // Its slot is free again.
+    let (status, body) = request(addr, "POST", "/api/runs", slow);
+    assert_eq!(status, 201, "{body}");
+}
+
+#[test]
+fn twenty_runs_at_once_each_repeat_their_scenario_as_run() {
+    let srv = server(&[]);
+    let addr = srv.addr.clone();
+    let out = std::env::temp_dir().join(format!("drillsim-serve-test-{}", std::process::id()));
+    let started = Instant::now();
+    let mut ids = vec![];
+    for k in 0..20 {
+        // Each its own: a rotary speed and a WOB of its own, paced at 5× real time.
+        let body = format!(
+            r#"{{"builtin": "fig10", "speed": 5, "sets": ["simulation.duration_s=20", "simulation.metrics_window_s=5", "operation.rotary_speed_rad_s={}", "operation.wob_n={}"]}}"#,
+            10 + k,
+            150e3 + 2e3 * k as f64
+        );
+        let (status, answer) = request(&addr, "POST", "/api/runs", &body);
+        assert_eq!(status, 201, "{answer}");
+        ids.push(json(&answer)["id"].as_u64().unwrap());
+    }
+    // Every other run steered once, while they all run.
+    std::thread::sleep(Duration::from_secs(1));
+    for (k, id) in ids.iter().enumerate().step_by(2) {
+        let body = format!(r#"{{"rotary_speed_rad_s": {}}}"#, 30 + k);
+        let (status, answer) = request(&addr, "POST", &format!("/api/runs/{id}/steer"), &body);
+        assert_eq!(status, 200, "{answer}");
+    }
+    for id in &ids {
+        let v = wait_done(&addr, *id);
+        assert_eq!(v["status"], "done", "{v}");
+    }
+    println!(
+        "20 runs of 20 s at 5× real time at once: all done {:.1} s after the first started",
+        started.elapsed().as_secs_f64()
+    );
+    for (k, id) in ids.iter().enumerate() {
+        let dir = out.join(id.to_string());
+        std::fs::create_dir_all(&dir).unwrap();
+        let (_, toml) = request(
+            &addr,
+            "GET",
+            &format!("/api/runs/{id}/files/scenario.toml"),
+            "",
+        );
+        let (_, csv) = request(
+            &addr,
+            "GET",
+            &format!("/api/runs/{id}/files/timeseries.csv"),
+            "",
+        );
+        assert_eq!(
+            toml.matches("note = \"live\"").count(),
+            usize::from(k % 2 == 0),
+            "{toml}"
+        );
+        std::fs::write(dir.join("scenario.toml"), &toml).unwrap();
+        let ok = Command::new(env!("CARGO_BIN_EXE_drillsim"))
+            .args(["run", "scenario.toml", "--quiet", "--out", "again"])
+            .current_dir(&dir)
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let again = std::fs::read_to_string(dir.join("again/timeseries.csv")).unwrap();
+        assert!(
+            csv == again,
+            "run {id}: the live run's time series differs from its scenario as run's"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn steering_latency_and_row_delivery_at_real_time() {
+    let srv = server(&[]);
+    let addr = srv.addr.clone();
+    // Fig. 10 with the observer on, at 1× real time.
+    let (status, body) = request(
+        &addr,
+        "POST",
+        "/api/runs",
+        r#"{"builtin": "fig10-observer", "speed": 1}"#,
+    );
+    assert_eq!(status, 201, "{body}");
+    let id = json(&body)["id"].as_u64().unwrap();
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.write_all(format!("GET /api/runs/{id}/stream HTTP/1.1\r\n\r\n").as_bytes())
+        .unwrap();
+    let reader = std::thread::spawn(move || {
+        // For each rows message: its arrival (wall) and its last row's time (simulated).
+        let mut r = BufReader::new(s);
+        let start = Instant::now();
+        let mut seen = vec![];
+        let mut event = String::new();
+        let mut line = String::new();
+        while start.elapsed() < Duration::from_secs(8) {
+            line.clear();
+            if r.read_line(&mut line).unwrap_or(0) == 0 {
+                break;
+            }
+            if let Some(e) = line.strip_prefix("event: ") {
+                event = e.trim().to_string();
+            } else if let Some(d) = line.strip_prefix("data: ") {
+                if event == "rows" {
+                    let v: serde_json::Value = serde_json::from_str(d).unwrap();
+                    let last = v["rows"].as_array().unwrap().last().unwrap()[0]
+                        .as_f64()
+                        .unwrap();
+                    seen.push((start.elapsed().as_secs_f64(), last));
+                }
+            }
+        }
+        seen
+    });
+    std::thread::sleep(Duration::from_secs(2));
+    for k in 0..10 {
+        let body = format!(r#"{{"rotary_speed_rad_s": {}}}"#, 15 + k);
+        let (status, answer) = request(&addr, "POST", &format!("/api/runs/{id}/steer"), &body);
+        assert_eq!(status, 200, "{answer}");
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    let seen = reader.join().unwrap();
+    let v = json(&request(&addr, "GET", &format!("/api/runs/{id}"), "").1);
+    let latency: Vec<f64> = v["steer_latency_ms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_f64().unwrap())
+        .collect();
+    request(&addr, "POST", &format!("/api/runs/{id}/cancel"), "{}");
+    assert_eq!(latency.len(), 10, "{v}");
+    let max = latency.iter().cloned().fold(0.0, f64::max);
+    let mean = latency.iter().sum::<f64>() / latency.len() as f64;
+    println!("steering latency (request to the simulation passing the change), 10 changes at 1× real time, Fig. 10 with the observer: mean {mean:.1} ms, max {max:.1} ms");
+    // Rows at 1× real time: the wall time of arrival minus the simulated time, against its
+    // smallest value: how late a row reaches the page beyond the pace.
+    let offset = seen
+        .iter()
+        .map(|(w, t)| w - t)
+        .fold(f64::INFINITY, f64::min);
+    let late = seen.iter().map(|(w, t)| w - t - offset).fold(0.0, f64::max);
+    let (w0, t0) = seen[0];
+    let (w1, t1) = *seen.last().unwrap();
+    println!(
+        "rows at 1× real time: {} messages over {:.1} s, simulated/wall {:.3}, latest row {:.0} ms behind the earliest's pace",
+        seen.len(),
+        w1 - w0,
+        (t1 - t0) / (w1 - w0),
+        late * 1e3
+    );
+    assert!(seen.len() > 20);
+}
