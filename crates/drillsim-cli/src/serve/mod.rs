@@ -335,3 +335,50 @@ fn stream_run(run: &runs::Run, mut stream: TcpStream, from: usize) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn get(path: &str, query: &[(&str, &str)], headers: &[(&str, &str)]) -> http::Request {
+        http::Request {
+            method: "GET".into(),
+            path: path.into(),
+            query: query
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+            headers: headers
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+            body: vec![],
+        }
+    }
+
+    /// Off loopback every request needs the token (query or bearer header); a name with
+    /// `..` is refused whatever the token.
+    #[test]
+    fn the_token_is_needed_off_loopback_and_dot_dot_always_refused() {
+        let s = Server {
+            runs: Registry::new(1),
+            token: Some("abc".into()),
+            uploads: AtomicUsize::new(0),
+            streams: AtomicUsize::new(0),
+        };
+        assert_eq!(
+            refused(&s, &get("/api/health", &[], &[])).map(|r| r.status),
+            Some(401)
+        );
+        assert_eq!(
+            refused(&s, &get("/api/health", &[("token", "abd")], &[])).map(|r| r.status),
+            Some(401)
+        );
+        assert!(refused(&s, &get("/api/health", &[("token", "abc")], &[])).is_none());
+        assert!(refused(&s, &get("/", &[], &[("Authorization", "Bearer abc")])).is_none());
+        let r = refused(&s, &get("/api/runs/1/files/../x", &[("token", "abc")], &[]));
+        assert_eq!(r.map(|r| r.status), Some(400));
+        let open = Server { token: None, ..s };
+        assert!(refused(&open, &get("/api/health", &[], &[])).is_none());
+    }
+}
