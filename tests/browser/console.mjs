@@ -1,7 +1,8 @@
 // The console in headless Chromium (scripts/browser-test.sh starts the server and passes
 // its address): a bad field refused; the Fig. 10 case at full speed, paused at 50 s, the
 // rotary-speed slider to 40 rad/s (stick-slip goes on), then a second run with the speed
-// ramped to 90 rad/s (it ends), overlaid; each run's downloaded time series must equal
+// ramped to 90 rad/s (it ends), overlaid; a third with the LQR switched in at 40 s from
+// the drive menu (it ends); each run's downloaded time series must equal
 // `drillsim run` of its downloaded scenario-as-run file; a screenshot for the README.
 import { chromium } from 'playwright-core';
 import { execFileSync } from 'node:child_process';
@@ -46,20 +47,23 @@ try {
   await page.waitForFunction(() => !document.querySelector('.field.bad'));
 
   await page.selectOption('#speed', '0');
-  await page.fill('#pause-at', '50');
 
   // One run: paused at 50 s, the sliders set, resumed; its metrics, files and the check
   // that `drillsim run` of its scenario as run repeats it.
-  async function steeredRun(label, ramp, moves) {
+  async function steeredRun(label, ramp, moves, pauseAt = 50) {
+    await page.fill('#pause-at', String(pauseAt));
     const started = Date.now();
     await page.click('#start');
     await page.waitForSelector('body[data-status="paused"]', { timeout: 60000 });
     const t = await page.textContent('#status');
-    check(`${label}: the run pauses at 50 s`, t.includes('t = 50.00'), t);
+    check(`${label}: the run pauses at ${pauseAt} s`, t.includes(`t = ${pauseAt}.00`), t);
     await page.fill('#ramp', String(ramp));
     for (const [id, value] of moves) {
       await page.$eval('#steer-note', (e) => { e.textContent = ''; });
-      await page.fill(id, String(value));
+      if (id === '#drive-kind') {
+        await page.selectOption(id, value);
+        await page.click('#drive-switch');
+      } else await page.fill(id, String(value));
       await page.waitForFunction(() => document.getElementById('steer-note').textContent.includes('applied at'));
     }
     await page.click('#pause');
@@ -116,6 +120,10 @@ try {
     await page.screenshot({ path: shot, fullPage: true });
     console.log('wrote ' + shot);
   }
+  // Then the LQR (Fig. 11's drive) switched in live at 40 s, from the drive menu.
+  const lqr = await steeredRun('LQR', 0, [['#drive-kind', 'lqr']], 40);
+  check('LQR at 40 s: the metrics table shows the stick-slip ended', lqr.stick_slip === 'no',
+    `stick-slip ${lqr.stick_slip}, SSI ${lqr.ssi}, stuck fraction ${lqr.stuck_fraction}`);
   check('no script errors in the page', failures.length === 0, failures.join(' | '));
 } catch (e) {
   check('the browser session', false, e.message);

@@ -80,3 +80,37 @@ fn a_watcher_stops_a_run_and_a_late_entry_is_refused() {
     let text = drillsim::error_chain(&e);
     assert!(text.contains("not after the run's time"), "{text}");
 }
+
+#[test]
+fn a_drive_switched_live_is_designed_as_the_schedule_s_and_repeated() {
+    let mut s = short();
+    s.set("simulation.duration_s=8").unwrap();
+    let model = Drillstring::new(&s).unwrap();
+    let mut live = Stepper::new(&model).unwrap();
+    let mut sent = false;
+    live.watch(Box::new(move |row, _| {
+        let mut steer = Steer::default();
+        if !sent && row[0] >= 3.0 {
+            sent = true;
+            let mut e = speed_at(3.02, 15.0);
+            e.rotary_speed_rad_s = None;
+            e.drive = Some(toml::from_str("kind = \"lqr\"").unwrap());
+            steer.entries.push(e);
+        }
+        steer
+    }));
+    live.advance_to(8.0, |_| {}).unwrap();
+    let entries = live.live_entries().to_vec();
+    let live = live.finish();
+    assert!(
+        live.events.iter().any(|e| e.detail == "lqr on"),
+        "{:?}",
+        live.events
+    );
+    let mut as_run = s.clone();
+    as_run.schedule.extend(entries);
+    let text = toml::to_string(&as_run).unwrap();
+    let as_run = Scenario::from_toml(&text, "as run").unwrap();
+    let again = sim::run(&Drillstring::new(&as_run).unwrap(), |_| {}).unwrap();
+    assert!(live.rows == again.rows, "the rows differ");
+}

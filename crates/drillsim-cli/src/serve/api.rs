@@ -62,6 +62,10 @@ pub fn handle(req: &Request, runs: &Registry) -> Response {
                 .map(|(n, _)| *n)
                 .collect::<Vec<_>>()),
         ),
+        ("GET", ["api", "drives"]) => Response::json(
+            200,
+            &json!({ "kinds": drillsim::scenario::DriveSpec::KINDS }),
+        ),
         ("GET", ["api", "scenarios", name]) => {
             let name = name.strip_suffix(".toml").unwrap_or(name);
             match crate::scenarios::named(name) {
@@ -87,7 +91,7 @@ pub fn handle(req: &Request, runs: &Registry) -> Response {
             Response::json(200, &json!({ "cancelled": true }))
         }),
         ("GET", ["api", "runs", id, "files", name]) => with_run(runs, id, |run| file(run, name)),
-        (_, [""] | ["index.html"] | ["app.js"] | ["app.css"] | ["api", "health"])
+        (_, [""] | ["index.html"] | ["app.js"] | ["app.css"] | ["api", "health" | "drives"])
         | (_, ["api", "scenarios", ..])
         | (_, ["api", "scenario"])
         | (_, ["api", "runs", ..]) => Response::error(

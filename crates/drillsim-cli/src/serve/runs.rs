@@ -25,6 +25,9 @@ pub struct SteerRequest {
     /// Ramp time to the new set points (s); 0 = a step.
     #[serde(default)]
     pub ramp_s: f64,
+    /// Switch the drive (a drive through the DC motor, with its gains), e.g.
+    /// `{"kind": "strs-motor", "stiffness_n_m_rad": 1300}`.
+    pub drive: Option<drillsim::scenario::DriveSpec>,
     /// Pacing: simulated seconds per wall second; 0 = as fast as possible.
     pub speed: Option<f64>,
     /// Pause (true) or resume (false).
@@ -36,7 +39,7 @@ pub struct SteerRequest {
 impl SteerRequest {
     /// The schedule entry of the set-point changes, if any.
     pub fn entry(&self) -> Option<ScheduleEntry> {
-        if self.rotary_speed_rad_s.is_none() && self.wob_n.is_none() {
+        if self.rotary_speed_rad_s.is_none() && self.wob_n.is_none() && self.drive.is_none() {
             return None;
         }
         Some(ScheduleEntry {
@@ -47,7 +50,7 @@ impl SteerRequest {
             hook_speed_m_s: None,
             hook: None,
             mud_flow_m3_s: None,
-            drive: None,
+            drive: self.drive.clone(),
             note: "live".into(),
         })
     }
@@ -117,7 +120,8 @@ impl Run {
     pub fn next_entry_time(&self, last: f64) -> f64 {
         let dt = self.scenario.simulation.output_interval_s;
         let lead = (2.0 * dt).max(0.02);
-        let at = ((last + lead) / dt).ceil() * dt;
+        // Less a rounding: 40.00 + 0.02 is the 4002nd row, not the 4003rd.
+        let at = ((last + lead) / dt - 1e-6).ceil() * dt;
         format!("{at:.6}").parse().unwrap_or(at)
     }
 
@@ -141,6 +145,13 @@ impl Run {
         }
         if let Some(p) = req.paused {
             st.paused = p;
+        }
+        if let Some(d) = req.drive.as_ref().filter(|d| d.reads_middle()) {
+            // The run reads the mid-pipe only for the drives its scenario names.
+            return Err(format!(
+                "drive.kind = \"{}\" reads the mid-pipe, set up when a run starts: give it in the scenario's [[schedule]]",
+                d.name()
+            ));
         }
         let mut at = None;
         if let Some(mut e) = req.entry() {

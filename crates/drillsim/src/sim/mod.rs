@@ -97,6 +97,8 @@ pub struct Simulation {
     accepted_t: f64,
     /// The entries the watcher scheduled, in the order they were given.
     pub(crate) live_entries: Vec<crate::scenario::ScheduleEntry>,
+    /// Steady drilling, as the drives of the schedule (and of live entries) are designed on.
+    steady: SteadyDrilling,
 }
 
 /// A live run's watcher: called with each new row and the events so far; it answers
@@ -183,12 +185,14 @@ impl Simulation {
             live_stop: false,
             accepted_t: 0.0,
             live_entries: vec![],
+            steady: SteadyDrilling::default(),
         })
     }
 
     /// Builds the drives the schedule switches to (the LQR's design may fail: before the
     /// run, not in it).
     pub fn prepare_schedule(&mut self, steady: &SteadyDrilling) -> Result<(), SimError> {
+        self.steady = *steady;
         for (k, e) in self.model.scenario().schedule.iter().enumerate() {
             if let Some(spec) = &e.drive {
                 self.scheduled_drives[k] = Some(drive_of(&self.model, spec, steady)?);
@@ -496,25 +500,31 @@ impl Simulation {
     }
 
     /// Adds a schedule entry during the run (a watcher's): after the current step, so that
-    /// the integrator locates it as it would an entry of the scenario. One that comes too
-    /// late, or that switches the drive (built before the run), stops the run with its reason.
+    /// the integrator locates it as it would an entry of the scenario, and a drive it
+    /// switches to designed now as the scenario's are before the run. One that comes too
+    /// late, or whose drive cannot be had, stops the run with its reason.
     fn add_entry(&mut self, e: crate::scenario::ScheduleEntry) {
         let after = self.accepted_t;
-        let refused = if !e.at_s.is_finite() || e.at_s <= after {
-            Some(format!(
+        let drive = match &e.drive {
+            _ if !e.at_s.is_finite() || e.at_s <= after => Err(format!(
                 "a live schedule entry at {} s is not after the run's time {after} s",
                 e.at_s
-            ))
-        } else if e.drive.is_some() {
-            Some("a live schedule entry cannot switch the drive".to_string())
-        } else {
-            None
+            )),
+            None => Ok(None),
+            // The mid-pipe probe is set up with the run, for the drives of its scenario.
+            Some(spec) if spec.reads_middle() && self.middle.is_none() => Err(format!(
+                "a live switch to drive.kind = \"{}\" needs the mid-pipe read-out, which this run did not start with: give it in the scenario's [[schedule]]",
+                spec.name()
+            )),
+            Some(spec) => drive_of(&self.model, spec, &self.steady)
+                .map(Some)
+                .map_err(|err| format!("drive.kind = \"{}\": {}", spec.name(), crate::error_chain(&err))),
         };
-        match refused {
-            Some(message) => self.controller_failure = Some((after, message)),
-            None => {
+        match drive {
+            Err(message) => self.controller_failure = Some((after, message)),
+            Ok(drive) => {
                 let k = self.operation.insert_entry(e.clone());
-                self.scheduled_drives.insert(k, None);
+                self.scheduled_drives.insert(k, drive);
                 self.live_entries.push(e);
             }
         }

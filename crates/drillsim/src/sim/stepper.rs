@@ -217,7 +217,7 @@ impl Stepper {
     }
 
     /// Watches the run from now on: `hook` receives each new row and the events so far, and
-    /// may add schedule entries (applied as events, as the same entries in the scenario's
+    /// may add schedule entries (set points, a drive switch) (applied as events, as the same entries in the scenario's
     /// `[[schedule]]` would be: a run of the scenario with [`live_entries`](Self::live_entries)
     /// added repeats this one) or stop the run. A live front end paces and steers a run
     /// through it, inside one [`advance_to`](Self::advance_to).

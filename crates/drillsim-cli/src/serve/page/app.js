@@ -45,7 +45,19 @@ async function loadBuiltins() {
     if (!f) return;
     setup.text = await f.text(); setup.builtin = null; setup.sets.clear(); validate();
   };
+  const drives = await api('/api/drives');
+  for (const k of drives.kinds) $('drive-kind').add(new Option(k, k));
   await validate();
+}
+
+// "a = 1, b = 2" as {a: 1, b: 2}: a drive's gains as the scenario names them.
+function gains(text) {
+  const out = {};
+  for (const part of text.split(',').map((p) => p.trim()).filter(Boolean)) {
+    const [k, v] = part.split('=').map((x) => x.trim());
+    out[k] = v !== undefined && v !== '' && !isNaN(+v) ? +v : v;
+  }
+  return out;
 }
 
 function scenarioBody() {
@@ -308,7 +320,7 @@ function drawPanel(p) {
     let pen = false;
     for (let i = 0; i < w; i++) {
       if (isNaN(s.lo[i])) { pen = false; continue; }
-      const a = Y(s.lo[i] / scale * scale), b = Y(s.hi[i] / scale * scale);
+      const a = Y(s.lo[i]), b = Y(s.hi[i]);
       if (!pen) { g.moveTo(X(i), a); pen = true; } else g.lineTo(X(i), a);
       if (b !== a) g.lineTo(X(i), b);
     }
@@ -362,7 +374,7 @@ async function start() {
   data = new Series(r.columns);
   $('alarms').textContent = ''; $('metrics').innerHTML = '<tbody><tr><td class="note">after the run</td></tr></tbody>';
   $('downloads').innerHTML = '<li class="note">after the run</li>'; $('overview').hidden = true;
-  $('start').disabled = true; $('pause').disabled = false; $('cancel').disabled = false;
+  $('start').disabled = true; $('pause').disabled = false; $('cancel').disabled = false; $('drive-switch').disabled = false;
   $('pause').textContent = 'Pause';
   setSliders(setup.scenario.operation.rotary_speed_rad_s, setup.scenario.operation.wob_n);
   listen(r.id);
@@ -405,7 +417,7 @@ function alarm(e) {
 function finished(r) {
   run.status = r.status; showTime();
   document.body.dataset.status = r.status;
-  $('start').disabled = false; $('pause').disabled = true; $('cancel').disabled = true;
+  $('start').disabled = false; $('pause').disabled = true; $('cancel').disabled = true; $('drive-switch').disabled = true;
   if (!r.metrics) { $('metrics').innerHTML = `<tbody><tr><td class="error">${r.status}</td></tr></tbody>`; return; }
   const m = r.metrics, yes = (b) => (b ? 'yes' : 'no');
   $('window').textContent = `(${m.window_start_s}–${m.window_end_s} s)`;
@@ -447,6 +459,7 @@ function bind() {
   $('rpm').onchange = () => steer({ rotary_speed_rad_s: +$('rpm').value, ramp_s: +$('ramp').value || 0 });
   $('wob').onchange = () => steer({ wob_n: +$('wob').value * 1e3, ramp_s: +$('ramp').value || 0 });
   $('overlay').onchange = () => { dirty = true; };
+  $('drive-switch').onclick = () => steer({ drive: { kind: $('drive-kind').value, ...gains($('drive-gains').value) } });
   window.addEventListener('resize', () => { dirty = true; });
 }
 
