@@ -124,6 +124,26 @@ try {
   const lqr = await steeredRun('LQR', 0, [['#drive-kind', 'lqr']], 40);
   check('LQR at 40 s: the metrics table shows the stick-slip ended', lqr.stick_slip === 'no',
     `stick-slip ${lqr.stick_slip}, SSI ${lqr.ssi}, stuck fraction ${lqr.stuck_fraction}`);
+  // 10⁶ rows a series: the time of a frame of the four charts (whole run and zoomed), with
+  // the page's own drawing code on synthetic rows. Printed, not asserted (docs/serve.md).
+  const frames = await page.evaluate(() => {
+    const n = 1000000, cols = data.names, s = new Series(cols);
+    for (let i0 = 0; i0 < n; i0 += 10000) {
+      const rows = [];
+      for (let i = i0; i < i0 + 10000; i++) {
+        const t = i * 1e-4;
+        rows.push(cols.map((c, j) => (j === 0 ? t : c === 'stuck' ? +(Math.sin(t) > 0.9) : 1e3 * Math.sin(t * j) + Math.sin(37 * t))));
+      }
+      s.push(rows);
+    }
+    data = s; previous = null; duration = 100;
+    const time = () => { const t0 = performance.now(); for (let k = 0; k < 5; k++) PANELS.forEach(drawPanel); return (performance.now() - t0) / 5; };
+    view.x0 = 0; view.x1 = 100; const whole = time();
+    view.x0 = 40; view.x1 = 41; const zoomed = time();
+    return { rows: s.n, whole, zoomed };
+  });
+  console.log(`charts with ${frames.rows} rows a series: a frame of the four charts ${frames.whole.toFixed(0)} ms (whole run), ${frames.zoomed.toFixed(1)} ms (1 s zoomed)`);
+  check('the charts draw 10⁶ rows a series', frames.rows === 1000000 && frames.whole > 0);
   check('no script errors in the page', failures.length === 0, failures.join(' | '));
 } catch (e) {
   check('the browser session', false, e.message);

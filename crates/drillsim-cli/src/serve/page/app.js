@@ -159,7 +159,7 @@ function drawSchematic(s) {
     g.fillText(`${name} ${(b - a).toFixed(0)} m`, x + 30, (y(a) + y(b)) / 2 + 4);
   }
   g.fillStyle = '#000'; g.beginPath(); g.moveTo(x - 8, y(depth)); g.lineTo(x + 8, y(depth)); g.lineTo(x, y(depth) + 7); g.fill();
-  g.fillText(`bit at ${depth} m`, x + 30, y(depth) + 6);
+  g.fillText(`bit at ${depth} m`, x + 30, y(depth) + 14);
   if (s.well && s.well.survey && s.well.survey.length) g.fillText('(well path: survey, not to scale)', 8, c.height - 3);
 }
 
