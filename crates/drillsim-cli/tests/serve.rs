@@ -210,6 +210,25 @@ fn the_number_of_runs_is_capped_and_a_closed_stream_cancels_its_run() {
     let (status, body) = request(addr, "POST", "/api/runs", slow);
     assert_eq!(status, 503, "{body}");
     assert!(body.contains("busy: 2 simulations are running"), "{body}");
+    // A bad steer is refused with the CLI's message and changes nothing.
+    let (status, body) = request(
+        addr,
+        "POST",
+        &format!("/api/runs/{a}/steer"),
+        r#"{"rotary_speed_rad_s": 1e6}"#,
+    );
+    assert_eq!(status, 422, "{body}");
+    assert!(body.contains("rotary_speed_rad_s = 1000000"), "{body}");
+    let (status, body) = request(
+        addr,
+        "POST",
+        &format!("/api/runs/{a}/steer"),
+        r#"{"rpm": 3}"#,
+    );
+    assert_eq!(status, 400, "{body}");
+    assert!(body.contains("unknown field `rpm`"), "{body}");
+    let v = json(&request(addr, "GET", &format!("/api/runs/{a}"), "").1);
+    assert_eq!(v["live_entries"], serde_json::json!([]), "{v}");
     // A page listens to run a, then closes: the run is cancelled.
     let mut s = TcpStream::connect(addr).unwrap();
     s.write_all(format!("GET /api/runs/{a}/stream HTTP/1.1\r\n\r\n").as_bytes())

@@ -102,8 +102,9 @@ pub struct Simulation {
 }
 
 /// A live run's watcher: called with each new row and the events so far; it answers
-/// schedule entries to add (each after the row's time) and whether to stop.
-pub type LiveHook = Box<dyn FnMut(&[f64; NCOL], &[Event]) -> Steer>;
+/// schedule entries to add (each after the row's time) and whether to stop. `Send`, as
+/// the stepper is (the Python module releases the GIL around a run).
+pub type LiveHook = Box<dyn FnMut(&[f64; NCOL], &[Event]) -> Steer + Send>;
 
 /// What a watcher answers at a row.
 #[derive(Clone, Debug, Default)]

@@ -163,19 +163,36 @@ function drawSchematic(s) {
   if (s.well && s.well.survey && s.well.survey.length) g.fillText('(well path: survey, not to scale)', 8, c.height - 3);
 }
 
-// ---- the data: columns as growing typed arrays
+// ---- the data: columns as growing typed arrays, with the min and max of every block of
+// BLOCK rows, so that a pixel column over many rows reads their blocks, not the rows.
+const BLOCK = 256;
 class Series {
   constructor(columns) {
     this.names = columns; this.n = 0; this.cap = 4096;
     this.cols = columns.map(() => new Float64Array(this.cap));
+    this.bmin = columns.map(() => new Float64Array(this.cap / BLOCK));
+    this.bmax = columns.map(() => new Float64Array(this.cap / BLOCK));
   }
   col(name) { const i = this.names.indexOf(name); return i < 0 ? null : this.cols[i]; }
+  block(name) { const i = this.names.indexOf(name); return [this.bmin[i], this.bmax[i]]; }
   push(rows) {
+    const grow = (a, size) => { const d = new Float64Array(size); d.set(a); return d; };
     while (this.n + rows.length > this.cap) {
       this.cap *= 2;
-      this.cols = this.cols.map((c) => { const d = new Float64Array(this.cap); d.set(c.subarray(0, this.n)); return d; });
+      this.cols = this.cols.map((c) => grow(c, this.cap));
+      this.bmin = this.bmin.map((c) => grow(c, this.cap / BLOCK));
+      this.bmax = this.bmax.map((c) => grow(c, this.cap / BLOCK));
     }
-    for (const r of rows) { for (let j = 0; j < r.length; j++) this.cols[j][this.n] = r[j]; this.n++; }
+    for (const r of rows) {
+      const b = Math.floor(this.n / BLOCK), first = this.n % BLOCK === 0;
+      for (let j = 0; j < r.length; j++) {
+        const v = r[j];
+        this.cols[j][this.n] = v;
+        if (first || v < this.bmin[j][b]) this.bmin[j][b] = v;
+        if (first || v > this.bmax[j][b]) this.bmax[j][b] = v;
+      }
+      this.n++;
+    }
   }
   // First index with time >= t.
   index(t) {
@@ -249,19 +266,25 @@ function clampView() {
   if (view.x1 > duration) { view.x1 = duration; view.x0 = duration - span; }
 }
 
-// Min and max of column `y` in each pixel column between x0 and x1: at most 2 points a
-// pixel are drawn, whatever the number of rows.
-function buckets(d, y, x0, x1, w) {
+// Min and max of column `name` in each pixel column between x0 and x1: at most 2 points a
+// pixel are drawn, whatever the number of rows; a whole block within one pixel column is
+// read from its summary.
+function buckets(d, name, x0, x1, w) {
+  const y = d.col(name), [bmin, bmax] = d.block(name);
   const lo = new Float64Array(w).fill(NaN), hi = new Float64Array(w).fill(NaN);
   const time = d.cols[0], n = d.n;
   const i0 = Math.max(0, d.index(x0) - 1), i1 = Math.min(n, d.index(x1) + 1);
   const k = w / (x1 - x0);
-  for (let i = i0; i < i1; i++) {
+  for (let i = i0; i < i1;) {
     const p = Math.floor((time[i] - x0) * k);
+    let a, b, step = 1;
+    if (i % BLOCK === 0 && i + BLOCK <= i1 && Math.floor((time[i + BLOCK - 1] - x0) * k) === p) {
+      a = bmin[i / BLOCK]; b = bmax[i / BLOCK]; step = BLOCK;
+    } else { a = b = y[i]; }
+    i += step;
     if (p < 0 || p >= w) continue;
-    const v = y[i];
-    if (!(v >= lo[p])) lo[p] = isNaN(lo[p]) ? v : Math.min(lo[p], v);
-    if (!(v <= hi[p])) hi[p] = isNaN(hi[p]) ? v : Math.max(hi[p], v);
+    if (!(a >= lo[p])) lo[p] = isNaN(lo[p]) ? a : Math.min(lo[p], a);
+    if (!(b <= hi[p])) hi[p] = isNaN(hi[p]) ? b : Math.max(hi[p], b);
   }
   return [lo, hi];
 }
@@ -280,9 +303,8 @@ function drawPanel(p) {
   for (const [d, ghost] of [[previous, true], [data, false]]) {
     if (!d || (ghost && !$('overlay').checked)) continue;
     for (const [name, label, color] of p.series) {
-      const y = d.col(name);
-      if (!y) continue;
-      const [lo, hi] = buckets(d, y, x0, x1, w);
+      if (!d.col(name)) continue;
+      const [lo, hi] = buckets(d, name, x0, x1, w);
       for (let i = 0; i < w; i++) if (!isNaN(lo[i])) { ymin = Math.min(ymin, lo[i] * scale); ymax = Math.max(ymax, hi[i] * scale); }
       sets.push({ lo, hi, color, label, ghost });
     }
@@ -293,8 +315,7 @@ function drawPanel(p) {
   const T = (t) => PAD.l + (t - x0) / (x1 - x0) * w;
   // Shading: the bit stuck, or off bottom (WOB zero), per pixel column.
   if (data && p.shade) {
-    const col = data.col(p.shade === 'stuck' ? 'stuck' : 'wob_n');
-    const [lo, hi] = buckets(data, col, x0, x1, w);
+    const [lo, hi] = buckets(data, p.shade === 'stuck' ? 'stuck' : 'wob_n', x0, x1, w);
     g.fillStyle = p.shade === 'stuck' ? 'rgba(214,39,40,.13)' : 'rgba(148,103,189,.2)';
     for (let i = 0; i < w; i++) {
       const on = p.shade === 'stuck' ? hi[i] > 0.5 : lo[i] <= 0;
