@@ -264,10 +264,7 @@ impl Registry {
         let r = run.clone();
         std::thread::Builder::new()
             .name(format!("run-{id}"))
-            .spawn(move || {
-                let _slot = slot;
-                simulate(&r, ready_tx);
-            })
+            .spawn(move || simulate(&r, ready_tx, slot))
             .map_err(|e| (503, format!("busy: cannot start a thread: {e}")))?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}
@@ -292,7 +289,7 @@ impl Registry {
 
 /// The run's thread: the model and stepper are built here (a refusal goes back on
 /// `ready`), then one `advance_to` over the whole run, watched.
-fn simulate(run: &Arc<Run>, ready: mpsc::Sender<Result<(), String>>) {
+fn simulate(run: &Arc<Run>, ready: mpsc::Sender<Result<(), String>>, slot: RunningSlot) {
     let s = &run.scenario;
     let started = Drillstring::new(s)
         .map_err(|e| drillsim::error_chain(&e))
@@ -318,6 +315,8 @@ fn simulate(run: &Arc<Run>, ready: mpsc::Sender<Result<(), String>>) {
     let entries = stepper.live_entries().to_vec();
     let cancelled = run.cancel.load(Ordering::SeqCst);
     let result = stepper.finish();
+    // The simulation is over: its slot is free before its status says so.
+    drop(slot);
     let mut st = run.lock();
     st.entries = entries.clone();
     st.status = match outcome {
