@@ -395,3 +395,38 @@ fn steering_latency_and_row_delivery_at_real_time() {
     );
     assert!(seen.len() > 20);
 }
+
+#[test]
+fn sweep_folders_show_their_maps_and_nothing_else() {
+    let dir = std::env::temp_dir().join(format!("drillsim-serve-sweeps-{}", std::process::id()));
+    let sweep = dir.join("map-a");
+    std::fs::create_dir_all(&sweep).unwrap();
+    std::fs::write(sweep.join("results.csv"), "case,ssi\n0,1\n1,2\n").unwrap();
+    std::fs::write(sweep.join("ssi_map.png"), b"PNG fake").unwrap();
+    std::fs::write(sweep.join("secret.txt"), "no").unwrap();
+    std::fs::create_dir_all(dir.join("not-a-sweep")).unwrap();
+    let srv = server(&["--sweeps", dir.to_str().unwrap()]);
+    let addr = &srv.addr;
+    let (status, body) = request(addr, "GET", "/api/sweeps", "");
+    assert_eq!(status, 200);
+    assert_eq!(
+        json(&body),
+        serde_json::json!([{ "name": "map-a", "cases": 2, "maps": ["ssi_map.png"] }])
+    );
+    let (status, body) = request(addr, "GET", "/api/sweeps/map-a/ssi_map.png", "");
+    assert_eq!(status, 200);
+    assert!(body.ends_with("PNG fake"), "{body}");
+    for path in [
+        "/api/sweeps/map-a/secret.txt",
+        "/api/sweeps/map-a/results.csv",
+        "/api/sweeps/not-a-sweep/x.png",
+    ] {
+        assert_eq!(request(addr, "GET", path, "").0, 404, "{path}");
+    }
+    assert_eq!(
+        request(addr, "GET", "/api/sweeps/map-a/..%2Fmap-a%2Fsecret.txt", "").0,
+        400
+    );
+    healthy(addr);
+    let _ = std::fs::remove_dir_all(&dir);
+}

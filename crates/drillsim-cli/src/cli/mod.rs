@@ -338,6 +338,11 @@ pub enum Command {
         /// Most simulations running at once; more are answered 503 "busy".
         #[arg(long, default_value_t = 24, value_name = "N")]
         max_runs: usize,
+        /// A folder of precomputed sweeps (`drillsim sweep --plot` output folders, or one):
+        /// the page shows their maps. Only folders with a results.csv and their PNG files
+        /// are served.
+        #[arg(long, value_name = "DIR")]
+        sweeps: Option<PathBuf>,
     },
     /// The observer on a recorded log: a rig's surface channels (CSV or Parquet) in, the bit's
     /// estimated speed, torque and WOB, stick-slip and bounce out, now and at the wave's lag
@@ -549,10 +554,12 @@ pub fn main() -> anyhow::Result<()> {
             port,
             listen,
             max_runs,
+            sweeps,
         } => crate::serve::serve(&crate::serve::Options {
             port,
             listen,
             max_runs,
+            sweeps,
         }),
         Command::Replay {
             record,

@@ -44,8 +44,8 @@ const FILES: &[&str] = &[
     "scenario.toml",
 ];
 
-/// Answers one request (not a stream).
-pub fn handle(req: &Request, runs: &Registry) -> Response {
+/// Answers one request (not a stream); `sweeps` is `--sweeps DIR`.
+pub fn handle(req: &Request, runs: &Registry, sweeps: Option<&std::path::Path>) -> Response {
     let segments: Vec<&str> = req.path.trim_start_matches('/').split('/').collect();
     match (req.method.as_str(), segments.as_slice()) {
         ("GET", [""] | ["index.html"]) => Response::bytes("text/html; charset=utf-8", INDEX.into()),
@@ -62,6 +62,23 @@ pub fn handle(req: &Request, runs: &Registry) -> Response {
                 .map(|(n, _)| *n)
                 .collect::<Vec<_>>()),
         ),
+        ("GET", ["api", "sweeps"]) => Response::json(
+            200,
+            &json!(sweeps
+                .map_or(vec![], super::sweeps::list)
+                .iter()
+                .map(|s| json!({
+                    "name": s.name, "cases": s.cases, "maps": s.maps,
+                }))
+                .collect::<Vec<_>>()),
+        ),
+        ("GET", ["api", "sweeps", sweep, file]) => match sweeps {
+            None => Response::error(404, "no sweep folders: start the server with --sweeps DIR"),
+            Some(dir) => match super::sweeps::picture(dir, sweep, file) {
+                Ok(png) => Response::bytes("image/png", png),
+                Err(message) => Response::error(404, message),
+            },
+        },
         ("GET", ["api", "drives"]) => Response::json(
             200,
             &json!({ "kinds": drillsim::scenario::DriveSpec::KINDS }),
@@ -92,7 +109,7 @@ pub fn handle(req: &Request, runs: &Registry) -> Response {
         }),
         ("GET", ["api", "runs", id, "files", name]) => with_run(runs, id, |run| file(run, name)),
         (_, [""] | ["index.html"] | ["app.js"] | ["app.css"] | ["api", "health" | "drives"])
-        | (_, ["api", "scenarios", ..])
+        | (_, ["api", "scenarios" | "sweeps", ..])
         | (_, ["api", "scenario"])
         | (_, ["api", "runs", ..]) => Response::error(
             405,

@@ -10,6 +10,7 @@
 mod api;
 mod http;
 mod runs;
+mod sweeps;
 
 use http::{Refusal, Response};
 use runs::Registry;
@@ -33,6 +34,8 @@ pub struct Options {
     pub port: u16,
     pub listen: IpAddr,
     pub max_runs: usize,
+    /// Precomputed sweep folders to show (`--sweeps DIR`).
+    pub sweeps: Option<std::path::PathBuf>,
 }
 
 struct Server {
@@ -40,11 +43,17 @@ struct Server {
     token: Option<String>,
     uploads: AtomicUsize,
     streams: AtomicUsize,
+    sweeps: Option<std::path::PathBuf>,
 }
 
 pub fn serve(o: &Options) -> anyhow::Result<()> {
     if o.max_runs == 0 {
         anyhow::bail!("--max-runs 0: at least one simulation must be allowed to run");
+    }
+    if let Some(d) = &o.sweeps {
+        if !d.is_dir() {
+            anyhow::bail!("--sweeps {}: not a folder", d.display());
+        }
     }
     let addr = SocketAddr::new(o.listen, o.port);
     let listener =
@@ -86,6 +95,7 @@ pub fn serve(o: &Options) -> anyhow::Result<()> {
         token,
         uploads: AtomicUsize::new(0),
         streams: AtomicUsize::new(0),
+        sweeps: o.sweeps.clone(),
     });
     let (tx, rx) = mpsc::sync_channel::<TcpStream>(QUEUE);
     let rx = Arc::new(Mutex::new(rx));
@@ -191,7 +201,7 @@ fn connection(server: &Arc<Server>, mut stream: TcpStream) {
         }
         return;
     }
-    let answer = api::handle(&req, &server.runs);
+    let answer = api::handle(&req, &server.runs, server.sweeps.as_deref());
     http::write_response(&mut stream, &answer);
 }
 
@@ -365,6 +375,7 @@ mod tests {
             token: Some("abc".into()),
             uploads: AtomicUsize::new(0),
             streams: AtomicUsize::new(0),
+            sweeps: None,
         };
         assert_eq!(
             refused(&s, &get("/api/health", &[], &[])).map(|r| r.status),

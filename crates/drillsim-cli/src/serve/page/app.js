@@ -484,4 +484,14 @@ function bind() {
   window.addEventListener('resize', () => { dirty = true; });
 }
 
-buildCharts(); bind(); loadBuiltins(); requestAnimationFrame(frame);
+// Precomputed sweeps (the server's --sweeps folder) as their maps.
+async function loadSweeps() {
+  const sweeps = await api('/api/sweeps');
+  if (!sweeps.length) return;
+  $('sweeps').hidden = false;
+  $('sweep-list').innerHTML = sweeps.map((s) => `<div class="sweep"><h3>${s.name} <span class="note">${s.cases} cases</span></h3>`
+    + s.maps.map((m) => { const u = url(`/api/sweeps/${encodeURIComponent(s.name)}/${encodeURIComponent(m)}`); return `<a href="${u}" target="_blank"><img src="${u}" alt="${m}" title="${m}"></a>`; }).join('')
+    + '</div>').join('');
+}
+
+buildCharts(); bind(); loadBuiltins(); loadSweeps(); requestAnimationFrame(frame);
