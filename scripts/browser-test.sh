@@ -16,7 +16,7 @@ command -v node >/dev/null 2>&1 || { echo "node not found: the browser test need
 log=$(mktemp)
 "$bin" serve --port 0 >"$log" 2>&1 &
 server=$!
-trap 'kill $server 2>/dev/null; wait $server 2>/dev/null; rm -f "$log"' EXIT
+trap 'kill $server 2>/dev/null; wait $server 2>/dev/null || true; rm -f "$log"' EXIT
 for _ in $(seq 50); do grep -q '^drillsim serve: http' "$log" && break; sleep 0.1; done
 address=$(sed -n 's/^drillsim serve: \(http[^ ]*\).*/\1/p' "$log")
 test -n "$address" || { cat "$log" >&2; echo "the server did not start" >&2; exit 1; }
