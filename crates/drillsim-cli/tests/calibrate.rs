@@ -70,6 +70,47 @@ fn a_record_is_fitted_and_the_calibrated_scenario_runs() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // Another calibration into the same folder: refused while its checkpoint is there,
+    // run with --fresh.
+    let again = |fresh: bool| {
+        let mut c = drillsim();
+        c.args(["calibrate", "fig10", "--quiet", "--record"])
+            .arg(run.join("record.csv"))
+            .args([
+                "--fit",
+                "rock.friction_mu0:0.02:0.3",
+                "--match",
+                "surface_torque",
+            ])
+            .args([
+                "--window", "0:7.9", "--global", "0", "--stages", "1", "--starts", "1",
+            ])
+            .arg("--out")
+            .arg(dir.join("other"));
+        if fresh {
+            c.arg("--fresh");
+        }
+        c.output().unwrap()
+    };
+    assert!(again(false).status.success());
+    let refused = drillsim()
+        .args(["calibrate", "fig10", "--quiet", "--record"])
+        .arg(run.join("record.csv"))
+        .args([
+            "--fit",
+            "rock.friction_mu0:0.02:0.25",
+            "--match",
+            "surface_torque",
+        ])
+        .args([
+            "--window", "0:7.9", "--global", "0", "--stages", "1", "--starts", "1",
+        ])
+        .arg("--out")
+        .arg(dir.join("other"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--fresh"));
+    assert!(again(true).status.success());
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let mu0 = report["calibration"]["fields"][0]["value"]

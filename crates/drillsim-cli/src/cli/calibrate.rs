@@ -30,6 +30,7 @@ pub struct CalibrateOptions {
     pub iterations: usize,
     pub starts: usize,
     pub seed: u64,
+    pub fresh: bool,
     pub jobs: Option<usize>,
     pub out: Option<PathBuf>,
     pub quiet: bool,
@@ -177,6 +178,12 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
+    let checkpoint = dir.join("checkpoint.json");
+    if o.fresh && checkpoint.exists() {
+        std::fs::remove_file(&checkpoint).map_err(|e| {
+            anyhow::anyhow!("--fresh: cannot remove '{}': {e}", checkpoint.display())
+        })?;
+    }
     let options = Options {
         jobs,
         global_evaluations: o.global,
@@ -184,7 +191,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         max_iterations: o.iterations,
         starts: o.starts,
         seed: o.seed,
-        checkpoint: Some(dir.join("checkpoint.json")),
+        checkpoint: Some(checkpoint),
     };
     let bar = if o.quiet {
         indicatif::ProgressBar::hidden()

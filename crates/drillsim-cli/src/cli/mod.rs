@@ -461,6 +461,10 @@ pub enum Command {
         /// The global search's seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Start afresh: remove the output folder's checkpoint.json first (by default the
+        /// same command resumes from it, and another calibration's is refused).
+        #[arg(long)]
+        fresh: bool,
         /// Parallel model runs [default: the number of cores].
         #[arg(long, value_name = "N")]
         jobs: Option<usize>,
@@ -680,6 +684,7 @@ pub fn main() -> anyhow::Result<()> {
             iterations,
             starts,
             seed,
+            fresh,
             jobs,
             out,
             quiet,
@@ -698,6 +703,7 @@ pub fn main() -> anyhow::Result<()> {
             iterations,
             starts,
             seed,
+            fresh,
             jobs,
             out,
             quiet,

@@ -289,7 +289,7 @@ pub fn calibrate(
             })?;
             if s.fingerprint != fingerprint || s.options != options_key {
                 return Err(CalibrateError::Checkpoint(format!(
-                    "checkpoint '{}' is of another calibration (other scenario, record, fields, window or search options): remove it, or choose another output folder",
+                    "checkpoint '{}' is of another calibration (other scenario, record, fields, window or search options): start afresh (drillsim calibrate --fresh, or remove the file), or choose another output folder",
                     path.display()
                 )));
             }
