@@ -195,6 +195,21 @@ fn hostile_requests_get_a_clear_4xx_and_change_nothing() {
     assert_eq!(status, 201, "{body}");
     let id = json(&body)["id"].as_u64().unwrap();
     assert_eq!(wait_done(&addr, id)["status"], "done");
+    // The resolved scenario comes with each checked field's allowed range, the ones the
+    // validation's messages state.
+    let (status, body) = request(&addr, "POST", "/api/scenario", r#"{"builtin": "fig10"}"#);
+    assert_eq!(status, 200, "{body}");
+    let rules = &json(&body)["rules"];
+    assert_eq!(rules["material.damping_ratio"], "[0, 10]", "{rules}");
+    assert_eq!(rules["operation.wob_n"], "> 0", "{rules}");
+    let (status, body) = request(
+        &addr,
+        "POST",
+        "/api/scenario",
+        r#"{"builtin": "fig10", "sets": ["material.damping_ratio=11"]}"#,
+    );
+    assert_eq!(status, 422, "{body}");
+    assert!(body.contains("must lie in [0, 10]"), "{body}");
 }
 
 #[test]

@@ -183,7 +183,12 @@ fn invalid(message: &str) -> Response {
 
 fn resolved(s: &Scenario) -> Result<Value, Response> {
     let toml = toml::to_string(s).map_err(|e| Response::error(500, e.to_string()))?;
-    Ok(json!({ "scenario": s, "toml": toml }))
+    // Each checked field's allowed range, for the form to show beside it.
+    let rules: serde_json::Map<String, Value> = drillsim::scenario::field_rules(s)
+        .into_iter()
+        .map(|(field, rule)| (field, Value::String(rule)))
+        .collect();
+    Ok(json!({ "scenario": s, "toml": toml, "rules": rules }))
 }
 
 fn create_run(req: &Request, runs: &Registry) -> Response {

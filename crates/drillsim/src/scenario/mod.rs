@@ -18,7 +18,7 @@ pub use string::{
     DEFAULT_SECTION_SEGMENTS,
 };
 
-pub use validate::validate;
+pub use validate::{field_rules, validate};
 pub use well::{HoleSection, Well};
 
 /// Errors of scenario loading; each names the field and what is allowed.

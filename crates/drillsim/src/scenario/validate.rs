@@ -3,7 +3,8 @@
 
 use super::{DriveSpec, Scenario, ScenarioError};
 
-struct Checker(Vec<ScenarioError>);
+/// The problems found, and the rule checked for each field (for a form to show).
+struct Checker(Vec<ScenarioError>, Vec<(String, String)>);
 
 /// A number as a person writes it: 0.01, 200, 1e-12.
 fn short(x: f64) -> String {
@@ -38,12 +39,19 @@ impl Checker {
             rule: rule.into(),
         });
     }
+    fn rule(&mut self, field: &str, rule: impl FnOnce() -> String) {
+        if !self.1.iter().any(|(f, _)| f == field) {
+            self.1.push((field.to_string(), rule()));
+        }
+    }
     fn positive(&mut self, field: &str, v: f64) {
+        self.rule(field, || "> 0".into());
         if !(v.is_finite() && v > 0.0) {
             self.fail(field, echo(v), "must be a finite number > 0");
         }
     }
     fn non_negative(&mut self, field: &str, v: f64) {
+        self.rule(field, || ">= 0".into());
         if !(v.is_finite() && v >= 0.0) {
             self.fail(field, echo(v), "must be a finite number >= 0");
         }
@@ -54,6 +62,7 @@ impl Checker {
         }
     }
     fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
+        self.rule(field, || format!("[{}, {}]", short(lo), short(hi)));
         if !(v.is_finite() && v >= lo && v <= hi) {
             self.fail(
                 field,
@@ -63,6 +72,7 @@ impl Checker {
         }
     }
     fn segments(&mut self, field: &str, n: u32) {
+        self.rule(field, || "1 to 2000, whole".into());
         if !(1..=2000).contains(&n) {
             self.fail(field, n, "must be a whole number from 1 to 2000");
         }
@@ -1121,7 +1131,25 @@ fn check_well(c: &mut Checker, s: &Scenario) -> Option<crate::well::WellPath> {
 
 /// Checks every field of `s`; returns the first problem found.
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
-    let mut c = Checker(vec![]);
+    let mut problems = check(s).0;
+    match problems.len() {
+        0 => Ok(()),
+        1 => Err(problems.remove(0)),
+        _ => Err(ScenarioError::Problems(problems)),
+    }
+}
+
+/// The allowed range of each field the validation checks by a range or a sign (`[0, 10]`,
+/// `> 0`, `>= 0`, `1 to 2000, whole`), as it checks them for `s` (a rule may depend on the
+/// scenario: a drive's fields appear with that drive). Other rules (a relation between
+/// fields, a choice of names) are checked too but not listed: the validation's message
+/// says them.
+pub fn field_rules(s: &Scenario) -> Vec<(String, String)> {
+    check(s).1
+}
+
+fn check(s: &Scenario) -> Checker {
+    let mut c = Checker(vec![], vec![]);
     check_string(&mut c, s);
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
     let path = check_well(&mut c, s);
@@ -1353,10 +1381,5 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         );
     }
     check_all_finite(&mut c, s);
-    let mut problems = c.0;
-    match problems.len() {
-        0 => Ok(()),
-        1 => Err(problems.remove(0)),
-        _ => Err(ScenarioError::Problems(problems)),
-    }
+    c
 }

@@ -33,7 +33,7 @@ function unitOf(name) {
 }
 
 // ---- the scenario: its text, the form's changes (as --set), validation by the server
-const setup = { text: '', builtin: 'fig10', sets: new Map(), scenario: null, lastField: null };
+const setup = { text: '', builtin: 'fig10', sets: new Map(), scenario: null, rules: {}, lastField: null };
 
 async function loadBuiltins() {
   const names = await api('/api/scenarios');
@@ -73,6 +73,7 @@ async function validate() {
     const r = await api('/api/scenario', scenarioBody());
     err.hidden = true;
     setup.scenario = r.scenario;
+    setup.rules = r.rules || {};
     $('description').textContent = r.scenario.description;
     buildForm(r.scenario);
     drawSchematic(r.scenario);
@@ -137,6 +138,9 @@ function fieldRow(path, value, readOnly) {
     setup.sets.set(path, v); setup.lastField = path; validate();
   };
   const unit = document.createElement('span'); unit.className = 'unit'; unit.textContent = unitOf(path);
+  // The allowed range the server's validation checks, as the CLI's message would state it.
+  const rule = (setup.rules || {})[path];
+  if (rule) { unit.textContent += ` ${rule}`; input.title = `allowed: ${rule}`; }
   row.append(label, input, unit);
   return row;
 }
