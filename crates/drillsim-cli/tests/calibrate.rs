@@ -169,6 +169,19 @@ fn bad_arguments_name_themselves_and_leave_no_folder() {
             ],
             "--drive-from torque",
         ),
+        (
+            vec![
+                "--fit".into(),
+                "rock.friction_mu0:0.02:0.2".into(),
+                "--global".into(),
+                "1000000000".into(),
+            ],
+            "--global 1000000000: must lie in [0, 100000]",
+        ),
+        (
+            vec!["--fit".into(), "drive.stiffness_n_m_rad:1:2".into()],
+            "is the drive's",
+        ),
     ];
     for (extra, want) in cases {
         let out = dir.join("out");

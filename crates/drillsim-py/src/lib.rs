@@ -567,7 +567,7 @@ fn calibrate(
     fit: Vec<(String, f64, f64)>,
     matches: Vec<(String, f64)>,
     mapping: Vec<String>,
-    window: (f64, f64),
+    window: Option<(f64, f64)>,
     drive_from: &str,
     smoothing: f64,
     features: bool,
@@ -599,9 +599,14 @@ fn calibrate(
         .map(|(c, w)| Match::parse(&format!("{c}:{w}")))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| value_error(&e))?;
+    let record = std::path::absolute(path).unwrap_or_else(|_| path.into());
+    let window = match window {
+        Some(w) => w,
+        None => drillsim::calibrate::record_span(&record, &mapping).map_err(|e| value_error(&e))?,
+    };
     let setup = Setup {
         scenario: scenario.inner.clone(),
-        record: std::path::absolute(path).unwrap_or_else(|_| path.into()),
+        record,
         map: mapping,
         fit,
         matches,
@@ -619,20 +624,13 @@ fn calibrate(
         seed,
         checkpoint: checkpoint.map(std::path::PathBuf::from),
     };
+    options.check().map_err(|e| value_error(&e))?;
     let result = py.detach(|| {
         let problem = Problem::new(&setup)?;
         drillsim::calibrate::calibrate(&problem, &options, &mut |_| true)
     });
     let c = result.map_err(|e| value_error(&e))?;
-    let mut calibrated = scenario.inner.clone();
-    let values: Vec<(String, toml::Value)> = c
-        .fields
-        .iter()
-        .map(|f| (f.field.clone(), toml::Value::Float(f.best_fit)))
-        .collect();
-    calibrated
-        .set_values(&values)
-        .map_err(|e| value_error(&e))?;
+    let calibrated = c.apply(&scenario.inner).map_err(|e| value_error(&e))?;
     Ok((erased::Json::json(&c), PyScenario { inner: calibrated }))
 }
 

@@ -374,5 +374,11 @@ def test_calibrate_refuses_bad_arguments_by_name(tmp_path):
         drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.2, 0.02)}, match=["surface_torque"])
     with pytest.raises(ValueError, match="drives the model"):
         drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["table_speed"])
+    with pytest.raises(ValueError, match="--global 1000000000: must lie in"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], global_evaluations=10**9)
+    with pytest.raises(ValueError, match="fewer than two samples"):
+        short = tmp_path / "short.csv"
+        short.write_text("time_s,table_speed_rad_s,surface_torque_n_m\n0,15,4000\n")
+        drillsim.calibrate(s, short, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"])
     with pytest.raises(ValueError, match="drive_from"):
         drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], drive_from="torque")

@@ -5,7 +5,6 @@
 use drillsim::calibrate::{self, FitField, Match, Options, Problem, Setup};
 use drillsim::drives::recorded::Imposes;
 use drillsim::model::Drillstring;
-use drillsim::record::RecordChannel;
 use drillsim::scenario::Scenario;
 use drillsim::sim::column;
 use std::path::{Path, PathBuf};
@@ -207,6 +206,5 @@ fn bad_setups_are_refused_naming_the_argument() {
     let mut s = base.clone();
     s.window = (0.0, 50.0);
     refuse(&s, "before the window's end");
-    let _ = RecordChannel::BitSpeed;
     let _ = std::fs::remove_dir_all(&dir);
 }

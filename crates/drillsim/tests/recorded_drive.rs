@@ -303,6 +303,15 @@ fn hostile_records_and_settings_name_the_field() {
         "{e}"
     );
     validate(&with(&["drive.start_s=0", "simulation.duration_s=9.99"])).unwrap();
+    // The moving average: a negative or an absurd width is refused by name.
+    for (w, text) in [("-1", "-1"), ("1e9", "1000000000")] {
+        let e = error_of(&with(&[&format!("drive.smoothing_s={w}")]));
+        assert!(
+            e.contains(&format!("drive.smoothing_s = {text}: must lie in [0, 10]")),
+            "{e}"
+        );
+    }
+    validate(&with(&["drive.smoothing_s=1"])).unwrap();
 
     // Times that go back: the reader's error, with the line and the column, under the field.
     let back = dir.join("back.csv");

@@ -15,30 +15,85 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
+/// `drillsim calibrate`'s arguments.
+#[derive(clap::Args)]
 pub struct CalibrateOptions {
+    #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// The record: a CSV file with a header row (a run with an observer writes one,
+    /// record.csv, read without --map).
+    #[arg(long, value_name = "FILE")]
     pub record: PathBuf,
+    /// Which column is which channel, as `replay --map`: CHANNEL=COLUMN:UNIT[:FILL],
+    /// repeatable. Without it: drillsim's own record columns.
+    #[arg(long = "map", value_name = "CHANNEL=COLUMN:UNIT")]
     pub maps: Vec<String>,
+    /// A field to fit and its bounds, FIELD:LO:HI, repeatable, e.g.
+    /// --fit rock.friction_mu0:0.02:0.2 --fit material.shear_modulus_pa:4e10:1.6e11.
+    /// The scenario's value (after --set) is the start.
+    #[arg(long = "fit", value_name = "FIELD:LO:HI", required = true)]
     pub fits: Vec<String>,
+    /// A channel the model must reproduce, CHANNEL[:WEIGHT], repeatable: surface_torque,
+    /// hook_load, wob, rop, bit_speed, bit_angle, and with --drive-from voltage also
+    /// table_speed and current. Each is compared in units of its own standard deviation.
+    #[arg(long = "match", value_name = "CHANNEL[:WEIGHT]", required = true)]
     pub matches: Vec<String>,
+    /// The record times START:END (s) fitted [default: the whole record]. The model
+    /// starts at START from the scenario's initial state (steady drilling at the
+    /// recorded speed, or at rest where the table is at rest): choose a START where the
+    /// string is in that state.
+    #[arg(long, value_name = "START:END")]
     pub window: Option<String>,
+    /// The recorded channel that drives the model: table_speed (an ideal speed source)
+    /// or voltage (on the DC motor).
+    #[arg(long, value_name = "CHANNEL", default_value = "table_speed")]
     pub drive_from: String,
-    pub smoothing_s: f64,
-    pub features: bool,
+    /// The centred moving average (s) taken of the driving channel: a noisy record's
+    /// start level is its mean, not one noise draw.
+    #[arg(long, value_name = "S", default_value_t = drillsim::calibrate::DEFAULT_SMOOTHING_S)]
+    pub smoothing: f64,
+    /// Compare each matched channel sample by sample everywhere. By default, once the
+    /// record's stick-slip begins (where the channel first rises halfway to its peak),
+    /// the cycles are compared by their mean, breakaway peak, trough and period
+    /// instead: a model driven by a noisy record slips tenths of a second off the
+    /// record's timing, cycle after cycle, even at the true values.
+    #[arg(long)]
+    pub no_features: bool,
+    /// Model runs of the global search (0: start the refinement from the scenario's values).
+    #[arg(long, value_name = "N", default_value_t = 48)]
     pub global: usize,
+    /// Windows of the refinement (the last is the whole window, each before it half the next).
+    #[arg(long, value_name = "K", default_value_t = 4)]
     pub stages: usize,
+    /// Levenberg–Marquardt iterations per window at most.
+    #[arg(long, value_name = "N", default_value_t = 16)]
     pub iterations: usize,
+    /// Refinements from different starts (the global search's best members that lie
+    /// apart); fields on which those that fit equally well disagree are reported as not
+    /// determined.
+    #[arg(long, value_name = "N", default_value_t = 3)]
     pub starts: usize,
+    /// The global search's seed.
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Start afresh: remove the output folder's checkpoint.json first (by default the
+    /// same command resumes from it, and another calibration's is refused).
+    #[arg(long)]
     pub fresh: bool,
+    /// Parallel model runs [default: the number of cores].
+    #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
+    /// Output directory [default: out/calibrate-<scenario name>/].
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// No progress and no report on the terminal.
+    #[arg(long, short)]
     pub quiet: bool,
 }
 
 /// The window: `A:B`, either side empty for the record's start or end.
 fn window(text: Option<&str>, setup: &Setup) -> anyhow::Result<(f64, f64)> {
-    let (first, last) = record_span(setup)?;
+    let (first, last) = calibrate::record_span(&setup.record, &setup.map)?;
     let Some(text) = text else {
         return Ok((first, last));
     };
@@ -65,27 +120,6 @@ fn window(text: Option<&str>, setup: &Setup) -> anyhow::Result<(f64, f64)> {
         );
     }
     Ok(w)
-}
-
-/// The record's first and last time (s).
-fn record_span(setup: &Setup) -> anyhow::Result<(f64, f64)> {
-    let mapping = drillsim::record::Mapping::parse(&setup.map)?;
-    let mut r = drillsim::record::reader::open(&setup.record, &mapping, None)?;
-    let mut s = drillsim::record::Sample::empty(0.0);
-    let (mut first, mut last) = (f64::NAN, f64::NAN);
-    while r.next_sample(&mut s)? {
-        if first.is_nan() {
-            first = s.t;
-        }
-        last = s.t;
-    }
-    if last.is_nan() || last <= first {
-        anyhow::bail!(
-            "record '{}': fewer than two samples",
-            setup.record.display()
-        );
-    }
-    Ok((first, last))
 }
 
 #[derive(Serialize)]
@@ -161,29 +195,20 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         matches,
         window: (0.0, 0.0),
         drive_from,
-        smoothing_s: o.smoothing_s,
-        features: o.features,
+        smoothing_s: o.smoothing,
+        features: !o.no_features,
     };
-    setup.window = window(o.window.as_deref(), &setup)?;
-    let problem = Problem::new(&setup)?;
     let dir = o.out.clone().unwrap_or_else(|| {
         PathBuf::from("out").join(format!(
             "calibrate-{}",
             super::safe_name(&scenario.name, "scenario")
         ))
     });
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let jobs = o
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     let checkpoint = dir.join("checkpoint.json");
-    if o.fresh && checkpoint.exists() {
-        std::fs::remove_file(&checkpoint).map_err(|e| {
-            anyhow::anyhow!("--fresh: cannot remove '{}': {e}", checkpoint.display())
-        })?;
-    }
     let options = Options {
         jobs,
         global_evaluations: o.global,
@@ -191,8 +216,19 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         max_iterations: o.iterations,
         starts: o.starts,
         seed: o.seed,
-        checkpoint: Some(checkpoint),
+        checkpoint: Some(checkpoint.clone()),
     };
+    options.check()?;
+    setup.window = window(o.window.as_deref(), &setup)?;
+    let problem = Problem::new(&setup)?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
+    if o.fresh && checkpoint.exists() {
+        std::fs::remove_file(&checkpoint).map_err(|e| {
+            anyhow::anyhow!("--fresh: cannot remove '{}': {e}", checkpoint.display())
+        })?;
+    }
+
     let bar = if o.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -236,12 +272,35 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
             rms_calibrated: b.0,
         })
         .collect();
-    let bit = record_channel(&setup, RecordChannel::BitSpeed)?;
-    let bit_speed = bit.as_ref().map(|(t, v)| {
-        let model = |r| calibrate::sample_rows(r, Column::BitSpeedRadS, t);
-        let record = features::stick_slip(t, v);
-        let start = features::stick_slip(t, &model(&run_start));
-        let calibrated = features::stick_slip(t, &model(&run_end));
+    let mut traces: Vec<Trace> = problem
+        .series
+        .iter()
+        .zip(fits_start.iter().zip(&fits_end))
+        .map(|(s, (a, b))| Trace {
+            name: drillsim::record::own_column(s.channel),
+            channel: s.channel.name(),
+            t: s.t.clone(),
+            record: s.v.clone(),
+            start: a.1.clone(),
+            calibrated: b.1.clone(),
+        })
+        .collect();
+    // The record's bit speed (a memory tool's), matched or not: the stick-slip it shows.
+    let bit = record_channel(&setup, RecordChannel::BitSpeed)?.map(|(t, v)| {
+        let model = |r| calibrate::sample_rows(r, Column::BitSpeedRadS, &t);
+        Trace {
+            name: "bit_speed_rad_s (not matched)".into(),
+            channel: RecordChannel::BitSpeed.name(),
+            start: model(&run_start),
+            calibrated: model(&run_end),
+            t,
+            record: v,
+        }
+    });
+    let bit_speed = bit.as_ref().map(|b| {
+        let record = features::stick_slip(&b.t, &b.record);
+        let start = features::stick_slip(&b.t, &b.start);
+        let calibrated = features::stick_slip(&b.t, &b.calibrated);
         let rel = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) if b != 0.0 => Some((a - b) / b),
             _ => None,
@@ -255,13 +314,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         }
     });
     // The user's scenario with the fitted values: every command takes it.
-    let values: Vec<(String, toml::Value)> = c
-        .fields
-        .iter()
-        .map(|f| (f.field.clone(), toml::Value::Float(f.best_fit)))
-        .collect();
-    let mut calibrated: Scenario = scenario.clone();
-    calibrated.set_values(&values)?;
+    let mut calibrated: Scenario = c.apply(&scenario)?;
     calibrated.description = format!(
         "{} [calibrated to {}]",
         scenario.description,
@@ -275,7 +328,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         record: o.record.display().to_string(),
         window_s: setup.window,
         drive_from: drive_from.name(),
-        smoothing_s: o.smoothing_s,
+        smoothing_s: o.smoothing,
         jobs,
         wall_time_s: began.elapsed().as_secs_f64(),
         calibration: &c,
@@ -283,22 +336,14 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         bit_speed,
     };
     let header = scenario_header(&c, &o.record, setup.window);
-    let csv = fit_csv(
-        &problem,
-        &fits_start,
-        &fits_end,
-        bit.as_ref(),
-        &run_start,
-        &run_end,
-    );
-    let (svg, png) = overlay(
-        &problem,
-        &fits_start,
-        &fits_end,
-        bit.as_ref(),
-        &run_start,
-        &run_end,
-    )?;
+    traces.extend(bit.filter(|_| {
+        !problem
+            .series
+            .iter()
+            .any(|s| s.channel == RecordChannel::BitSpeed)
+    }));
+    let csv = fit_csv(&traces, problem.window.0);
+    let (svg, png) = overlay(&traces, problem.window.0)?;
     let files = vec![
         ("calibrated.toml", format!("{header}{}", calibrated.to_toml()).into_bytes()),
         (
@@ -417,104 +462,51 @@ fn report_md(r: &Report) -> String {
     s
 }
 
-type Fits = [(f64, Vec<f64>)];
+/// A channel at its own times (simulation time): the record, the start model and the
+/// calibrated one; what `fit.csv` and the overlay show.
+struct Trace {
+    name: String,
+    channel: &'static str,
+    t: Vec<f64>,
+    record: Vec<f64>,
+    start: Vec<f64>,
+    calibrated: Vec<f64>,
+}
 
-fn fit_csv(
-    p: &Problem,
-    start: &Fits,
-    end: &Fits,
-    bit: Option<&(Vec<f64>, Vec<f64>)>,
-    run_start: &drillsim::sim::RunResult,
-    run_end: &drillsim::sim::RunResult,
-) -> Vec<u8> {
-    // One table per channel's own times, stacked long: time, channel, record, start,
-    // calibrated (channels may have different rates).
+/// Long form, the channels stacked (they may have different rates): time, channel, record,
+/// start, calibrated.
+fn fit_csv(traces: &[Trace], t0: f64) -> Vec<u8> {
     let mut s = String::from("time_s,channel,record,start,calibrated\n");
-    for (k, series) in p.series.iter().enumerate() {
-        for i in 0..series.t.len() {
+    for tr in traces {
+        for i in 0..tr.t.len() {
             let _ = writeln!(
                 s,
                 "{},{},{},{},{}",
-                series.t[i] + p.window.0,
-                series.channel.name(),
-                series.v[i],
-                start[k].1[i],
-                end[k].1[i]
+                tr.t[i] + t0,
+                tr.channel,
+                tr.record[i],
+                tr.start[i],
+                tr.calibrated[i]
             );
-        }
-    }
-    if let Some((t, v)) = bit {
-        if !p
-            .series
-            .iter()
-            .any(|s| s.channel == RecordChannel::BitSpeed)
-        {
-            let a = calibrate::sample_rows(run_start, Column::BitSpeedRadS, t);
-            let b = calibrate::sample_rows(run_end, Column::BitSpeedRadS, t);
-            for i in 0..t.len() {
-                let _ = writeln!(
-                    s,
-                    "{},bit_speed,{},{},{}",
-                    t[i] + p.window.0,
-                    v[i],
-                    a[i],
-                    b[i]
-                );
-            }
         }
     }
     s.into_bytes()
 }
 
-fn overlay(
-    p: &Problem,
-    start: &Fits,
-    end: &Fits,
-    bit: Option<&(Vec<f64>, Vec<f64>)>,
-    run_start: &drillsim::sim::RunResult,
-    run_end: &drillsim::sim::RunResult,
-) -> anyhow::Result<(String, Vec<u8>)> {
-    let a = p.window.0;
+fn overlay(traces: &[Trace], t0: f64) -> anyhow::Result<(String, Vec<u8>)> {
     let curve = |t: &[f64], v: &[f64]| -> Vec<(f64, f64)> {
-        t.iter().zip(v).map(|(t, v)| (t + a, *v)).collect()
+        t.iter().zip(v).map(|(t, v)| (t + t0, *v)).collect()
     };
-    let mut panels: Vec<TimePanel> = p
-        .series
+    let panels: Vec<TimePanel> = traces
         .iter()
-        .enumerate()
-        .map(|(k, s)| TimePanel {
-            ylabel: drillsim::record::own_column(s.channel),
+        .map(|tr| TimePanel {
+            ylabel: tr.name.clone(),
             curves: vec![
-                ("record".into(), curve(&s.t, &s.v)),
-                ("start".into(), curve(&s.t, &start[k].1)),
-                ("calibrated".into(), curve(&s.t, &end[k].1)),
+                ("record".into(), curve(&tr.t, &tr.record)),
+                ("start".into(), curve(&tr.t, &tr.start)),
+                ("calibrated".into(), curve(&tr.t, &tr.calibrated)),
             ],
         })
         .collect();
-    if let Some((t, v)) = bit {
-        if !p
-            .series
-            .iter()
-            .any(|s| s.channel == RecordChannel::BitSpeed)
-        {
-            panels.push(TimePanel {
-                ylabel: "bit_speed_rad_s (not matched)".into(),
-                curves: vec![
-                    ("record".into(), curve(t, v)),
-                    (
-                        "start".into(),
-                        curve(
-                            t,
-                            &calibrate::sample_rows(run_start, Column::BitSpeedRadS, t),
-                        ),
-                    ),
-                    (
-                        "calibrated".into(),
-                        curve(t, &calibrate::sample_rows(run_end, Column::BitSpeedRadS, t)),
-                    ),
-                ],
-            });
-        }
-    }
     plot::time_panels_files("record, start and calibrated model", &panels, &[])
 }

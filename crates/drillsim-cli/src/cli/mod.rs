@@ -402,79 +402,7 @@ pub enum Command {
     /// parallel; rerunning the same command resumes from checkpoint.json. Writes
     /// calibrated.toml (the scenario with the fitted values), calibrated-recorded.toml,
     /// report.json, report.md, fit.csv and overlay.png/svg.
-    Calibrate {
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        /// The record: a CSV file with a header row (a run with an observer writes one,
-        /// record.csv, read without --map).
-        #[arg(long, value_name = "FILE")]
-        record: PathBuf,
-        /// Which column is which channel, as `replay --map`: CHANNEL=COLUMN:UNIT[:FILL],
-        /// repeatable. Without it: drillsim's own record columns.
-        #[arg(long = "map", value_name = "CHANNEL=COLUMN:UNIT")]
-        maps: Vec<String>,
-        /// A field to fit and its bounds, FIELD:LO:HI, repeatable, e.g.
-        /// --fit rock.friction_mu0:0.02:0.2 --fit material.shear_modulus_pa:4e10:1.6e11.
-        /// The scenario's value (after --set) is the start.
-        #[arg(long = "fit", value_name = "FIELD:LO:HI", required = true)]
-        fits: Vec<String>,
-        /// A channel the model must reproduce, CHANNEL[:WEIGHT], repeatable: surface_torque,
-        /// hook_load, wob, rop, bit_speed, bit_angle, and with --drive-from voltage also
-        /// table_speed and current. Each is compared in units of its own standard deviation.
-        #[arg(long = "match", value_name = "CHANNEL[:WEIGHT]", required = true)]
-        matches: Vec<String>,
-        /// The record times START:END (s) fitted [default: the whole record]. The model
-        /// starts at START from the scenario's initial state (steady drilling at the
-        /// recorded speed, or at rest where the table is at rest): choose a START where the
-        /// string is in that state.
-        #[arg(long, value_name = "START:END")]
-        window: Option<String>,
-        /// The recorded channel that drives the model: table_speed (an ideal speed source)
-        /// or voltage (on the DC motor).
-        #[arg(long, value_name = "CHANNEL", default_value = "table_speed")]
-        drive_from: String,
-        /// The centred moving average (s) taken of the driving channel: a noisy record's
-        /// start level is its mean, not one noise draw.
-        #[arg(long, value_name = "S", default_value_t = drillsim::calibrate::DEFAULT_SMOOTHING_S)]
-        smoothing: f64,
-        /// Compare each matched channel sample by sample everywhere. By default, once the
-        /// record's stick-slip begins (where the channel first rises halfway to its peak),
-        /// the cycles are compared by their mean, breakaway peak, trough and period
-        /// instead: a model driven by a noisy record slips tenths of a second off the
-        /// record's timing, cycle after cycle, even at the true values.
-        #[arg(long)]
-        no_features: bool,
-        /// Model runs of the global search (0: start the refinement from the scenario's values).
-        #[arg(long, value_name = "N", default_value_t = 48)]
-        global: usize,
-        /// Windows of the refinement (the last is the whole window, each before it half the next).
-        #[arg(long, value_name = "K", default_value_t = 4)]
-        stages: usize,
-        /// Levenberg–Marquardt iterations per window at most.
-        #[arg(long, value_name = "N", default_value_t = 16)]
-        iterations: usize,
-        /// Refinements from different starts (the global search's best members that lie
-        /// apart); fields on which those that fit equally well disagree are reported as not
-        /// determined.
-        #[arg(long, value_name = "N", default_value_t = 3)]
-        starts: usize,
-        /// The global search's seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Start afresh: remove the output folder's checkpoint.json first (by default the
-        /// same command resumes from it, and another calibration's is refused).
-        #[arg(long)]
-        fresh: bool,
-        /// Parallel model runs [default: the number of cores].
-        #[arg(long, value_name = "N")]
-        jobs: Option<usize>,
-        /// Output directory [default: out/calibrate-<scenario name>/].
-        #[arg(long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// No progress and no report on the terminal.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Calibrate(calibrate::CalibrateOptions),
     /// Print the resolved scenario (after presets and --set) as TOML.
     Show {
         #[command(flatten)]
@@ -669,45 +597,7 @@ pub fn main() -> anyhow::Result<()> {
             idle_exit_s: idle_exit,
             quiet,
         }),
-        Command::Calibrate {
-            scenario,
-            record,
-            maps,
-            fits,
-            matches,
-            window,
-            drive_from,
-            smoothing,
-            no_features,
-            global,
-            stages,
-            iterations,
-            starts,
-            seed,
-            fresh,
-            jobs,
-            out,
-            quiet,
-        } => calibrate::calibrate(&calibrate::CalibrateOptions {
-            scenario,
-            record,
-            maps,
-            fits,
-            matches,
-            window,
-            drive_from,
-            smoothing_s: smoothing,
-            features: !no_features,
-            global,
-            stages,
-            iterations,
-            starts,
-            seed,
-            fresh,
-            jobs,
-            out,
-            quiet,
-        }),
+        Command::Calibrate(o) => calibrate::calibrate(&o),
         Command::Merge {
             dirs,
             out,

@@ -147,6 +147,16 @@ class ReplayResult:
         return pd.DataFrame(self.timeseries)
 
 
+def _mapping_entries(mapping: Any) -> list:
+    """A mapping as the CLI's `CHANNEL=COLUMN:UNIT` strings: from None (drillsim's own
+    columns), a dict of channel → "COLUMN:UNIT[:FILL]" or a list of such strings."""
+    if mapping is None:
+        return []
+    if isinstance(mapping, dict):
+        return [f"{k}={v}" for k, v in mapping.items()]
+    return list(mapping)
+
+
 def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optional[tuple] = None) -> ReplayResult:
     """Runs the scenario's observer on a recorded log (docs/recorded-data.md), as
     `drillsim replay` does. `record` is a CSV file's path, a pandas DataFrame or a dict of
@@ -154,12 +164,7 @@ def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optiona
     {"table_speed": "TopRPM:rpm", "hook_load": "HKLD:klbf", "time": "TIME:s"}) or a list of
     "CHANNEL=COLUMN:UNIT" strings; None reads drillsim's own record columns (a run's
     record.csv). `window` = (start_s, end_s) for the metrics and scores."""
-    if mapping is None:
-        entries = []
-    elif isinstance(mapping, dict):
-        entries = [f"{k}={v}" for k, v in mapping.items()]
-    else:
-        entries = list(mapping)
+    entries = _mapping_entries(mapping)
     win = None if window is None else (float(window[0]), float(window[1]))
     if isinstance(record, (str, bytes)) or hasattr(record, "__fspath__"):
         import os
@@ -226,43 +231,11 @@ def calibrate(
     import json
     import os
 
-    if mapping is None:
-        entries = []
-    elif isinstance(mapping, dict):
-        entries = [f"{k}={v}" for k, v in mapping.items()]
-    else:
-        entries = list(mapping)
+    entries = _mapping_entries(mapping)
     matches = list(match.items()) if isinstance(match, dict) else [(m, 1.0) for m in match]
     fits = [(str(k), float(lo), float(hi)) for k, (lo, hi) in fit.items()]
     path = os.fspath(record)
-    if window is None:
-        import csv
-
-        # The record's first and last time, as the CLI takes them.
-        win = None
-        with open(path, newline="") as f:
-            rows = csv.reader(line for line in f if line.strip() and not line.startswith("#"))
-            header = next(rows)
-            time_col = next(
-                (e.split("=", 1)[1].rsplit(":", 1)[0] for e in entries if e.startswith("time=")),
-                next((c for c in ("time", "TIME", "time_s", "Time") if c in header), None),
-            )
-            if time_col is None or time_col not in header:
-                raise ValueError(f"{path}: no time column; give window=(start_s, end_s)")
-            k = header.index(time_col)
-            first = last = None
-            for r in rows:
-                try:
-                    t = float(r[k])
-                except (ValueError, IndexError):
-                    raise ValueError(f"{path}: give window=(start_s, end_s) (times are not plain seconds)")
-                first = t if first is None else first
-                last = t
-            if first is None or last == first:
-                raise ValueError(f"{path}: fewer than two samples")
-            win = (0.0, last - first)
-    else:
-        win = (float(window[0]), float(window[1]))
+    win = None if window is None else (float(window[0]), float(window[1]))
     text, calibrated = _drillsim.calibrate(
         scenario._inner, path, fits, [(str(c), float(w)) for c, w in matches], entries, win,
         drive_from, float(smoothing), bool(features), int(global_evaluations), int(stages),

@@ -205,7 +205,6 @@ impl Cycles {
             }
         }
         if peaks.len() < 2 {
-            let _ = quantile;
             return [
                 mean,
                 quantile(UPPER_QUANTILE),

@@ -282,6 +282,13 @@ impl Problem {
             if setup.fit[..k].iter().any(|g| g.field == f.field) {
                 return Err(arg("--fit", f.field.clone(), "is given twice".into()));
             }
+            if f.field == "drive" || f.field.starts_with("drive.") {
+                return Err(arg(
+                    "--fit",
+                    f.field.clone(),
+                    "is the drive's: the record drives the model in a calibration; fit the string's, the rock's or the rig's fields".into(),
+                ));
+            }
         }
         let mut seen = vec![];
         for m in &setup.matches {
@@ -375,6 +382,13 @@ impl Problem {
     /// The scenario at the values `x` of the fitted fields (validated), driven by the
     /// record, simulating the whole window.
     pub fn scenario_at(&self, x: &[f64]) -> Result<Scenario, String> {
+        let s = self.changed(x)?;
+        crate::scenario::validate(&s).map_err(|e| crate::error_chain(&e))?;
+        Ok(s)
+    }
+
+    /// The base scenario with the values `x`, not validated.
+    fn changed(&self, x: &[f64]) -> Result<Scenario, String> {
         let mut s = self.base.clone();
         let values: Vec<(String, toml::Value)> = self
             .fit
@@ -383,13 +397,18 @@ impl Problem {
             .map(|(f, v)| (f.field.clone(), toml::Value::Float(*v)))
             .collect();
         s.set_values(&values).map_err(|e| crate::error_chain(&e))?;
-        crate::scenario::validate(&s).map_err(|e| crate::error_chain(&e))?;
+        // `set_values` goes through TOML, which drops the record's table the recorded
+        // drive read at the setup; no fitted field is the drive's (`Problem::new`), so
+        // the base's drive, table and all, is the one: the record is read once, not at
+        // every run.
+        s.drive = self.base.drive.clone();
         Ok(s)
     }
 
-    /// Runs the model at `x` for `until` seconds of the window.
+    /// Runs the model at `x` for `until` seconds of the window (validated once, by
+    /// `Params::new`).
     pub fn run(&self, x: &[f64], until: f64) -> Result<RunResult, String> {
-        let mut s = self.scenario_at(x)?;
+        let mut s = self.changed(x)?;
         let until = until.min(self.duration());
         s.simulation.duration_s = until;
         s.simulation.metrics_window_s = s.simulation.metrics_window_s.min(until);
@@ -573,6 +592,32 @@ fn driven_scenario(setup: &Setup) -> Result<Scenario, CalibrateError> {
     s.simulation.metrics_window_s = s.simulation.metrics_window_s.min(s.simulation.duration_s);
     crate::scenario::validate(&s).map_err(|e| scenario_error(&e))?;
     Ok(s)
+}
+
+/// A record's first and last time (s, from its time origin): the default window.
+pub fn record_span(record: &std::path::Path, map: &[String]) -> Result<(f64, f64), CalibrateError> {
+    let mapping = Mapping::parse(map).map_err(|e| CalibrateError::Argument {
+        flag: "--map",
+        value: e.entry.clone(),
+        message: e.message.clone(),
+    })?;
+    let mut r = reader::open(record, &mapping, None)?;
+    let mut s = Sample::empty(0.0);
+    let (mut first, mut last) = (f64::NAN, f64::NAN);
+    while r.next_sample(&mut s)? {
+        if first.is_nan() {
+            first = s.t;
+        }
+        last = s.t;
+    }
+    if last.is_nan() || last <= first {
+        return Err(CalibrateError::Argument {
+            flag: "--record",
+            value: record.display().to_string(),
+            message: "fewer than two samples".into(),
+        });
+    }
+    Ok((first, last))
 }
 
 /// Times and values of one channel.

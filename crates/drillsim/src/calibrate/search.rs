@@ -46,6 +46,35 @@ pub struct Options {
     pub checkpoint: Option<PathBuf>,
 }
 
+impl Options {
+    /// Refuses a budget that could not end in a working day, naming the flag.
+    pub fn check(&self) -> Result<(), CalibrateError> {
+        let options = self;
+        // Budgets that could not end in a working day are refused before any run.
+        for (flag, value, lo, hi) in [
+            ("--stages", options.stages, 1, MAX_STAGES),
+            ("--jobs", options.jobs, 1, 1024),
+            (
+                "--global",
+                options.global_evaluations,
+                0,
+                MAX_GLOBAL_EVALUATIONS,
+            ),
+            ("--iterations", options.max_iterations, 1, MAX_ITERATIONS),
+            ("--starts", options.starts, 1, MAX_STARTS),
+        ] {
+            if !(lo..=hi).contains(&value) {
+                return Err(CalibrateError::Argument {
+                    flag,
+                    value: value.to_string(),
+                    message: format!("must lie in [{lo}, {hi}]"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Options {
@@ -143,6 +172,24 @@ pub struct Calibration {
     pub values: Vec<f64>,
 }
 
+impl Calibration {
+    /// `s` with the fitted values (each field's `best_fit`): the calibrated scenario,
+    /// its own drive kept.
+    pub fn apply(
+        &self,
+        s: &crate::scenario::Scenario,
+    ) -> Result<crate::scenario::Scenario, crate::scenario::ScenarioError> {
+        let values: Vec<(String, toml::Value)> = self
+            .fields
+            .iter()
+            .map(|f| (f.field.clone(), toml::Value::Float(f.best_fit)))
+            .collect();
+        let mut out = s.clone();
+        out.set_values(&values)?;
+        Ok(out)
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Population {
     generation: usize,
@@ -196,8 +243,18 @@ pub struct Refinement {
     pub misfit: f64,
 }
 
-/// The residuals at a point, the Jacobian's columns there and their steps.
-type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<f64>);
+/// The residuals at a point and the Jacobian's columns there.
+type Jacobian = (Vec<f64>, Vec<Vec<f64>>);
+
+/// The largest budgets taken: windows of the refinement (the first 1/2¹⁵ of the whole),
+/// runs of the global search, iterations per window, refinements.
+pub const MAX_STAGES: usize = 16;
+/// See [`MAX_STAGES`].
+pub const MAX_GLOBAL_EVALUATIONS: usize = 100_000;
+/// See [`MAX_STAGES`].
+pub const MAX_ITERATIONS: usize = 1000;
+/// See [`MAX_STAGES`].
+pub const MAX_STARTS: usize = 50;
 
 /// Dampings tried at once in each Levenberg–Marquardt round.
 const LAMBDA_CANDIDATES: usize = 2;
@@ -297,13 +354,7 @@ pub fn calibrate(
         }
         _ => fresh,
     };
-    if options.stages == 0 || options.jobs == 0 {
-        return Err(CalibrateError::Argument {
-            flag: "--stages/--jobs",
-            value: format!("{}/{}", options.stages, options.jobs),
-            message: "both must be at least 1".into(),
-        });
-    }
+    options.check()?;
     let mut s = Searcher {
         problem,
         options,
@@ -631,14 +682,14 @@ impl Searcher<'_> {
                 _ => vec![0.0; r0.len()],
             })
             .collect();
-        Some((r0, columns, steps))
+        Some((r0, columns))
     }
 
     /// One Levenberg–Marquardt iteration on the current window (or the move to the next).
     fn local_step(&mut self) -> Result<(), CalibrateError> {
         let until = self.window(self.state.stage);
         let u = self.state.u.clone();
-        let Some((r0, jac, _)) = self.jacobian(&u, until) else {
+        let Some((r0, jac)) = self.jacobian(&u, until) else {
             return Err(CalibrateError::Scenario(format!(
                 "the model fails at the search's point {:?}",
                 self.x_of(&u)
@@ -661,7 +712,6 @@ impl Searcher<'_> {
         }
         let mut lambda = self.state.lambda;
         let mut accepted: Option<(Vec<f64>, f64, f64)> = None;
-        let mut step_size = 0.0;
         for _round in 0..4 {
             // A fixed number of dampings tried together (not one per job), so that the
             // answer is the same on any machine.
@@ -696,7 +746,7 @@ impl Searcher<'_> {
         self.state.iteration += 1;
         let mut converged = true;
         if let Some((c, m, l)) = accepted {
-            step_size = c
+            let step_size = c
                 .iter()
                 .zip(&u)
                 .map(|(a, b)| (a - b).abs())
@@ -708,7 +758,6 @@ impl Searcher<'_> {
         } else {
             self.state.misfit = Some(m0);
         }
-        let _ = step_size;
         let misfit_now = self.state.misfit.expect("set");
         if converged || self.state.iteration >= self.options.max_iterations {
             self.state.stages.push(StageReport {

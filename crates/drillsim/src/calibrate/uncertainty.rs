@@ -73,7 +73,7 @@ pub fn analyse(jac: &[Vec<f64>], r: &[f64], x: &[f64], names: &[String]) -> Unce
             } else {
                 let terms: Vec<String> = members
                     .iter()
-                    .map(|&i| format!("{:+.2}·Δ{}/{}", v[i], names[i], short(unit(i))))
+                    .map(|&i| format!("{:+.2}·Δ{}/{:.3e}", v[i], names[i], unit(i)))
                     .collect();
                 format!(
                     "only combinations are determined: {} = 0 is not{}",
@@ -140,10 +140,6 @@ fn spread_note(spread: f64) -> String {
     } else {
         String::new()
     }
-}
-
-fn short(v: f64) -> String {
-    format!("{v:.3e}")
 }
 
 /// The eigenvectors of JᵀJ in relative units (each column scaled by its value), the
