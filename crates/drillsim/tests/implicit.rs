@@ -1,6 +1,6 @@
 //! The Rosenbrock–W method ROS34PW2 against closed forms: its measured order, a stiff
-//! problem stepped far beyond the explicit stability limit, and its step cost independent
-//! of the stiffness.
+//! problem stepped far beyond the explicit stability limit, its step cost independent
+//! of the stiffness, and the matrices it keeps per switching state.
 
 use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options, Stats};
 
@@ -150,4 +150,128 @@ fn a_scrambled_chain_is_banded() {
     assert!(st.rhs_evals >= n as u64 + 3);
     // Diffusion decays: nothing grows.
     assert!(x.iter().all(|v| v.is_finite() && v.abs() <= 1.0));
+}
+
+/// A mass dropped on a stiff damped contact, bouncing: two switching states (in contact
+/// or not) and, at `layer_at`, a contact ten times stiffer and more damped — a parameter
+/// of the stiff part changed by an event. `keyed` reports the switching state to the
+/// solver; `epoch` advances the key at the layer (as the drillstring's `mode` does).
+struct Bouncer {
+    contact: bool,
+    stiffness: f64,
+    damping: f64,
+    layer_at: f64,
+    keyed: bool,
+    epoch: bool,
+    layers: u64,
+}
+
+impl HybridSystem for Bouncer {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, x: &[f64], d: &mut [f64]) {
+        d[0] = x[1];
+        d[1] = -9.81
+            + if self.contact {
+                -self.stiffness * x[0] - self.damping * x[1]
+            } else {
+                0.0
+            };
+    }
+    fn n_events(&self) -> usize {
+        2
+    }
+    fn crossing(&self, _: usize) -> Crossing {
+        Crossing::Any
+    }
+    fn events(&mut self, t: f64, x: &[f64], g: &mut [f64], _: bool) {
+        g[0] = x[0];
+        g[1] = self.layer_at - t;
+    }
+    fn handle_event(&mut self, i: usize, _: f64, x: &mut [f64]) {
+        if i == 0 {
+            self.contact = x[0] < 0.0 || (x[0] == 0.0 && x[1] < 0.0);
+        } else {
+            self.stiffness *= 10.0;
+            self.damping *= 10.0;
+            self.layers += 1;
+        }
+    }
+    fn output(&mut self, _: f64, _: &[f64]) {}
+    fn mode(&self) -> Option<u64> {
+        let epoch = if self.epoch { self.layers } else { 0 };
+        self.keyed.then_some(u64::from(self.contact) | epoch << 1)
+    }
+}
+
+fn bounce(method: Method, rtol: f64, keyed: bool, epoch: bool) -> (Stats, [f64; 2]) {
+    let mut sys = Bouncer {
+        contact: false,
+        stiffness: 1e6,
+        damping: 2e2,
+        layer_at: 1.05,
+        keyed,
+        epoch,
+        layers: 0,
+    };
+    let mut x = [0.05, 0.0];
+    let opts = Options {
+        method,
+        rtol,
+        atol: rtol,
+        abs_scale: vec![1e-3, 1e-2],
+        h0: 1e-6,
+        h_max: 1e-2,
+        max_steps: 100_000_000,
+        output_interval: 1e9,
+    };
+    let st = integrate(&mut sys, 0.0, &mut x, 2.0, &opts, |_| {}).unwrap();
+    (st, x)
+}
+
+/// Each switching state keeps its matrix: a switch back takes it instead of a new
+/// Jacobian, and the trajectory is the one a new Jacobian at every switch gives (and a
+/// tight Dormand–Prince run) within the tolerance.
+#[test]
+fn the_matrix_of_each_switching_state_is_kept_and_taken_back() {
+    let (reference, xr) = bounce(Method::Dopri5, 1e-11, false, false);
+    assert!(reference.events > 10, "{} events", reference.events);
+    let (plain, xp) = bounce(Method::Ros34pw2, 1e-7, false, false);
+    let (kept, xk) = bounce(Method::Ros34pw2, 1e-7, true, true);
+    assert_eq!(plain.reused_matrices, 0);
+    assert!(
+        kept.reused_matrices * 2 > kept.events,
+        "{} of {} switches reused",
+        kept.reused_matrices,
+        kept.events
+    );
+    assert!(
+        kept.jacobians < plain.jacobians,
+        "{} Jacobians kept, {} without",
+        kept.jacobians,
+        plain.jacobians
+    );
+    for x in [xp, xk] {
+        assert!((x[0] - xr[0]).abs() < 2e-5, "{x:?} vs {xr:?}");
+        assert!((x[1] - xr[1]).abs() < 2e-3, "{x:?} vs {xr:?}");
+    }
+}
+
+/// The layer changes the contact's stiffness: a key that moves with it gets a new matrix
+/// at the next contact, one that does not takes the soft contact's kept matrix (the
+/// W-method stays accurate with any matrix, so both trajectories are right; only the
+/// epoch's keeps the matrix the stiff contact's).
+#[test]
+fn a_changed_stiff_parameter_invalidates_the_kept_matrix() {
+    let (_, xr) = bounce(Method::Dopri5, 1e-11, false, false);
+    let (fresh, xf) = bounce(Method::Ros34pw2, 1e-7, true, true);
+    let (stale, xs) = bounce(Method::Ros34pw2, 1e-7, true, false);
+    for x in [xf, xs] {
+        assert!((x[0] - xr[0]).abs() < 2e-5, "{x:?} vs {xr:?}");
+    }
+    // The epoch's run takes one more Jacobian where the other takes the kept one: the
+    // first contact after the layer.
+    assert_eq!(fresh.reused_matrices + 1, stale.reused_matrices);
+    assert_eq!(fresh.jacobians, stale.jacobians + 1);
 }

@@ -184,3 +184,28 @@ fn an_explicit_run_that_cannot_finish_is_refused_before_it_starts() {
     s.set("simulation.method=auto").unwrap();
     assert!(drillsim::sim::Stepper::new(&Drillstring::new(&s).unwrap()).is_ok());
 }
+
+/// A layer reached at 20 s triples the contact's damping, a parameter of the stiff part:
+/// the matrices kept for the switching states before it are not used after it (the
+/// model's switching key moves with the layer), and the run is BS3's within the band.
+/// Fig. 10's switches take a kept matrix far more often than a new Jacobian.
+#[test]
+fn a_layer_that_stiffens_the_contact_keeps_ros34pw2_on_bs3() {
+    let mut s = Scenario::from_toml(
+        "[[rock.layer]]\nname = \"stiff contact\"\nat_s = 20.0\ncontact_damping_n_s_m = 4.5e5\n",
+        "test",
+    )
+    .unwrap();
+    drillsim::scenario::validate(&s).unwrap();
+    let bs3 = run_with(s.clone(), "bs3");
+    s.set("simulation.method=ros34pw2").unwrap();
+    let ros = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap();
+    assert!(ros.events.iter().any(|e| e.kind == "layer"));
+    assert_same_metrics(&bs3, &ros);
+    assert!(
+        ros.solver.reused_matrices > ros.solver.events / 2,
+        "{} of {} switches took a kept matrix",
+        ros.solver.reused_matrices,
+        ros.solver.events
+    );
+}

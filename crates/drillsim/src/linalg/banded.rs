@@ -20,6 +20,9 @@ pub struct BandedLu {
     ab: Vec<f64>,
     ld: usize,
     pivot: Vec<usize>,
+    /// 1 / U's diagonal: the back substitution multiplies (a division's latency on its
+    /// dependency chain, column after column, was most of a solve's time).
+    inv_diag: Vec<f64>,
     /// Superdiagonals of U after the interchanges: `ku` without any, at most `kl + ku`.
     u_width: usize,
 }
@@ -43,6 +46,7 @@ impl BandedLu {
             ab: vec![0.0; ld * n],
             ld,
             pivot: vec![0; n],
+            inv_diag: vec![0.0; n],
             u_width: ku,
         }
     }
@@ -79,6 +83,16 @@ impl BandedLu {
         debug_assert!(self.in_band(i, j), "({i}, {j}) outside the band");
         let k = self.at(i, j);
         self.ab[k] += v;
+    }
+
+    /// Copies another matrix's entries (or factors) and pivots into this one, of the same
+    /// shape: a cached factorisation restored without refactoring.
+    pub fn copy_from(&mut self, other: &BandedLu) {
+        debug_assert_eq!((self.n, self.kl, self.ku), (other.n, other.kl, other.ku));
+        self.ab.copy_from_slice(&other.ab);
+        self.pivot.copy_from_slice(&other.pivot);
+        self.inv_diag.copy_from_slice(&other.inv_diag);
+        self.u_width = other.u_width;
     }
 
     /// Factors the matrix in place: P A = L U.
@@ -119,6 +133,7 @@ impl BandedLu {
                 }
             }
             let inv = 1.0 / ab[diag];
+            self.inv_diag[j] = inv;
             for r in 1..=km {
                 ab[diag + r] *= inv;
             }
@@ -147,15 +162,18 @@ impl BandedLu {
         let (n, kl, ld) = (self.n, self.kl, self.ld);
         let kv = kl + self.ku;
         let b = &mut b[..n];
-        for j in 0..n {
-            let p = self.pivot[j];
-            if p != j {
-                b.swap(j, p);
-            }
-            let km = kl.min(n - 1 - j);
-            let bj = b[j];
-            if bj != 0.0 && km > 0 {
-                let l = &self.ab[j * ld + kv + 1..j * ld + kv + 1 + km];
+        let pivot = &self.pivot[..n];
+        let inv_diag = &self.inv_diag[..n];
+        let ab = &self.ab[..n * ld];
+        if kl > 0 {
+            for j in 0..n {
+                let p = pivot[j];
+                if p != j {
+                    b.swap(j, p);
+                }
+                let km = kl.min(n - 1 - j);
+                let bj = b[j];
+                let l = &ab[j * ld + kv + 1..j * ld + kv + 1 + km];
                 for (x, &li) in b[j + 1..j + 1 + km].iter_mut().zip(l) {
                     *x -= li * bj;
                 }
@@ -164,9 +182,9 @@ impl BandedLu {
         let w = self.u_width;
         for j in (0..n).rev() {
             // Column j of U: rows j − w ..= j at offsets kv − (j − i) of the column.
-            let col = &self.ab[j * ld..j * ld + kv + 1];
-            b[j] /= col[kv];
-            let bj = b[j];
+            let col = &ab[j * ld..j * ld + kv];
+            let bj = b[j] * inv_diag[j];
+            b[j] = bj;
             let top = j.saturating_sub(w);
             let u = &col[kv - (j - top)..kv];
             for (x, &ui) in b[top..j].iter_mut().zip(u) {

@@ -60,6 +60,10 @@ pub struct Simulation {
     scheduled_drives: Vec<Option<Drive>>,
     pub(crate) operation: Operation,
     stalled: bool,
+    /// Advanced by every event that may change the stiff part other than contact, stick
+    /// and stall (a schedule entry, a layer, a drive's switch-on, a face's kink): part of
+    /// [`HybridSystem::mode`], so no matrix kept before it is used after.
+    mode_epoch: u64,
     pub(crate) observer: Option<Observer>,
     /// What the observer read at each update, as a rig's record would hold it
     /// ([`RECORD_CHANNELS`]).
@@ -143,6 +147,7 @@ impl Simulation {
             scheduled_drives: vec![None; s.schedule.len()],
             operation: Operation::new(model)?,
             stalled: false,
+            mode_epoch: 0,
             observer: None,
             observer_inputs: vec![],
             events: vec![],
@@ -590,6 +595,13 @@ impl HybridSystem for Simulation {
         matches!(i, EV_SWITCH | EV_SCHEDULE)
     }
 
+    fn mode(&self) -> Option<u64> {
+        let flags = u64::from(self.stuck)
+            | u64::from(self.acc.in_contact()) << 1
+            | u64::from(self.stalled) << 2;
+        Some(self.mode_epoch << 3 | flags)
+    }
+
     fn changes_jacobian(&self, i: usize) -> bool {
         // The clocks of sampled drives, channels and the observer only change held inputs.
         !matches!(i, EV_SAMPLE | EV_CHANNEL | EV_OBSERVER)
@@ -661,6 +673,9 @@ impl HybridSystem for Simulation {
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {
         let idx = self.model.idx();
+        if matches!(i, EV_SWITCH | EV_SCHEDULE | EV_LAYER | EV_CUT) {
+            self.mode_epoch += 1;
+        }
         match i {
             EV_CONTACT => {
                 self.evaluate(t, x);
@@ -1035,6 +1050,9 @@ pub struct SolverReport {
     pub events: u64,
     /// Difference Jacobians (ros34pw2; their evaluations are in `rhs_evals`).
     pub jacobians: u64,
+    /// Switches served by the matrix kept for the switching state instead of a new
+    /// Jacobian (ros34pw2).
+    pub reused_matrices: u64,
     /// LU factorizations of the iteration matrix (ros34pw2).
     pub factorizations: u64,
     /// Solves with the LU (ros34pw2).

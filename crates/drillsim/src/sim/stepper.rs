@@ -202,6 +202,7 @@ impl Stepper {
         self.stats.rhs_evals += st.rhs_evals;
         self.stats.events += st.events;
         self.stats.jacobians += st.jacobians;
+        self.stats.reused_matrices += st.reused_matrices;
         self.stats.factorizations += st.factorizations;
         self.stats.linear_solves += st.linear_solves;
         self.stats.bandwidth = st.bandwidth;
@@ -299,6 +300,7 @@ impl Stepper {
                 rhs_evals: self.stats.rhs_evals,
                 events: self.stats.events,
                 jacobians: self.stats.jacobians,
+                reused_matrices: self.stats.reused_matrices,
                 factorizations: self.stats.factorizations,
                 linear_solves: self.stats.linear_solves,
                 bandwidth: self.stats.bandwidth,

@@ -60,7 +60,7 @@ pub enum Method {
     /// stability region per evaluation, for problems whose step is stability-bound.
     Bs3,
     /// ROS34PW2, a linearly implicit Rosenbrock–W method of order 3(2): 4 evaluations and
-    /// 4 banded solves a step, L-stable, cubic Hermite dense output. Its step is set by
+    /// 5 banded solves a step (the fifth filters the error estimate), L-stable, cubic Hermite dense output. Its step is set by
     /// accuracy alone, whatever the segment count.
     Ros34pw2,
 }
@@ -175,6 +175,9 @@ pub struct Stats {
     pub events: u64,
     /// Difference Jacobians (implicit method).
     pub jacobians: u64,
+    /// Switches of the dynamics served by the matrix kept for the new switching state
+    /// instead of a new Jacobian (implicit method).
+    pub reused_matrices: u64,
     /// LU factorizations of the iteration matrix (implicit method).
     pub factorizations: u64,
     /// Solves with the LU (implicit method).
@@ -376,7 +379,7 @@ pub fn integrate_with<S: HybridSystem>(
     }
     let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
     if let Some(imp) = implicit.as_mut() {
-        imp.stale = true;
+        imp.reset();
         st.bandwidth = imp.jac.bandwidths();
     }
     sys.events(t, &y, &mut g_old, true);
@@ -581,7 +584,7 @@ pub fn integrate_with<S: HybridSystem>(
                         }
                     }
                     if let Some(imp) = implicit.as_mut() {
-                        imp.stale |= switched;
+                        imp.switched |= switched;
                     }
                     sys.rhs(t, &y, &mut k1);
                     st.rhs_evals += 1;
@@ -590,7 +593,7 @@ pub fn integrate_with<S: HybridSystem>(
                             // A rare event (a drive switching its law): the one place the
                             // loop allocates, to find the new pattern and band.
                             imp.jac = set_up_jacobian(sys, t, &y, &k1, opts, &mut st);
-                            imp.stale = true;
+                            imp.reset();
                             st.bandwidth = imp.jac.bandwidths();
                         }
                     }
@@ -690,6 +693,7 @@ fn set_up_jacobian<S: HybridSystem>(
 fn with_work(mut st: Stats, work: Work) -> Stats {
     st.rhs_evals += work.rhs;
     st.jacobians = work.jacobians;
+    st.reused_matrices = work.reused;
     st.factorizations = work.factorizations;
     st.linear_solves = work.solves;
     st

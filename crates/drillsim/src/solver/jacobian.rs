@@ -46,6 +46,13 @@ fn step(x: f64, scale: f64) -> f64 {
     1.5e-8 * x.abs().max(scale).max(1e-300)
 }
 
+/// A Jacobian's values and factors kept aside ([`BandJacobian::save`]).
+#[derive(Clone, Debug, Default)]
+pub struct SavedMatrix {
+    values: Vec<f64>,
+    lu: Option<BandedLu>,
+}
+
 /// A sparse difference Jacobian in band form and the LU of `d·I − J`.
 #[derive(Clone, Debug)]
 pub struct BandJacobian {
@@ -63,6 +70,9 @@ pub struct BandJacobian {
     /// The states' nominal sizes: the LU is of D⁻¹(d·I − J)D, so that pivots compare
     /// like with like (momenta of tonnes beside millimetre deflections otherwise).
     scale: Vec<f64>,
+    /// `scale` in band order, and its reciprocals: a solve's gather and scatter multiply.
+    scale_ordered: Vec<f64>,
+    inv_scale_ordered: Vec<f64>,
     dropped: usize,
     xp: Vec<f64>,
     fp: Vec<f64>,
@@ -188,6 +198,8 @@ impl BandJacobian {
                 groups.push(vec![j]);
             }
         }
+        let scale_ordered: Vec<f64> = order.iter().map(|&j| scale[j].max(1e-300)).collect();
+        let inv_scale_ordered = scale_ordered.iter().map(|s| 1.0 / s).collect();
         BandJacobian {
             n,
             order,
@@ -197,6 +209,8 @@ impl BandJacobian {
             rows,
             groups,
             lu: BandedLu::new(n, kl, ku),
+            scale_ordered,
+            inv_scale_ordered,
             scale: scale.iter().map(|&s| s.max(1e-300)).collect(),
             dropped,
             xp: vec![0.0; n],
@@ -272,6 +286,25 @@ impl BandJacobian {
         self.groups.len() as u64
     }
 
+    /// The Jacobian's values and the last factors, to restore later with
+    /// [`restore`](Self::restore) (the matrix cache of the implicit method).
+    pub fn save(&self, into: &mut SavedMatrix) {
+        into.values.clear();
+        into.values.extend_from_slice(&self.values);
+        match &mut into.lu {
+            Some(lu) => lu.copy_from(&self.lu),
+            None => into.lu = Some(self.lu.clone()),
+        }
+    }
+
+    /// Takes back values and factors kept by [`save`](Self::save) on this Jacobian.
+    pub fn restore(&mut self, from: &SavedMatrix) {
+        self.values.copy_from_slice(&from.values);
+        if let Some(lu) = &from.lu {
+            self.lu.copy_from(lu);
+        }
+    }
+
     /// Factors `d·I − J` (scaled by the states' sizes).
     pub fn factor(&mut self, d: f64) -> Result<(), Singular> {
         self.lu.clear();
@@ -290,12 +323,20 @@ impl BandJacobian {
     /// b ← (d·I − J)⁻¹ b with the last factors.
     #[inline]
     pub fn solve(&mut self, b: &mut [f64]) {
-        for (k, &j) in self.order.iter().enumerate() {
-            self.scratch[k] = b[j] / self.scale[j];
+        let n = self.n;
+        let b = &mut b[..n];
+        let (order, inv, sc) = (
+            &self.order[..n],
+            &self.inv_scale_ordered[..n],
+            &self.scale_ordered[..n],
+        );
+        let scratch = &mut self.scratch[..n];
+        for k in 0..n {
+            scratch[k] = b[order[k]] * inv[k];
         }
-        self.lu.solve(&mut self.scratch);
-        for (k, &j) in self.order.iter().enumerate() {
-            b[j] = self.scratch[k] * self.scale[j];
+        self.lu.solve(scratch);
+        for k in 0..n {
+            b[order[k]] = scratch[k] * sc[k];
         }
     }
 }

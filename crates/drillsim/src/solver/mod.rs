@@ -75,6 +75,14 @@ pub trait HybridSystem {
     fn changes_structure(&self, _i: usize) -> bool {
         false
     }
+    /// The switching state the dynamics are in (contact, stick, …, and an epoch that every
+    /// change of a parameter of the stiff part advances). Equal keys mean the same vector
+    /// field up to its slow nonlinear parts, so the implicit method keeps one matrix per
+    /// key and takes it back at a switch instead of a new Jacobian. None: a new Jacobian at
+    /// every switch.
+    fn mode(&self) -> Option<u64> {
+        None
+    }
     /// Name of state i, for error messages.
     fn state_name(&self, i: usize) -> String {
         format!("state {i}")
