@@ -2,6 +2,9 @@
 //! units, the live twin on standard input, and hostile records refused by file, line and
 //! column with nothing left behind.
 
+mod common;
+
+use common::recorded_run;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -15,19 +18,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// A 12 s Fig. 10 observer run's folder, with its record.csv.
-fn recorded_run(dir: &Path) -> PathBuf {
-    let out = dir.join("run");
-    let o = drillsim()
-        .args(["run", "fig10-observer", "--set", "simulation.duration_s=12"])
-        .args(["--set", "simulation.metrics_window_s=4", "-q", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    out.join("record.csv")
 }
 
 fn replay(args: &[&str]) -> std::process::Output {

@@ -3,6 +3,8 @@
 //! own scenario as run; a run whose stream closes is cancelled; the steering latency and the
 //! delivery of rows at 1× real time are measured and printed (`--nocapture`; docs/serve.md).
 
+mod common;
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
@@ -443,5 +445,305 @@ fn sweep_folders_show_their_maps_and_nothing_else() {
         400
     );
     healthy(addr);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A stream's events until `done`: (name, data) each.
+fn events_until_done(addr: &str, path: &str) -> Vec<(String, serde_json::Value)> {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    s.write_all(format!("GET {path} HTTP/1.1\r\n\r\n").as_bytes())
+        .unwrap();
+    let mut r = BufReader::new(s);
+    let (mut out, mut event, mut line) = (vec![], String::new(), String::new());
+    loop {
+        line.clear();
+        if r.read_line(&mut line).unwrap_or(0) == 0 {
+            return out;
+        }
+        if let Some(e) = line.strip_prefix("event: ") {
+            event = e.trim().to_string();
+        } else if let Some(d) = line.strip_prefix("data: ") {
+            out.push((event.clone(), json(d)));
+            if event == "done" {
+                return out;
+            }
+        }
+    }
+}
+
+#[test]
+fn a_replayed_record_streams_the_estimates_and_the_clis_summary() {
+    let dir = std::env::temp_dir().join(format!("drillsim-serve-replay-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = common::recorded_run(&dir);
+    let text = std::fs::read_to_string(&record).unwrap();
+    // The CLI's replay of the same record, window and scenario.
+    let o = Command::new(env!("CARGO_BIN_EXE_drillsim"))
+        .arg("replay")
+        .arg(&record)
+        .args([
+            "--scenario",
+            "fig10-observer",
+            "--window",
+            "6:12",
+            "-q",
+            "--out",
+        ])
+        .arg(dir.join("cli"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cli = json(&std::fs::read_to_string(dir.join("cli/summary.json")).unwrap());
+    let cli_rows = std::fs::read_to_string(dir.join("cli/timeseries.csv")).unwrap();
+
+    let srv = server(&[]);
+    let addr = srv.addr.clone();
+    let body = serde_json::json!({
+        "builtin": "fig10-observer", "record": text, "record_name": "record.csv",
+        "window": "6:12", "speed": 0,
+    });
+    let (status, answer) = request(&addr, "POST", "/api/replays", &body.to_string());
+    assert_eq!(status, 201, "{answer}");
+    let v = json(&answer);
+    let id = v["id"].as_u64().unwrap();
+    assert_eq!(v["samples"], 1201, "{v}");
+    let events = events_until_done(&addr, &format!("/api/replays/{id}/stream"));
+    let head = &events[0];
+    assert_eq!(head.0, "columns");
+    let columns: Vec<String> = serde_json::from_value(head.1["columns"].clone()).unwrap();
+    assert!(
+        columns.contains(&"bit_speed_rad_s".to_string()),
+        "{columns:?}"
+    );
+    // Every update arrives, with the CLI's estimates (NaN, an estimate not yet made, as null).
+    let rows: Vec<Vec<Option<f64>>> = events
+        .iter()
+        .filter(|(e, _)| e == "rows")
+        .flat_map(|(_, d)| {
+            serde_json::from_value::<Vec<Vec<Option<f64>>>>(d["rows"].clone()).unwrap()
+        })
+        .collect();
+    assert_eq!(rows.len(), cli_rows.lines().count() - 1);
+    let header: Vec<&str> = cli_rows.lines().next().unwrap().split(',').collect();
+    for name in [
+        "bit_speed_est_rad_s",
+        "bit_speed_lagged_rad_s",
+        "stuck_lagged",
+    ] {
+        let k = columns.iter().position(|c| c == name).unwrap();
+        let j = header.iter().position(|c| *c == name).unwrap();
+        for (row, line) in rows.iter().zip(cli_rows.lines().skip(1)) {
+            // To an ulp: serde_json reads decimals to within one without its
+            // float_roundtrip feature (the stream writes them shortest round-trip).
+            let want: Option<f64> = line.split(',').nth(j).unwrap().parse().ok();
+            let same = match (row[k], want) {
+                (Some(a), Some(b)) => (a - b).abs() <= 1e-14 * b.abs().max(1.0),
+                (a, b) => a == b,
+            };
+            assert!(same, "{name}: {:?} vs {want:?} in {line}", row[k]);
+        }
+    }
+    // The summary: the library's, as the CLI's summary.json has it.
+    let (name, done) = events.last().unwrap();
+    assert_eq!(name, "done");
+    assert_eq!(done["status"], "done", "{done}");
+    let summary = &done["summary"];
+    for key in [
+        "samples",
+        "restarts",
+        "start_s",
+        "end_s",
+        "window",
+        "sources",
+        "estimates",
+        "score",
+    ] {
+        assert_eq!(summary[key], cli[key], "{key}");
+    }
+    assert_eq!(done["mapping"], cli["mapping"]);
+    assert!(summary["score"]["bit_speed_rms_rad_s"].as_f64().unwrap() >= 0.0);
+    // Paced at 2× the record's time, then the page goes: cancelled, its slot free again.
+    let paced = serde_json::json!({ "builtin": "fig10-observer", "record": text, "speed": 2 });
+    let (status, answer) = request(&addr, "POST", "/api/replays", &paced.to_string());
+    assert_eq!(status, 201, "{answer}");
+    let id = json(&answer)["id"].as_u64().unwrap();
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.write_all(format!("GET /api/replays/{id}/stream HTTP/1.1\r\n\r\n").as_bytes())
+        .unwrap();
+    let mut buf = [0u8; 4096];
+    let n = s.read(&mut buf).unwrap();
+    assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
+    std::thread::sleep(Duration::from_millis(1000));
+    drop(s);
+    let start = Instant::now();
+    let v = loop {
+        let v = json(&request(&addr, "GET", &format!("/api/replays/{id}"), "").1);
+        if v["status"] != "running" || start.elapsed() > Duration::from_secs(20) {
+            break v;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(v["status"], "cancelled", "{v}");
+    let t = v["time_s"].as_f64().unwrap();
+    assert!(
+        t > 0.5 && t < 6.0,
+        "paced at 2×, cancelled after about 1 s: {v}"
+    );
+    assert_eq!(
+        json(&request(&addr, "GET", "/api/health", "").1)["running"],
+        0
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn hostile_replays_get_a_clear_4xx_and_the_server_stays_up() {
+    let dir =
+        std::env::temp_dir().join(format!("drillsim-serve-replay-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(common::recorded_run(&dir)).unwrap();
+    let srv = server(&["--max-runs", "1"]);
+    let addr = srv.addr.clone();
+    let with = |extra: serde_json::Value| {
+        let mut b = serde_json::json!({ "builtin": "fig10-observer", "record": text, "speed": 0 });
+        for (k, v) in extra.as_object().unwrap() {
+            b[k] = v.clone();
+        }
+        b.to_string()
+    };
+    let bad_line = text.replacen("\n0.05,", "\n0.05,fast", 1);
+    let cases: Vec<(String, u16, &str)> = vec![
+        (
+            with(
+                serde_json::json!({ "map": ["table_speed=TopRPM:rpm", "hook_load=hook_load_n:N", "current=current_a:A"] }),
+            ),
+            422,
+            "no column `TopRPM` for table_speed",
+        ),
+        (
+            with(serde_json::json!({ "map": ["speed=X:rpm"] })),
+            422,
+            "mapping `speed=X:rpm`: unknown channel `speed`",
+        ),
+        (
+            with(serde_json::json!({ "map": ["surface_torque=STOR:rpm"] })),
+            422,
+            "an angular speed",
+        ),
+        (
+            with(serde_json::json!({ "record": "\u{1}\u{2}garbage;;\"\n\u{0}\u{0}\n" })),
+            422,
+            "no mapping given and the header is not drillsim's own record's",
+        ),
+        (
+            with(serde_json::json!({ "record": bad_line, "record_name": "../../rig.csv" })),
+            422,
+            "rig.csv:7, column `table_speed_rad_s`: `fast14",
+        ),
+        (with(serde_json::json!({ "record": "" })), 422, "empty"),
+        (
+            with(serde_json::json!({ "record": 5 })),
+            400,
+            "record: give the record's CSV text",
+        ),
+        (
+            with(serde_json::json!({ "map": "table_speed=x" })),
+            400,
+            "map: must be a list",
+        ),
+        (
+            with(serde_json::json!({ "window": "40" })),
+            422,
+            "window 40: expected START:END",
+        ),
+        (with(serde_json::json!({ "speed": -1 })), 400, "speed"),
+        (
+            with(serde_json::json!({ "builtin": "fig10" })),
+            422,
+            "the scenario has no observer",
+        ),
+        ("{not json".into(), 400, "not JSON"),
+    ];
+    for (body, want, text) in &cases {
+        let (status, answer) = request(&addr, "POST", "/api/replays", body);
+        assert_eq!(status, *want, "{answer}");
+        assert!(answer.contains(text), "{answer}");
+        healthy(&addr);
+    }
+    for (method, path, want) in [
+        ("GET", "/api/replays/99", 404),
+        ("GET", "/api/replays/99/stream", 404),
+        ("POST", "/api/replays/99/cancel", 404),
+        ("DELETE", "/api/replays", 405),
+        ("GET", "/api/replays/..%2F1", 400),
+    ] {
+        assert_eq!(request(&addr, method, path, "").0, want, "{method} {path}");
+    }
+    // An oversized record: refused from its Content-Length, before the body is read.
+    let mut s = TcpStream::connect(&addr).unwrap();
+    s.write_all(b"POST /api/replays HTTP/1.1\r\nContent-Length: 9000000\r\n\r\n{\"record\": \"")
+        .unwrap();
+    let (status, answer) = read_answer(&mut s);
+    assert_eq!(status, 413, "{answer}");
+    assert!(
+        answer.contains("over the limit of 8388608 bytes"),
+        "{answer}"
+    );
+    healthy(&addr);
+    // A replay counts against the running simulations' cap: with one running (paced at 1×,
+    // 12 s), a run and a second replay are busy.
+    let (status, answer) = request(
+        &addr,
+        "POST",
+        "/api/replays",
+        &with(serde_json::json!({ "speed": 1 })),
+    );
+    assert_eq!(status, 201, "{answer}");
+    let id = json(&answer)["id"].as_u64().unwrap();
+    let (status, answer) = request(&addr, "POST", "/api/replays", &with(serde_json::json!({})));
+    assert_eq!(status, 503, "{answer}");
+    assert!(
+        answer.contains("busy: 1 simulations are running"),
+        "{answer}"
+    );
+    let (status, _) = request(
+        &addr,
+        "POST",
+        "/api/runs",
+        r#"{"builtin": "fig10", "speed": 0}"#,
+    );
+    assert_eq!(status, 503);
+    let (status, _) = request(&addr, "POST", &format!("/api/replays/{id}/cancel"), "{}");
+    assert_eq!(status, 200);
+    let events = events_until_done(&addr, &format!("/api/replays/{id}/stream"));
+    assert_eq!(events.last().unwrap().1["status"], "cancelled");
+    // Then a normal replay runs to its summary.
+    let (status, answer) = request(&addr, "POST", "/api/replays", &with(serde_json::json!({})));
+    assert_eq!(status, 201, "{answer}");
+    let id = json(&answer)["id"].as_u64().unwrap();
+    let events = events_until_done(&addr, &format!("/api/replays/{id}/stream"));
+    assert_eq!(events.last().unwrap().1["status"], "done");
+    // A window the record does not reach: the library's refusal, at the end.
+    let (status, answer) = request(
+        &addr,
+        "POST",
+        "/api/replays",
+        &with(serde_json::json!({ "window": "5:60" })),
+    );
+    assert_eq!(status, 201, "{answer}");
+    let id = json(&answer)["id"].as_u64().unwrap();
+    let events = events_until_done(&addr, &format!("/api/replays/{id}/stream"));
+    let last = &events.last().unwrap().1;
+    assert!(
+        last["status"]
+            .as_str()
+            .unwrap()
+            .contains("before the window's end"),
+        "{last}"
+    );
+    healthy(&addr);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -400,3 +400,17 @@ fn a_gap_restarts_the_observer_and_a_clock_that_cannot_tick_is_refused() {
     let e = replay.finish().unwrap_err().to_string();
     assert!(e.contains("no observer update"), "{e}");
 }
+
+#[test]
+fn a_window_is_read_from_start_colon_end() {
+    let w = Window::parse("40:60").unwrap();
+    assert_eq!((w.start_s, w.end_s), (40.0, 60.0));
+    let w = Window::parse(" 40 :").unwrap();
+    assert_eq!((w.start_s, w.end_s), (40.0, f64::INFINITY));
+    assert_eq!(Window::parse(":").unwrap(), Window::default());
+    let e = |t: &str| Window::parse(t).unwrap_err();
+    assert!(e("40").contains("expected START:END"), "{}", e("40"));
+    assert!(e("a:60").contains("`a` is not a number"));
+    assert!(e("40:inf").contains("`inf` is not a number"));
+    assert!(e("60:40").contains("the end must be after the start"));
+}

@@ -25,31 +25,10 @@ pub struct ReplayOptions {
     pub quiet: bool,
 }
 
-/// `A:B` (either side may be empty: from the start, to the end).
+/// `A:B` (either side may be empty: from the start, to the end): `Window::parse`, its
+/// message prefixed with the option.
 pub(super) fn parse_window(text: &str) -> anyhow::Result<Window> {
-    let (a, b) = text.split_once(':').ok_or_else(|| {
-        anyhow::anyhow!(
-            "--window {text}: expected START:END in seconds, e.g. 40:60 (either may be empty)"
-        )
-    })?;
-    let num = |v: &str, default: f64| -> anyhow::Result<f64> {
-        if v.trim().is_empty() {
-            return Ok(default);
-        }
-        v.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| anyhow::anyhow!("--window {text}: `{v}` is not a number of seconds"))
-    };
-    let w = Window {
-        start_s: num(a, f64::NEG_INFINITY)?,
-        end_s: num(b, f64::INFINITY)?,
-    };
-    if w.end_s <= w.start_s {
-        anyhow::bail!("--window {text}: the end must be after the start");
-    }
-    Ok(w)
+    Window::parse(text).map_err(|e| anyhow::anyhow!("--window {text}: {e}"))
 }
 
 pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {

@@ -3,6 +3,7 @@
 //! and the CLI's own.
 
 use super::http::{Request, Response};
+use super::replays::{Job, ReplayRun, Replays};
 use super::runs::{status_name, Registry, Run, Status, SteerRequest};
 use drillsim::scenario::Scenario;
 use serde_json::{json, Value};
@@ -45,7 +46,12 @@ const FILES: &[&str] = &[
 ];
 
 /// Answers one request (not a stream); `sweeps` is `--sweeps DIR`.
-pub fn handle(req: &Request, runs: &Registry, sweeps: Option<&std::path::Path>) -> Response {
+pub fn handle(
+    req: &Request,
+    runs: &Registry,
+    replays: &Replays,
+    sweeps: Option<&std::path::Path>,
+) -> Response {
     let segments: Vec<&str> = req.path.trim_start_matches('/').split('/').collect();
     match (req.method.as_str(), segments.as_slice()) {
         ("GET", [""] | ["index.html"]) => Response::bytes("text/html; charset=utf-8", INDEX.into()),
@@ -108,10 +114,18 @@ pub fn handle(req: &Request, runs: &Registry, sweeps: Option<&std::path::Path>) 
             Response::json(200, &json!({ "cancelled": true }))
         }),
         ("GET", ["api", "runs", id, "files", name]) => with_run(runs, id, |run| file(run, name)),
+        ("POST", ["api", "replays"]) => create_replay(req, runs, replays),
+        ("GET", ["api", "replays", id]) => {
+            with_replay(replays, id, |r| Response::json(200, &r.describe()))
+        }
+        ("POST", ["api", "replays", id, "cancel"]) => with_replay(replays, id, |r| {
+            r.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+            Response::json(200, &json!({ "cancelled": true }))
+        }),
         (_, [""] | ["index.html"] | ["app.js"] | ["app.css"] | ["api", "health" | "drives"])
         | (_, ["api", "scenarios" | "sweeps", ..])
         | (_, ["api", "scenario"])
-        | (_, ["api", "runs", ..]) => Response::error(
+        | (_, ["api", "runs" | "replays", ..]) => Response::error(
             405,
             format!("{} is not allowed on {}", req.method, req.path),
         ),
@@ -124,6 +138,18 @@ fn with_run(runs: &Registry, id: &str, f: impl FnOnce(&Arc<Run>) -> Response) ->
     match id.parse::<u64>().ok().and_then(|i| runs.get(i)) {
         Some(run) => f(&run),
         None => Response::error(404, format!("no run '{id}'")),
+    }
+}
+
+/// The replay of an id in the path.
+fn with_replay(
+    replays: &Replays,
+    id: &str,
+    f: impl FnOnce(&Arc<ReplayRun>) -> Response,
+) -> Response {
+    match id.parse::<u64>().ok().and_then(|i| replays.get(i)) {
+        Some(r) => f(&r),
+        None => Response::error(404, format!("no replay '{id}'")),
     }
 }
 
@@ -196,17 +222,9 @@ fn create_run(req: &Request, runs: &Registry) -> Response {
         Ok(v) => v,
         Err(r) => return r,
     };
-    let speed = match doc.get("speed") {
-        None | Some(Value::Null) => 1.0,
-        Some(v) => match v.as_f64() {
-            Some(x) if x.is_finite() && x >= 0.0 => x,
-            _ => {
-                return Response::error(
-                    400,
-                    format!("speed = {v}: must be a number ≥ 0 (0 = as fast as possible)"),
-                )
-            }
-        },
+    let speed = match speed_of(&doc) {
+        Ok(v) => v,
+        Err(r) => return r,
     };
     let pause_at_s = match doc.get("pause_at_s") {
         None | Some(Value::Null) => None,
@@ -222,6 +240,96 @@ fn create_run(req: &Request, runs: &Registry) -> Response {
             Response::json(201, &v)
         }
         Err((status, message)) => Response::error(status, message),
+    }
+}
+
+/// A request's `"speed"`: simulated (or record) seconds per wall second, default 1.
+fn speed_of(doc: &Value) -> Result<f64, Response> {
+    match doc.get("speed") {
+        None | Some(Value::Null) => Ok(1.0),
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() && x >= 0.0 => Ok(x),
+            _ => Err(Response::error(
+                400,
+                format!("speed = {v}: must be a number ≥ 0 (0 = as fast as possible)"),
+            )),
+        },
+    }
+}
+
+/// `POST /api/replays`: a scenario as runs take it, with `"record"` (the CSV text),
+/// `"record_name"`, `"map"` (the CLI's `--map` entries), `"window"` (`START:END`) and
+/// `"speed"`. Each is read by the library; its refusals are answered as the CLI gives them.
+fn create_replay(req: &Request, runs: &Registry, replays: &Replays) -> Response {
+    let (scenario, doc, _) = match scenario_of(req) {
+        Ok(v) => v,
+        Err(r) => return r,
+    };
+    let record = match doc.get("record") {
+        Some(Value::String(t)) => t.clone().into_bytes(),
+        _ => return Response::error(
+            400,
+            "record: give the record's CSV text as \"record\" (a header row, then a row a sample)",
+        ),
+    };
+    let name = match doc.get("record_name") {
+        None | Some(Value::Null) => "record.csv".to_string(),
+        // For messages only (nothing is written): the name's plain characters.
+        Some(Value::String(n)) => {
+            let base = n.rsplit(['/', '\\']).next().unwrap_or_default();
+            let n: String = base
+                .chars()
+                .filter(|c| c.is_alphanumeric() || "-_. ()".contains(*c))
+                .take(80)
+                .collect();
+            if n.trim().is_empty() {
+                "record.csv".to_string()
+            } else {
+                n
+            }
+        }
+        Some(_) => return Response::error(400, "record_name: must be a text"),
+    };
+    let entries: Vec<String> = match doc.get("map") {
+        None | Some(Value::Null) => vec![],
+        Some(v) => match serde_json::from_value(v.clone()) {
+            Ok(e) => e,
+            Err(_) => {
+                return Response::error(
+                    400,
+                    "map: must be a list of \"CHANNEL=COLUMN:UNIT\" texts, as --map takes them",
+                )
+            }
+        },
+    };
+    let mapping = match drillsim::record::Mapping::parse(&entries) {
+        Ok(m) => m,
+        Err(e) => return Response::json(422, &json!({ "error": e.to_string() })),
+    };
+    let window = match doc.get("window") {
+        None | Some(Value::Null) => drillsim::replay::Window::default(),
+        Some(Value::String(w)) if w.trim().is_empty() => drillsim::replay::Window::default(),
+        Some(Value::String(w)) => match drillsim::replay::Window::parse(w) {
+            Ok(w) => w,
+            Err(e) => return Response::json(422, &json!({ "error": format!("window {w}: {e}") })),
+        },
+        Some(_) => return Response::error(400, "window: must be a text START:END (s)"),
+    };
+    let speed = match speed_of(&doc) {
+        Ok(v) => v,
+        Err(r) => return r,
+    };
+    let job = Job {
+        scenario,
+        mapping,
+        window,
+        name,
+        record,
+        speed,
+    };
+    match replays.start(runs, job) {
+        Ok(r) => Response::json(201, &r.describe()),
+        Err((status, message)) => Response::json(status, &json!({ "error": message })),
     }
 }
 

@@ -6,6 +6,18 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
+/// A request body to `POST /api/replays`: a record in a JSON document (bytes).
+pub const MAX_RECORD_BODY: usize = 8 * 1024 * 1024;
+
+/// The largest body a request to `path` may have.
+pub fn max_body(path: &str) -> usize {
+    if path == "/api/replays" {
+        MAX_RECORD_BODY
+    } else {
+        MAX_BODY
+    }
+}
+
 /// The request line and headers together (bytes).
 pub const MAX_HEAD: usize = 16 * 1024;
 /// A request body: a scenario file or a JSON document (bytes).
@@ -160,10 +172,11 @@ pub fn read_request<G>(
             .parse::<usize>()
             .map_err(|_| Refusal(400, format!("Content-Length '{}' is not a number", cut(v))))?,
     };
-    if length > MAX_BODY {
+    let limit = max_body(&req.path);
+    if length > limit {
         return Err(Refusal(
             413,
-            format!("the upload is {length} bytes, over the limit of {MAX_BODY} bytes"),
+            format!("the upload is {length} bytes, over the limit of {limit} bytes"),
         ));
     }
     let mut guard = None;

@@ -9,6 +9,7 @@
 
 mod api;
 mod http;
+mod replays;
 mod runs;
 mod sweeps;
 
@@ -40,6 +41,7 @@ pub struct Options {
 
 struct Server {
     runs: Registry,
+    replays: replays::Replays,
     token: Option<String>,
     uploads: AtomicUsize,
     streams: AtomicUsize,
@@ -92,6 +94,7 @@ pub fn serve(o: &Options) -> anyhow::Result<()> {
     say("(Ctrl-C stops the server; docs/serve.md describes the page and the API)".into());
     let server = Arc::new(Server {
         runs: Registry::new(o.max_runs),
+        replays: replays::Replays::new(),
         token,
         uploads: AtomicUsize::new(0),
         streams: AtomicUsize::new(0),
@@ -169,49 +172,164 @@ fn connection(server: &Arc<Server>, mut stream: TcpStream) {
         return;
     }
     let segments: Vec<&str> = req.path.trim_start_matches('/').split('/').collect();
-    if let ("GET", ["api", "runs", id, "stream"]) = (req.method.as_str(), segments.as_slice()) {
-        let run = id.parse::<u64>().ok().and_then(|i| server.runs.get(i));
-        let Some(run) = run else {
-            http::write_response(&mut stream, &Response::error(404, format!("no run '{id}'")));
-            return;
+    if let ("GET", ["api", kind @ ("runs" | "replays"), id, "stream"]) =
+        (req.method.as_str(), segments.as_slice())
+    {
+        let id_num = id.parse::<u64>().ok();
+        let source: Option<Arc<dyn Streamed>> = match *kind {
+            "runs" => id_num
+                .and_then(|i| server.runs.get(i))
+                .map(|r| r as Arc<dyn Streamed>),
+            _ => id_num
+                .and_then(|i| server.replays.get(i))
+                .map(|r| r as Arc<dyn Streamed>),
         };
-        if server.streams.fetch_add(1, Ordering::SeqCst) >= MAX_STREAMS {
-            server.streams.fetch_sub(1, Ordering::SeqCst);
+        let Some(source) = source else {
+            let what = if *kind == "runs" { "run" } else { "replay" };
             http::write_response(
                 &mut stream,
-                &Response::error(503, format!("busy: {MAX_STREAMS} streams are open")),
+                &Response::error(404, format!("no {what} '{id}'")),
             );
             return;
-        }
+        };
         let from = req.param("from").and_then(|f| f.parse().ok()).unwrap_or(0);
-        run.streams.fetch_add(1, Ordering::SeqCst);
-        let spawned = std::thread::Builder::new()
-            .name(format!("stream-{}", run.id))
-            .spawn({
-                let (run, server) = (run.clone(), server.clone());
-                move || {
-                    stream_run(&run, stream, from);
-                    server.streams.fetch_sub(1, Ordering::SeqCst);
-                    close_stream(&run);
-                }
-            });
-        if spawned.is_err() {
-            server.streams.fetch_sub(1, Ordering::SeqCst);
-            close_stream(&run);
-        }
+        open_stream(server, source, stream, from);
         return;
     }
-    let answer = api::handle(&req, &server.runs, server.sweeps.as_deref());
+    let answer = api::handle(
+        &req,
+        &server.runs,
+        &server.replays,
+        server.sweeps.as_deref(),
+    );
     http::write_response(&mut stream, &answer);
 }
 
-/// A stream ended: the run is cancelled when it was the last one and the run goes on (its
+/// A stream on its own thread, counted against the streams' cap; when it ends and was the
+/// last one on its source, the source is told (a running run or replay is cancelled: its
 /// page closed).
-fn close_stream(run: &runs::Run) {
-    if run.streams.fetch_sub(1, Ordering::SeqCst) == 1 && !api::finished(&run.lock().status) {
-        run.cancel.store(true, Ordering::SeqCst);
-        run.changed.notify_all();
+fn open_stream(
+    server: &Arc<Server>,
+    source: Arc<dyn Streamed>,
+    mut stream: TcpStream,
+    from: usize,
+) {
+    if server.streams.fetch_add(1, Ordering::SeqCst) >= MAX_STREAMS {
+        server.streams.fetch_sub(1, Ordering::SeqCst);
+        http::write_response(
+            &mut stream,
+            &Response::error(503, format!("busy: {MAX_STREAMS} streams are open")),
+        );
+        return;
     }
+    source.streams().fetch_add(1, Ordering::SeqCst);
+    let spawned = std::thread::Builder::new()
+        .name(format!("stream-{}", source.label()))
+        .spawn({
+            let (source, server) = (source.clone(), server.clone());
+            move || {
+                send_stream(source.as_ref(), stream, from);
+                server.streams.fetch_sub(1, Ordering::SeqCst);
+                close_stream(source.as_ref());
+            }
+        });
+    if spawned.is_err() {
+        server.streams.fetch_sub(1, Ordering::SeqCst);
+        close_stream(source.as_ref());
+    }
+}
+
+/// A stream ended: the source is cancelled when it was the last one and the source goes on.
+fn close_stream(source: &dyn Streamed) {
+    if source.streams().fetch_sub(1, Ordering::SeqCst) == 1 {
+        source.last_stream_closed();
+    }
+}
+
+/// What a stream sends: a live run's or a replay's rows, events, status and last answer.
+pub trait Streamed: Send + Sync {
+    /// For the stream's thread name.
+    fn label(&self) -> String;
+    /// The streams open on it.
+    fn streams(&self) -> &AtomicUsize;
+    /// The first message (`columns`): the names of the rows' columns and what a page needs
+    /// before them.
+    fn head(&self) -> serde_json::Value;
+    /// What is new beyond `rows` rows, `events` events and the status `status`, waiting a
+    /// little (at most 50 ms) when nothing is.
+    fn news(&self, rows: usize, events: usize, status: &str) -> News;
+    /// The last stream closed: cancel if still running.
+    fn last_stream_closed(&self);
+}
+
+/// What is new for a stream.
+pub struct News {
+    /// Rows from the ones sent on, the streamed columns only (at most `NEWS_ROWS`).
+    pub rows: Vec<Vec<f64>>,
+    pub events: Vec<serde_json::Value>,
+    pub status: String,
+    /// The time of the last row.
+    pub time_s: f64,
+    /// The last answer, when the source is over and every row has been sent.
+    pub done: Option<serde_json::Value>,
+}
+
+/// Rows a message at most.
+pub const NEWS_ROWS: usize = 5000;
+
+/// Rows `from..` (at most `NEWS_ROWS`), their columns at `index`.
+pub fn rows_from<const N: usize>(rows: &[[f64; N]], from: usize, index: &[usize]) -> Vec<Vec<f64>> {
+    let end = rows.len().min(from + NEWS_ROWS);
+    rows[from.min(end)..end]
+        .iter()
+        .map(|r| index.iter().map(|&i| r[i]).collect())
+        .collect()
+}
+
+/// The rows, events and status of a source's state.
+type Feed<'a, const N: usize> = (&'a [[f64; N]], &'a [drillsim::sim::Event], &'a runs::Status);
+
+/// What is new in a source's state `st` (`feed` finds its rows, events and status) beyond
+/// `sent` (rows, events, status), waiting for a change (at most 50 ms) when nothing is;
+/// the rows' columns at `index`, the time `t0` before any row, and `done`'s answer when the
+/// source is over and every row sent.
+fn news_of<T, const N: usize>(
+    changed: &std::sync::Condvar,
+    st: std::sync::MutexGuard<'_, T>,
+    feed: impl Fn(&T) -> Feed<'_, N>,
+    sent: (usize, usize, &str),
+    (index, t0): (&[usize], f64),
+    done: impl FnOnce(&T) -> serde_json::Value,
+) -> News {
+    let (rows, events, status) = sent;
+    let (r, e, s) = feed(&st);
+    let idle = r.len() == rows && e.len() == events && runs::status_name(s) == status;
+    let st = if idle {
+        changed
+            .wait_timeout(st, Duration::from_millis(50))
+            .unwrap_or_else(|p| p.into_inner())
+            .0
+    } else {
+        st
+    };
+    let (r, e, s) = feed(&st);
+    let new_rows = rows_from(r, rows, index);
+    let over = api::finished(s) && rows + new_rows.len() >= r.len();
+    News {
+        rows: new_rows,
+        events: events_from(e, events),
+        status: runs::status_name(s),
+        time_s: r.last().map_or(t0, |row| row[0]),
+        done: over.then(|| done(&st)),
+    }
+}
+
+/// Events `from..` as the page reads them.
+pub fn events_from(events: &[drillsim::sim::Event], from: usize) -> Vec<serde_json::Value> {
+    events[from.min(events.len())..]
+        .iter()
+        .map(|e| serde_json::json!({ "t": e.time_s, "kind": e.kind.name(), "detail": e.detail }))
+        .collect()
 }
 
 /// Requests refused whatever the route: a name with `..` (or `.`, `\`, a NUL) in the path,
@@ -246,89 +364,55 @@ fn refused(server: &Server, req: &http::Request) -> Option<Response> {
     None
 }
 
-/// Sends a run's rows, events and status to a page until the run ends or the page goes.
-fn stream_run(run: &runs::Run, mut stream: TcpStream, from: usize) {
+/// Sends a source's rows, events and status to a page until it ends or the page goes.
+fn send_stream(source: &dyn Streamed, mut stream: TcpStream, from: usize) {
     if http::start_events(&mut stream).is_err() {
         return;
     }
-    let columns = api::streamed_columns(&run.scenario);
-    let index: Vec<usize> = columns.iter().map(|c| drillsim::sim::column(c)).collect();
-    let head = serde_json::json!({
-        "columns": columns,
-        "duration_s": run.scenario.simulation.duration_s,
-        "observer": run.scenario.observer.enabled,
-    });
-    if http::send_event(&mut stream, "columns", &head.to_string()).is_err() {
+    if http::send_event(&mut stream, "columns", &source.head().to_string()).is_err() {
         return;
     }
     let (mut sent_rows, mut sent_events, mut sent_status) = (from, 0, String::new());
     let mut last_write = Instant::now();
     loop {
-        let st = run.lock();
-        let st = if st.rows.len() == sent_rows
-            && st.events.len() == sent_events
-            && runs::status_name(&st.status) == sent_status
-        {
-            run.changed
-                .wait_timeout(st, Duration::from_millis(50))
-                .unwrap_or_else(|p| p.into_inner())
-                .0
-        } else {
-            st
-        };
-        // Rows as columns of numbers, at most 5000 a message.
-        let end = st.rows.len().min(sent_rows + 5000);
-        let rows: Vec<Vec<f64>> = st.rows[sent_rows.min(end)..end]
-            .iter()
-            .map(|r| index.iter().map(|&i| r[i]).collect())
-            .collect();
-        let events: Vec<serde_json::Value> = st.events[sent_events..]
-            .iter()
-            .map(
-                |e| serde_json::json!({ "t": e.time_s, "kind": e.kind.name(), "detail": e.detail }),
-            )
-            .collect();
-        let status = runs::status_name(&st.status);
-        let done = api::finished(&st.status) && end == st.rows.len();
-        let t = st.rows.last().map_or(0.0, |r| r[0]);
-        let summary = done.then(|| api::describe_locked(run, &st));
-        drop(st);
+        let news = source.news(sent_rows, sent_events, &sent_status);
         let mut out = Ok(());
-        if !rows.is_empty() {
+        if !news.rows.is_empty() {
             out = out.and_then(|_| {
                 http::send_event(
                     &mut stream,
                     "rows",
-                    &serde_json::json!({ "from": sent_rows, "rows": rows }).to_string(),
+                    &serde_json::json!({ "from": sent_rows, "rows": news.rows }).to_string(),
                 )
             });
-            sent_rows = end;
+            sent_rows += news.rows.len();
         }
-        if !events.is_empty() {
+        if !news.events.is_empty() {
             out = out.and_then(|_| {
                 http::send_event(
                     &mut stream,
                     "events",
-                    &serde_json::Value::from(events.clone()).to_string(),
+                    &serde_json::Value::from(news.events.clone()).to_string(),
                 )
             });
-            sent_events += events.len();
+            sent_events += news.events.len();
         }
-        if status != sent_status {
+        if news.status != sent_status {
             out = out.and_then(|_| {
                 http::send_event(
                     &mut stream,
                     "status",
-                    &serde_json::json!({ "status": status, "time_s": t }).to_string(),
+                    &serde_json::json!({ "status": news.status, "time_s": news.time_s })
+                        .to_string(),
                 )
             });
-            sent_status = status;
+            sent_status = news.status;
         }
-        if let Some(summary) = summary {
-            let _ = out.and_then(|_| http::send_event(&mut stream, "done", &summary.to_string()));
+        if let Some(done) = news.done {
+            let _ = out.and_then(|_| http::send_event(&mut stream, "done", &done.to_string()));
             return;
         }
-        let wrote = !rows.is_empty() || !events.is_empty();
+        let wrote = !news.rows.is_empty() || !news.events.is_empty();
         if !wrote && last_write.elapsed() >= KEEP_ALIVE {
             use std::io::Write;
             out = out.and_then(|_| {
@@ -342,6 +426,69 @@ fn stream_run(run: &runs::Run, mut stream: TcpStream, from: usize) {
         }
         if out.is_err() {
             return;
+        }
+    }
+}
+
+impl Streamed for runs::Run {
+    fn label(&self) -> String {
+        format!("run-{}", self.id)
+    }
+    fn streams(&self) -> &AtomicUsize {
+        &self.streams
+    }
+    fn head(&self) -> serde_json::Value {
+        serde_json::json!({
+            "columns": api::streamed_columns(&self.scenario),
+            "duration_s": self.scenario.simulation.duration_s,
+            "observer": self.scenario.observer.enabled,
+        })
+    }
+    fn news(&self, rows: usize, events: usize, status: &str) -> News {
+        let index: Vec<usize> = api::streamed_columns(&self.scenario)
+            .iter()
+            .map(|c| drillsim::sim::column(c))
+            .collect();
+        news_of(
+            &self.changed,
+            self.lock(),
+            |st| (&st.rows[..], &st.events[..], &st.status),
+            (rows, events, status),
+            (&index, 0.0),
+            |st| api::describe_locked(self, st),
+        )
+    }
+    fn last_stream_closed(&self) {
+        if !api::finished(&self.lock().status) {
+            self.cancel.store(true, Ordering::SeqCst);
+            self.changed.notify_all();
+        }
+    }
+}
+
+impl Streamed for replays::ReplayRun {
+    fn label(&self) -> String {
+        format!("replay-{}", self.id)
+    }
+    fn streams(&self) -> &AtomicUsize {
+        &self.streams
+    }
+    fn head(&self) -> serde_json::Value {
+        self.describe()
+    }
+    fn news(&self, rows: usize, events: usize, status: &str) -> News {
+        news_of(
+            &self.changed,
+            self.lock(),
+            |st| (&st.rows[..], &st.events[..], &st.status),
+            (rows, events, status),
+            (&self.index(), self.span.0),
+            |st| self.describe_locked(st),
+        )
+    }
+    fn last_stream_closed(&self) {
+        if self.lock().status == runs::Status::Running {
+            self.cancel.store(true, Ordering::SeqCst);
         }
     }
 }
@@ -372,6 +519,7 @@ mod tests {
     fn the_token_is_needed_off_loopback_and_dot_dot_always_refused() {
         let s = Server {
             runs: Registry::new(1),
+            replays: replays::Replays::new(),
             token: Some("abc".into()),
             uploads: AtomicUsize::new(0),
             streams: AtomicUsize::new(0),

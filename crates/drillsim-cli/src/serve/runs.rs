@@ -189,8 +189,8 @@ pub struct Registry {
     pub max_running: usize,
 }
 
-/// Counts a running simulation until dropped.
-struct RunningSlot(Arc<AtomicUsize>);
+/// Counts a running simulation (or replay) until dropped.
+pub struct RunningSlot(Arc<AtomicUsize>);
 
 impl Drop for RunningSlot {
     fn drop(&mut self) {
@@ -220,14 +220,9 @@ impl Registry {
             .cloned()
     }
 
-    /// Starts a run of `scenario` (validated): Err((status, message)) when busy or when
-    /// the run cannot start (the library's refusal, e.g. the step budget).
-    pub fn start(
-        &self,
-        scenario: Scenario,
-        speed: f64,
-        pause_at_s: Option<f64>,
-    ) -> Result<Arc<Run>, (u16, String)> {
+    /// A place among the running simulations (replays count as one), held until dropped;
+    /// Err 503 "busy" when they are all taken.
+    pub fn slot(&self) -> Result<RunningSlot, (u16, String)> {
         let taken = self.running.fetch_add(1, Ordering::SeqCst);
         let slot = RunningSlot(self.running.clone());
         if taken >= self.max_running {
@@ -239,6 +234,18 @@ impl Registry {
                 ),
             ));
         }
+        Ok(slot)
+    }
+
+    /// Starts a run of `scenario` (validated): Err((status, message)) when busy or when
+    /// the run cannot start (the library's refusal, e.g. the step budget).
+    pub fn start(
+        &self,
+        scenario: Scenario,
+        speed: f64,
+        pause_at_s: Option<f64>,
+    ) -> Result<Arc<Run>, (u16, String)> {
+        let slot = self.slot()?;
         let id = self.next.fetch_add(1, Ordering::SeqCst) as u64;
         let run = Arc::new(Run {
             id,

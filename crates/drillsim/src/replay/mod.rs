@@ -125,6 +125,33 @@ impl Default for Window {
 }
 
 impl Window {
+    /// `START:END` in seconds of record time; either may be empty (from the record's start,
+    /// to its end), e.g. `40:60`, `40:`, `:60`. The error says what is wrong, for the caller
+    /// to prefix with where the text came from (`--window 40`).
+    pub fn parse(text: &str) -> Result<Window, String> {
+        let (a, b) = text.split_once(':').ok_or_else(|| {
+            "expected START:END in seconds, e.g. 40:60 (either may be empty)".to_string()
+        })?;
+        let num = |v: &str, default: f64| -> Result<f64, String> {
+            if v.trim().is_empty() {
+                return Ok(default);
+            }
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("`{v}` is not a number of seconds"))
+        };
+        let w = Window {
+            start_s: num(a, f64::NEG_INFINITY)?,
+            end_s: num(b, f64::INFINITY)?,
+        };
+        if w.end_s <= w.start_s {
+            return Err("the end must be after the start".into());
+        }
+        Ok(w)
+    }
+
     fn contains(&self, t: f64) -> bool {
         t >= self.start_s && t <= self.end_s
     }
