@@ -3,7 +3,9 @@
 // rotary-speed slider to 40 rad/s (stick-slip goes on), then a second run with the speed
 // ramped to 90 rad/s (it ends), overlaid; a third with the LQR switched in at 40 s from
 // the drive menu (it ends); each run's downloaded time series must equal
-// `drillsim run` of its downloaded scenario-as-run file; a screenshot for the README.
+// `drillsim run` of its downloaded scenario-as-run file; a record replayed (uploaded, then
+// the example), its rows charted as they arrive and its summary drillsim replay's; a
+// screenshot for the README.
 import { chromium } from 'playwright-core';
 import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, mkdirSync } from 'node:fs';
@@ -110,6 +112,50 @@ try {
   const m90 = await steeredRun('90 rad/s', 10, [['#rpm', 90]]);
   check('90 rad/s: the metrics table shows the stick-slip ended', m90.stick_slip === 'no' && +m90.stuck_fraction === 0,
     `stick-slip ${m90.stick_slip}, SSI ${m90.ssi}, stuck fraction ${m90.stuck_fraction}`);
+  // Replay: a 20 s Fig. 10 observer run's record uploaded, replayed at 10× its time (the
+  // rows arrive while it runs), the summary's SSI the one `drillsim replay` gives.
+  const recDir = join(work, 'recorded');
+  execFileSync(drillsim, ['run', 'fig10-observer', '--set', 'simulation.duration_s=20', '--set', 'simulation.metrics_window_s=5', '--quiet', '--out', recDir]);
+  const record = join(recDir, 'record.csv');
+  execFileSync(drillsim, ['replay', record, '--scenario', 'fig10-observer', '--window', '5:20', '--quiet', '--out', join(work, 'replay-cli')]);
+  const cli = JSON.parse(readFileSync(join(work, 'replay-cli', 'summary.json'), 'utf8'));
+  await page.setInputFiles('#replay-file', record);
+  await page.waitForSelector('#replay-start:not([disabled])');
+  await page.selectOption('#replay-scenario', 'fig10-observer');
+  await page.fill('#replay-window', '5:20');
+  await page.selectOption('#replay-speed', '10');
+  const replayStarted = Date.now();
+  await page.click('#replay-start');
+  await page.waitForSelector('body[data-replay="running"]');
+  await page.waitForTimeout(700);
+  const midway = await page.evaluate(() => ({ n: replayCharts.data.n, status: document.body.dataset.replay }));
+  check('replay: rows arrive while the record is replayed', midway.n > 0 && midway.status === 'running', `${midway.n} rows, ${midway.status}`);
+  await page.waitForSelector('body[data-replay="done"]', { timeout: 30000 });
+  const wall = (Date.now() - replayStarted) / 1000;
+  check('replay: paced at 10× the record\'s 20 s', wall > 1.5 && wall < 10, `${wall.toFixed(1)} s wall`);
+  const rssi = await page.textContent('#r-ssi');
+  const rows = await page.evaluate(() => replayCharts.data.n);
+  check('replay: the summary shows drillsim replay\'s SSI', rssi === cli.estimates.ssi.toFixed(3), `${rssi} vs ${cli.estimates.ssi}`);
+  check('replay: every update charted', rows === 2001, `${rows} rows`);
+  const rms = await page.textContent('#r-rms').catch(() => '');
+  check('replay: scored against the recorded bit speed', rms.startsWith(cli.score.bit_speed_rms_rad_s.toFixed(3)), rms);
+  // A column the record lacks: the library's message under the form.
+  await page.click('#replay .mapping summary');
+  await page.fill('#map-table_speed', 'TopRPM:rpm');
+  await page.click('#replay-start');
+  await page.waitForSelector('#replay-error:not([hidden])');
+  const bad = await page.textContent('#replay-error');
+  check('replay: a column the record lacks is refused by name', bad.includes('no column `TopRPM`'), bad);
+  await page.fill('#map-table_speed', '');
+  // The example: a 30 s Fig. 10 run recorded on the server, replayed as fast as possible.
+  await page.click('#replay-example');
+  await page.waitForFunction(() => document.getElementById('replay-record').textContent.startsWith('fig10-observer-30s'), null, { timeout: 30000 });
+  await page.selectOption('#replay-speed', '0');
+  await page.click('#replay-start');
+  await page.waitForSelector('body[data-replay="done"]', { timeout: 30000 });
+  const ex = await page.textContent('#r-record');
+  const exWindow = await page.textContent('#r-window');
+  check('replay: the example record replays to its summary', ex.includes('3001 samples') && exWindow.startsWith('10.00–30.00'), `${ex}; ${exWindow}`);
   check('no request left drillsim', outside.length === 0, outside.join(' '));
   // The picture: the whole run, the cursor at 60 s on the speed chart.
   const box = await page.locator('#charts canvas').first().boundingBox();
@@ -127,7 +173,7 @@ try {
   // 10⁶ rows a series: the time of a frame of the four charts (whole run and zoomed), with
   // the page's own drawing code on synthetic rows. Printed, not asserted (docs/serve.md).
   const frames = await page.evaluate(() => {
-    const n = 1000000, cols = data.names, s = new Series(cols);
+    const n = 1000000, cols = runCharts.data.names, s = new Series(cols);
     for (let i0 = 0; i0 < n; i0 += 10000) {
       const rows = [];
       for (let i = i0; i < i0 + 10000; i++) {
@@ -136,10 +182,11 @@ try {
       }
       s.push(rows);
     }
-    data = s; previous = null; duration = 100;
-    const time = () => { const t0 = performance.now(); for (let k = 0; k < 5; k++) PANELS.forEach(drawPanel); return (performance.now() - t0) / 5; };
-    view.x0 = 0; view.x1 = 100; const whole = time();
-    view.x0 = 40; view.x1 = 41; const zoomed = time();
+    const c = runCharts;
+    c.data = s; c.previous = null; c.t0 = 0; c.t1 = 100;
+    const time = () => { const t0 = performance.now(); for (let k = 0; k < 5; k++) c.panels.forEach((p) => c.drawPanel(p)); return (performance.now() - t0) / 5; };
+    c.view.x0 = 0; c.view.x1 = 100; const whole = time();
+    c.view.x0 = 40; c.view.x1 = 41; const zoomed = time();
     return { rows: s.n, whole, zoomed };
   });
   console.log(`charts with ${frames.rows} rows a series: a frame of the four charts ${frames.whole.toFixed(0)} ms (whole run), ${frames.zoomed.toFixed(1)} ms (1 s zoomed)`);

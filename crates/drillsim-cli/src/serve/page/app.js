@@ -190,10 +190,13 @@ class Series {
     for (const r of rows) {
       const b = Math.floor(this.n / BLOCK), first = this.n % BLOCK === 0;
       for (let j = 0; j < r.length; j++) {
-        const v = r[j];
+        // A missing value (null in JSON: an estimate not yet made) is NaN, left out of the
+        // block's minimum and maximum.
+        const v = r[j] === null ? NaN : r[j];
         this.cols[j][this.n] = v;
-        if (first || v < this.bmin[j][b]) this.bmin[j][b] = v;
-        if (first || v > this.bmax[j][b]) this.bmax[j][b] = v;
+        const lo = this.bmin[j][b], hi = this.bmax[j][b];
+        if (first || isNaN(lo) || v < lo) this.bmin[j][b] = v;
+        if (first || isNaN(hi) || v > hi) this.bmax[j][b] = v;
       }
       this.n++;
     }
@@ -206,73 +209,166 @@ class Series {
   }
 }
 
+// A chart's shading: where column `col` is high (> 0.5) or zero or less, per pixel column.
+const STUCK = { col: 'stuck', on: 'high', color: 'rgba(214,39,40,.13)' };
+const OFF_BOTTOM = { col: 'wob_n', on: 'zero', color: 'rgba(148,103,189,.2)' };
+
 const PANELS = [
-  { title: 'speed (rad/s)', shade: 'stuck', series: [
+  { title: 'speed (rad/s)', shade: [STUCK], series: [
     ['table_speed_rad_s', 'table', '#1f6feb'], ['bit_speed_rad_s', 'bit', '#c62828'],
     ['rotary_speed_set_rad_s', 'set point', '#888'], ['bit_speed_est_rad_s', 'bit est.', '#2e7d32'],
     ['bit_speed_lagged_rad_s', 'bit at lag', '#f9a825']] },
   { title: 'surface torque (kN·m)', scale: 1e-3, series: [['surface_torque_n_m', 'surface torque', '#6a1b9a']] },
-  { title: 'WOB (kN) / TOB (kN·m)', shade: 'off', scale: 1e-3, series: [
+  { title: 'WOB (kN) / TOB (kN·m)', shade: [OFF_BOTTOM], scale: 1e-3, series: [
     ['wob_n', 'WOB', '#00838f'], ['tob_n_m', 'TOB', '#ef6c00'], ['wob_est_n', 'WOB est.', '#2e7d32'],
     ['tob_est_n_m', 'TOB est.', '#9e9d24']] },
   { title: 'hook load (kN)', scale: 1e-3, series: [['hook_load_n', 'hook load', '#37474f']] },
 ];
 
-const view = { x0: 0, x1: 100, auto: true, cursor: null };
-let data = null, previous = null, duration = 100, dirty = true;
-
-function buildCharts() {
-  const box = $('charts');
-  box.textContent = '';
-  for (const p of PANELS) {
-    const div = document.createElement('div'); div.className = 'chart';
-    const c = document.createElement('canvas');
-    const legend = document.createElement('div'); legend.className = 'legend';
-    const tip = document.createElement('div'); tip.className = 'tip'; tip.hidden = true;
-    div.append(c, legend, tip); box.append(div);
-    p.canvas = c; p.legend = legend; p.tip = tip;
-    attachZoom(c);
+// A set of charts over one time axis: its panels, its rows (and a previous set overlaid),
+// its view (zoom, pan, cursor); drawn at the next frame when dirty.
+class Charts {
+  constructor(box, panels, overlay = () => false) {
+    this.panels = panels.map((p) => ({ ...p }));
+    this.overlay = overlay;
+    this.view = { x0: 0, x1: 100, auto: true, cursor: null };
+    this.data = null; this.previous = null; this.t0 = 0; this.t1 = 100; this.dirty = true;
+    box.textContent = '';
+    for (const p of this.panels) {
+      const div = document.createElement('div'); div.className = 'chart';
+      const c = document.createElement('canvas');
+      const legend = document.createElement('div'); legend.className = 'legend';
+      const tip = document.createElement('div'); tip.className = 'tip'; tip.hidden = true;
+      div.append(c, legend, tip); box.append(div);
+      p.canvas = c; p.legend = legend; p.tip = tip;
+      this.attachZoom(c);
+    }
+    CHARTS.push(this);
+  }
+  // New rows over [t0, t1]: the old ones kept as the previous set when `keep`.
+  reset(columns, t0, t1, keep) {
+    if (keep && this.data && this.data.n) this.previous = this.data;
+    this.data = new Series(columns);
+    this.t0 = t0; this.t1 = t1 > t0 ? t1 : t0 + 1;
+    Object.assign(this.view, { x0: this.t0, x1: this.t1, auto: true });
+    this.dirty = true;
+  }
+  push(rows) { this.data.push(rows); this.dirty = true; }
+  draw() { if (this.dirty) { this.dirty = false; this.panels.forEach((p) => this.drawPanel(p)); } }
+  attachZoom(c) {
+    let drag = null;
+    const view = this.view;
+    const tOf = (ev) => {
+      const r = c.getBoundingClientRect();
+      const f = (ev.clientX - r.left - PAD.l) / (r.width - PAD.l - PAD.r);
+      return view.x0 + f * (view.x1 - view.x0);
+    };
+    c.addEventListener('wheel', (ev) => {
+      ev.preventDefault();
+      const t = tOf(ev), k = ev.deltaY > 0 ? 1.25 : 0.8;
+      view.x0 = t - (t - view.x0) * k; view.x1 = t + (view.x1 - t) * k; view.auto = false; this.clampView(); this.dirty = true;
+    }, { passive: false });
+    c.addEventListener('mousedown', (ev) => { drag = { x: ev.clientX, x0: view.x0, x1: view.x1 }; });
+    window.addEventListener('mouseup', () => { drag = null; });
+    c.addEventListener('mousemove', (ev) => {
+      if (drag) {
+        const r = c.getBoundingClientRect();
+        const dt = (ev.clientX - drag.x) / (r.width - PAD.l - PAD.r) * (drag.x1 - drag.x0);
+        view.x0 = drag.x0 - dt; view.x1 = drag.x1 - dt; view.auto = false; this.clampView();
+      }
+      view.cursor = tOf(ev); this.dirty = true;
+    });
+    c.addEventListener('mouseleave', () => { view.cursor = null; this.dirty = true; });
+    c.addEventListener('dblclick', () => { view.auto = true; view.x0 = this.t0; view.x1 = this.t1; this.dirty = true; });
+  }
+  clampView() {
+    const view = this.view;
+    const span = Math.min(Math.max(view.x1 - view.x0, 1e-3), this.t1 - this.t0);
+    if (view.x0 < this.t0) view.x0 = this.t0;
+    view.x1 = view.x0 + span;
+    if (view.x1 > this.t1) { view.x1 = this.t1; view.x0 = this.t1 - span; }
+  }
+  drawPanel(p) {
+    const { data, previous, view } = this;
+    const c = p.canvas, dpr = window.devicePixelRatio || 1;
+    const cw = c.clientWidth, ch = c.clientHeight;
+    if (c.width !== Math.round(cw * dpr)) { c.width = Math.round(cw * dpr); c.height = Math.round(ch * dpr); }
+    const g = c.getContext('2d');
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
+    g.clearRect(0, 0, cw, ch);
+    const w = Math.max(10, Math.floor(cw - PAD.l - PAD.r)), h = ch - PAD.t - PAD.b;
+    const { x0, x1 } = view, scale = p.scale || 1;
+    const sets = [];
+    let ymin = Infinity, ymax = -Infinity;
+    for (const [d, ghost] of [[previous, true], [data, false]]) {
+      if (!d || (ghost && !this.overlay())) continue;
+      for (const [name, label, color] of p.series) {
+        if (!d.col(name)) continue;
+        const [lo, hi] = buckets(d, name, x0, x1, w);
+        for (let i = 0; i < w; i++) if (!isNaN(lo[i])) { ymin = Math.min(ymin, lo[i] * scale); ymax = Math.max(ymax, hi[i] * scale); }
+        sets.push({ lo, hi, color, label, ghost });
+      }
+    }
+    if (!(ymin < ymax)) { ymin = (isFinite(ymin) ? ymin : 0) - 1; ymax = (isFinite(ymax) ? ymax : 0) + 1; }
+    const pad = 0.05 * (ymax - ymin); ymin -= pad; ymax += pad;
+    const X = (px) => PAD.l + px, Y = (v) => PAD.t + h * (1 - (v * scale - ymin) / (ymax - ymin));
+    const T = (t) => PAD.l + (t - x0) / (x1 - x0) * w;
+    // Shading: the bit stuck, or off bottom (WOB zero), per pixel column.
+    for (const sh of (data && p.shade) || []) {
+      if (!data.col(sh.col)) continue;
+      const [lo, hi] = buckets(data, sh.col, x0, x1, w);
+      g.fillStyle = sh.color;
+      for (let i = 0; i < w; i++) {
+        const on = sh.on === 'high' ? hi[i] > 0.5 : lo[i] <= 0;
+        if (on) g.fillRect(X(i), PAD.t, 1, h);
+      }
+    }
+    // Axes and ticks.
+    g.strokeStyle = '#d5d9df'; g.fillStyle = '#66707c'; g.font = '10px sans-serif'; g.lineWidth = 1;
+    g.strokeRect(PAD.l, PAD.t, w, h);
+    for (const v of ticks(ymin, ymax, 5)) {
+      const yy = PAD.t + h * (1 - (v - ymin) / (ymax - ymin));
+      g.beginPath(); g.moveTo(PAD.l, yy); g.lineTo(PAD.l + w, yy); g.stroke();
+      g.fillText(fmt(v), 4, yy + 3);
+    }
+    for (const t of ticks(x0, x1, 8)) {
+      const xx = T(t);
+      g.fillText(fmt(t) + ' s', xx - 8, ch - 4);
+    }
+    g.fillStyle = '#1d2530'; g.font = '11px sans-serif'; g.fillText(p.title, PAD.l + 4, PAD.t + 12);
+    for (const s of sets) {
+      g.strokeStyle = s.ghost ? 'rgba(120,120,120,.45)' : s.color; g.lineWidth = s.ghost ? 1 : 1.3;
+      g.beginPath();
+      let pen = false;
+      for (let i = 0; i < w; i++) {
+        if (isNaN(s.lo[i])) { pen = false; continue; }
+        const a = Y(s.lo[i]), b = Y(s.hi[i]);
+        if (!pen) { g.moveTo(X(i), a); pen = true; } else g.lineTo(X(i), a);
+        if (b !== a) g.lineTo(X(i), b);
+      }
+      g.stroke();
+    }
+    p.legend.innerHTML = sets.filter((s) => !s.ghost).map((s) => `<span style="color:${s.color}">━ ${s.label}</span>`).join('')
+      + (sets.some((s) => s.ghost) ? '<span style="color:#888">━ previous run</span>' : '');
+    // The value under the cursor.
+    if (view.cursor !== null && data && data.n) {
+      const i = Math.min(data.n - 1, data.index(view.cursor));
+      const t = data.cols[0][i], xx = T(t);
+      g.strokeStyle = '#1d2530'; g.beginPath(); g.moveTo(xx, PAD.t); g.lineTo(xx, PAD.t + h); g.stroke();
+      const lines = [`t = ${t.toFixed(2)} s`];
+      for (const [name, label] of p.series) { const y = data.col(name); if (y) lines.push(`${label}: ${fmt(y[i] * scale)}`); }
+      p.tip.textContent = lines.join('\n'); p.tip.hidden = false;
+      p.tip.style.left = Math.min(xx + 8, cw - 150) + 'px'; p.tip.style.top = '18px';
+    } else p.tip.hidden = true;
   }
 }
+const CHARTS = [];
 
 const PAD = { l: 52, r: 8, t: 8, b: 18 };
 
-function attachZoom(c) {
-  let drag = null;
-  const tOf = (ev) => {
-    const r = c.getBoundingClientRect();
-    const f = (ev.clientX - r.left - PAD.l) / (r.width - PAD.l - PAD.r);
-    return view.x0 + f * (view.x1 - view.x0);
-  };
-  c.addEventListener('wheel', (ev) => {
-    ev.preventDefault();
-    const t = tOf(ev), k = ev.deltaY > 0 ? 1.25 : 0.8;
-    view.x0 = t - (t - view.x0) * k; view.x1 = t + (view.x1 - t) * k; view.auto = false; clampView(); dirty = true;
-  }, { passive: false });
-  c.addEventListener('mousedown', (ev) => { drag = { x: ev.clientX, x0: view.x0, x1: view.x1 }; });
-  window.addEventListener('mouseup', () => { drag = null; });
-  c.addEventListener('mousemove', (ev) => {
-    if (drag) {
-      const r = c.getBoundingClientRect();
-      const dt = (ev.clientX - drag.x) / (r.width - PAD.l - PAD.r) * (drag.x1 - drag.x0);
-      view.x0 = drag.x0 - dt; view.x1 = drag.x1 - dt; view.auto = false; clampView();
-    }
-    view.cursor = tOf(ev); dirty = true;
-  });
-  c.addEventListener('mouseleave', () => { view.cursor = null; dirty = true; });
-  c.addEventListener('dblclick', () => { view.auto = true; view.x0 = 0; view.x1 = duration; dirty = true; });
-}
-
-function clampView() {
-  const span = Math.min(Math.max(view.x1 - view.x0, 1e-3), duration);
-  if (view.x0 < 0) view.x0 = 0;
-  view.x1 = view.x0 + span;
-  if (view.x1 > duration) { view.x1 = duration; view.x0 = duration - span; }
-}
-
 // Min and max of column `name` in each pixel column between x0 and x1: at most 2 points a
 // pixel are drawn, whatever the number of rows; a whole block within one pixel column is
-// read from its summary.
+// read from its summary. Missing values (NaN) are left out.
 function buckets(d, name, x0, x1, w) {
   const y = d.col(name), [bmin, bmax] = d.block(name);
   const lo = new Float64Array(w).fill(NaN), hi = new Float64Array(w).fill(NaN);
@@ -286,83 +382,11 @@ function buckets(d, name, x0, x1, w) {
       a = bmin[i / BLOCK]; b = bmax[i / BLOCK]; step = BLOCK;
     } else { a = b = y[i]; }
     i += step;
-    if (p < 0 || p >= w) continue;
+    if (p < 0 || p >= w || isNaN(a)) continue;
     if (!(a >= lo[p])) lo[p] = isNaN(lo[p]) ? a : Math.min(lo[p], a);
     if (!(b <= hi[p])) hi[p] = isNaN(hi[p]) ? b : Math.max(hi[p], b);
   }
   return [lo, hi];
-}
-
-function drawPanel(p) {
-  const c = p.canvas, dpr = window.devicePixelRatio || 1;
-  const cw = c.clientWidth, ch = c.clientHeight;
-  if (c.width !== Math.round(cw * dpr)) { c.width = Math.round(cw * dpr); c.height = Math.round(ch * dpr); }
-  const g = c.getContext('2d');
-  g.setTransform(dpr, 0, 0, dpr, 0, 0);
-  g.clearRect(0, 0, cw, ch);
-  const w = Math.max(10, Math.floor(cw - PAD.l - PAD.r)), h = ch - PAD.t - PAD.b;
-  const { x0, x1 } = view, scale = p.scale || 1;
-  const sets = [];
-  let ymin = Infinity, ymax = -Infinity;
-  for (const [d, ghost] of [[previous, true], [data, false]]) {
-    if (!d || (ghost && !$('overlay').checked)) continue;
-    for (const [name, label, color] of p.series) {
-      if (!d.col(name)) continue;
-      const [lo, hi] = buckets(d, name, x0, x1, w);
-      for (let i = 0; i < w; i++) if (!isNaN(lo[i])) { ymin = Math.min(ymin, lo[i] * scale); ymax = Math.max(ymax, hi[i] * scale); }
-      sets.push({ lo, hi, color, label, ghost });
-    }
-  }
-  if (!(ymin < ymax)) { ymin = (isFinite(ymin) ? ymin : 0) - 1; ymax = (isFinite(ymax) ? ymax : 0) + 1; }
-  const pad = 0.05 * (ymax - ymin); ymin -= pad; ymax += pad;
-  const X = (px) => PAD.l + px, Y = (v) => PAD.t + h * (1 - (v * scale - ymin) / (ymax - ymin));
-  const T = (t) => PAD.l + (t - x0) / (x1 - x0) * w;
-  // Shading: the bit stuck, or off bottom (WOB zero), per pixel column.
-  if (data && p.shade) {
-    const [lo, hi] = buckets(data, p.shade === 'stuck' ? 'stuck' : 'wob_n', x0, x1, w);
-    g.fillStyle = p.shade === 'stuck' ? 'rgba(214,39,40,.13)' : 'rgba(148,103,189,.2)';
-    for (let i = 0; i < w; i++) {
-      const on = p.shade === 'stuck' ? hi[i] > 0.5 : lo[i] <= 0;
-      if (on) g.fillRect(X(i), PAD.t, 1, h);
-    }
-  }
-  // Axes and ticks.
-  g.strokeStyle = '#d5d9df'; g.fillStyle = '#66707c'; g.font = '10px sans-serif'; g.lineWidth = 1;
-  g.strokeRect(PAD.l, PAD.t, w, h);
-  for (const v of ticks(ymin, ymax, 5)) {
-    const yy = PAD.t + h * (1 - (v - ymin) / (ymax - ymin));
-    g.beginPath(); g.moveTo(PAD.l, yy); g.lineTo(PAD.l + w, yy); g.stroke();
-    g.fillText(fmt(v), 4, yy + 3);
-  }
-  for (const t of ticks(x0, x1, 8)) {
-    const xx = T(t);
-    g.fillText(fmt(t) + ' s', xx - 8, ch - 4);
-  }
-  g.fillStyle = '#1d2530'; g.font = '11px sans-serif'; g.fillText(p.title, PAD.l + 4, PAD.t + 12);
-  for (const s of sets) {
-    g.strokeStyle = s.ghost ? 'rgba(120,120,120,.45)' : s.color; g.lineWidth = s.ghost ? 1 : 1.3;
-    g.beginPath();
-    let pen = false;
-    for (let i = 0; i < w; i++) {
-      if (isNaN(s.lo[i])) { pen = false; continue; }
-      const a = Y(s.lo[i]), b = Y(s.hi[i]);
-      if (!pen) { g.moveTo(X(i), a); pen = true; } else g.lineTo(X(i), a);
-      if (b !== a) g.lineTo(X(i), b);
-    }
-    g.stroke();
-  }
-  p.legend.innerHTML = sets.filter((s) => !s.ghost).map((s) => `<span style="color:${s.color}">━ ${s.label}</span>`).join('')
-    + (sets.some((s) => s.ghost) ? '<span style="color:#888">━ previous run</span>' : '');
-  // The value under the cursor.
-  if (view.cursor !== null && data && data.n) {
-    const i = Math.min(data.n - 1, data.index(view.cursor));
-    const t = data.cols[0][i], xx = T(t);
-    g.strokeStyle = '#1d2530'; g.beginPath(); g.moveTo(xx, PAD.t); g.lineTo(xx, PAD.t + h); g.stroke();
-    const lines = [`t = ${t.toFixed(2)} s`];
-    for (const [name, label] of p.series) { const y = data.col(name); if (y) lines.push(`${label}: ${fmt(y[i] * scale)}`); }
-    p.tip.textContent = lines.join('\n'); p.tip.hidden = false;
-    p.tip.style.left = Math.min(xx + 8, cw - 150) + 'px'; p.tip.style.top = '18px';
-  } else p.tip.hidden = true;
 }
 
 function ticks(a, b, n) {
@@ -379,7 +403,7 @@ function fmt(v) {
 }
 
 function frame() {
-  if (dirty) { dirty = false; PANELS.forEach(drawPanel); }
+  CHARTS.forEach((c) => c.draw());
   requestAnimationFrame(frame);
 }
 
@@ -394,10 +418,9 @@ async function start() {
   if (pause !== '') body.pause_at_s = +pause;
   let r;
   try { r = await api('/api/runs', body); } catch (e) { $('status').textContent = 'refused: ' + e.message; return; }
-  if (data && data.n) previous = data;
-  run = r; duration = r.duration_s; view.x0 = 0; view.x1 = duration; view.auto = true;
-  data = new Series(r.columns);
-  $('alarms').textContent = ''; $('metrics').innerHTML = '<tbody><tr><td class="note">after the run</td></tr></tbody>';
+  run = r;
+  runCharts.reset(r.columns, 0, r.duration_s, true);
+  $('alarms').textContent = ''; for (const k in counts) delete counts[k]; $('metrics').innerHTML = '<tbody><tr><td class="note">after the run</td></tr></tbody>';
   $('downloads').innerHTML = '<li class="note">after the run</li>'; $('overview').hidden = true;
   $('start').disabled = true; $('pause').disabled = false; $('cancel').disabled = false; $('drive-switch').disabled = false;
   $('pause').textContent = 'Pause';
@@ -407,8 +430,8 @@ async function start() {
 
 function listen(id) {
   stream = new EventSource(url(`/api/runs/${id}/stream`));
-  stream.addEventListener('rows', (ev) => { const m = JSON.parse(ev.data); data.push(m.rows); dirty = true; showTime(); });
-  stream.addEventListener('events', (ev) => { for (const e of JSON.parse(ev.data)) alarm(e); });
+  stream.addEventListener('rows', (ev) => { runCharts.push(JSON.parse(ev.data).rows); showTime(); });
+  stream.addEventListener('events', (ev) => { for (const e of JSON.parse(ev.data)) alarm(e, $('alarms'), counts); });
   stream.addEventListener('status', (ev) => {
     const m = JSON.parse(ev.data);
     run.status = m.status; showTime();
@@ -420,15 +443,16 @@ function listen(id) {
 }
 
 function showTime() {
-  const t = data && data.n ? data.cols[0][data.n - 1] : 0;
-  $('status').textContent = `run ${run.id} ${run.name}: ${run.status || 'running'} · t = ${t.toFixed(2)} / ${duration} s`;
+  const d = runCharts.data, t = d && d.n ? d.cols[0][d.n - 1] : 0;
+  $('status').textContent = `run ${run.id} ${run.name}: ${run.status || 'running'} · t = ${t.toFixed(2)} / ${runCharts.t1} s`;
 }
 
 const ALARMS = { 'stick': 'bit stuck', 'lift-off': 'bit off bottom', 'stick-detected': 'observer: stick-slip',
   'bounce-detected': 'observer: bit-bounce', 'stick-detected-lagged': 'observer (at lag): stick', 'bounce-detected-lagged': 'observer (at lag): bounce',
   'schedule': 'set point', 'drive': 'drive', 'stall': 'stall', 'layer': 'layer' };
 const counts = {};
-function alarm(e) {
+// One alarm into `list`, `counts` counting each kind (of that list).
+function alarm(e, list, counts) {
   if (!ALARMS[e.kind]) return;
   counts[e.kind] = (counts[e.kind] || 0) + 1;
   // Frequent ones (each stick) are shown the first time and then every tenth.
@@ -436,7 +460,7 @@ function alarm(e) {
   const li = document.createElement('li');
   li.textContent = `${e.t.toFixed(2)} s  ${ALARMS[e.kind]}${e.detail ? ': ' + e.detail : ''}${counts[e.kind] > 1 && ['stick', 'lift-off'].includes(e.kind) ? ` (#${counts[e.kind]})` : ''}`;
   li.dataset.kind = e.kind;
-  $('alarms').prepend(li);
+  list.prepend(li);
 }
 
 function finished(r) {
@@ -483,9 +507,9 @@ function bind() {
   $('wob').oninput = () => { $('wob-value').textContent = `${(+$('wob').value).toFixed(0)} kN`; };
   $('rpm').onchange = () => steer({ rotary_speed_rad_s: +$('rpm').value, ramp_s: +$('ramp').value || 0 });
   $('wob').onchange = () => steer({ wob_n: +$('wob').value * 1e3, ramp_s: +$('ramp').value || 0 });
-  $('overlay').onchange = () => { dirty = true; };
+  $('overlay').onchange = () => { runCharts.dirty = true; };
   $('drive-switch').onclick = () => steer({ drive: { kind: $('drive-kind').value, ...gains($('drive-gains').value) } });
-  window.addEventListener('resize', () => { dirty = true; });
+  window.addEventListener('resize', () => { CHARTS.forEach((c) => { c.dirty = true; }); });
 }
 
 // Precomputed sweeps (the server's --sweeps folder) as their maps.
@@ -498,4 +522,135 @@ async function loadSweeps() {
     + '</div>').join('');
 }
 
-buildCharts(); bind(); loadBuiltins(); loadSweeps(); requestAnimationFrame(frame);
+// ---- a replay: the observer on a recorded log (POST /api/replays), its estimates
+// charted as the rows arrive, the library's summary at the end.
+const REPLAY_PANELS = [
+  { title: 'speed (rad/s)', shade: [{ col: 'stuck_est', on: 'high', color: 'rgba(214,39,40,.13)' }], series: [
+    ['table_speed_rad_s', 'table (recorded)', '#1f6feb'], ['bit_speed_rad_s', 'bit (recorded)', '#c62828'],
+    ['bit_speed_est_rad_s', 'bit est.', '#2e7d32'], ['bit_speed_lagged_rad_s', 'bit at lag', '#f9a825']] },
+  { title: 'surface torque (kN·m)', scale: 1e-3, series: [['surface_torque_n_m', 'surface torque (recorded)', '#6a1b9a']] },
+  { title: 'estimated WOB (kN) / TOB (kN·m)', shade: [{ col: 'bouncing_est', on: 'high', color: 'rgba(148,103,189,.2)' }],
+    scale: 1e-3, series: [['wob_est_n', 'WOB est.', '#00838f'], ['tob_est_n_m', 'TOB est.', '#ef6c00']] },
+];
+// The record's channels, as --map names them, with a unit hint for each field.
+const CHANNELS = [['table_speed', 'TopRPM:rpm'], ['surface_torque', 'STOR:kN.m'], ['current', 'I:A'], ['voltage', 'V:V'],
+  ['hook_load', 'HKLD:klbf'], ['block_speed', 'BSPD:m/h'], ['block_position', 'BPOS:m'], ['rop', 'ROP:m/h'],
+  ['bit_speed', 'DHRPM:rpm'], ['time', 'TIME:s']];
+const rp = { text: null, name: null, run: null, stream: null, counts: {} };
+
+function buildReplay() {
+  const box = $('replay-map');
+  for (const [ch, hint] of CHANNELS) {
+    const l = document.createElement('label');
+    l.innerHTML = `<span>${ch}</span><input id="map-${ch}" list="replay-columns" placeholder="${hint}" size="16">`;
+    box.append(l);
+  }
+  const sel = $('replay-scenario');
+  sel.add(new Option('the scenario set up on the left', '', false, false));
+  api('/api/scenarios').then((names) => {
+    for (const n of names) sel.add(new Option(n, n, n === 'fig10-observer', n === 'fig10-observer'));
+  });
+  $('replay-file').onchange = async (ev) => {
+    const f = ev.target.files[0];
+    if (f) setRecord(await f.text(), f.name);
+  };
+  $('replay-example').onclick = exampleRecord;
+  $('replay-start').onclick = startReplay;
+  $('replay-cancel').onclick = () => rp.run && api(`/api/replays/${rp.run.id}/cancel`, {});
+}
+
+// A record in the page: its header's columns offered in the mapping fields.
+function setRecord(text, name) {
+  rp.text = text; rp.name = name;
+  const lines = text.split(/\r?\n/);
+  const header = lines.find((l) => l.trim() && !l.startsWith('#')) || '';
+  const sep = [',', ';', '\t'].find((d) => header.includes(d)) || ',';
+  const cols = header.split(sep).map((c) => c.trim().replace(/^"|"$/g, ''));
+  $('replay-columns').innerHTML = cols.map((c) => `<option value="${c.replace(/"/g, '&quot;')}">`).join('');
+  $('replay-record').textContent = `${name}: ${lines.filter((l) => l.trim()).length - 1} rows, ${(text.length / 1024).toFixed(0)} KiB; columns ${cols.join(', ')}`;
+  $('replay-start').disabled = false;
+}
+
+// The example: a 30 s Fig. 10 run with the observer, made on the server, and its record.csv
+// (the surface channels as the observer read them, and the true bit speed).
+async function exampleRecord() {
+  const b = $('replay-example');
+  b.disabled = true; $('replay-record').textContent = 'running Fig. 10 with the observer for 30 s…';
+  try {
+    const r = await api('/api/runs', { builtin: 'fig10-observer', speed: 0, sets: ['simulation.duration_s=30', 'simulation.metrics_window_s=10'] });
+    let v = r;
+    while (['running', 'paused'].includes(v.status)) { await new Promise((ok) => setTimeout(ok, 200)); v = await api(`/api/runs/${r.id}`); }
+    if (v.status !== 'done') throw new Error('the example run ' + v.status);
+    const f = await fetch(url(`/api/runs/${r.id}/files/record.csv`));
+    setRecord(await f.text(), 'fig10-observer-30s-record.csv');
+    for (const [ch] of CHANNELS) $('map-' + ch).value = '';
+    // Its own columns, its own scenario, and the metrics past the observer's start-up.
+    $('replay-scenario').value = 'fig10-observer'; $('replay-window').value = '10:30';
+  } catch (e) { $('replay-record').textContent = 'example: ' + e.message; } finally { b.disabled = false; }
+}
+
+async function startReplay() {
+  const err = $('replay-error');
+  err.hidden = true;
+  const scen = $('replay-scenario').value;
+  const body = scen ? { builtin: scen } : scenarioBody();
+  body.record = rp.text; body.record_name = rp.name; body.speed = +$('replay-speed').value;
+  body.map = CHANNELS.map(([ch]) => [ch, $('map-' + ch).value.trim()]).filter(([, v]) => v).map(([ch, v]) => `${ch}=${v}`);
+  body.window = $('replay-window').value.trim() || null;
+  let r;
+  try { r = await api('/api/replays', body); } catch (e) {
+    err.hidden = false; err.textContent = e.message; document.body.dataset.replay = 'refused'; return;
+  }
+  if (rp.stream) rp.stream.close();
+  rp.run = r; rp.counts = {};
+  replayCharts.reset(r.columns, r.start_s, r.end_s, false);
+  $('replay-alarms').textContent = '';
+  $('replay-summary').innerHTML = '<tbody><tr><td class="note">at the end of the record</td></tr></tbody>';
+  $('replay-start').disabled = true; $('replay-cancel').disabled = false;
+  document.body.dataset.replay = 'running';
+  const st = rp.stream = new EventSource(url(`/api/replays/${r.id}/stream`));
+  st.addEventListener('rows', (ev) => { replayCharts.push(JSON.parse(ev.data).rows); replayTime(); });
+  st.addEventListener('events', (ev) => { for (const e of JSON.parse(ev.data)) alarm(e, $('replay-alarms'), rp.counts); });
+  st.addEventListener('status', (ev) => { rp.run.status = JSON.parse(ev.data).status; replayTime(); });
+  st.addEventListener('done', (ev) => { st.close(); replayDone(JSON.parse(ev.data)); });
+  st.onerror = () => { if (st.readyState !== EventSource.CLOSED) { st.close(); $('replay-status').textContent += ' (stream lost)'; } };
+}
+
+function replayTime() {
+  const r = rp.run, d = replayCharts.data, t = d && d.n ? d.cols[0][d.n - 1] : r.start_s;
+  $('replay-status').textContent = `replay ${r.id} of ${r.record}: ${r.status || 'running'} · t = ${t.toFixed(2)} of ${r.start_s.toFixed(2)}–${r.end_s.toFixed(2)} s`
+    + (r.stride > 1 ? ` · every ${r.stride}th update shown` : '');
+}
+
+function replayDone(r) {
+  rp.run.status = r.status; replayTime();
+  $('replay-start').disabled = false; $('replay-cancel').disabled = true;
+  document.body.dataset.replay = r.status.startsWith('failed') ? 'failed' : r.status;
+  const s = r.summary;
+  if (!s) { $('replay-summary').innerHTML = `<tbody><tr><td class="error"></td></tr></tbody>`; $('replay-summary').querySelector('td').textContent = r.status; return; }
+  const e = s.estimates, yes = (b) => (b ? 'yes' : 'no'), f = (v, n = 3) => (v === null || v === undefined ? '–' : (+v).toFixed(n));
+  const derived = Object.entries(s.sources).filter(([, v]) => v !== 'recorded').map(([k, v]) => `${k}: ${v}`).join(', ') || 'none';
+  const rows = [
+    ['record', 'record', `${r.record}: ${s.samples} samples, ${f(s.start_s, 2)}–${f(s.end_s, 2)} s`],
+    ['mapping', 'mapping', r.mapping], ['derived', 'derived inputs', derived],
+    ['window', 'window (s)', `${f(s.window.start_s, 2)}–${f(s.window.end_s, 2)}, ${e.updates} updates at ${s.observer_rate_hz} Hz`],
+    ['stick_slip', 'stick-slip (estimated)', yes(e.stick_slip)], ['ssi', 'SSI, real-time estimate', f(e.ssi)],
+    ['ssi_lagged', 'SSI, lagged estimate', f(e.ssi_lagged)], ['stick_phases', 'stick phases (lagged)', e.stick_phases_lagged],
+    ['stuck_fraction', 'stuck fraction (real-time)', f(e.stuck_fraction)], ['bounces', 'bounce episodes (lagged)', e.bounce_episodes_lagged],
+    ['bit_speed', 'bit speed est. min / max / mean (rad/s)', `${f(e.bit_speed_min_rad_s, 2)} / ${f(e.bit_speed_max_rad_s, 2)} / ${f(e.bit_speed_mean_rad_s, 2)}`],
+    ['age', 'oldest input (s)', f(e.max_input_age_s)], ['restarts', 'restarts after gaps', s.restarts],
+  ];
+  if (s.score) {
+    const c = s.score;
+    rows.push(['rms', 'against the recorded bit speed: RMS now (rad/s)', `${f(c.bit_speed_rms_rad_s)} (${f(100 * c.bit_speed_rms_over_table_speed, 1)} % of the table speed)`],
+      ['rms_lagged', 'RMS at lag (rad/s)', `${f(c.bit_speed_lagged_rms_rad_s)} (${f(100 * c.bit_speed_lagged_rms_over_table_speed, 1)} %)`],
+      ['stick_f1', 'stick detection F1', f(c.stick_f1)]);
+  }
+  const t = $('replay-summary');
+  t.innerHTML = '<tbody>' + rows.map(([k, l]) => `<tr><td>${l}</td><td id="r-${k}"></td></tr>`).join('') + '</tbody>';
+  for (const [k, , v] of rows) $('r-' + k).textContent = v;
+}
+
+const runCharts = new Charts($('charts'), PANELS, () => $('overlay').checked);
+const replayCharts = new Charts($('replay-charts'), REPLAY_PANELS);
+bind(); buildReplay(); loadBuiltins(); loadSweeps(); requestAnimationFrame(frame);
