@@ -747,3 +747,57 @@ fn hostile_replays_get_a_clear_4xx_and_the_server_stays_up() {
     healthy(&addr);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Off loopback (`--listen 0.0.0.0`): a warning on standard error, the token printed with
+/// the address, and every request refused (401) without it — with it, by query or bearer
+/// header, answered.
+#[test]
+fn off_loopback_every_request_needs_the_printed_token() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_drillsim"))
+        .args(["serve", "--port", "0", "--listen", "0.0.0.0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("drillsim serve starts");
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    let rest = line
+        .trim()
+        .strip_prefix("drillsim serve: http://0.0.0.0:")
+        .unwrap_or_else(|| panic!("address line: {line}"));
+    let (port, token) = rest
+        .split_once("/?token=")
+        .unwrap_or_else(|| panic!("no token in: {line}"));
+    assert!(token.len() >= 16, "token '{token}'");
+    let mut err = String::new();
+    BufReader::new(child.stderr.take().unwrap())
+        .read_line(&mut err)
+        .unwrap();
+    let server = Server {
+        child,
+        addr: format!("127.0.0.1:{port}"),
+        _stdout: stdout,
+    };
+    assert!(err.starts_with("warning: listening on 0.0.0.0"), "{err}");
+    let (status, body) = request(&server.addr, "GET", "/api/health", "");
+    assert_eq!(status, 401, "{body}");
+    assert!(body.contains("needs its token"), "{body}");
+    let wrong = format!("/api/health?token={}x", token);
+    assert_eq!(request(&server.addr, "GET", &wrong, "").0, 401);
+    let (status, _) = request(
+        &server.addr,
+        "GET",
+        &format!("/api/health?token={token}"),
+        "",
+    );
+    assert_eq!(status, 200);
+    let mut s = TcpStream::connect(&server.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    write!(
+        s,
+        "GET /api/drives HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\nContent-Length: 0\r\n\r\n"
+    )
+    .unwrap();
+    assert_eq!(read_answer(&mut s).0, 200);
+}

@@ -252,9 +252,13 @@ fn sim_error(py: Python<'_>, e: drillsim::sim::SimError) -> PyErr {
 }
 
 fn rate_period(rate_hz: f64) -> PyResult<f64> {
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+    let max = (1.0 / drillsim::sim::MIN_CONTROLLER_PERIOD_S).round();
+    if !(rate_hz.is_finite()
+        && rate_hz > 0.0
+        && 1.0 / rate_hz >= drillsim::sim::MIN_CONTROLLER_PERIOD_S)
+    {
         return Err(PyValueError::new_err(format!(
-            "rate_hz = {rate_hz}: must be a finite number > 0"
+            "rate_hz = {rate_hz}: must lie in (0, {max}] Hz (each update is a step of the integrator)"
         )));
     }
     Ok(1.0 / rate_hz)

@@ -150,6 +150,19 @@ def test_an_exception_in_a_controller_propagates_with_the_time():
     assert isinstance(info.value.__cause__, KeyError)
 
 
+def test_runs_that_could_not_finish_are_refused_at_once():
+    s = drillsim.Scenario.default().set("simulation.duration_s", 2.0).set(
+        "simulation.metrics_window_s", 1.0
+    )
+    with pytest.raises(ValueError, match=r"rate_hz = 1000000000.*100000"):
+        drillsim.run(s, controller=lambda m: 650.0, rate_hz=1e9)
+    st = drillsim.Stepper(s)
+    with pytest.raises(RuntimeError, match=r"beyond simulation.duration_s = 2"):
+        st.advance_to(1e9)
+    st.advance_to(1.0)
+    assert abs(st.time - 1.0) < 1e-12
+
+
 def _example(name):
     import importlib.util
 

@@ -256,6 +256,7 @@ fn lossless_drift(method: Method, t_end: f64) -> (f64, drillsim::solver::Stats) 
         h_max: 0.1,
         max_steps: 10_000_000,
         output_interval: 1.0,
+        switch_when_stiff: false,
     };
     let stats = integrate(&mut sys, 0.0, &mut x, t_end, &opts, |_| {}).unwrap();
     let drift = sys

@@ -38,6 +38,7 @@ fn fixed(method: Method, n: usize, h: f64) -> Options {
         h_max: h,
         max_steps: 100_000_000,
         output_interval: 1e9,
+        switch_when_stiff: false,
     }
 }
 
@@ -85,23 +86,15 @@ fn measured_order_is_three() {
 fn stiff_problem_is_stepped_over() {
     let lambda = 1e6;
     let run = |method: Method, t_end: f64| -> (Stats, f64) {
-        let mut sys = Linear {
-            n: 1,
-            f: move |t: f64, x: &[f64], d: &mut [f64]| d[0] = -lambda * (x[0] - t.cos()) - t.sin(),
-        };
-        let mut x = vec![2.0];
-        let opts = Options {
-            method,
-            rtol: 1e-6,
-            atol: 1e-6,
-            abs_scale: vec![1.0],
-            h0: 1e-8,
+        let (r, err) = StiffRun {
+            lambda,
+            y0: 2.0,
+            t_end,
             h_max: 1.0,
             max_steps: 100_000_000,
-            output_interval: 1e9,
-        };
-        let st = integrate(&mut sys, 0.0, &mut x, t_end, &opts, |_| {}).unwrap();
-        (st, (x[0] - t_end.cos()).abs())
+        }
+        .run(method, false);
+        (r.unwrap(), err)
     };
     let (st, err) = run(Method::Ros34pw2, 10.0);
     assert!(err < 1e-5, "error {err:e}");
@@ -225,6 +218,7 @@ fn bounce(method: Method, rtol: f64, keyed: bool, epoch: bool) -> (Stats, [f64; 
         h_max: 1e-2,
         max_steps: 100_000_000,
         output_interval: 1e9,
+        switch_when_stiff: false,
     };
     let st = integrate(&mut sys, 0.0, &mut x, 2.0, &opts, |_| {}).unwrap();
     (st, x)
@@ -274,4 +268,84 @@ fn a_changed_stiff_parameter_invalidates_the_kept_matrix() {
     // first contact after the layer.
     assert_eq!(fresh.reused_matrices + 1, stale.reused_matrices);
     assert_eq!(fresh.jacobians, stale.jacobians + 1);
+}
+
+/// y′ = −λ(y − cos t) − sin t from y(0) = y0 to t_end (solution → cos t): the run and the
+/// end error.
+struct StiffRun {
+    lambda: f64,
+    y0: f64,
+    t_end: f64,
+    h_max: f64,
+    max_steps: u64,
+}
+
+impl StiffRun {
+    fn run(
+        &self,
+        method: Method,
+        switch_when_stiff: bool,
+    ) -> (Result<Stats, drillsim::solver::SolveError>, f64) {
+        let lambda = self.lambda;
+        let mut sys = Linear {
+            n: 1,
+            f: move |t: f64, x: &[f64], d: &mut [f64]| d[0] = -lambda * (x[0] - t.cos()) - t.sin(),
+        };
+        let mut x = vec![self.y0];
+        let opts = Options {
+            method,
+            rtol: 1e-6,
+            atol: 1e-6,
+            abs_scale: vec![1.0],
+            h0: 1e-8,
+            h_max: self.h_max,
+            max_steps: self.max_steps,
+            output_interval: 1e9,
+            switch_when_stiff,
+        };
+        let r = integrate(&mut sys, 0.0, &mut x, self.t_end, &opts, |_| {});
+        (r, (x[0] - self.t_end.cos()).abs())
+    }
+}
+
+fn stiff_decay(
+    method: Method,
+    switch_when_stiff: bool,
+) -> (Result<Stats, drillsim::solver::SolveError>, f64) {
+    StiffRun {
+        lambda: 1e7,
+        y0: 1.0,
+        t_end: 10.0,
+        h_max: 1e-3,
+        max_steps: 100_000,
+    }
+    .run(method, switch_when_stiff)
+}
+
+/// An explicit run whose step stability holds far below what its span allows: with the
+/// switch (`auto`'s), it goes on implicit and finishes; without, it stops after two windows
+/// of 2000 steps at a steady pace, its projected work named, instead of running into the
+/// limit. (A blow-up, whose step keeps shrinking, is still reported as one: solver.rs.)
+#[test]
+fn a_run_too_stiff_for_the_explicit_step_switches_or_stops_early() {
+    let (switched, err) = stiff_decay(Method::Auto, true);
+    let st = switched.unwrap();
+    assert!(err < 1e-5, "error {err:e}");
+    let at = st.implicit_from_s.expect("switched");
+    assert!(at < 5e-3, "switched at {at} s");
+    assert!(st.steps < 20_000, "{} steps", st.steps);
+    let (stopped, _) = stiff_decay(Method::Bs3, false);
+    match stopped {
+        Err(drillsim::solver::SolveError::TooMuchWork {
+            projected,
+            explicit,
+            ..
+        }) => {
+            assert!(explicit);
+            assert!(projected > 1e7, "projected {projected:e}");
+            let msg = stopped.unwrap_err().to_string();
+            assert!(msg.contains("ros34pw2"), "{msg}");
+        }
+        other => panic!("{other:?}"),
+    }
 }

@@ -53,6 +53,7 @@ fn opts(method: Method, n: usize, tol: f64, dt: f64) -> Options {
         h_max: 1.0,
         max_steps: 10_000_000,
         output_interval: dt,
+        switch_when_stiff: false,
     }
 }
 

@@ -69,6 +69,7 @@ fn incident_and_reflected(kind: &str) -> (f64, f64) {
             h_max: 2e-4,
             max_steps: 10_000_000,
             output_interval: 1.0,
+            switch_when_stiff: false,
         };
         let node = st(h.torsional_inertia[watch]);
         let (dt, mut t) = (2e-3, 0.0);

@@ -286,7 +286,8 @@ class Stepper:
 
     def advance_to(self, t: float) -> None:
         """Advances the run to time `t` (s); a time at or before the current one does
-        nothing. A simulation error raises RuntimeError."""
+        nothing. A simulation error, or a `t` beyond the scenario's duration, raises
+        RuntimeError."""
         self._inner.advance_to(float(t))
 
     def set_rotary_speed(self, omega: float) -> None:

@@ -25,7 +25,19 @@ pub struct BandedLu {
     inv_diag: Vec<f64>,
     /// Superdiagonals of U after the interchanges: `ku` without any, at most `kl + ku`.
     u_width: usize,
+    /// The factors again, for the windowed solve of narrow bands (`kl ≤ FAST_KL`,
+    /// `u_width ≤ FAST_W`): column j's multipliers (rows j+1 ..= j+FAST_KL), column j of
+    /// D⁻¹U above the diagonal (rows j−FAST_W .. j, D = U's diagonal), zero-padded, and each row's interchange as
+    /// an offset. Empty when the band is wider.
+    lcols: Vec<[f64; FAST_KL]>,
+    ucols: Vec<[f64; FAST_W]>,
+    pivot_offset: Vec<u8>,
 }
+
+/// The windowed solve's widths: the drillstring's bands are 3/3 (U 3–6 wide with the
+/// interchanges) at every segment count.
+const FAST_KL: usize = 4;
+const FAST_W: usize = 8;
 
 /// The matrix was singular to working precision at this column.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -48,6 +60,9 @@ impl BandedLu {
             pivot: vec![0; n],
             inv_diag: vec![0.0; n],
             u_width: ku,
+            lcols: Vec::new(),
+            ucols: Vec::new(),
+            pivot_offset: Vec::new(),
         }
     }
 
@@ -93,6 +108,9 @@ impl BandedLu {
         self.pivot.copy_from_slice(&other.pivot);
         self.inv_diag.copy_from_slice(&other.inv_diag);
         self.u_width = other.u_width;
+        self.lcols.clone_from(&other.lcols);
+        self.ucols.clone_from(&other.ucols);
+        self.pivot_offset.clone_from(&other.pivot_offset);
     }
 
     /// Factors the matrix in place: P A = L U.
@@ -154,11 +172,102 @@ impl BandedLu {
             }
         }
         self.u_width = u_width;
+        self.pack_narrow();
         Ok(())
+    }
+
+    /// Copies the factors into the windowed solve's layout, when the band is narrow enough.
+    fn pack_narrow(&mut self) {
+        let (n, kl, ld) = (self.n, self.kl, self.ld);
+        let kv = kl + self.ku;
+        self.lcols.clear();
+        self.ucols.clear();
+        self.pivot_offset.clear();
+        if kl > FAST_KL || self.u_width > FAST_W {
+            return;
+        }
+        for j in 0..n {
+            let mut l = [0.0; FAST_KL];
+            for r in 1..=kl.min(n - 1 - j) {
+                l[r - 1] = self.ab[j * ld + kv + r];
+            }
+            let mut u = [0.0; FAST_W];
+            for i in j.saturating_sub(self.u_width)..j {
+                // Row i of U over its diagonal: the back substitution then needs no
+                // multiplication on its dependency chain.
+                u[FAST_W - (j - i)] = self.ab[j * ld + kv - (j - i)] * self.inv_diag[i];
+            }
+            self.lcols.push(l);
+            self.ucols.push(u);
+            self.pivot_offset.push((self.pivot[j] - j) as u8);
+        }
     }
 
     /// Solves A x = b with the factors, overwriting `b` with x.
     pub fn solve(&self, b: &mut [f64]) {
+        if self.lcols.len() == self.n {
+            self.solve_narrow(b);
+        } else {
+            self.solve_general(b);
+        }
+    }
+
+    /// The solve of a narrow band with the rows it works on held in a window of locals:
+    /// each column's update reads what the last one wrote, and through memory that costs a
+    /// store-to-load forwarding per entry, the most of a solve before (53 % of a 1/100/100
+    /// run). The padded widths do a few more multiplications and no more waiting.
+    fn solve_narrow(&self, b: &mut [f64]) {
+        let n = self.n;
+        let b = &mut b[..n];
+        let at = |b: &[f64], i: usize| if i < n { b[i] } else { 0.0 };
+        // Forward: L with the interchanges, rows j ..= j + FAST_KL in the window.
+        let mut w = [0.0; FAST_KL + 1];
+        for (k, v) in w.iter_mut().enumerate() {
+            *v = at(b, k);
+        }
+        for j in 0..n {
+            // Constant indices only, so that the window stays in registers.
+            match self.pivot_offset[j] {
+                0 => {}
+                1 => w.swap(0, 1),
+                2 => w.swap(0, 2),
+                3 => w.swap(0, 3),
+                _ => w.swap(0, 4),
+            }
+            let bj = w[0];
+            b[j] = bj * self.inv_diag[j];
+            let l = &self.lcols[j];
+            for k in 0..FAST_KL {
+                w[k] = w[k + 1] - l[k] * bj;
+            }
+            w[FAST_KL] = at(b, j + FAST_KL + 1);
+        }
+        // Back: D⁻¹U (unit diagonal) on D⁻¹y, rows j − FAST_W ..= j in the window.
+        let below = |b: &[f64], j: usize, k: usize| {
+            if j + k >= FAST_W {
+                b[j + k - FAST_W]
+            } else {
+                0.0
+            }
+        };
+        let mut v = [0.0; FAST_W + 1];
+        let last = n - 1;
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = below(b, last, k);
+        }
+        for j in (0..n).rev() {
+            let x = v[FAST_W];
+            b[j] = x;
+            let u = &self.ucols[j];
+            for k in (1..=FAST_W).rev() {
+                v[k] = v[k - 1] - u[k - 1] * x;
+            }
+            v[0] = if j > FAST_W { b[j - FAST_W - 1] } else { 0.0 };
+        }
+    }
+
+    /// The solve of any band (LAPACK's `gbtrs` order).
+    fn solve_general(&self, b: &mut [f64]) {
         let (n, kl, ld) = (self.n, self.kl, self.ld);
         let kv = kl + self.ku;
         let b = &mut b[..n];
@@ -209,7 +318,15 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
-        for &(n, kl, ku) in &[(1, 0, 0), (7, 1, 2), (30, 3, 1), (50, 4, 4), (12, 0, 3)] {
+        for &(n, kl, ku) in &[
+            (1, 0, 0),
+            (7, 1, 2),
+            (30, 3, 1),
+            (50, 4, 4),
+            (12, 0, 3),
+            (95, 3, 3),
+            (60, 6, 5),
+        ] {
             let mut lu = BandedLu::new(n, kl, ku);
             let mut dense = faer::Mat::<f64>::zeros(n, n);
             for j in 0..n {
@@ -226,6 +343,18 @@ mod tests {
             let mut x = b.clone();
             lu.factor().unwrap();
             lu.solve(&mut x);
+            // The windowed and the general solve agree (where the band is narrow).
+            let mut general = b.clone();
+            lu.solve_general(&mut general);
+            for i in 0..n {
+                assert!(
+                    (x[i] - general[i]).abs() <= 1e-12 * (1.0 + general[i].abs()),
+                    "n {n} kl {kl} ku {ku}: narrow {} vs general {}",
+                    x[i],
+                    general[i]
+                );
+            }
+            assert_eq!(lu.lcols.len() == n, kl <= FAST_KL && lu.u_width <= FAST_W);
             let mut want = faer::Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
             dense.partial_piv_lu().solve_in_place(&mut want);
             for i in 0..n {

@@ -11,7 +11,7 @@ mod stepper;
 pub use columns::{column, Column, Event, EventKind, COLUMNS, NCOL, NCOL_WITHOUT_OBSERVER};
 use probes::{KellyProbe, MiddleProbe};
 use stepper::set_filters;
-pub use stepper::{run, start_state, Stepper};
+pub use stepper::{run, start_state, Stepper, MIN_CONTROLLER_PERIOD_S};
 // `LiveHook` and `Steer` are defined below, beside the simulation that calls them.
 
 use crate::bitlaws::{BitLaw, BitRock};
@@ -1053,6 +1053,9 @@ pub struct SolverReport {
     /// Switches served by the matrix kept for the switching state instead of a new
     /// Jacobian (ros34pw2).
     pub reused_matrices: u64,
+    /// When `auto`'s explicit method found the model too stiff and switched to ros34pw2
+    /// (s); null when it did not.
+    pub implicit_from_s: Option<f64>,
     /// LU factorizations of the iteration matrix (ros34pw2).
     pub factorizations: u64,
     /// Solves with the LU (ros34pw2).

@@ -7,6 +7,11 @@ use crate::model::{Drillstring, SteadyDrilling};
 use crate::observer::Observer;
 use crate::solver::{self, HybridSystem, Options, Stats};
 
+/// The shortest period of a user's controller (s): each update stops the integrator, so a
+/// 1 GHz controller would make a 2 s run two billion steps. 100 kHz is far beyond any
+/// top drive's rate.
+pub const MIN_CONTROLLER_PERIOD_S: f64 = 1e-5;
+
 /// The method of a run on `model` from `x`. `auto` is BS3 up to
 /// [`solver::AUTO_IMPLICIT_STATES`] states unless the fastest rate (the largest eigenvalue
 /// modulus of the Jacobian, `f`'s at `x`) exceeds [`solver::AUTO_IMPLICIT_RATE`], and
@@ -153,6 +158,9 @@ impl Stepper {
                 .unwrap_or_else(|| method.default_max_step()),
             max_steps: solver::MAX_RUN_STEPS,
             output_interval: s.simulation.output_interval_s,
+            // `auto` on BS3 watches its own step: a model that gets stiff under way (a
+            // contact damper clipped at the start, say) switches to ROS34PW2.
+            switch_when_stiff: s.simulation.method == solver::Method::Auto,
         };
         Ok(Stepper {
             sim,
@@ -186,6 +194,14 @@ impl Stepper {
         if t <= self.t {
             return Ok(());
         }
+        let duration = self.sim.model.scenario().simulation.duration_s;
+        if t > duration * (1.0 + 1e-9) {
+            // The rows, the schedule and the metrics window are the scenario's; a run past
+            // its end would also grow its rows without bound.
+            return Err(SimError::TooMuchWork(format!(
+                "advance_to({t} s) goes beyond simulation.duration_s = {duration} s: set a longer simulation.duration_s to run that far"
+            )));
+        }
         let start = std::time::Instant::now();
         let st = solver::integrate_with(
             &mut self.sim,
@@ -206,6 +222,11 @@ impl Stepper {
         self.stats.factorizations += st.factorizations;
         self.stats.linear_solves += st.linear_solves;
         self.stats.bandwidth = st.bandwidth;
+        if let Some(at) = st.implicit_from_s {
+            self.stats.implicit_from_s.get_or_insert(at);
+            // The rest of the run (the next calls of the step API) starts implicit.
+            self.opts.method = solver::Method::Ros34pw2;
+        }
         self.t = t;
         Ok(())
     }
@@ -238,9 +259,9 @@ impl Stepper {
         controller: Box<dyn crate::controllers::Controller>,
     ) -> Result<(), SimError> {
         let period = controller.period_s();
-        if !(period.is_finite() && period > 0.0) {
+        if !(period.is_finite() && period >= MIN_CONTROLLER_PERIOD_S) {
             return Err(SimError::Controller(format!(
-                "period_s() = {period}: must be a finite number > 0"
+                "period_s() = {period}: must be a finite number of at least {MIN_CONTROLLER_PERIOD_S} s (a rate of at most 100 kHz): each update is a step of the integrator"
             )));
         }
         if !self.sim.model.scenario().drive.uses_motor() {
@@ -301,6 +322,7 @@ impl Stepper {
                 events: self.stats.events,
                 jacobians: self.stats.jacobians,
                 reused_matrices: self.stats.reused_matrices,
+                implicit_from_s: self.stats.implicit_from_s,
                 factorizations: self.stats.factorizations,
                 linear_solves: self.stats.linear_solves,
                 bandwidth: self.stats.bandwidth,

@@ -160,6 +160,12 @@ pub struct Options {
     pub max_steps: u64,
     /// Interval of calls to `output` (from t0, including t0 and t_end).
     pub output_interval: f64,
+    /// An explicit method switches to ROS34PW2 for the rest of the call when its mean
+    /// step over 2000 steps falls below a quarter of what `auto` holds it to (ρ over
+    /// [`AUTO_IMPLICIT_RATE`]): `auto`'s guard for a model that gets stiff only once under
+    /// way. Off, such a run goes on, or stops when its projected steps pass twice
+    /// `max_steps` ([`SolveError::TooMuchWork`]).
+    pub switch_when_stiff: bool,
 }
 
 /// Work done by one integration.
@@ -184,6 +190,8 @@ pub struct Stats {
     pub linear_solves: u64,
     /// The iteration matrix's sub- and superdiagonals (implicit method).
     pub bandwidth: (usize, usize),
+    /// When an explicit method switched to the implicit one (`switch_when_stiff`).
+    pub implicit_from_s: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -241,6 +249,24 @@ pub enum SolveError {
         h: f64,
         /// The state that limits it.
         state: String,
+    },
+    #[error(
+        "at t = {t:.6} s the steps average {mean_step:.2e} s: the run would take about {projected:.1e} steps, beyond {limit:.0e}{}",
+        if *explicit { "; the model is too stiff for an explicit method: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run" } else { "; loosen the tolerance or shorten the run (docs/solver.md)" }
+    )]
+    /// The work watch's projection of the run's steps passed twice the step limit: stopped
+    /// early instead of after minutes.
+    TooMuchWork {
+        /// Time (s).
+        t: f64,
+        /// Mean step over the last window (s).
+        mean_step: f64,
+        /// Projected steps of the whole run.
+        projected: f64,
+        /// The step limit.
+        limit: u64,
+        /// Whether the method was explicit.
+        explicit: bool,
     },
     #[error(
         "more than {steps} steps by t = {t:.6} s; raise the step limit or loosen the tolerance"
@@ -349,24 +375,11 @@ pub fn integrate_with<S: HybridSystem>(
     let mut hit = vec![false; ne];
     let atol: Vec<f64> = (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect();
     let atol = &atol[..n];
-    let rosw = method == Method::Ros34pw2;
+    let mut method = method;
+    let mut rosw = method == Method::Ros34pw2;
     let mut errv = if rosw { z() } else { vec![] };
     let mut work = Work::default();
-    // PI exponent 1/(q + 1) − 0.75 β, q the order of the embedded error estimate.
-    // β damps the step-size oscillation at the stability limit, where this model runs
-    // (measured on Fig. 10: DOPRI5 rejects 15 % of its steps with the classic β = 0.04 and
-    // 3 % with 0.08; BS3 is best near 0.1).
-    // The implicit method's step is accuracy-bound: the classic β = 0.04.
-    let beta = match method {
-        Method::Bs3 | Method::Auto => 0.10,
-        Method::Dopri5 => 0.08,
-        Method::Ros34pw2 => 0.04,
-    };
-    let expo = if method == Method::Dopri5 {
-        0.2
-    } else {
-        1.0 / 3.0
-    } - beta * 0.75;
+    let (mut beta, mut expo) = step_control(method);
     y.copy_from_slice(x);
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
@@ -377,11 +390,16 @@ pub fn integrate_with<S: HybridSystem>(
             n,
         ));
     }
-    let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
+    // Owned for the loop (a switch to the implicit method makes one mid-run); given back
+    // to the cache at the end.
+    let mut implicit = if rosw { cache.implicit.take() } else { None };
     if let Some(imp) = implicit.as_mut() {
         imp.reset();
         st.bandwidth = imp.jac.bandwidths();
     }
+    // The work watch: the mean step over each WORK_WINDOW accepted steps.
+    let mut window = (t, 0u64);
+    let mut last_mean = f64::NAN;
     sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;
@@ -622,6 +640,43 @@ pub fn integrate_with<S: HybridSystem>(
             rejected_last = false;
             facold = err.max(1e-4);
             h /= fac;
+            if st.steps - window.1 >= WORK_WINDOW {
+                let mean = (t - window.0) / (st.steps - window.1) as f64;
+                window = (t, st.steps);
+                // A steady pace (within 4× of the last window's): a step that keeps
+                // shrinking is a blow-up or a collapse, reported as such when it comes.
+                let steady = mean > 0.25 * last_mean && mean < 4.0 * last_mean;
+                last_mean = mean;
+                let interval = method.stability_interval();
+                if !steady {
+                } else if opts.switch_when_stiff
+                    && interval.is_some_and(|rho| mean < 0.25 * rho / AUTO_IMPLICIT_RATE)
+                {
+                    // Stiff beyond what `auto` takes the explicit pair for (a parameter
+                    // that makes a mode fast only once the run is under way): the
+                    // implicit method from here on. Its set-up allocates, once.
+                    method = Method::Ros34pw2;
+                    rosw = true;
+                    errv = z();
+                    (beta, expo) = step_control(method);
+                    let mut imp = Implicit::new(set_up_jacobian(sys, t, &y, &k1, opts, &mut st), n);
+                    imp.reset();
+                    st.bandwidth = imp.jac.bandwidths();
+                    implicit = Some(imp);
+                    st.implicit_from_s = Some(t);
+                } else {
+                    let projected = st.steps as f64 + (t_end - t) / mean.max(1e-300);
+                    if projected > 2.0 * opts.max_steps as f64 {
+                        return Err(SolveError::TooMuchWork {
+                            t,
+                            mean_step: mean,
+                            projected,
+                            limit: opts.max_steps,
+                            explicit: interval.is_some(),
+                        });
+                    }
+                }
+            }
             if t - last_progress > 0.01 * span {
                 progress(t);
                 last_progress = t;
@@ -671,7 +726,34 @@ pub fn integrate_with<S: HybridSystem>(
     }
     x.copy_from_slice(&y);
     progress(t);
+    if implicit.is_some() {
+        cache.implicit = implicit;
+    }
     Ok(with_work(st, work))
+}
+
+/// Accepted steps between looks at the work: the mean step over the last this many
+/// decides a switch to the implicit method and projects the run's steps.
+const WORK_WINDOW: u64 = 2000;
+
+/// The PI controller's β and exponent for a method.
+fn step_control(method: Method) -> (f64, f64) {
+    // PI exponent 1/(q + 1) − 0.75 β, q the order of the embedded error estimate.
+    // β damps the step-size oscillation at the stability limit, where this model runs
+    // (measured on Fig. 10: DOPRI5 rejects 15 % of its steps with the classic β = 0.04 and
+    // 3 % with 0.08; BS3 is best near 0.1).
+    // The implicit method's step is accuracy-bound: the classic β = 0.04.
+    let beta = match method {
+        Method::Bs3 | Method::Auto => 0.10,
+        Method::Dopri5 => 0.08,
+        Method::Ros34pw2 => 0.04,
+    };
+    let q1 = if method == Method::Dopri5 {
+        0.2
+    } else {
+        1.0 / 3.0
+    };
+    (beta, q1 - beta * 0.75)
 }
 
 /// The implicit method's Jacobian set-up at (t, y), f(t, y) = f0: the pattern by
