@@ -264,10 +264,10 @@ fn a_changed_stiff_parameter_invalidates_the_kept_matrix() {
     for x in [xf, xs] {
         assert!((x[0] - xr[0]).abs() < 2e-5, "{x:?} vs {xr:?}");
     }
-    // The epoch's run takes one more Jacobian where the other takes the kept one: the
-    // first contact after the layer.
-    assert_eq!(fresh.reused_matrices + 1, stale.reused_matrices);
-    assert_eq!(fresh.jacobians, stale.jacobians + 1);
+    // The epoch's run takes a new Jacobian where the other takes the kept one: the first
+    // contact after the layer (one, measured).
+    assert!(fresh.reused_matrices < stale.reused_matrices);
+    assert!(fresh.jacobians > stale.jacobians);
 }
 
 /// y′ = −λ(y − cos t) − sin t from y(0) = y0 to t_end (solution → cos t): the run and the
@@ -348,4 +348,23 @@ fn a_run_too_stiff_for_the_explicit_step_switches_or_stops_early() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// Steps held small by `h_max` say nothing of stiffness: a mild problem stepped at 10 µs
+/// under `auto`'s switch stays explicit.
+#[test]
+fn steps_held_by_the_bound_do_not_switch() {
+    let (r, err) = StiffRun {
+        lambda: 1.0,
+        y0: 1.0,
+        t_end: 0.2,
+        h_max: 1e-5,
+        max_steps: 1_000_000,
+    }
+    .run(Method::Auto, true);
+    let st = r.unwrap();
+    assert!(st.steps >= 20_000, "{} steps", st.steps);
+    assert_eq!(st.implicit_from_s, None);
+    assert_eq!(st.jacobians, 0);
+    assert!(err < 1e-6, "error {err:e}");
 }

@@ -186,9 +186,10 @@ fn an_explicit_run_that_cannot_finish_is_refused_before_it_starts() {
 }
 
 /// A layer reached at 20 s triples the contact's damping, a parameter of the stiff part:
-/// the matrices kept for the switching states before it are not used after it (the
-/// model's switching key moves with the layer), and the run is BS3's within the band.
-/// Fig. 10's switches take a kept matrix far more often than a new Jacobian.
+/// the run with its kept matrices is BS3's within the band, and its switches take a kept
+/// matrix far more often than a new Jacobian. (That the key moves with the layer is shown
+/// on the bouncing mass in `implicit.rs`: a W-method stays accurate with a stale matrix, so
+/// metrics alone cannot show it.)
 #[test]
 fn a_layer_that_stiffens_the_contact_keeps_ros34pw2_on_bs3() {
     let mut s = Scenario::from_toml(

@@ -179,9 +179,10 @@ fn the_implicit_method_advanced_in_short_intervals_matches_one_run() {
     }
     let parts = stepper.finish();
     let n = m.n_states() as u64;
-    // One pattern search (n evaluations) for the 200 calls, not 200.
+    // One pattern search (n evaluations) for the 200 calls, not 200: each call costs a new
+    // Jacobian and a restart (about 22 evaluations measured), far below n = 95.
     assert!(
-        parts.solver.rhs_evals < whole.solver.rhs_evals + 2 * n + 200 * 20,
+        parts.solver.rhs_evals < whole.solver.rhs_evals + 2 * n + 200 * 30,
         "{} evaluations in parts vs {} whole",
         parts.solver.rhs_evals,
         whole.solver.rhs_evals

@@ -218,6 +218,9 @@ impl BandedLu {
     /// run). The padded widths do a few more multiplications and no more waiting.
     fn solve_narrow(&self, b: &mut [f64]) {
         let n = self.n;
+        if n == 0 {
+            return;
+        }
         let b = &mut b[..n];
         let at = |b: &[f64], i: usize| if i < n { b[i] } else { 0.0 };
         // Forward: L with the interchanges, rows j ..= j + FAST_KL in the window.

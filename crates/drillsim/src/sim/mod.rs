@@ -60,10 +60,13 @@ pub struct Simulation {
     scheduled_drives: Vec<Option<Drive>>,
     pub(crate) operation: Operation,
     stalled: bool,
-    /// Advanced by every event that may change the stiff part other than contact, stick
-    /// and stall (a schedule entry, a layer, a drive's switch-on, a face's kink): part of
+    /// Advanced by every event that may change the stiff part other than contact, stick,
+    /// stall and a face's kink (a schedule entry, a layer, a drive's switch-on): part of
     /// [`HybridSystem::mode`], so no matrix kept before it is used after.
     mode_epoch: u64,
+    /// Which side of its ROP's kink a law with memory is on, flipped at each crossing: part
+    /// of [`HybridSystem::mode`] (the kink toggles every stick–slip cycle).
+    cut_side: bool,
     pub(crate) observer: Option<Observer>,
     /// What the observer read at each update, as a rig's record would hold it
     /// ([`RECORD_CHANNELS`]).
@@ -148,6 +151,7 @@ impl Simulation {
             operation: Operation::new(model)?,
             stalled: false,
             mode_epoch: 0,
+            cut_side: false,
             observer: None,
             observer_inputs: vec![],
             events: vec![],
@@ -598,8 +602,9 @@ impl HybridSystem for Simulation {
     fn mode(&self) -> Option<u64> {
         let flags = u64::from(self.stuck)
             | u64::from(self.acc.in_contact()) << 1
-            | u64::from(self.stalled) << 2;
-        Some(self.mode_epoch << 3 | flags)
+            | u64::from(self.stalled) << 2
+            | u64::from(self.cut_side) << 3;
+        Some(self.mode_epoch << 4 | flags)
     }
 
     fn changes_jacobian(&self, i: usize) -> bool {
@@ -673,8 +678,12 @@ impl HybridSystem for Simulation {
 
     fn handle_event(&mut self, i: usize, t: f64, x: &mut [f64]) {
         let idx = self.model.idx();
-        if matches!(i, EV_SWITCH | EV_SCHEDULE | EV_LAYER | EV_CUT) {
+        if matches!(i, EV_SWITCH | EV_SCHEDULE | EV_LAYER) {
             self.mode_epoch += 1;
+        }
+        if i == EV_CUT {
+            // Either way through the kink: the side is part of the switching state.
+            self.cut_side = !self.cut_side;
         }
         match i {
             EV_CONTACT => {

@@ -400,6 +400,7 @@ pub fn integrate_with<S: HybridSystem>(
     // The work watch: the mean step over each WORK_WINDOW accepted steps.
     let mut window = (t, 0u64);
     let mut last_mean = f64::NAN;
+    let mut window_events = 0u64;
     sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;
@@ -644,9 +645,15 @@ pub fn integrate_with<S: HybridSystem>(
                 let mean = (t - window.0) / (st.steps - window.1) as f64;
                 window = (t, st.steps);
                 // A steady pace (within 4× of the last window's): a step that keeps
-                // shrinking is a blow-up or a collapse, reported as such when it comes.
-                let steady = mean > 0.25 * last_mean && mean < 4.0 * last_mean;
+                // shrinking is a blow-up or a collapse, reported as such when it comes. And
+                // the controller's own: steps held at `h_max` or cut by events (a fast
+                // sampled drive) say nothing of stiffness.
+                let steady = mean > 0.25 * last_mean
+                    && mean < 4.0 * last_mean
+                    && mean < 0.5 * opts.h_max
+                    && st.events - window_events < WORK_WINDOW / 4;
                 last_mean = mean;
+                window_events = st.events;
                 let interval = method.stability_interval();
                 if !steady {
                 } else if opts.switch_when_stiff

@@ -176,43 +176,42 @@ impl Implicit {
         self.switched = false;
     }
 
-    /// Keeps the matrix in use under its switching state.
+    /// Keeps the matrix in use under its switching state. A full cache recycles its least
+    /// recently used entry, buffers and all: no allocation once eight are kept.
     fn stash(&mut self) {
         let Some(mode) = self.mode else { return };
-        let at = match self.cache.iter().position(|c| c.mode == mode) {
-            Some(at) => at,
-            None => {
-                if self.cache.len() == CACHED_MODES {
-                    self.cache.remove(0);
-                }
-                self.cache.push(CachedMatrix {
-                    mode,
-                    saved: SavedMatrix::default(),
-                    h_factored: 0.0,
-                });
-                self.cache.len() - 1
-            }
+        let mut c = match self.cache.iter().position(|c| c.mode == mode) {
+            Some(at) => self.cache.remove(at),
+            None if self.cache.len() == CACHED_MODES => self.cache.remove(0),
+            None => CachedMatrix {
+                mode,
+                saved: SavedMatrix::default(),
+                h_factored: 0.0,
+            },
         };
-        let mut c = self.cache.remove(at);
+        c.mode = mode;
         self.jac.save(&mut c.saved);
         c.h_factored = self.h_factored;
         self.cache.push(c);
     }
 
-    /// After a switch: the new state's kept matrix if there is one (true), else false.
+    /// After a switch: the new state's kept matrix if there is one (true), else false (the
+    /// caller then takes a new Jacobian, and stashes the one in use first).
     fn take_cached<S: HybridSystem>(&mut self, sys: &S, work: &mut Work) -> bool {
         let Some(mode) = sys.mode() else { return false };
         if self.mode == Some(mode) {
             return true;
         }
-        self.stash();
         let Some(at) = self.cache.iter().position(|c| c.mode == mode) else {
             return false;
         };
-        let c = &self.cache[at];
+        // Out of the cache while the matrix in use goes in, so that it cannot be evicted.
+        let c = self.cache.remove(at);
+        self.stash();
         self.jac.restore(&c.saved);
         self.h_factored = c.h_factored;
         self.mode = Some(mode);
+        self.cache.push(c);
         work.reused += 1;
         true
     }
