@@ -226,6 +226,9 @@ impl Stepper {
             self.stats.implicit_from_s.get_or_insert(at);
             // The rest of the run (the next calls of the step API) starts implicit.
             self.opts.method = solver::Method::Ros34pw2;
+            if self.sim.model.scenario().simulation.max_step_s.is_none() {
+                self.opts.h_max = solver::Method::Ros34pw2.default_max_step();
+            }
         }
         self.t = t;
         Ok(())

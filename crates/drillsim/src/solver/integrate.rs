@@ -390,9 +390,7 @@ pub fn integrate_with<S: HybridSystem>(
             n,
         ));
     }
-    // Owned for the loop (a switch to the implicit method makes one mid-run); given back
-    // to the cache at the end.
-    let mut implicit = if rosw { cache.implicit.take() } else { None };
+    let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
     if let Some(imp) = implicit.as_mut() {
         imp.reset();
         st.bandwidth = imp.jac.bandwidths();
@@ -669,7 +667,10 @@ pub fn integrate_with<S: HybridSystem>(
                     let mut imp = Implicit::new(set_up_jacobian(sys, t, &y, &k1, opts, &mut st), n);
                     imp.reset();
                     st.bandwidth = imp.jac.bandwidths();
-                    implicit = Some(imp);
+                    // Kept in the cache, so that the next call (and an error return) finds
+                    // its pattern there.
+                    cache.implicit = Some(imp);
+                    implicit = cache.implicit.as_mut();
                     st.implicit_from_s = Some(t);
                 } else {
                     let projected = st.steps as f64 + (t_end - t) / mean.max(1e-300);
@@ -733,9 +734,6 @@ pub fn integrate_with<S: HybridSystem>(
     }
     x.copy_from_slice(&y);
     progress(t);
-    if implicit.is_some() {
-        cache.implicit = implicit;
-    }
     Ok(with_work(st, work))
 }
 
