@@ -368,3 +368,49 @@ fn steps_held_by_the_bound_do_not_switch() {
     assert_eq!(st.jacobians, 0);
     assert!(err < 1e-6, "error {err:e}");
 }
+
+/// The order on a stiff linear part with a nonlinear forcing: y′ = λ(y − sin t) + cos t +
+/// ½(y² − sin² t), λ = −10³, whose solution from y(0) = 0 is sin t (the forcing vanishes on
+/// it but not beside it). Fixed steps with h|λ| from 20 to 2.5: the stiff regime, where a
+/// Rosenbrock–W method's order drops below its classical 3 (measured 1.54, 1.81, 2.12 from
+/// the largest step down; without the nonlinear term 2.22, 2.32, 2.43, with errors a
+/// hundred times smaller), rising towards 3 as h|λ| falls. The step control sees it: its
+/// error estimate is of the same method.
+#[test]
+fn order_on_a_stiff_linear_part_with_a_nonlinear_forcing() {
+    let end_error = |h: f64| {
+        let lambda = -1e3;
+        let mut sys = Linear {
+            n: 1,
+            f: move |t: f64, x: &[f64], d: &mut [f64]| {
+                let s = t.sin();
+                d[0] = lambda * (x[0] - s) + t.cos() + 0.5 * (x[0] * x[0] - s * s);
+            },
+        };
+        let mut x = vec![0.0];
+        integrate(
+            &mut sys,
+            0.0,
+            &mut x,
+            1.0,
+            &fixed(Method::Ros34pw2, 1, h),
+            |_| {},
+        )
+        .unwrap();
+        (x[0] - 1f64.sin()).abs()
+    };
+    let hs = [0.02, 0.01, 0.005, 0.0025];
+    let errs: Vec<f64> = hs.iter().map(|&h| end_error(h)).collect();
+    assert!(errs[0] < 1e-5, "error {:e} at h|λ| = 20", errs[0]);
+    let mut last = 0.0;
+    for k in 1..hs.len() {
+        let order = (errs[k - 1] / errs[k]).log2();
+        assert!(
+            order > 1.4 && order > last - 0.05,
+            "order {order:.3} between h = {} and {} (errors {errs:?})",
+            hs[k - 1],
+            hs[k]
+        );
+        last = order;
+    }
+}
