@@ -356,7 +356,7 @@ pub fn integrate_with<S: HybridSystem>(
     mut progress: impl FnMut(f64),
 ) -> Result<Stats, SolveError> {
     let n = sys.dim();
-    let method = opts.method.resolve(n);
+    let mut method = opts.method.resolve(n);
     let ne = sys.n_events();
     let mut st = Stats::default();
     let z = || vec![0.0; n];
@@ -375,7 +375,6 @@ pub fn integrate_with<S: HybridSystem>(
     let mut hit = vec![false; ne];
     let atol: Vec<f64> = (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect();
     let atol = &atol[..n];
-    let mut method = method;
     let mut rosw = method == Method::Ros34pw2;
     let mut errv = if rosw { z() } else { vec![] };
     let mut work = Work::default();
@@ -384,21 +383,12 @@ pub fn integrate_with<S: HybridSystem>(
     let mut t = t0;
     sys.rhs(t, &y, &mut k1);
     st.rhs_evals += 1;
-    if rosw && cache.implicit.as_ref().is_none_or(|imp| imp.dim() != n) {
-        cache.implicit = Some(Implicit::new(
-            set_up_jacobian(sys, t, &y, &k1, opts, &mut st),
-            n,
-        ));
-    }
-    let mut implicit = if rosw { cache.implicit.as_mut() } else { None };
-    if let Some(imp) = implicit.as_mut() {
-        imp.reset();
-        st.bandwidth = imp.jac.bandwidths();
-    }
-    // The work watch: the mean step over each WORK_WINDOW accepted steps.
-    let mut window = (t, 0u64);
-    let mut last_mean = f64::NAN;
-    let mut window_events = 0u64;
+    let mut implicit = if rosw {
+        Some(start_implicit(cache, sys, t, &y, &k1, opts, &mut st))
+    } else {
+        None
+    };
+    let mut watch = WorkWatch::new(t);
     sys.events(t, &y, &mut g_old, true);
     sys.output(t, &y);
     let mut n_out: u64 = 1;
@@ -639,22 +629,9 @@ pub fn integrate_with<S: HybridSystem>(
             rejected_last = false;
             facold = err.max(1e-4);
             h /= fac;
-            if st.steps - window.1 >= WORK_WINDOW {
-                let mean = (t - window.0) / (st.steps - window.1) as f64;
-                window = (t, st.steps);
-                // A steady pace (within 4× of the last window's): a step that keeps
-                // shrinking is a blow-up or a collapse, reported as such when it comes. And
-                // the controller's own: steps held at `h_max` or cut by events (a fast
-                // sampled drive) say nothing of stiffness.
-                let steady = mean > 0.25 * last_mean
-                    && mean < 4.0 * last_mean
-                    && mean < 0.5 * opts.h_max
-                    && st.events - window_events < WORK_WINDOW / 4;
-                last_mean = mean;
-                window_events = st.events;
+            if let Some(mean) = watch.steady_mean(t, &st, opts.h_max) {
                 let interval = method.stability_interval();
-                if !steady {
-                } else if opts.switch_when_stiff
+                if opts.switch_when_stiff
                     && interval.is_some_and(|rho| mean < 0.25 * rho / AUTO_IMPLICIT_RATE)
                 {
                     // Stiff beyond what `auto` takes the explicit pair for (a parameter
@@ -664,13 +641,7 @@ pub fn integrate_with<S: HybridSystem>(
                     rosw = true;
                     errv = z();
                     (beta, expo) = step_control(method);
-                    let mut imp = Implicit::new(set_up_jacobian(sys, t, &y, &k1, opts, &mut st), n);
-                    imp.reset();
-                    st.bandwidth = imp.jac.bandwidths();
-                    // Kept in the cache, so that the next call (and an error return) finds
-                    // its pattern there.
-                    cache.implicit = Some(imp);
-                    implicit = cache.implicit.as_mut();
+                    implicit = Some(start_implicit(cache, sys, t, &y, &k1, opts, &mut st));
                     st.implicit_from_s = Some(t);
                 } else {
                     let projected = st.steps as f64 + (t_end - t) / mean.max(1e-300);
@@ -740,6 +711,70 @@ pub fn integrate_with<S: HybridSystem>(
 /// Accepted steps between looks at the work: the mean step over the last this many
 /// decides a switch to the implicit method and projects the run's steps.
 const WORK_WINDOW: u64 = 2000;
+
+/// The mean step over each [`WORK_WINDOW`] accepted steps.
+struct WorkWatch {
+    /// Time, steps and events at the window's start.
+    t: f64,
+    steps: u64,
+    events: u64,
+    last_mean: f64,
+}
+
+impl WorkWatch {
+    fn new(t: f64) -> Self {
+        WorkWatch {
+            t,
+            steps: 0,
+            events: 0,
+            last_mean: f64::NAN,
+        }
+    }
+
+    /// At the end of a window, its mean step if the pace is the step controller's own and
+    /// steady; else (mid-window too) None. Steady: within 4× of the last window's, since a
+    /// step that keeps shrinking is a blow-up or a collapse, reported as such when it
+    /// comes. The controller's own: steps held at `h_max` or cut by events (a fast sampled
+    /// drive) say nothing of stiffness.
+    fn steady_mean(&mut self, t: f64, st: &Stats, h_max: f64) -> Option<f64> {
+        if st.steps - self.steps < WORK_WINDOW {
+            return None;
+        }
+        let mean = (t - self.t) / (st.steps - self.steps) as f64;
+        let steady = mean > 0.25 * self.last_mean
+            && mean < 4.0 * self.last_mean
+            && mean < 0.5 * h_max
+            && st.events - self.events < WORK_WINDOW / 4;
+        *self = WorkWatch {
+            t,
+            steps: st.steps,
+            events: st.events,
+            last_mean: mean,
+        };
+        steady.then_some(mean)
+    }
+}
+
+/// The implicit method's state in `cache` for this system (set up at (t, y), f(t, y) = f0,
+/// when the cache holds none of its order), reset for a new integration.
+fn start_implicit<'c, S: HybridSystem>(
+    cache: &'c mut SolverCache,
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    f0: &[f64],
+    opts: &Options,
+    st: &mut Stats,
+) -> &'c mut Implicit {
+    let n = y.len();
+    if cache.implicit.as_ref().is_none_or(|imp| imp.dim() != n) {
+        cache.implicit = Some(Implicit::new(set_up_jacobian(sys, t, y, f0, opts, st), n));
+    }
+    let imp = cache.implicit.as_mut().expect("just set");
+    imp.reset();
+    st.bandwidth = imp.jac.bandwidths();
+    imp
+}
 
 /// The PI controller's β and exponent for a method.
 fn step_control(method: Method) -> (f64, f64) {
