@@ -364,7 +364,7 @@ impl PyStepper {
         self.with(|s| Ok(s.time()))
     }
     fn duration(&self) -> f64 {
-        self.model.scenario().simulation.duration_s
+        self.model.params().simulation().duration_s
     }
     fn state(&self) -> PyResult<Vec<f64>> {
         self.with(|s| Ok(s.state().to_vec()))

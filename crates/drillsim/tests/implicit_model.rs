@@ -169,7 +169,7 @@ fn an_explicit_run_that_cannot_finish_is_refused_before_it_starts() {
     let e = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap_err();
     let text = e.to_string();
     assert!(
-        matches!(e, drillsim::sim::SimError::TooMuchWork(_))
+        matches!(e, drillsim::sim::SimError::TooMuchWork { .. })
             && text.contains("fastest rate, 2.524e6 1/s")
             && text.contains("at least 3.0e8 steps")
             && text.contains("method = \"auto\""),

@@ -35,6 +35,22 @@ fn no_module_uses_a_higher_layer_and_none_a_circle() {
     );
 }
 
+/// Below the front ends the library reads parameters through `model::Params`'s section
+/// accessors, never through the scenario it was validated from (docs/architecture.md,
+/// "Parameters at run time"): `Params::scenario` is for the CLI and the Python module.
+#[test]
+fn the_library_reads_parameters_through_params() {
+    let src = manifest_dir().join("src");
+    let found = source_scan::occurrences(&src, ".scenario()", &["model/params.rs"]);
+    assert!(
+        found.is_empty(),
+        "library code reads the scenario behind a Params (use its section accessors):\n{}",
+        found.join("\n")
+    );
+    // The check itself: the one definition is found where it is.
+    assert!(!source_scan::occurrences(&src, "fn scenario(&self)", &[]).is_empty());
+}
+
 #[test]
 fn the_table_is_the_one_in_the_architecture_doc() {
     let doc = std::fs::read_to_string(manifest_dir().join("../../docs/architecture.md"))

@@ -490,7 +490,7 @@ fn every_integrating_drive_stops_its_reference_while_limited() {
             reference_angle: 20.0,
             ..Default::default()
         };
-        let limited = drive.command(&meas, &inp, &Limits::of(&s.motor));
+        let limited = drive.command(&meas, &inp, &Limits::of(m.params()));
         let free = drive.command(&meas, &inp, &Limits::none());
         assert!(limited.limited && !free.limited, "{kind}");
         assert_eq!(free.reference_rate, 15.0, "{kind}");

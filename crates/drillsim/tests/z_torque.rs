@@ -34,7 +34,7 @@ fn incident_and_reflected(kind: &str) -> (f64, f64) {
     );
     let length = bottom - top;
     let p = m.params();
-    let c = (p.material.shear_modulus_pa / p.material.density_kg_m3).sqrt();
+    let c = (p.material().shear_modulus_pa / p.material().density_kg_m3).sqrt();
     let z = drillsim::controllers::setup::pipe_impedance(p);
     // The pulse: centred at three quarters down the pipe, σ = 150 m (7.5 segments), 0.2 rad/s.
     let (centre, sigma, amplitude) = (top + 0.75 * length, 150.0, 0.2);

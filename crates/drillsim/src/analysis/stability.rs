@@ -4,7 +4,7 @@
 
 use super::linear::jacobian_of;
 use crate::bitlaws::BitLaw;
-use crate::model::{Drillstring, ModelError};
+use crate::model::{Drillstring, ModelError, Params};
 use crate::observer::Observer;
 use crate::scenario::{InitialKind, Scenario};
 use crate::sim::{drive_for, start_state, Simulation};
@@ -67,11 +67,10 @@ pub struct StabilityReport {
 /// angle), the rock profile off: the scenario, model, simulation and state to linearise at,
 /// and whether the drive reads the observer.
 fn steady_system(
-    s: &Scenario,
-) -> Result<(Scenario, Drillstring, Simulation, Vec<f64>, bool), ModelError> {
-    let mut s = s.clone();
-    s.initial.state = InitialKind::Steady;
-    let m = Drillstring::new(&s)?;
+    p: &Params,
+) -> Result<(Params, Drillstring, Simulation, Vec<f64>, bool), ModelError> {
+    let s = p.changed(|s| s.initial.state = InitialKind::Steady)?;
+    let m = Drillstring::from_params(s.clone())?;
     let init = m.initial_state()?;
     let mut drive = drive_for(&m, &init)?;
     drive.switch_on();
@@ -92,14 +91,22 @@ pub fn linearise(
     s: &Scenario,
     rel_step: f64,
 ) -> Result<(faer::Mat<f64>, Drillstring, Vec<f64>), ModelError> {
-    let (s, m, mut sim, x, reads_observer) = steady_system(s)?;
+    linearise_params(&Params::new(s.clone())?, rel_step)
+}
+
+/// [`linearise`] of a validated parameter set.
+pub fn linearise_params(
+    p: &Params,
+    rel_step: f64,
+) -> Result<(faer::Mat<f64>, Drillstring, Vec<f64>), ModelError> {
+    let (s, m, mut sim, x, reads_observer) = steady_system(p)?;
     if !reads_observer {
         let jac = jacobian_of(&x, &m.nominal_scales(), rel_step, |x, dx| {
             sim.rhs(0.0, x, dx)
         });
         return Ok((jac, m, x));
     }
-    if s.observer.design == crate::scenario::ObserverDesign::Kalman {
+    if s.observer().design == crate::scenario::ObserverDesign::Kalman {
         return Err(ModelError::Unsupported(
             "observer.design = \"kalman\": the Kalman baseline's gain changes with its covariance, so plant + observer + LQR has no fixed linearisation; linearise the adaptive design".into(),
         ));
@@ -170,7 +177,12 @@ struct Found {
 
 /// [`stability`] with the eigensolver chosen.
 pub fn stability_with(s: &Scenario, path: SpectrumPath) -> Result<StabilityReport, ModelError> {
-    let probe = Drillstring::new(s)?;
+    stability_of(&Params::new(s.clone())?, path)
+}
+
+/// [`stability_with`] of a validated parameter set.
+pub fn stability_of(s: &Params, path: SpectrumPath) -> Result<StabilityReport, ModelError> {
+    let probe = Drillstring::from_params(s.clone())?;
     // A law with memory destabilises steady drilling through its delay, which the
     // linearisation (an ODE's Jacobian) does not hold: its answer would be the delay-free one.
     if probe.layers().iter().any(|l| l.bit_rock.blades().is_some()) {
@@ -196,7 +208,7 @@ pub fn stability_with(s: &Scenario, path: SpectrumPath) -> Result<StabilityRepor
     if sparse {
         return stability_sparse(s);
     }
-    let (jac, m, xz) = linearise(s, 1e-6)?;
+    let (jac, m, xz) = linearise_params(s, 1e-6)?;
     let n = jac.nrows();
     // Similarity-scale by the states' nominal sizes, D⁻¹ J D: same eigenvalues, balanced
     // entries (momenta of 20 t nodes beside millimetre spring deflections otherwise span
@@ -248,7 +260,7 @@ pub fn stability_with(s: &Scenario, path: SpectrumPath) -> Result<StabilityRepor
 /// upper half plane, the unstable ones with their node-speed shapes.
 #[allow(clippy::too_many_arguments)]
 fn report(
-    s: &Scenario,
+    s: &Params,
     m: &Drillstring,
     d: &[f64],
     norm: f64,
@@ -304,8 +316,8 @@ fn report(
     let mut depth: Vec<f64> = m.segments().iter().map(|g| g.top_m).collect();
     depth.push(m.segments().last().map_or(0.0, |g| g.top_m + g.length_m));
     StabilityReport {
-        rotary_speed_rad_s: s.operation.rotary_speed_rad_s,
-        wob_n: s.operation.wob_n,
+        rotary_speed_rad_s: s.operation().rotary_speed_rad_s,
+        wob_n: s.operation().wob_n,
         stable: growth < 0.0,
         observer_states,
         sampled,
@@ -321,7 +333,7 @@ fn report(
 /// The sparse path: the plant-and-drive Jacobian over its pattern, balanced by the nominal
 /// scales, and the eigenvalues nearest [`SHIFT`] by shift-invert Arnoldi; each one kept is
 /// checked against the Jacobian itself (residual ≤ 1e-8 of |λ| + σ).
-fn stability_sparse(s: &Scenario) -> Result<StabilityReport, ModelError> {
+fn stability_sparse(s: &Params) -> Result<StabilityReport, ModelError> {
     use crate::solver::jacobian::{central_differences, detect_pattern, BandJacobian};
     let (s, m, mut sim, x, _) = steady_system(s)?;
     let n = x.len();
@@ -445,13 +457,14 @@ const FLOW_SUBSTEP: f64 = 5e-5;
 /// is its limit for a fast observer; at the rig's rates the hold and the delays are what
 /// decide (docs/observer.md). None unless the drive reads the observer.
 pub fn sampled_loop(s: &Scenario) -> Result<Option<SampledLoop>, ModelError> {
-    let (_, m, xz) = linearise(s, 1e-6)?;
-    sampled_loop_at(s, &m, &xz)
+    let p = Params::new(s.clone())?;
+    let (_, m, xz) = linearise_params(&p, 1e-6)?;
+    sampled_loop_at(&p, &m, &xz)
 }
 
 /// [`sampled_loop`] about the steady state `xz` (plant then observer) of `linearise`.
 fn sampled_loop_at(
-    s: &Scenario,
+    s: &Params,
     m: &Drillstring,
     xz: &[f64],
 ) -> Result<Option<SampledLoop>, ModelError> {
@@ -459,8 +472,6 @@ fn sampled_loop_at(
     if xz.len() == n {
         return Ok(None);
     }
-    let mut sc = s.clone();
-    sc.initial.state = InitialKind::Steady;
     let init = m.initial_state()?;
     let mut drive = drive_for(m, &init)?;
     drive.switch_on();
@@ -469,7 +480,7 @@ fn sampled_loop_at(
     let observer = Observer::new(m.params())?;
     let period = observer.period;
     let nc = observer.torsional_channels();
-    let ms = &sc.observer.measurement;
+    let ms = &s.observer().measurement;
     let delays: Vec<usize> = [
         &ms.voltage,
         &ms.table_speed,

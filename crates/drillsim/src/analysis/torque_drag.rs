@@ -417,7 +417,7 @@ pub fn torque_drag(
 ) -> Result<TorqueDragReport, TorqueDragError> {
     check(options)?;
     let params = Params::new(scenario.clone())?;
-    let s = params.scenario().clone();
+    let s = scenario;
     let path = params.well_path().clone();
     let model = Drillstring::from_params(params)?;
     let (omega, wob) = (s.operation.rotary_speed_rad_s, s.operation.wob_n);

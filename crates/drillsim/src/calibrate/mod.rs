@@ -164,9 +164,31 @@ pub enum CalibrateError {
     /// The scenario, at the start or at a bound.
     #[error("{0}")]
     Scenario(String),
-    /// A checkpoint that cannot be used.
-    #[error("{0}")]
-    Checkpoint(String),
+    /// The checkpoint file cannot be read or written.
+    #[error("checkpoint '{}': {cause}", path.display())]
+    CheckpointIo {
+        /// The checkpoint file.
+        path: std::path::PathBuf,
+        /// The failure.
+        cause: std::io::Error,
+    },
+    /// The checkpoint file is not a checkpoint this version reads.
+    #[error("checkpoint '{}' cannot be read ({cause}): remove it to start afresh", path.display())]
+    CheckpointUnreadable {
+        /// The checkpoint file.
+        path: std::path::PathBuf,
+        /// What the reader found.
+        cause: serde_json::Error,
+    },
+    /// The checkpoint belongs to another calibration.
+    #[error("checkpoint '{}' is of another calibration (other scenario, record, fields, window or search options): start afresh (drillsim calibrate --fresh, or remove the file), or choose another output folder", path.display())]
+    CheckpointOfAnother {
+        /// The checkpoint file.
+        path: std::path::PathBuf,
+    },
+    /// The progress callback stopped the search.
+    #[error("stopped; the state is kept in the checkpoint, and the same command resumes")]
+    Stopped,
 }
 
 /// A matched channel's samples over the window.

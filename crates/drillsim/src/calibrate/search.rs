@@ -335,20 +335,19 @@ pub fn calibrate(
     };
     let state = match &options.checkpoint {
         Some(path) if path.exists() => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                CalibrateError::Checkpoint(format!("checkpoint '{}': {e}", path.display()))
-            })?;
-            let s: State = serde_json::from_str(&text).map_err(|e| {
-                CalibrateError::Checkpoint(format!(
-                    "checkpoint '{}' cannot be read ({e}): remove it to start afresh",
-                    path.display()
-                ))
+            let text =
+                std::fs::read_to_string(path).map_err(|cause| CalibrateError::CheckpointIo {
+                    path: path.clone(),
+                    cause,
+                })?;
+            let s: State = serde_json::from_str(&text).map_err(|cause| {
+                CalibrateError::CheckpointUnreadable {
+                    path: path.clone(),
+                    cause,
+                }
             })?;
             if s.fingerprint != fingerprint || s.options != options_key {
-                return Err(CalibrateError::Checkpoint(format!(
-                    "checkpoint '{}' is of another calibration (other scenario, record, fields, window or search options): start afresh (drillsim calibrate --fresh, or remove the file), or choose another output folder",
-                    path.display()
-                )));
+                return Err(CalibrateError::CheckpointOfAnother { path: path.clone() });
             }
             s
         }
@@ -422,8 +421,9 @@ impl Searcher<'_> {
         };
         let text = serde_json::to_string(&self.state).expect("state serialises");
         let tmp = path.with_extension("json.partial");
-        let io = |e: std::io::Error| {
-            CalibrateError::Checkpoint(format!("checkpoint '{}': {e}", path.display()))
+        let io = |cause| CalibrateError::CheckpointIo {
+            path: path.clone(),
+            cause,
         };
         std::fs::write(&tmp, text).map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)
@@ -442,9 +442,7 @@ impl Searcher<'_> {
         if (self.progress)(&p) {
             Ok(())
         } else {
-            Err(CalibrateError::Checkpoint(
-                "stopped; the state is kept in the checkpoint, and the same command resumes".into(),
-            ))
+            Err(CalibrateError::Stopped)
         }
     }
 

@@ -1,7 +1,7 @@
 //! LQR design on the reduced torsional model of Sec. III (Eqs. 11–20, SPEC §5).
 
 use crate::linalg::care::{self, CareError};
-use crate::model::geometry::{segments, SectionKind};
+use crate::model::geometry::SectionKind;
 use crate::model::Params;
 use faer::Mat;
 use serde::Serialize;
@@ -74,14 +74,14 @@ pub fn reduced_params(s: &Params) -> ReducedParams {
     ReducedParams {
         top_inertia,
         stiffness: 1.0 / flex,
-        bottom_inertia: collar + s.bit.inertia() + pipe / 3.0,
+        bottom_inertia: collar + s.bit().inertia() + pipe / 3.0,
         mud_damping: segs.iter().map(|g| g.mud_torque).sum(),
     }
 }
 
 /// A and B of Eqs. 12 and 14, states X = [I, φ_rt, φ̇_rt, φ_rt − φ_b, φ̇_b], input V_c.
 pub fn state_space(s: &Params, p: &ReducedParams) -> (Mat<f64>, Mat<f64>) {
-    let m = &s.motor;
+    let m = s.motor();
     let (l, r, nk) = (
         m.inductance_h,
         m.resistance_ohm,
@@ -118,7 +118,7 @@ pub fn design(s: &Params, w: &Weights) -> Result<Design, CareError> {
     let (a, b) = state_space(s, &p);
     let (k, poles, residual) = solve(&a, &b, &w.q, w.r)?;
     Ok(Design {
-        depth_m: s.string.depth_m,
+        depth_m: s.string().depth_m,
         gains: [k[0], k[1], k[2], k[3], k[4]],
         closed_loop_poles: poles,
         params: p,
@@ -181,7 +181,7 @@ pub struct TwoModeParams {
 /// The two-mode reduced model (the pipe's middle as a third inertia) of a validated string.
 pub fn two_mode_params(s: &Params) -> TwoModeParams {
     let one = reduced_params(s);
-    let segs = segments(s);
+    let segs = s.segments();
     let sum = |kind: SectionKind, f: &dyn Fn(&crate::model::geometry::Segment) -> f64| -> f64 {
         segs.iter().filter(|g| g.section == kind).map(f).sum()
     };
@@ -193,7 +193,7 @@ pub fn two_mode_params(s: &Params) -> TwoModeParams {
     TwoModeParams {
         top_inertia: one.top_inertia,
         middle_inertia: pipe_inertia / 2.0,
-        bottom_inertia: collar + s.bit.inertia() + pipe_inertia / 4.0,
+        bottom_inertia: collar + s.bit().inertia() + pipe_inertia / 4.0,
         upper_stiffness: 1.0 / (sum(SectionKind::Kelly, &flex) + pipe_flex / 2.0),
         lower_stiffness: 1.0 / (pipe_flex / 2.0 + sum(SectionKind::Collar, &flex)),
         middle_damping: pipe_mud / 2.0,
@@ -204,7 +204,7 @@ pub fn two_mode_params(s: &Params) -> TwoModeParams {
 /// A and B of the two-mode model: X = [I, φ_rt, φ̇_rt, φ_rt − φ_m, φ̇_m, φ_m − φ_b, φ̇_b],
 /// input V_c (Eq. 12's motor, the chain extended by the middle node).
 pub fn two_mode_state_space(s: &Params, p: &TwoModeParams) -> (Mat<f64>, Mat<f64>) {
-    let m = &s.motor;
+    let m = s.motor();
     let (l, r, nk) = (
         m.inductance_h,
         m.resistance_ohm,

@@ -57,11 +57,13 @@ impl Noise {
 }
 
 impl Limits {
-    /// The limits of a motor's scenario section.
-    pub fn of(mo: &crate::scenario::Motor) -> Self {
+    /// The limits of a validated parameter set's motor.
+    pub fn of(p: &crate::model::Params) -> Self {
+        let mo = p.motor();
+        let limits = p.motor_limits();
         Limits {
-            current_a: (mo.current_limit_a > 0.0).then_some(mo.current_limit_a),
-            voltage_v: (mo.voltage_limit_v > 0.0).then_some(mo.voltage_limit_v),
+            current_a: limits.current_a,
+            voltage_v: limits.voltage_v,
             resistance: mo.resistance_ohm,
             torque_per_amp: mo.gear_ratio * mo.torque_constant_n_m_a,
             loop_gain: mo.inductance_h * mo.limit_loop_rad_s,

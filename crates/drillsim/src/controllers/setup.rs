@@ -5,12 +5,12 @@ use super::{lqr, Drive};
 use crate::drives::lqr::LqrModel;
 use crate::drives::{DesignContext, LqrDesign, MotorConstants, SteadyPoint};
 use crate::linalg::care::CareError;
-use crate::model::{Drillstring, InitialState, ModelError, SteadyDrilling};
+use crate::model::{Drillstring, InitialState, ModelError, MotorLimits, SteadyDrilling};
 use crate::scenario::{DriveSpec, ScenarioError};
 
 /// Builds the drive a scenario asks for, referred to its steady drilling state.
 pub fn drive_for(model: &Drillstring, init: &InitialState) -> Result<Drive, CareError> {
-    drive_of(model, &model.scenario().drive, &init.steady)
+    drive_of(model, model.params().drive(), &init.steady)
 }
 
 /// Builds the drive `spec` for `model`, referred to the steady drilling state `sd` at the
@@ -32,20 +32,20 @@ struct StringContext<'a> {
 impl DesignContext for StringContext<'_> {
     fn steady(&self) -> SteadyPoint {
         let s = self.model.params();
-        let omega = s.operation.rotary_speed_rad_s;
-        let nk = s.motor.gear_ratio * s.motor.torque_constant_n_m_a;
+        let omega = s.operation().rotary_speed_rad_s;
+        let nk = s.motor().gear_ratio * s.motor().torque_constant_n_m_a;
         SteadyPoint {
             omega_d: omega,
             voltage_v: self.steady.voltage_v,
             current_a: self.steady.current_a,
             tob_n_m: self.steady.tob_n_m,
             // The table's balance: the motor's torque less the table's damping.
-            surface_torque_n_m: nk * self.steady.current_a - s.motor.table_damping_n_m_s * omega,
+            surface_torque_n_m: nk * self.steady.current_a - s.motor().table_damping_n_m_s * omega,
         }
     }
 
     fn motor(&self) -> MotorConstants {
-        let mo = &self.model.params().motor;
+        let mo = &self.model.params().motor();
         MotorConstants {
             torque_per_amp: mo.gear_ratio * mo.torque_constant_n_m_a,
             resistance: mo.resistance_ohm,
@@ -109,18 +109,18 @@ impl DesignContext for StringContext<'_> {
 /// than is an error naming the entry (the drive could never hold that set point).
 pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
     let s = model.params();
-    let mo = &s.motor;
-    if !s.drive.uses_motor() || (mo.current_limit_a <= 0.0 && mo.voltage_limit_v <= 0.0) {
+    let mo = s.motor();
+    let limits = s.motor_limits();
+    if !s.drive().uses_motor() || limits == MotorLimits::default() {
         return Ok(());
     }
-    let mut omega = s.operation.rotary_speed_rad_s;
-    let mut wob = if s.autodriller.enabled && s.autodriller.wob_n > 0.0 {
-        s.autodriller.wob_n
-    } else {
-        s.operation.wob_n
+    let mut omega = s.operation().rotary_speed_rad_s;
+    let mut wob = match s.autodriller_wob_n() {
+        Some(w) if s.autodriller().enabled => w,
+        _ => s.operation().wob_n,
     };
     let mut points = vec![("operation".to_string(), omega, wob)];
-    for (k, e) in s.schedule.iter().enumerate() {
+    for (k, e) in s.schedule().iter().enumerate() {
         if e.rotary_speed_rad_s.is_none() && e.wob_n.is_none() {
             continue;
         }
@@ -143,10 +143,10 @@ pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
             "steady drilling at {at} (ω = {omega} rad/s, WOB = {} kN)",
             wob * 1e-3
         );
-        if mo.current_limit_a > 0.0 && mo.current_limit_a <= sd.current_a {
+        if let Some(limit) = limits.current_a.filter(|&a| a <= sd.current_a) {
             return Err(invalid(
                 "motor.current_limit_a",
-                mo.current_limit_a,
+                limit,
                 format!(
                     "must exceed the current {:.1} A (table torque {:.2} kN m) of {point}",
                     sd.current_a,
@@ -154,10 +154,10 @@ pub fn check_limits(model: &Drillstring) -> Result<(), ModelError> {
                 ),
             ));
         }
-        if mo.voltage_limit_v > 0.0 && mo.voltage_limit_v <= sd.voltage_v {
+        if let Some(limit) = limits.voltage_v.filter(|&v| v <= sd.voltage_v) {
             return Err(invalid(
                 "motor.voltage_limit_v",
-                mo.voltage_limit_v,
+                limit,
                 format!("must exceed the voltage {:.1} V of {point}", sd.voltage_v),
             ));
         }

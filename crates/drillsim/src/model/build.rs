@@ -10,7 +10,6 @@ use super::laws::{external, DrillLaw, Layered};
 use super::Params;
 use crate::bitlaws::BitLaw;
 use crate::bondgraph::{BondId, CLaw, ElemId, Graph, Kind, RLaw, Signal, Source};
-use crate::scenario::Scenario;
 
 /// Where the model's named quantities live in the graph.
 #[derive(Clone, Debug, Default)]
@@ -77,13 +76,13 @@ pub struct Handles {
 /// Builds the graph of the validated parameters `p`: its lumped segments and its formation
 /// layers (the first is the scenario's `[rock]`).
 pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
-    let s: &Scenario = p;
+    let s = p;
     let (segs, layers) = (p.segments(), p.layers());
     let mut g: Graph<DrillLaw> = Graph::new();
     let mut h = Handles::default();
     let n = segs.len();
-    let mo = &s.motor;
-    let mud = &s.mud;
+    let mo = s.motor();
+    let mud = s.mud();
 
     let pump = g.add(
         "mud pump flow Q(t)",
@@ -114,8 +113,8 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         let mut mass = seg.mass_kg;
         let mut weight = seg.weight_n;
         if i == 0 {
-            mass += s.rig.swivel_mass_kg;
-            weight += s.rig.swivel_mass_kg * s.well.gravity_m_s2;
+            mass += s.rig().swivel_mass_kg;
+            weight += s.rig().swivel_mass_kg * s.well().gravity_m_s2;
         }
         let m = g.inertia(format!("mass [{label}]"), mass);
         g.bond(node, m);
@@ -160,17 +159,17 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         ax_nodes.push(node);
     }
     let bit_node = g.one("axial node [bit]");
-    let bit_mass = g.inertia("mass [bit]", s.bit.mass_kg);
+    let bit_mass = g.inertia("mass [bit]", s.bit().mass_kg);
     g.bond(bit_node, bit_mass);
     h.axial_mass.push(bit_mass);
-    let buoy = 1.0 - mud.density_kg_m3 / s.material.density_kg_m3;
+    let buoy = 1.0 - mud.density_kg_m3 / s.material().density_kg_m3;
     let bit_w = g.se(
         "buoyed weight [bit]",
         Source::Constant(
-            s.bit.mass_kg
-                * s.well.gravity_m_s2
+            s.bit().mass_kg
+                * s.well().gravity_m_s2
                 * buoy
-                * p.well_path().at(s.string.depth_m).tangent[2],
+                * p.well_path().at(s.string().depth_m).tangent[2],
         ),
     );
     g.bond(bit_w, bit_node);
@@ -196,7 +195,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     // point moves it, the block speed less the ROP while it is free.
     let hook = g.zero("hook");
     g.bond(ax_nodes[0], hook);
-    h.derrick = g.spring("derrick spring", s.rig.derrick_stiffness_n_m);
+    h.derrick = g.spring("derrick spring", s.rig().derrick_stiffness_n_m);
     g.bond(hook, h.derrick);
     let layer = Signal::External(external::LAYER);
 
@@ -220,7 +219,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         tor_nodes.push(node);
     }
     let bit_tnode = g.one("torsional node [bit]");
-    let jb = g.inertia("inertia [bit]", s.bit.inertia());
+    let jb = g.inertia("inertia [bit]", s.bit().inertia());
     g.bond(bit_tnode, jb);
     h.torsional_inertia.push(jb);
     tor_nodes.push(bit_tnode);
@@ -251,7 +250,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     // A speed source in series with a spring and a damper in parallel on the table: the
     // STRS's virtual elements, or the stiff coupling through which a recorded speed is
     // imposed (the spring's wind-up is the source's angle less the table's).
-    let speed_source = match s.drive.plant() {
+    let speed_source = match s.drive().plant() {
         crate::drives::Plant::SpeedSource { stiffness, damping } => Some((
             stiffness,
             damping,
@@ -367,7 +366,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     h.contact = g.add(
         "rock stiffness",
         Kind::C(CLaw::Unilateral {
-            stiffness: s.rock.contact_stiffness_n_m,
+            stiffness: s.rock().contact_stiffness_n_m,
         }),
     );
     g.bond(contact_1, h.contact);
@@ -381,14 +380,14 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
                         .map(|l| l.rock.contact_damping_n_s_m)
                         .collect(),
                 ),
-                stiffness: s.rock.contact_stiffness_n_m,
+                stiffness: s.rock().contact_stiffness_n_m,
             },
             vec![Signal::State(h.contact), layer],
         )),
     );
     g.bond(contact_1, cd);
 
-    let bit_mud = g.damper("mud torque [bit]", s.bit.mud_torque_n_m_s);
+    let bit_mud = g.damper("mud torque [bit]", s.bit().mud_torque_n_m_s);
     h.bit_mud_bond = g.bond(bit_tnode, bit_mud);
     let wob = Signal::Effort(h.contact_bond);
     let br = Layered(layers.iter().map(|l| l.bit_rock).collect());
@@ -427,7 +426,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
     // (SPEC §2); the face's own advance, which follows the bit's axial vibration, is a
     // state: its offset from the frame. The face yields under the contact spring's force.
     if layers.iter().any(|l| l.bit_rock.blades().is_some()) {
-        let k_c = s.rock.contact_stiffness_n_m;
+        let k_c = s.rock().contact_stiffness_n_m;
         let offset = g.add(
             "rock face offset",
             Kind::Integrator(Signal::Flow(surface_bond)),
@@ -494,10 +493,10 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         Kind::Integrator(Signal::External(external::AUTODRILLER_RATE)),
     );
     let filters = s
-        .schedule
+        .schedule()
         .iter()
         .filter_map(|e| e.drive.as_ref())
-        .chain([&s.drive])
+        .chain([s.drive()])
         .map(|d| d.filter_states())
         .max()
         .unwrap_or(0)
@@ -532,7 +531,7 @@ fn wall_contact(
     ax_nodes: &[ElemId],
     tor_nodes: &[ElemId],
 ) {
-    let well = &p.well;
+    let well = p.well();
     for (i, seg) in p.segments().iter().enumerate() {
         if !seg.section.in_hole() {
             continue;

@@ -1,7 +1,7 @@
 //! Lumped segments of the string (SPEC §1): per-segment mass, inertia, stiffness,
 //! Kelvin–Voigt damping and mud coefficients (App. B).
 
-use crate::scenario::Scenario;
+use crate::scenario::{Material, Mud, StringSpec, Well};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -71,12 +71,17 @@ impl Segment {
 
 /// The string as lumped segments, top to bottom: each section of
 /// [`crate::scenario::StringSpec::sections`] cut into its segment count.
-pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
-    let m = &s.material;
+pub(crate) fn segments(
+    string: &StringSpec,
+    material: &Material,
+    well: &Well,
+    mud: &Mud,
+) -> Vec<Segment> {
+    let m = material;
     let mut out = vec![];
     let mut top = 0.0;
-    let kelly = s.string.kelly.length_m;
-    for sec in s.string.sections(m) {
+    let kelly = string.kelly.length_m;
+    for sec in string.sections(material) {
         let kind = sec.kind;
         let (length, od, id, n) = (
             sec.length_m,
@@ -89,7 +94,7 @@ pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
             sec.shear_modulus_pa,
             sec.density_kg_m3,
         );
-        let buoyancy = 1.0 - s.mud.density_kg_m3 / rho;
+        let buoyancy = 1.0 - mud.density_kg_m3 / rho;
         let (ro, ri) = (0.5 * od, 0.5 * id);
         let area = PI / 4.0 * (od * od - id * id);
         let jp = PI / 32.0 * (od.powi(4) - id.powi(4));
@@ -103,13 +108,12 @@ pub(crate) fn segments(s: &Scenario) -> Vec<Segment> {
             // The hole around the segment's middle (measured depth from the rotary table).
             let rw = 0.5
                 * if kind.in_hole() {
-                    s.well.hole_at(top - kelly + 0.5 * dx).diameter_m
+                    well.hole_at(top - kelly + 0.5 * dx).diameter_m
                 } else {
-                    s.well.wellbore_diameter_m
+                    well.wellbore_diameter_m
                 };
             let mass = rho * area * dx;
-            let g = s.well.gravity_m_s2;
-            let mud = &s.mud;
+            let g = well.gravity_m_s2;
             out.push(Segment {
                 section: kind,
                 section_name: sec.name.clone(),

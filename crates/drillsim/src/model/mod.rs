@@ -15,7 +15,7 @@ pub use build::Handles;
 use equilibrium::{Equation, Unknown};
 use geometry::Segment;
 use laws::{external, DrillLaw};
-pub use params::Params;
+pub use params::{MotorLimits, Params};
 
 /// Indices of the states the simulation reads directly.
 #[derive(Clone, Copy, Debug)]
@@ -312,11 +312,6 @@ impl Drillstring {
         &self.data.params
     }
 
-    /// The scenario the model was built from.
-    pub fn scenario(&self) -> &Scenario {
-        self.data.params.scenario()
-    }
-
     /// The lumped segments, top to bottom.
     pub fn segments(&self) -> &[Segment] {
         self.data.params.segments()
@@ -387,11 +382,11 @@ impl Drillstring {
 
     /// Initial state of the scenario (SPEC §7), solved from the graph's equilibrium equations.
     pub fn initial_state(&self) -> Result<InitialState, ModelError> {
-        let s = self.scenario();
+        let s = self.params();
         self.equilibrium(
-            s.initial.state,
-            s.operation.rotary_speed_rad_s,
-            s.operation.wob_n,
+            s.initial().state,
+            s.operation().rotary_speed_rad_s,
+            s.operation().wob_n,
         )
     }
 
@@ -410,11 +405,11 @@ impl Drillstring {
         omega_d: f64,
         wob: f64,
     ) -> Result<InitialState, ModelError> {
-        let s = self.scenario();
+        let s = self.params();
         let n = self.n_states();
         let mut x = vec![0.0; n];
         let mut u = vec![0.0; external::COUNT];
-        u[external::FLOW] = s.mud.flow_mean_m3_s;
+        u[external::FLOW] = s.mud().flow_mean_m3_s;
         let steady = kind == InitialKind::Steady;
         let on_bottom = kind != InitialKind::OffBottom;
         let omega = if steady { omega_d } else { 0.0 };
@@ -484,7 +479,7 @@ impl Drillstring {
                     .data
                     .idx
                     .flux
-                    .map_or(0.0, |f| x[f] / s.motor.inductance_h),
+                    .map_or(0.0, |f| x[f] / s.motor().inductance_h),
                 strs_wind_up_rad: self.data.idx.strs_spring.map_or(0.0, |k| x[k]),
                 twist_rad: h.torsional_spring.iter().map(|&c| x[st(c)]).sum(),
                 tob_n_m: self.data.plan.read(self.data.probes.tob, &ws),
@@ -522,7 +517,7 @@ impl Drillstring {
         equations: &mut Vec<Equation>,
         scale: &mut Vec<f64>,
     ) {
-        let s = self.scenario();
+        let s = self.params();
         let h = &self.data.handles;
         let st = |e| self.data.plan.state_index(e).unwrap();
         for &c in h.axial_spring.iter().chain([&h.derrick]) {
@@ -533,12 +528,12 @@ impl Drillstring {
             equations.push(Equation::Stationary(st(m)));
         }
         if let Some(wob) = on_bottom {
-            x[self.data.idx.contact] = wob / s.rock.contact_stiffness_n_m;
+            x[self.data.idx.contact] = wob / s.rock().contact_stiffness_n_m;
             unknowns.push(Unknown::State(self.data.idx.contact));
             scale.push(1e-3);
             equations.push(Equation::Equals(self.data.probes.wob, wob));
         } else {
-            x[self.data.idx.contact] = -s.initial.off_bottom_m;
+            x[self.data.idx.contact] = -s.initial().off_bottom_m;
         }
     }
 
@@ -547,7 +542,7 @@ impl Drillstring {
     pub fn off_bottom_hook_load(&self) -> Result<f64, ModelError> {
         let mut x = vec![0.0; self.n_states()];
         let mut u = vec![0.0; external::COUNT];
-        u[external::FLOW] = self.scenario().mud.flow_mean_m3_s;
+        u[external::FLOW] = self.params().mud().flow_mean_m3_s;
         u[external::STICK] = 1.0;
         let (mut unknowns, mut equations, mut scale) = (vec![], vec![], vec![]);
         self.axial_equilibrium_equations(None, &mut x, &mut unknowns, &mut equations, &mut scale);
@@ -559,40 +554,40 @@ impl Drillstring {
             &equations,
             &scale,
         )?;
-        Ok(self.scenario().rig.derrick_stiffness_n_m * x[self.data.idx.derrick])
+        Ok(self.params().rig().derrick_stiffness_n_m * x[self.data.idx.derrick])
     }
 
     /// Static stiffness from the hook to the rock, k_s: derrick, every axial segment and the
     /// contact in series. Lowering the hook by Δh on bottom raises the static WOB by k_s Δh
     /// (weights and the drag of the mud at rest do not depend on position).
     pub fn hook_stiffness(&self) -> f64 {
-        let s = self.scenario();
-        let compliance: f64 = 1.0 / s.rig.derrick_stiffness_n_m
+        let s = self.params();
+        let compliance: f64 = 1.0 / s.rig().derrick_stiffness_n_m
             + self
                 .segments()
                 .iter()
                 .map(|g| 1.0 / g.axial_stiffness_n_m)
                 .sum::<f64>()
-            + 1.0 / s.rock.contact_stiffness_n_m;
+            + 1.0 / s.rock().contact_stiffness_n_m;
         1.0 / compliance
     }
 
     /// Hook position (relative to the hole bottom, from its start) at which the static WOB
     /// is zero: W_static(h) = k_s (h − h_0) on bottom.
     pub fn hook_position_at_zero_wob(&self) -> f64 {
-        let s = self.scenario();
-        if s.initial.state == InitialKind::OffBottom {
-            s.initial.off_bottom_m
+        let s = self.params();
+        if s.initial().state == InitialKind::OffBottom {
+            s.initial().off_bottom_m
         } else {
-            -s.operation.wob_n / self.hook_stiffness()
+            -s.operation().wob_n / self.hook_stiffness()
         }
     }
 
     /// Nominal magnitude of each state, for the integrator's absolute tolerance.
     pub fn nominal_scales(&self) -> Vec<f64> {
-        let s = self.scenario();
-        let omega = s.operation.rotary_speed_rad_s.max(1.0);
-        let force = s.operation.wob_n.max(1e4);
+        let s = self.params();
+        let omega = s.operation().rotary_speed_rad_s.max(1.0);
+        let force = s.operation().wob_n.max(1e4);
         let torque = 5e3;
         let mut scale = vec![1.0; self.n_states()];
         for (i, si) in scale.iter_mut().enumerate() {
@@ -602,7 +597,7 @@ impl Drillstring {
                     if self.data.handles.axial_mass.contains(&e) {
                         inertia * 0.1
                     } else if Some(e) == self.data.handles.motor_inductance {
-                        inertia * torque / (s.motor.gear_ratio * s.motor.torque_constant_n_m_a)
+                        inertia * torque / (s.motor().gear_ratio * s.motor().torque_constant_n_m_a)
                     } else {
                         inertia * omega
                     }

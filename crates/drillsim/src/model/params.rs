@@ -3,18 +3,82 @@
 //!
 //! This is the only way into the model: [`super::Drillstring`], the drives' designs and
 //! the observer take a [`Params`], and a `Params` exists only for a scenario without
-//! problems. Its fields are private, so it cannot be changed after validation; change
-//! the [`Scenario`] and validate again.
+//! problems. Its fields are private, so it cannot be changed after validation: a changed
+//! set is made by [`Params::changed`], which validates again.
+//!
+//! Below the front ends the library reads parameters only through a `Params`: each
+//! section by its accessor (the validated section), and what a section encodes for the
+//! file's sake decoded here once ([`MotorLimits`], [`Params::observer_inputs`]). The
+//! scenario itself ([`Params::scenario`]) is for the front ends, which write it back out.
 
 use super::geometry::{self, SectionKind, Segment};
 use super::{layers_of, Layer};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::drives::ChannelId;
+use crate::scenario::{self as file, Scenario, ScenarioError};
 
-/// A validated scenario and its derived quantities (read the scenario's fields through
-/// `Deref`).
+/// The motor's limits, decoded from the file's "0 means none".
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotorLimits {
+    /// Armature current limit (A), if any.
+    pub current_a: Option<f64>,
+    /// Armature voltage limit (V), if any.
+    pub voltage_v: Option<f64>,
+}
+
+/// Section accessors: the validated sections of the scenario, read-only.
+macro_rules! sections {
+    ($($(#[$doc:meta])* $name:ident: $ty:ty;)*) => {
+        impl Params {
+            $(
+                $(#[$doc])*
+                #[inline]
+                pub fn $name(&self) -> &$ty {
+                    &self.scenario.$name
+                }
+            )*
+        }
+    };
+}
+
+sections! {
+    /// The string's sections and segment counts.
+    string: file::StringSpec;
+    /// The string's default material.
+    material: file::Material;
+    /// The well: gravity, survey, hole sections.
+    well: file::Well;
+    /// The rig: derrick, swivel.
+    rig: file::Rig;
+    /// The bit.
+    bit: file::Bit;
+    /// The rock, its law and its layers.
+    rock: file::Rock;
+    /// The mud.
+    mud: file::Mud;
+    /// The top-drive motor (its limits decoded: [`Params::motor_limits`]).
+    motor: file::Motor;
+    /// The operating point.
+    operation: file::Operation;
+    /// The top drive's controller.
+    drive: file::DriveSpec;
+    /// What the drive measures.
+    measurement: file::Measurement;
+    /// The initial state.
+    initial: file::Initial;
+    /// Integration and output.
+    simulation: file::Simulation;
+    /// The autodriller.
+    autodriller: file::Autodriller;
+    /// The observer (its inputs decoded: [`Params::observer_inputs`]).
+    observer: file::ObserverSpec;
+}
+
+/// A validated scenario and its derived quantities (each section through its accessor).
 #[derive(Clone, Debug)]
 pub struct Params {
     scenario: Scenario,
+    motor_limits: MotorLimits,
+    observer_inputs: Vec<ChannelId>,
     segments: Vec<Segment>,
     layers: Vec<Layer>,
     top_node_inertia_kg_m2: f64,
@@ -28,7 +92,12 @@ impl Params {
     /// ([`ScenarioError::Problems`] when there is more than one).
     pub fn new(scenario: Scenario) -> Result<Self, ScenarioError> {
         crate::scenario::validate(&scenario)?;
-        let segments = geometry::segments(&scenario);
+        let segments = geometry::segments(
+            &scenario.string,
+            &scenario.material,
+            &scenario.well,
+            &scenario.mud,
+        );
         let layers = layers_of(&scenario)?;
         let well_path = scenario.well.path()?;
         let drive = scenario.motor.drive_inertia();
@@ -39,8 +108,21 @@ impl Params {
             .map(|g| g.inertia_kg_m2)
             .sum::<f64>()
             + drive;
+        let motor_limits = MotorLimits {
+            current_a: Some(scenario.motor.current_limit_a).filter(|&a| a > 0.0),
+            voltage_v: Some(scenario.motor.voltage_limit_v).filter(|&v| v > 0.0),
+        };
+        // Validation checked every name against the channel list.
+        let observer_inputs = scenario
+            .observer
+            .inputs
+            .iter()
+            .filter_map(|name| ChannelId::from_name(name))
+            .collect();
         Ok(Params {
             scenario,
+            motor_limits,
+            observer_inputs,
             segments,
             layers,
             top_node_inertia_kg_m2,
@@ -49,9 +131,54 @@ impl Params {
         })
     }
 
-    /// The scenario as validated.
+    /// The scenario as validated: for the front ends, which write it out or show it. The
+    /// library reads the sections through their accessors.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
+    }
+
+    /// A changed parameter set: `edit` changes a copy of the scenario, which is validated
+    /// again (the derived quantities follow).
+    pub fn changed(&self, edit: impl FnOnce(&mut Scenario)) -> Result<Params, ScenarioError> {
+        let mut s = self.scenario.clone();
+        edit(&mut s);
+        Params::new(s)
+    }
+
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        &self.scenario.name
+    }
+
+    /// Set-point changes over time, in order of time.
+    pub fn schedule(&self) -> &[file::ScheduleEntry] {
+        &self.scenario.schedule
+    }
+
+    /// The motor's current and voltage limits.
+    pub fn motor_limits(&self) -> MotorLimits {
+        self.motor_limits
+    }
+
+    /// The autodriller's own WOB set point, if it has one (the file's 0 means the
+    /// operation's `wob_n`).
+    pub fn autodriller_wob_n(&self) -> Option<f64> {
+        Some(self.scenario.autodriller.wob_n).filter(|&w| w > 0.0)
+    }
+
+    /// The channels the observer reads, in the scenario's order.
+    pub fn observer_inputs(&self) -> &[ChannelId] {
+        &self.observer_inputs
+    }
+
+    /// Whether the observer's estimates feed a drive (the initial one or a scheduled one).
+    pub fn observer_feeds_drive(&self) -> bool {
+        self.scenario.observer_feeds_drive()
+    }
+
+    /// Whether the observer reads `channel`.
+    pub fn observer_reads(&self, channel: ChannelId) -> bool {
+        self.observer_inputs.contains(&channel)
     }
 
     /// The lumped segments, top (kelly) to bottom (last collar segment).
@@ -87,13 +214,6 @@ impl Params {
     /// kelly is one segment.
     pub fn surface_inertia_kg_m2(&self) -> f64 {
         self.surface_inertia_kg_m2
-    }
-}
-
-impl std::ops::Deref for Params {
-    type Target = Scenario;
-    fn deref(&self) -> &Scenario {
-        &self.scenario
     }
 }
 

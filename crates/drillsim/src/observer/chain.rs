@@ -106,21 +106,18 @@ fn couple(a: &mut Mat<f64>, speed: usize, spring: usize, springs: &[(f64, f64)],
 /// The observer's segments: the scenario's string with the observer's segment counts and
 /// its model scales.
 pub fn observer_segments(s: &Params) -> Vec<Segment> {
-    let mut o = s.scenario().clone();
-    o.string.kelly.segments = 1;
-    o.string.pipe.segments = s.observer.pipe_segments;
-    o.string.collar.segments = s.observer.collar_segments;
-    distribute_segments(
-        &mut o.string,
-        s.observer.pipe_segments,
-        s.observer.collar_segments,
-    );
-    let mut segs = segments(&o);
+    let o = s.observer();
+    let mut string = s.string().clone();
+    string.kelly.segments = 1;
+    string.pipe.segments = o.pipe_segments;
+    string.collar.segments = o.collar_segments;
+    distribute_segments(&mut string, o.pipe_segments, o.collar_segments);
+    let mut segs = segments(&string, s.material(), s.well(), s.mud());
     for g in &mut segs {
-        g.inertia_kg_m2 *= s.observer.inertia_scale;
-        g.mass_kg *= s.observer.inertia_scale;
-        g.torsional_stiffness_n_m_rad *= s.observer.stiffness_scale;
-        g.axial_stiffness_n_m *= s.observer.stiffness_scale;
+        g.inertia_kg_m2 *= s.observer().inertia_scale;
+        g.mass_kg *= s.observer().inertia_scale;
+        g.torsional_stiffness_n_m_rad *= s.observer().stiffness_scale;
+        g.axial_stiffness_n_m *= s.observer().stiffness_scale;
     }
     segs
 }
@@ -150,16 +147,16 @@ fn distribute_segments(st: &mut crate::scenario::StringSpec, pipe: u32, collar: 
 /// y = [table speed, current] and, with `surface_torque`, the kelly's torque.
 pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
     let segs = observer_segments(s);
-    let mo = &s.motor;
+    let mo = s.motor();
     let n = segs.len() + 1;
     let nz = 2 * n + 1;
     let (iw, it, ib) = (1, 1 + n, 2 * n);
     let mut inertia: Vec<f64> = segs.iter().map(|g| g.inertia_kg_m2).collect();
-    inertia[0] += mo.drive_inertia() * s.observer.inertia_scale;
-    inertia.push(s.bit.inertia() * s.observer.inertia_scale);
+    inertia[0] += mo.drive_inertia() * s.observer().inertia_scale;
+    inertia.push(s.bit().inertia() * s.observer().inertia_scale);
     let mut ground: Vec<f64> = segs.iter().map(|g| g.mud_torque).collect();
     ground[0] += mo.table_damping_n_m_s;
-    ground.push(s.bit.mud_torque_n_m_s);
+    ground.push(s.bit().mud_torque_n_m_s);
     let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
     let mut a = Mat::<f64>::zeros(nz, nz);
     a[(0, 0)] = -mo.resistance_ohm / mo.inductance_h;
@@ -185,7 +182,7 @@ pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
         c[(2, iw)] = segs[0].torsional_damping_n_m_s_rad;
         c[(2, iw + 1)] = -segs[0].torsional_damping_n_m_s_rad;
     }
-    let omega = s.operation.rotary_speed_rad_s.max(1.0);
+    let omega = s.operation().rotary_speed_rad_s.max(1.0);
     let torque = 1e4;
     let mut scale = vec![0.0; nz];
     let mut process = vec![0.0; nz];
@@ -201,7 +198,7 @@ pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
         process[it + k] = (1e-3 * omega).powi(2);
     }
     scale[ib] = torque;
-    process[ib] = s.observer.tob_rate(s.observer_feeds_drive()).powi(2);
+    process[ib] = s.observer().tob_rate(s.observer_feeds_drive()).powi(2);
     LinearModel {
         a,
         b,
@@ -231,10 +228,10 @@ pub fn axial(s: &Params) -> LinearModel {
     let n = segs.len() + 1;
     let nz = 2 * n + 2;
     let (iv, ie, id, ic, ir) = (0, n, 2 * n - 1, 2 * n, 2 * n + 1);
-    let q = s.mud.flow_mean_m3_s;
+    let q = s.mud().flow_mean_m3_s;
     let mut mass: Vec<f64> = segs.iter().map(|g| g.mass_kg).collect();
-    mass[0] += s.rig.swivel_mass_kg;
-    mass.push(s.bit.mass_kg * s.observer.inertia_scale);
+    mass[0] += s.rig().swivel_mass_kg;
+    mass.push(s.bit().mass_kg * s.observer().inertia_scale);
     let mut force = vec![0.0; n];
     let mut damping = vec![0.0; n];
     let mut pulse = vec![0.0; n];
@@ -255,10 +252,10 @@ pub fn axial(s: &Params) -> LinearModel {
             pulse[i] += 2.0 * g.bore_drag * vp / g.bore_area_m2;
         }
     }
-    force[0] += s.rig.swivel_mass_kg * s.well.gravity_m_s2;
-    let buoy = 1.0 - s.mud.density_kg_m3 / s.material.density_kg_m3;
-    force[n - 1] = s.bit.mass_kg * s.well.gravity_m_s2 * buoy;
-    let kd = s.rig.derrick_stiffness_n_m;
+    force[0] += s.rig().swivel_mass_kg * s.well().gravity_m_s2;
+    let buoy = 1.0 - s.mud().density_kg_m3 / s.material().density_kg_m3;
+    force[n - 1] = s.bit().mass_kg * s.well().gravity_m_s2 * buoy;
+    let kd = s.rig().derrick_stiffness_n_m;
     let mut a = Mat::<f64>::zeros(nz, nz);
     let mut b = Mat::<f64>::zeros(nz, 3);
     for i in 0..n {
@@ -275,7 +272,10 @@ pub fn axial(s: &Params) -> LinearModel {
     a[(id, iv)] = 1.0;
     b[(id, 2)] = -1.0;
     // The contact on the bit node: −k_c d − c_c (v_b − ṡ); ḋ = v_b − ṡ.
-    let (kc, cc) = (s.rock.contact_stiffness_n_m, s.rock.contact_damping_n_s_m);
+    let (kc, cc) = (
+        s.rock().contact_stiffness_n_m,
+        s.rock().contact_damping_n_s_m,
+    );
     let mb = mass[n - 1];
     a[(iv + n - 1, ic)] -= kc / mb;
     a[(iv + n - 1, iv + n - 1)] -= cc / mb;
@@ -284,7 +284,7 @@ pub fn axial(s: &Params) -> LinearModel {
     a[(ic, ir)] = -1.0;
     let mut c = Mat::<f64>::zeros(1, nz);
     c[(0, id)] = kd;
-    let wob = s.operation.wob_n.max(1e4);
+    let wob = s.operation().wob_n.max(1e4);
     let mut scale = vec![0.0; nz];
     let mut process = vec![0.0; nz];
     for i in 0..n {
@@ -300,7 +300,7 @@ pub fn axial(s: &Params) -> LinearModel {
     scale[ic] = wob / kc;
     process[ic] = 1e-12;
     scale[ir] = 0.01;
-    process[ir] = s.observer.surface_acceleration_m_s2.powi(2);
+    process[ir] = s.observer().surface_acceleration_m_s2.powi(2);
     LinearModel {
         a,
         b,

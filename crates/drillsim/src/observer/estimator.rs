@@ -50,19 +50,19 @@ pub struct FrictionEstimator {
 impl FrictionEstimator {
     /// An estimator starting from (`mu0`, `alpha`) that updates every `period` seconds.
     pub fn new(s: &Params, mu0: f64, alpha: f64, period: f64) -> Self {
-        let mut law = crate::model::yigit_christoforou_of(&s.rock, &s.bit);
+        let mut law = crate::model::yigit_christoforou_of(s.rock(), s.bit());
         law.mu0 = mu0;
         law.alpha = alpha;
         FrictionEstimator {
             law,
             prior: law,
-            enabled: s.observer.estimate_parameters,
-            forget: (-period / s.observer.memory_s).exp(),
+            enabled: s.observer().estimate_parameters,
+            forget: (-period / s.observer().memory_s).exp(),
             r: [[0.0; 2]; 2],
             f: [0.0; 2],
             theta: [mu0, mu0 * alpha],
-            min_speed: 2.0 * s.observer.stick_speed_rad_s,
-            max_speed: 3.0 * s.operation.rotary_speed_rad_s,
+            min_speed: 2.0 * s.observer().stick_speed_rad_s,
+            max_speed: 3.0 * s.operation().rotary_speed_rad_s,
         }
     }
 

@@ -29,6 +29,7 @@ pub mod predictor;
 pub mod wave;
 
 use crate::controllers::Measurements;
+use crate::drives::ChannelId;
 use crate::linalg::care::{self, CareError};
 use crate::model::Params;
 use chain::LinearModel;
@@ -265,9 +266,9 @@ fn assumed_noise(sigma: f64, floor: f64) -> f64 {
 impl Observer {
     /// Designs the observer of a validated scenario (its `[observer]` section).
     pub fn new(s: &Params) -> Result<Self, CareError> {
-        let o = &s.observer;
+        let o = s.observer();
         let period = 1.0 / o.rate_hz;
-        let surface_torque = o.inputs.iter().any(|i| i == "surface_torque");
+        let surface_torque = s.observer_reads(ChannelId::SurfaceTorque);
         let tm = chain::torsional(s, surface_torque);
         let am = chain::axial(s);
         let ms = &o.measurement;
@@ -298,15 +299,15 @@ impl Observer {
         let mu0_start = if o.initial_friction_mu0 > 0.0 {
             o.initial_friction_mu0
         } else {
-            s.rock.friction_mu0
+            s.rock().friction_mu0
         };
         let alpha_start = if o.initial_friction_alpha > 0.0 {
             o.initial_friction_alpha
         } else {
-            s.rock.friction_alpha
+            s.rock().friction_alpha
         };
         let kalman = (o.design == crate::scenario::ObserverDesign::Kalman).then(|| {
-            let mut law = crate::model::yigit_christoforou_of(&s.rock, &s.bit);
+            let mut law = crate::model::yigit_christoforou_of(s.rock(), s.bit());
             law.mu0 = mu0_start;
             law.alpha = alpha_start;
             kalman::KalmanFilter::new(&tm, &noise_t, law, o.stick_speed_rad_s, period)
@@ -327,16 +328,16 @@ impl Observer {
                 smoothing_s: o.lagged_smoothing_s,
                 rate_window_s: o.lagged_rate_window_s,
                 torque_sub: surface_torque,
-                torque_per_amp: s.motor.gear_ratio * s.motor.torque_constant_n_m_a,
-                derrick_stiffness: s.rig.derrick_stiffness_n_m,
-                pulsation: if s.mud.flow_mean_m3_s > 0.0 {
-                    (s.mud.flow_amplitude_m3_s, s.mud.flow_frequency_rad_s)
+                torque_per_amp: s.motor().gear_ratio * s.motor().torque_constant_n_m_a,
+                derrick_stiffness: s.rig().derrick_stiffness_n_m,
+                pulsation: if s.mud().flow_mean_m3_s > 0.0 {
+                    (s.mud().flow_amplitude_m3_s, s.mud().flow_frequency_rad_s)
                 } else {
                     (0.0, 0.0)
                 },
                 delays: (delay(&ms.table_speed), delay(&ms.hook_load)),
                 stick_speed: o.stick_speed_rad_s,
-                bounce_wob: o.bounce_lagged_wob_fraction * s.operation.wob_n,
+                bounce_wob: o.bounce_lagged_wob_fraction * s.operation().wob_n,
             },
             &tm,
             &am,
@@ -354,7 +355,7 @@ impl Observer {
             collar_nodes.iter().map(|&i| tm.ground[i]).sum(),
             reconstruction.pipe_impedance,
             period,
-            s.operation.rotary_speed_rad_s,
+            s.operation().rotary_speed_rad_s,
         );
         Ok(Observer {
             torsional,
@@ -367,12 +368,12 @@ impl Observer {
             surface_torque,
             period,
             next_update: 0.0,
-            q_mean: s.mud.flow_mean_m3_s,
-            q_amplitude: s.mud.flow_amplitude_m3_s,
-            q_omega: s.mud.flow_frequency_rad_s,
+            q_mean: s.mud().flow_mean_m3_s,
+            q_amplitude: s.mud().flow_amplitude_m3_s,
+            q_omega: s.mud().flow_frequency_rad_s,
             stick_speed: o.stick_speed_rad_s,
-            restart_speed: s.operation.rotary_speed_rad_s,
-            bounce_wob: o.bounce_wob_fraction * s.operation.wob_n,
+            restart_speed: s.operation().rotary_speed_rad_s,
+            bounce_wob: o.bounce_wob_fraction * s.operation().wob_n,
             estimates: Estimates {
                 friction_mu0: mu0,
                 friction_alpha: alpha,

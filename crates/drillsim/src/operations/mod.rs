@@ -116,7 +116,7 @@ pub struct AutodrillerLaw {
 impl AutodrillerLaw {
     /// The autodriller law of a model's `[autodriller]`.
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
-        let a = &model.scenario().autodriller;
+        let a = model.params().autodriller();
         let kp = 1.0 / (a.response_time_s * model.hook_stiffness());
         Ok(AutodrillerLaw {
             hook_stiffness_n_m: model.hook_stiffness(),
@@ -191,19 +191,19 @@ pub struct Operation {
 impl Operation {
     /// The set points of a model at the start, with its schedule.
     pub fn new(model: &Drillstring) -> Result<Self, ModelError> {
-        let s = model.scenario();
-        let omega_d = s.operation.rotary_speed_rad_s;
-        let from_rest = s.initial.state.from_rest();
-        let omega = if from_rest && s.initial.ramp_s > 0.0 {
-            Ramp::new(0.0, s.initial.ramp_s, 0.0, omega_d)
+        let s = model.params();
+        let omega_d = s.operation().rotary_speed_rad_s;
+        let from_rest = s.initial().state.from_rest();
+        let omega = if from_rest && s.initial().ramp_s > 0.0 {
+            Ramp::new(0.0, s.initial().ramp_s, 0.0, omega_d)
         } else {
             Ramp::constant(omega_d)
         };
         let mut breakpoints: Vec<f64> = vec![];
-        if from_rest && s.initial.ramp_s > 0.0 {
-            breakpoints.push(s.initial.ramp_s);
+        if from_rest && s.initial().ramp_s > 0.0 {
+            breakpoints.push(s.initial().ramp_s);
         }
-        for e in &s.schedule {
+        for e in s.schedule() {
             breakpoints.push(e.at_s);
             if e.ramp_s > 0.0 {
                 breakpoints.push(e.at_s + e.ramp_s);
@@ -211,29 +211,25 @@ impl Operation {
         }
         breakpoints.sort_by(f64::total_cmp);
         breakpoints.dedup();
-        let wob_set = if s.autodriller.wob_n > 0.0 {
-            s.autodriller.wob_n
-        } else {
-            s.operation.wob_n
-        };
+        let wob_set = s.autodriller_wob_n().unwrap_or(s.operation().wob_n);
         let autodriller = AutodrillerLaw::new(model)?;
         let mut op = Operation {
             omega,
-            flow: Ramp::constant(s.mud.flow_mean_m3_s),
+            flow: Ramp::constant(s.mud().flow_mean_m3_s),
             wob_set: Ramp::constant(wob_set),
-            hook: if s.autodriller.enabled {
+            hook: if s.autodriller().enabled {
                 Hook::Autodriller
             } else {
                 Hook::Hold(Ramp::constant(0.0))
             },
             layer: 0,
             autodriller,
-            schedule: s.schedule.clone(),
+            schedule: s.schedule().to_vec(),
             next_entry: 0,
             breakpoints,
             next_breakpoint: 0,
             layer_starts: model.layers().iter().map(|l| l.start).collect(),
-            start_depth_m: s.string.depth_m,
+            start_depth_m: s.string().depth_m,
             hook_stiffness: model.hook_stiffness(),
             hook_zero_wob: model.hook_position_at_zero_wob(),
         };

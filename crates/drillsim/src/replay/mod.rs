@@ -16,7 +16,7 @@
 //! table's equation n K i = T_s + J ω̇ + C ω; the block's speed from its position or, while
 //! drilling steadily, the rate of penetration.
 
-use crate::drives::Measurements;
+use crate::drives::{ChannelId, Measurements};
 use crate::model::Params;
 use crate::observer::{Estimates, Observer};
 use crate::record::resample::Resampler;
@@ -42,12 +42,18 @@ pub enum ReplayError {
     /// The observer's design failed.
     #[error("observer design")]
     Design(#[from] crate::linalg::care::CareError),
-    /// The record's clock cannot be followed.
-    #[error("{0}")]
-    Clock(String),
+    /// The record's clock cannot be followed: its times are so large that one observer
+    /// period does not change them in floating point.
+    #[error("time {t_s} s: one observer period ({period_s} s) does not change it in floating point; map the time column with its unit, or give times from the record's start")]
+    Clock {
+        /// The sample's time (s).
+        t_s: f64,
+        /// The observer's period (s).
+        period_s: f64,
+    },
     /// The scenario with the inputs a record implies does not validate.
-    #[error("the observer with the record's inputs: {0}")]
-    Derived(String),
+    #[error("the observer with the record's inputs")]
+    Derived(#[source] crate::scenario::ScenarioError),
     /// The window is not inside the record.
     #[error("window {start} … {end} s: {message}")]
     Window {
@@ -269,10 +275,10 @@ impl Replay {
     /// A replay of a record mapped by `mapping` through the observer of `params`, its
     /// metrics over `window`.
     pub fn new(params: &Params, mapping: &Mapping, window: Window) -> Result<Self, ReplayError> {
-        if !params.observer.enabled {
+        if !params.observer().enabled {
             return Err(ReplayError::NoObserver);
         }
-        let reads_torque = params.observer.inputs.iter().any(|i| i == "surface_torque");
+        let reads_torque = params.observer_reads(ChannelId::SurfaceTorque);
         let has = |c: R| mapping.has(c);
         if !has(R::TableSpeed) {
             return Err(ReplayError::Missing {
@@ -348,14 +354,19 @@ impl Replay {
                 .filter(|&c| has(c))
                 .map(R::index),
         );
-        let mo = &params.motor;
+        let mo = params.motor();
         // A surface torque without the current: the observer reads the torque (its lagged
         // reconstruction and predictor then use it directly, as with a torque sub), and the
         // current it also reads is the table equation's.
         let observer = if current == Source::TableEquation && !reads_torque {
-            let mut s = params.scenario().clone();
-            s.observer.inputs.push("surface_torque".into());
-            Observer::new(&Params::new(s).map_err(|e| ReplayError::Derived(e.to_string()))?)?
+            let with_torque = params
+                .changed(|s| {
+                    s.observer
+                        .inputs
+                        .push(ChannelId::SurfaceTorque.name().into())
+                })
+                .map_err(ReplayError::Derived)?;
+            Observer::new(&with_torque)?
         } else {
             Observer::new(params)?
         };
@@ -371,12 +382,12 @@ impl Replay {
                 k_n: mo.torque_constant_n_m_a * mo.gear_ratio,
                 table_inertia: mo.drive_inertia(),
                 table_damping: mo.table_damping_n_m_s,
-                derrick: params.rig.derrick_stiffness_n_m,
+                derrick: params.rig().derrick_stiffness_n_m,
             },
             prev: None,
             required,
             aged,
-            score: Accumulator::new(params.observer.stick_speed_rad_s),
+            score: Accumulator::new(params.observer().stick_speed_rad_s),
             window,
             samples: 0,
             restarts: 0,
@@ -403,10 +414,10 @@ impl Replay {
         self.last_t = s.t;
         let snap = 1e-6 * self.period;
         if s.t + self.period == s.t {
-            return Err(ReplayError::Clock(format!(
-                "time {} s: one observer period ({} s) does not change it in floating point; map the time column with its unit, or give times from the record's start",
-                s.t, self.period
-            )));
+            return Err(ReplayError::Clock {
+                t_s: s.t,
+                period_s: self.period,
+            });
         }
         // A gap in the record longer than MAX_GAP_S: the observer restarts at this sample
         // (held values across it would be fiction, and a clock jump of days would mean

@@ -127,27 +127,27 @@ pub struct Steer {
 impl Simulation {
     /// A simulation of `model` under `drive`, starting stuck or not.
     pub fn new(model: &Drillstring, drive: Drive, stuck: bool) -> Result<Self, ModelError> {
-        let s = model.scenario();
-        let bit_inertia = s.bit.inertia();
-        let window = s.simulation.duration_s - s.simulation.metrics_window_s;
+        let s = model.params();
+        let bit_inertia = s.bit().inertia();
+        let window = s.simulation().duration_s - s.simulation().metrics_window_s;
         let mut u = [0.0; external::COUNT];
         u[external::PROFILE] = 1.0;
-        u[external::FLOW] = s.mud.flow_mean_m3_s;
+        u[external::FLOW] = s.mud().flow_mean_m3_s;
         let reads_middle = drive.reads_middle();
         let mut acc = MetricsAccumulator::new(window.max(0.0));
-        acc.set_contact(s.initial.state != crate::scenario::InitialKind::OffBottom);
+        acc.set_contact(s.initial().state != crate::scenario::InitialKind::OffBottom);
         Ok(Simulation {
             model: model.clone(),
             ws: model.plan().workspace(),
             u,
             stuck,
             drive,
-            limits: if s.drive.uses_motor() {
-                Limits::of(&s.motor)
+            limits: if s.drive().uses_motor() {
+                Limits::of(s)
             } else {
                 Limits::none()
             },
-            scheduled_drives: vec![None; s.schedule.len()],
+            scheduled_drives: vec![None; s.schedule().len()],
             operation: Operation::new(model)?,
             stalled: false,
             mode_epoch: 0,
@@ -173,16 +173,16 @@ impl Simulation {
                     .collect()
             },
             bit_inertia,
-            inductance: s.motor.inductance_h,
-            drive_period: period(s.measurement.drive_rate_hz),
+            inductance: s.motor().inductance_h,
+            drive_period: period(s.measurement().drive_rate_hz),
             next_update: 0.0,
             held: None,
             custom: None,
             controller_failure: None,
-            channels: Channels::new(&s.measurement),
+            channels: Channels::new(s.measurement()),
             kelly: KellyProbe::new(model),
             middle: (reads_middle
-                || s.schedule
+                || s.schedule()
                     .iter()
                     .any(|e| e.drive.as_ref().is_some_and(|d| d.reads_middle())))
             .then(|| MiddleProbe::new(model)),
@@ -203,7 +203,7 @@ impl Simulation {
     /// run, not in it).
     pub fn prepare_schedule(&mut self, steady: &SteadyDrilling) -> Result<(), SimError> {
         self.steady = *steady;
-        for (k, e) in self.model.scenario().schedule.iter().enumerate() {
+        for (k, e) in self.model.params().schedule().iter().enumerate() {
             if let Some(spec) = &e.drive {
                 self.scheduled_drives[k] = Some(drive_of(&self.model, spec, steady)?);
             }
@@ -252,7 +252,7 @@ impl Simulation {
             table_angle: x[i.table_angle],
             table_speed: x[i.table_momentum] / self.top_inertia,
             surface_torque: self.surface_torque(x),
-            hook_load: self.model.scenario().rig.derrick_stiffness_n_m * x[i.derrick],
+            hook_load: self.model.params().rig().derrick_stiffness_n_m * x[i.derrick],
             bit_angle: x[i.bit_angle],
             bit_speed: x[i.bit_momentum] / self.bit_inertia,
             middle_angle,
@@ -417,7 +417,7 @@ impl Simulation {
         // The steady-cut rate at the contact spring's force, the frame's rate: the face then
         // starts in step with it (the live law at this evaluation has no history yet).
         let law = self.model.layers()[self.operation.layer].bit_rock;
-        let force = self.model.scenario().rock.contact_stiffness_n_m * x[idx.contact];
+        let force = self.model.params().rock().contact_stiffness_n_m * x[idx.contact];
         let rop = law.with_cut(0.0, 0.0, 0.0).rop(force.max(0.0), speed);
         let depth = self.face_depth(x);
         self.cut_history = Some(CutHistory::new(
@@ -434,11 +434,11 @@ impl Simulation {
     pub fn start_observer(&mut self, mut observer: Observer, t: f64, x: &[f64]) {
         self.evaluate(t, x);
         let m = observer.channels.view(self.measure(t, x));
-        let mo = &self.model.scenario().motor;
+        let mo = &self.model.params().motor();
         observer.start(
             &m,
             mo.gear_ratio * mo.torque_constant_n_m_a,
-            self.model.scenario().rig.derrick_stiffness_n_m,
+            self.model.params().rig().derrick_stiffness_n_m,
         );
         self.observer = Some(observer);
         let block = self.block_speed();
@@ -559,8 +559,8 @@ impl Simulation {
             if let Some(drive) = self.scheduled_drives[k].clone() {
                 let m = self.measure(t, x);
                 let inp = self.drive_input(t, x);
-                let torque = md.scenario().motor.gear_ratio
-                    * md.scenario().motor.torque_constant_n_m_a
+                let torque = md.params().motor().gear_ratio
+                    * md.params().motor().torque_constant_n_m_a
                     * m.current;
                 x[md.idx().reference_angle] = drive.initial_reference(&m, &inp, torque);
                 set_filters(x, &md, drive.initial_filters(&m));
@@ -628,7 +628,7 @@ impl HybridSystem for Simulation {
         let r = &md.layers()[self.operation.layer].rock;
         let q = x[md.idx().contact];
         let ddot = md.plan().read(md.probes().penetration_rate, &self.ws);
-        let kq = md.scenario().rock.contact_stiffness_n_m * q;
+        let kq = md.params().rock().contact_stiffness_n_m * q;
         g[EV_CONTACT] = kq.min(kq + r.contact_damping_n_s_m * ddot);
         // The drive's switch-on time, located like any other event.
         g[EV_SWITCH] = self.drive.switch_time().map_or(1.0, |ts| ts - t);
@@ -652,7 +652,7 @@ impl HybridSystem for Simulation {
         };
         let w = self.bit_speed(x);
         let br = self.bit_rock(x);
-        g[EV_CUT] = br.advance_switch(md.scenario().rock.contact_stiffness_n_m * q, w);
+        g[EV_CUT] = br.advance_switch(md.params().rock().contact_stiffness_n_m * q, w);
         g[EV_STICK] = if self.stuck {
             br.stick_switch(self.wob(), 0.0, md.string_torque(&self.ws), true)
         } else if w.abs() > br.band(self.wob().max(0.0)) {
@@ -725,7 +725,7 @@ impl HybridSystem for Simulation {
             EV_LAYER => {
                 self.operation.layer += 1;
                 let layer = &self.model.layers()[self.operation.layer];
-                let depth = self.model.scenario().string.depth_m + self.face_depth(x);
+                let depth = self.model.params().string().depth_m + self.face_depth(x);
                 let detail = format!("{} at hole depth {depth:.3} m", layer.name);
                 self.log(t, EventKind::Layer, detail);
             }
@@ -844,7 +844,7 @@ impl HybridSystem for Simulation {
         // A continued run (`Stepper::advance_to`) starts its output at its start time,
         // which the last piece wrote already — or wrote a rounding before it (0.39999…
         // for 0.4): within a millionth of the output interval it is the same row.
-        let tol = 1e-6 * self.model.scenario().simulation.output_interval_s;
+        let tol = 1e-6 * self.model.params().simulation().output_interval_s;
         if self.rows.last().is_some_and(|r| t <= r[0] + tol) {
             return;
         }
@@ -858,7 +858,7 @@ impl HybridSystem for Simulation {
         let br = self.bit_rock(x);
         let tob = br.torque(wob, w, t_str, self.stuck);
         let idx = md.idx();
-        let hook_load = md.scenario().rig.derrick_stiffness_n_m * x[idx.derrick];
+        let hook_load = md.params().rig().derrick_stiffness_n_m * x[idx.derrick];
         use Column as C;
         let mut row = [0.0; NCOL];
         let mut set = |c: Column, v: f64| row[c.index()] = v;
@@ -884,7 +884,7 @@ impl HybridSystem for Simulation {
         set(C::DepthOfCutM, br.depth_of_cut(wob, w));
         set(
             C::BitAxialVelocityMS,
-            x[idx.bit_axial_momentum] / md.scenario().bit.mass_kg,
+            x[idx.bit_axial_momentum] / md.params().bit().mass_kg,
         );
         set(C::DrilledDepthM, self.face_depth(x));
         set(C::Stuck, if self.stuck { 1.0 } else { 0.0 });
@@ -1115,12 +1115,47 @@ pub enum SimError {
     #[error("drive or observer design")]
     /// A drive's or the observer's design failed.
     Design(#[from] crate::linalg::care::CareError),
-    #[error("controller: {0}")]
-    /// A controller of the user's failed.
-    Controller(String),
-    #[error("{0}")]
-    /// The run would need more steps than the integrator's limit: refused before it starts.
-    TooMuchWork(String),
+    #[error("controller: period_s() = {period_s}: must be a finite number of at least {MIN_CONTROLLER_PERIOD_S} s (a rate of at most 100 kHz): each update is a step of the integrator")]
+    /// A controller of the user's asks for updates faster than the integrator can take.
+    ControllerPeriod {
+        /// The period it asked for (s).
+        period_s: f64,
+    },
+    #[error("controller: drive.kind = {drive}: a controller commands the motor voltage; use a motor drive ({motor_kinds})")]
+    /// A controller of the user's was installed on a drive that does not act through the
+    /// motor.
+    ControllerNeedsMotor {
+        /// The scenario's drive.
+        drive: &'static str,
+        /// The drives that act through the motor.
+        motor_kinds: String,
+    },
+    #[error("simulation.method = \"{method}\": the model's fastest rate, {rate_1_s:.3e} 1/s, holds the explicit step below {max_step_s:.1e} s, so {duration_s} s simulated need at least {steps:.1e} steps, beyond the limit of {limit:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run")]
+    /// An explicit run would need more steps than the integrator's limit: refused before
+    /// it starts.
+    TooMuchWork {
+        /// The explicit method asked for.
+        method: &'static str,
+        /// The model's fastest rate (1/s).
+        rate_1_s: f64,
+        /// The largest stable step (s).
+        max_step_s: f64,
+        /// The run's simulated time (s).
+        duration_s: f64,
+        /// The steps it would need at least.
+        steps: f64,
+        /// The integrator's step limit.
+        limit: f64,
+    },
+    #[error("advance_to({requested_s} s) goes beyond simulation.duration_s = {duration_s} s: set a longer simulation.duration_s to run that far")]
+    /// The step API was asked to run past the scenario's end (its rows, schedule and
+    /// metrics window are the scenario's).
+    BeyondDuration {
+        /// The time asked for (s).
+        requested_s: f64,
+        /// The scenario's `simulation.duration_s`.
+        duration_s: f64,
+    },
 }
 
 #[cfg(test)]

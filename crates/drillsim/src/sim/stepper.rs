@@ -27,7 +27,7 @@ fn choose_method(
     f: impl FnMut(&[f64], &mut [f64]),
 ) -> Result<solver::Method, SimError> {
     use solver::Method;
-    let sim = &model.scenario().simulation;
+    let sim = model.params().simulation();
     let n = model.n_states();
     let candidate = sim.method.resolve(n);
     let Some(interval) = candidate.stability_interval() else {
@@ -45,14 +45,14 @@ fn choose_method(
     match solver::jacobian::rate_above(x, scales, limit, f) {
         None => Ok(candidate),
         Some(_) if sim.method == Method::Auto => Ok(Method::Ros34pw2),
-        Some(rate) => Err(SimError::TooMuchWork(format!(
-            "simulation.method = \"{}\": the model's fastest rate, {rate:.3e} 1/s, holds the explicit step below {:.1e} s, so {} s simulated need at least {:.1e} steps, beyond the limit of {:.0e}: use method = \"auto\" or \"ros34pw2\" (docs/solver.md), or shorten the run",
-            candidate.name(),
-            interval / rate,
-            sim.duration_s,
-            sim.duration_s * rate / interval,
-            solver::MAX_RUN_STEPS as f64
-        ))),
+        Some(rate) => Err(SimError::TooMuchWork {
+            method: candidate.name(),
+            rate_1_s: rate,
+            max_step_s: interval / rate,
+            duration_s: sim.duration_s,
+            steps: sim.duration_s * rate / interval,
+            limit: solver::MAX_RUN_STEPS as f64,
+        }),
     }
 }
 
@@ -63,11 +63,11 @@ pub fn start_state(
     init: &crate::model::InitialState,
     drive: &Drive,
 ) -> Vec<f64> {
-    let s = model.scenario();
+    let s = model.params();
     let mut x = init.x.clone();
     x[model.idx().reference_angle] = drive.start_reference(x[model.idx().table_angle]);
     set_filters(&mut x, model, drive.start_filters());
-    if s.autodriller.enabled && s.initial.state == crate::scenario::InitialKind::Steady {
+    if s.autodriller().enabled && s.initial().state == crate::scenario::InitialKind::Steady {
         // Bumpless from steady drilling: the integral term holds the feed rate.
         x[model.idx().autodriller_integral] = init.steady.rop_m_s;
     }
@@ -90,7 +90,7 @@ pub(super) fn set_filters(
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
     let mut stepper = Stepper::new(model)?;
-    stepper.advance_to(model.scenario().simulation.duration_s, progress)?;
+    stepper.advance_to(model.params().simulation().duration_s, progress)?;
     Ok(stepper.finish())
 }
 
@@ -141,26 +141,26 @@ impl Stepper {
         if sim.operation.due_at_start() {
             sim.apply_schedule(0.0, &mut x);
         }
-        if s.observer.enabled {
+        if s.observer().enabled {
             sim.start_observer(Observer::new(s)?, 0.0, &x);
         }
         let scales = model.nominal_scales();
         let method = choose_method(model, &x, &scales, |x, dx| sim.rhs(0.0, x, dx))?;
         let opts = Options {
             method,
-            rtol: s.simulation.rtol,
-            atol: s.simulation.atol,
+            rtol: s.simulation().rtol,
+            atol: s.simulation().atol,
             abs_scale: scales,
             h0: 1e-5,
             h_max: s
-                .simulation
+                .simulation()
                 .max_step_s
                 .unwrap_or_else(|| method.default_max_step()),
             max_steps: solver::MAX_RUN_STEPS,
-            output_interval: s.simulation.output_interval_s,
+            output_interval: s.simulation().output_interval_s,
             // `auto` on BS3 watches its own step: a model that gets stiff under way (a
             // contact damper clipped at the start, say) switches to ROS34PW2.
-            switch_when_stiff: s.simulation.method == solver::Method::Auto,
+            switch_when_stiff: s.simulation().method == solver::Method::Auto,
         };
         Ok(Stepper {
             sim,
@@ -194,13 +194,14 @@ impl Stepper {
         if t <= self.t {
             return Ok(());
         }
-        let duration = self.sim.model.scenario().simulation.duration_s;
+        let duration = self.sim.model.params().simulation().duration_s;
         if t > duration * (1.0 + 1e-9) {
             // The rows, the schedule and the metrics window are the scenario's; a run past
             // its end would also grow its rows without bound.
-            return Err(SimError::TooMuchWork(format!(
-                "advance_to({t} s) goes beyond simulation.duration_s = {duration} s: set a longer simulation.duration_s to run that far"
-            )));
+            return Err(SimError::BeyondDuration {
+                requested_s: t,
+                duration_s: duration,
+            });
         }
         let start = std::time::Instant::now();
         let st = solver::integrate_with(
@@ -226,7 +227,7 @@ impl Stepper {
             self.stats.implicit_from_s.get_or_insert(at);
             // The rest of the run (the next calls of the step API) starts implicit.
             self.opts.method = solver::Method::Ros34pw2;
-            if self.sim.model.scenario().simulation.max_step_s.is_none() {
+            if self.sim.model.params().simulation().max_step_s.is_none() {
                 self.opts.h_max = solver::Method::Ros34pw2.default_max_step();
             }
         }
@@ -263,16 +264,13 @@ impl Stepper {
     ) -> Result<(), SimError> {
         let period = controller.period_s();
         if !(period.is_finite() && period >= MIN_CONTROLLER_PERIOD_S) {
-            return Err(SimError::Controller(format!(
-                "period_s() = {period}: must be a finite number of at least {MIN_CONTROLLER_PERIOD_S} s (a rate of at most 100 kHz): each update is a step of the integrator"
-            )));
+            return Err(SimError::ControllerPeriod { period_s: period });
         }
-        if !self.sim.model.scenario().drive.uses_motor() {
-            return Err(SimError::Controller(format!(
-                "drive.kind = {}: a controller commands the motor voltage; use a motor drive ({})",
-                self.sim.model.scenario().drive.name(),
-                crate::drives::DriveSpec::motor_kinds()
-            )));
+        if !self.sim.model.params().drive().uses_motor() {
+            return Err(SimError::ControllerNeedsMotor {
+                drive: self.sim.model.params().drive().name(),
+                motor_kinds: crate::drives::DriveSpec::motor_kinds(),
+            });
         }
         self.sim.custom = Some(controller);
         self.sim.drive_period = Some(period);
@@ -316,8 +314,8 @@ impl Stepper {
             metrics,
             solver: SolverReport {
                 method: self.opts.method.describe(),
-                rtol: s.simulation.rtol,
-                atol: s.simulation.atol,
+                rtol: s.simulation().rtol,
+                atol: s.simulation().atol,
                 states: model.n_states(),
                 steps: self.stats.steps,
                 rejected_steps: self.stats.rejected,

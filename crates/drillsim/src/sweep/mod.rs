@@ -628,7 +628,10 @@ pub fn run_case(
     };
     let mut failures = vec![];
     if criterion != SweepCriterion::Simulated {
-        match crate::analysis::stability::stability(params.scenario()) {
+        match crate::analysis::stability::stability_of(
+            &params,
+            crate::analysis::stability::SpectrumPath::Auto,
+        ) {
             Ok(r) => {
                 o.max_growth_rate_1_s = Some(r.max_growth_rate);
                 o.linear_stable = Some(r.stable && r.sampled.as_ref().is_none_or(|l| l.stable));

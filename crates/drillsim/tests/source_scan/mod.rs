@@ -282,6 +282,26 @@ fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
 /// every module is in the table and every name of the table is a module. The crate root
 /// (`lib.rs` or `main.rs`, and `crate::item` for an item of the root) is named by its file
 /// stem, `lib` or `main`. Returns the problems, one a line, each with its file and line.
+/// Each place under `src` (as "file:line", the path relative to `src`) whose code, comments
+/// and literals blanked, contains `needle`, except in the files `allowed` (relative paths).
+#[allow(dead_code)] // the library's layer test uses it, the CLI's does not
+pub fn occurrences(src: &Path, needle: &str, allowed: &[&str]) -> Vec<String> {
+    let mut out = vec![];
+    for f in rust_files(src) {
+        let rel = f.strip_prefix(src).expect("under src");
+        if allowed.iter().any(|a| rel == Path::new(a)) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).expect("a source file");
+        for (k, line) in code_only(&text).lines().enumerate() {
+            if line.contains(needle) {
+                out.push(format!("{}:{}", rel.display(), k + 1));
+            }
+        }
+    }
+    out
+}
+
 pub fn check(src: &Path, layers: &[&[&str]]) -> Vec<String> {
     let files = rust_files(src);
     let rel = |f: &Path| f.strip_prefix(src).expect("under src").to_path_buf();
