@@ -86,6 +86,102 @@ fn a_runs_record_replays_into_a_folder_and_follows_as_json_lines() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A scenario's `[record]` names the record and its mapping once: `replay` without a
+/// RECORD reads it (relative to the scenario's folder) and gives what the explicit command
+/// gives; the command line's record wins; a bad entry is refused by its field; no record
+/// anywhere is an error that says where to give one.
+#[test]
+fn the_scenarios_record_table_names_the_record() {
+    let dir = scratch("table");
+    let record = recorded_run(&dir);
+    let show = drillsim()
+        .args(["show", "fig10-observer"])
+        .output()
+        .unwrap();
+    assert!(show.status.success());
+    let base = String::from_utf8(show.stdout).unwrap();
+    let scenario = dir.join("with-record.toml");
+    // Relative to the scenario's folder; the own columns mapped by name, as a rig's would be.
+    let map = [
+        "time=time_s:s",
+        "table_speed=table_speed_rad_s:rad/s",
+        "current=current_a:A",
+        "voltage=voltage_v:V",
+        "hook_load=hook_load_n:N",
+        "block_speed=block_speed_m_s:m/s",
+        "bit_speed=bit_speed_rad_s:rad/s",
+    ];
+    let quoted: Vec<String> = map.iter().map(|m| format!("\"{m}\"")).collect();
+    std::fs::write(
+        &scenario,
+        format!(
+            "{base}\n[record]\nfile = \"run/record.csv\"\nmap = [{}]\n",
+            quoted.join(", ")
+        ),
+    )
+    .unwrap();
+    let score = |out: &Path| -> serde_json::Value {
+        let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["score"].clone()
+    };
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let o = drillsim()
+        .arg("replay")
+        .arg("--scenario")
+        .arg(&scenario)
+        .args(["--window", "6:12", "-q", "--out"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = drillsim()
+        .arg("replay")
+        .arg(&record)
+        .args(["--scenario", "fig10-observer", "--window", "6:12", "-q"])
+        .args(map.iter().flat_map(|m| ["--map", m]))
+        .arg("--out")
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(score(&a), score(&b));
+    assert!(score(&a)["bit_speed_rms_rad_s"].as_f64().unwrap() >= 0.0);
+
+    // The command line's record wins over the table's (here: a file that is not there).
+    let o = drillsim()
+        .arg("replay")
+        .arg(dir.join("missing.csv"))
+        .arg("--scenario")
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("missing.csv"), "{err}");
+
+    // A bad entry is refused by its field, before any file is read.
+    let o = drillsim()
+        .arg("replay")
+        .arg("--scenario")
+        .arg(&scenario)
+        .args(["--set", "record.map=[\"table_speed=X:furlongs\"]"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("record.map[0]"),
+        "{err}"
+    );
+
+    // No record on the command line nor in the scenario.
+    let o = replay(&["--scenario", "fig10-observer"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no record") && err.contains("[record]"),
+        "{err}"
+    );
+}
+
 #[test]
 fn a_followed_stream_that_stops_mid_line_is_not_misread() {
     let mut child = drillsim()

@@ -604,6 +604,12 @@ fn calibrate(
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| value_error(&e))?;
     let record = std::path::absolute(path).unwrap_or_else(|_| path.into());
+    // No mapping given: the scenario's `[record] map`.
+    let mapping = if mapping.is_empty() {
+        scenario.inner.record.map.clone()
+    } else {
+        mapping
+    };
     let window = match window {
         Some(w) => w,
         None => drillsim::calibrate::record_span(&record, &mapping).map_err(|e| value_error(&e))?,
@@ -648,7 +654,12 @@ fn replay_file(
     mapping: Vec<String>,
     window: Option<(f64, f64)>,
 ) -> PyResult<ReplayOut> {
-    let m = drillsim::record::Mapping::parse(&mapping).map_err(|e| value_error(&e))?;
+    let entries = if mapping.is_empty() {
+        &scenario.inner.record.map
+    } else {
+        &mapping
+    };
+    let m = drillsim::record::Mapping::parse(entries).map_err(|e| value_error(&e))?;
     let mut reader = drillsim::record::reader::open(std::path::Path::new(path), &m, None)
         .map_err(|e| value_error(&e))?;
     let m = reader.mapping().clone();

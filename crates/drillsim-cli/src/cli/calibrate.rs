@@ -21,11 +21,12 @@ pub struct CalibrateOptions {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// The record: a CSV file with a header row (a run with an observer writes one,
-    /// record.csv, read without --map).
+    /// record.csv, read without --map) [default: the scenario's `[record] file`].
     #[arg(long, value_name = "FILE")]
-    pub record: PathBuf,
+    pub record: Option<PathBuf>,
     /// Which column is which channel, as `replay --map`: CHANNEL=COLUMN:UNIT[:FILL],
-    /// repeatable. Without it: drillsim's own record columns.
+    /// repeatable; replaces the scenario's `[record] map`. Without either: drillsim's own
+    /// record columns.
     #[arg(long = "map", value_name = "CHANNEL=COLUMN:UNIT")]
     pub maps: Vec<String>,
     /// A field to fit and its bounds, FIELD:LO:HI, repeatable, e.g.
@@ -167,16 +168,17 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
             "--drive-from {other}: the channel that drives the model is table_speed or voltage"
         ),
     };
-    if super::record_parquet::is_parquet(&o.record) {
+    let (given, maps) = super::record_of(o.record.as_deref(), &o.maps, &scenario, "--record")?;
+    if super::record_parquet::is_parquet(&given) {
         anyhow::bail!(
             "--record {}: calibrate reads CSV records (the recorded drive streams the file at every run); convert the Parquet file to CSV",
-            o.record.display()
+            given.display()
         );
     }
-    if !o.record.is_file() {
-        anyhow::bail!("--record {}: no such file", o.record.display());
+    if !given.is_file() {
+        anyhow::bail!("--record {}: no such file", given.display());
     }
-    let record = std::path::absolute(&o.record).unwrap_or(o.record.clone());
+    let record = std::path::absolute(&given).unwrap_or(given.clone());
     let fit = o
         .fits
         .iter()
@@ -190,7 +192,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
     let mut setup = Setup {
         scenario: scenario.clone(),
         record,
-        map: o.maps.clone(),
+        map: maps,
         fit,
         matches,
         window: (0.0, 0.0),
@@ -318,14 +320,14 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
     calibrated.description = format!(
         "{} [calibrated to {}]",
         scenario.description,
-        o.record.display()
+        given.display()
     );
     let driven = problem
         .scenario_at(&c.values)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let report = Report {
         scenario: &scenario.name,
-        record: o.record.display().to_string(),
+        record: given.display().to_string(),
         window_s: setup.window,
         drive_from: drive_from.name(),
         smoothing_s: o.smoothing,
@@ -335,7 +337,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         channels,
         bit_speed,
     };
-    let header = scenario_header(&c, &o.record, setup.window);
+    let header = scenario_header(&c, &given, setup.window);
     traces.extend(bit.filter(|_| {
         !problem
             .series

@@ -77,6 +77,30 @@ impl ScenarioArgs {
 
 /// `text` as a safe folder name: ASCII letters, digits, `-` and `_` only (others become
 /// `-`), no leading or trailing `-`, at most 80 characters, `fallback` if nothing is left.
+/// The record a command reads and its mapping: the command line's where given, else the
+/// scenario's `[record]` (a `--map` replaces the whole `[record] map`). `what` names the
+/// argument in the error when neither gives a file.
+pub(crate) fn record_of(
+    given: Option<&std::path::Path>,
+    maps: &[String],
+    s: &drillsim::scenario::Scenario,
+    what: &str,
+) -> anyhow::Result<(PathBuf, Vec<String>)> {
+    let file = match given {
+        Some(p) => p.to_path_buf(),
+        None if !s.record.file.is_empty() => PathBuf::from(&s.record.file),
+        None => anyhow::bail!(
+            "no record: give {what}, or name one in the scenario's [record] table (file = \"log.csv\")"
+        ),
+    };
+    let maps = if maps.is_empty() {
+        s.record.map.clone()
+    } else {
+        maps.to_vec()
+    };
+    Ok((file, maps))
+}
+
 pub fn safe_name(text: &str, fallback: &str) -> String {
     let mut name: String = text
         .chars()
@@ -353,7 +377,8 @@ pub enum Command {
         /// The record: a CSV file with a header row, a Parquet file (.parquet), or - for
         /// standard input (--follow, CSV).
         /// A run with an observer writes one (record.csv), read without --map.
-        record: PathBuf,
+        /// [default: the scenario's `[record] file`]
+        record: Option<PathBuf>,
         /// The scenario whose string, drive and [observer] the record is replayed through
         /// (a file or a built-in name, e.g. fig10-observer); it must have an observer.
         #[arg(long, value_name = "SCENARIO")]
@@ -369,8 +394,8 @@ pub enum Command {
         /// time=COLUMN:UNIT names the time column (default: time, TIME, time_s or Time, in
         /// seconds; timestamps are read as such). Channels: table_speed, current, voltage,
         /// surface_torque, hook_load, wob, block_speed, block_position, rop, bit_speed,
-        /// bit_angle. FILL is hold (default) or linear. Without --map: drillsim's own record
-        /// columns (time_s, table_speed_rad_s, …).
+        /// bit_angle. FILL is hold (default) or linear. Replaces the scenario's `[record]
+        /// map`; without either: drillsim's own record columns (time_s, table_speed_rad_s, …).
         #[arg(long = "map", value_name = "CHANNEL=COLUMN:UNIT")]
         maps: Vec<String>,
         /// Metrics and scores over START:END (s, record time; either may be empty)

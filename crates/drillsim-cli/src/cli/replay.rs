@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 pub struct ReplayOptions {
-    pub record: PathBuf,
+    pub record: Option<PathBuf>,
     pub scenario: ScenarioArgs,
     pub maps: Vec<String>,
     pub window: Option<String>,
@@ -34,7 +34,8 @@ pub(super) fn parse_window(text: &str) -> anyhow::Result<Window> {
 pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
     let s = o.scenario.resolve()?;
     let model = Drillstring::new(&s)?;
-    let mapping = Mapping::parse(&o.maps)?;
+    let (record, maps) = super::record_of(o.record.as_deref(), &o.maps, &s, "RECORD")?;
+    let mapping = Mapping::parse(&maps)?;
     let window = o
         .window
         .as_deref()
@@ -46,7 +47,7 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
             anyhow::bail!("--idle-exit {v}: a number of seconds, 0 or more");
         }
     }
-    let stdin = o.record.as_os_str() == "-";
+    let stdin = record.as_os_str() == "-";
     let follow = o.follow.then(|| Follow {
         poll: Duration::from_millis(o.poll_ms.max(1)),
         idle_exit: o.idle_exit_s.map(Duration::from_secs_f64),
@@ -64,29 +65,28 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
         let reader = RecordReader::new("<stdin>".into(), source, &mapping, follow)?;
         return follow_stream(reader, &model, window);
     }
-    if !o.record.is_file() {
+    if !record.is_file() {
         anyhow::bail!(
             "record '{}': no such file (give a CSV file, or - for standard input with --follow)",
-            o.record.display()
+            record.display()
         );
     }
-    let reader = if super::record_parquet::is_parquet(&o.record) {
+    let reader = if super::record_parquet::is_parquet(&record) {
         if o.follow {
             anyhow::bail!("--follow reads a CSV stream; a Parquet file is replayed whole");
         }
         Records::Parquet(super::record_parquet::ParquetRecord::open(
-            &o.record, &mapping,
+            &record, &mapping,
         )?)
     } else {
-        let reader = reader::open(&o.record, &mapping, follow)?;
+        let reader = reader::open(&record, &mapping, follow)?;
         if o.follow {
             return follow_stream(reader, &model, window);
         }
         Records::Csv(reader)
     };
     let dir = o.out.clone().unwrap_or_else(|| {
-        let stem = o
-            .record
+        let stem = record
             .file_stem()
             .and_then(|n| n.to_str())
             .unwrap_or("record");
@@ -97,7 +97,7 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
     std::fs::create_dir_all(&dir)
         .map_err(|e| anyhow::anyhow!("cannot create output directory '{}': {e}", dir.display()))?;
     let guard = made.then(|| crate::output::atomic::FolderGuard::new(&dir));
-    let result = replay_into(reader, &model, window, &dir, &o.record, &s, o.quiet);
+    let result = replay_into(reader, &model, window, &dir, &record, &s, o.quiet);
     drop(guard);
     if result.is_err() && made {
         let _ = std::fs::remove_dir(&dir);

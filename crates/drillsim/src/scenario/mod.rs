@@ -569,9 +569,45 @@ pub struct Scenario {
     pub autodriller: Autodriller,
     /// The observer.
     pub observer: ObserverSpec,
+    /// The record this scenario is replayed through or calibrated to (`drillsim replay`,
+    /// `drillsim calibrate`), named once instead of on every command line.
+    #[serde(skip_serializing_if = "RecordSpec::is_empty")]
+    pub record: RecordSpec,
     /// Set-point changes over time, in order of time.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub schedule: Vec<ScheduleEntry>,
+}
+
+/// `[record]`: a rig's log and how its columns map to drillsim's channels, for the commands
+/// that read one (docs/recorded-data.md). Their command-line arguments win: a record given
+/// on the command line replaces `file`, any `--map` replaces the whole `map`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecordSpec {
+    /// The record: a CSV (or, for `replay`, Parquet) file; a relative path is relative to
+    /// the scenario file's folder. Empty: none (the command line names it).
+    pub file: String,
+    /// Its columns as drillsim's channels, `CHANNEL=COLUMN:UNIT[:FILL]` each, as
+    /// `drillsim replay --map` (`time=COLUMN:UNIT` names the time column). Empty:
+    /// drillsim's own record columns (`time_s`, `table_speed_rad_s`, …).
+    pub map: Vec<String>,
+}
+
+impl RecordSpec {
+    /// Neither a file nor a mapping.
+    pub fn is_empty(&self) -> bool {
+        self.file.is_empty() && self.map.is_empty()
+    }
+
+    fn resolve_paths(&mut self, dir: &Path) {
+        let p = Path::new(&self.file);
+        if !self.file.is_empty() && p.is_relative() {
+            // Absolute, as the survey file: the scenario as run still finds it.
+            let joined = dir.join(p);
+            let full = std::path::absolute(&joined).unwrap_or(joined);
+            self.file = full.display().to_string();
+        }
+    }
 }
 
 impl Default for Scenario {
@@ -594,6 +630,7 @@ impl Default for Scenario {
             simulation: Simulation::default(),
             autodriller: Autodriller::default(),
             observer: ObserverSpec::default(),
+            record: RecordSpec::default(),
             schedule: vec![],
         }
     }
@@ -687,6 +724,7 @@ impl Scenario {
         let mut s = Self::from_toml(&text, &name)?;
         if let Some(dir) = path.parent() {
             s.well.resolve_paths(dir);
+            s.record.resolve_paths(dir);
             // A recorded drive's record, as the survey file.
             s.drive.resolve_paths(dir);
             for e in &mut s.schedule {
@@ -970,6 +1008,13 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
     }
     let err = |message: String| message;
     let keys: Vec<&str> = path.split('.').collect();
+    // `[record]` is left out of the tree while empty; its fields are set all the same.
+    if keys[0] == "record" {
+        if let Some(t) = root.as_table_mut() {
+            t.entry("record")
+                .or_insert_with(|| toml::Value::try_from(RecordSpec::default()).expect("a table"));
+        }
+    }
     let mut node = root;
     // A field absent until set takes the value as given: an integer stays one (a
     // segment count), and a float field reads an integer as well.

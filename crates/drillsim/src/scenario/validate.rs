@@ -1151,6 +1151,7 @@ pub fn field_rules(s: &Scenario) -> Vec<(String, String)> {
 fn check(s: &Scenario) -> Checker {
     let mut c = Checker(vec![], vec![]);
     check_string(&mut c, s);
+    check_record(&mut c, &s.record);
     c.range("well.gravity_m_s2", s.well.gravity_m_s2, 0.1, 30.0);
     let path = check_well(&mut c, s);
     c.range(
@@ -1382,4 +1383,15 @@ fn check(s: &Scenario) -> Checker {
     }
     check_all_finite(&mut c, s);
     c
+}
+
+/// `[record]`: each mapping entry reads (a channel, a unit of its quantity), and no channel
+/// is mapped twice. The file is opened by the command that reads it, which names it.
+fn check_record(c: &mut Checker, r: &super::RecordSpec) {
+    let mut mapping = crate::record::Mapping::default();
+    for (k, entry) in r.map.iter().enumerate() {
+        if let Err(e) = mapping.add(entry) {
+            c.fail(&format!("record.map[{k}]"), entry, &e.message);
+        }
+    }
 }
