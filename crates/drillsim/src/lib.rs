@@ -40,6 +40,18 @@ pub mod solver;
 pub mod sweep;
 pub mod well;
 
+/// A scenario's file name `path` (a survey, a record) made absolute from the scenario file's
+/// folder `dir` when relative, so the scenario as run (`drillsim show`, summary.json) still
+/// finds it from another folder. An empty name stays empty.
+pub(crate) fn resolve_relative(dir: &std::path::Path, path: &mut String) {
+    let p = std::path::Path::new(path.as_str());
+    if !path.is_empty() && p.is_relative() {
+        let joined = dir.join(p);
+        let full = std::path::absolute(&joined).unwrap_or(joined);
+        *path = full.display().to_string();
+    }
+}
+
 /// An error and its sources, one after another (as the CLI prints them): library errors
 /// keep the field and the cause in their chain, not only in the top message.
 pub fn error_chain(e: &dyn std::error::Error) -> String {

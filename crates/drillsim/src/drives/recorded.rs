@@ -501,12 +501,7 @@ impl DriveKind for Recorded {
     }
 
     fn resolve_paths(&mut self, dir: &Path) {
-        let p = Path::new(&self.record);
-        if !self.record.is_empty() && p.is_relative() {
-            let joined = dir.join(p);
-            let full = std::path::absolute(&joined).unwrap_or(joined);
-            self.record = full.display().to_string();
-        }
+        crate::resolve_relative(dir, &mut self.record);
     }
 
     fn has_set_point(&self) -> bool {

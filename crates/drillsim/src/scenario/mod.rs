@@ -600,13 +600,7 @@ impl RecordSpec {
     }
 
     fn resolve_paths(&mut self, dir: &Path) {
-        let p = Path::new(&self.file);
-        if !self.file.is_empty() && p.is_relative() {
-            // Absolute, as the survey file: the scenario as run still finds it.
-            let joined = dir.join(p);
-            let full = std::path::absolute(&joined).unwrap_or(joined);
-            self.file = full.display().to_string();
-        }
+        crate::resolve_relative(dir, &mut self.file);
     }
 }
 

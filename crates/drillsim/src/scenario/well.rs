@@ -142,15 +142,8 @@ impl Well {
 
     /// Makes a relative `survey_file` relative to the scenario file's folder `dir`.
     pub(super) fn resolve_paths(&mut self, dir: &Path) {
-        if let Some(f) = &self.survey_file {
-            let p = Path::new(f);
-            if p.is_relative() {
-                // Absolute, so the scenario as run (`drillsim show`, summary.json) still
-                // finds it from another folder.
-                let joined = dir.join(p);
-                let full = std::path::absolute(&joined).unwrap_or(joined);
-                self.survey_file = Some(full.display().to_string());
-            }
+        if let Some(f) = &mut self.survey_file {
+            crate::resolve_relative(dir, f);
         }
     }
 }
