@@ -239,3 +239,46 @@ fn runs_that_could_not_finish_are_refused_or_switched() {
     );
     assert!(r.solver.steps < 100_000, "{} steps", r.solver.steps);
 }
+
+/// The integrator's state survives `advance_to`: a run in 200 calls takes about the steps
+/// of one (a restart at each call, from the first step of 10 µs, took a fifth more under
+/// ROS34PW2, whose steps reach 5 ms here) and agrees with it to the tolerance, explicit
+/// and implicit. Steady drilling at 60 rad/s, so that differences stay at that level.
+#[test]
+fn a_run_in_many_calls_takes_the_steps_of_one() {
+    for method in ["bs3", "ros34pw2"] {
+        let text = format!(
+            "[operation]\nrotary_speed_rad_s = 60.0\n[simulation]\nmethod = \"{method}\"\nduration_s = 20.0\nmetrics_window_s = 5.0\n"
+        );
+        let s = scenario(&text);
+        let m = Drillstring::new(&s).unwrap();
+        let whole = drillsim::sim::run(&m, |_| {}).unwrap();
+        let mut stepper = Stepper::new(&m).unwrap();
+        for k in 1..=200 {
+            stepper.advance_to(0.1 * k as f64, |_| {}).unwrap();
+            assert_eq!(
+                stepper.time(),
+                0.1 * k as f64,
+                "{method}: stops at its time"
+            );
+        }
+        let parts = stepper.finish();
+        let (a, b) = (whole.solver.steps as f64, parts.solver.steps as f64);
+        assert!(
+            (b / a - 1.0).abs() < 0.03,
+            "{method}: {b} steps in 200 calls against {a} in one"
+        );
+        assert_eq!(whole.rows.len(), parts.rows.len(), "{method}");
+        let w = column("bit_speed_rad_s");
+        let worst = whole
+            .rows
+            .iter()
+            .zip(&parts.rows)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[w] - b[w]).abs()))
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 5.0 * s.simulation.rtol * 60.0,
+            "{method}: time or bit speed differs by {worst}"
+        );
+    }
+}

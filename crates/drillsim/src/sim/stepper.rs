@@ -5,7 +5,7 @@ use super::{drive_for, observer_score, RunResult, SimError, Simulation, SolverRe
 use crate::controllers::{Drive, Measurements};
 use crate::model::{Drillstring, SteadyDrilling};
 use crate::observer::Observer;
-use crate::solver::{self, HybridSystem, Options, Stats};
+use crate::solver::{self, HybridSystem, Integrator, Options, Stats};
 
 /// The shortest period of a user's controller (s): each update stops the integrator, so a
 /// 1 GHz controller would make a 2 s run two billion steps. 100 kHz is far beyond any
@@ -96,9 +96,12 @@ pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, 
 
 /// A run in steps, for co-simulation: advance to a time, read the state and the
 /// measurements, change the speed set point or the drive's law, continue; then
-/// [`finish`](Self::finish) for the same [`RunResult`] as [`run`]. Each advance restarts
-/// the integrator at the current state (the step sequence, not the model, differs from one
-/// [`run`]).
+/// [`finish`](Self::finish) for the same [`RunResult`] as [`run`]. One
+/// [`solver::Integrator`] serves every advance: each stops exactly at its time and the next
+/// goes on with the step size, derivative and matrices the last left, so a run in many
+/// short advances takes about the steps of one [`run`] and agrees with it to the tolerance
+/// (its steps are cut at the stops). A change between advances (a set point, a controller)
+/// has the next take the derivative and the Jacobian anew.
 ///
 /// ```
 /// use drillsim::{model::Drillstring, scenario::Scenario, sim::Stepper};
@@ -119,8 +122,12 @@ pub struct Stepper {
     x: Vec<f64>,
     t: f64,
     opts: Options,
-    /// The implicit method's set-up, kept across `advance_to` calls.
+    /// The integration under way, kept across `advance_to` calls; None before the first
+    /// and after a failed one (the next then starts afresh from the last time reached).
+    integrator: Option<Integrator>,
+    /// The implicit method's set-up while there is no integrator.
     cache: solver::SolverCache,
+    /// The work of integrators given up after a failure, up to the failing call.
     stats: Stats,
     wall: std::time::Duration,
     steady: SteadyDrilling,
@@ -167,6 +174,7 @@ impl Stepper {
             x,
             t: 0.0,
             opts,
+            integrator: None,
             cache: solver::SolverCache::default(),
             stats: Stats::default(),
             wall: start.elapsed(),
@@ -203,33 +211,38 @@ impl Stepper {
             )));
         }
         let start = std::time::Instant::now();
-        let st = solver::integrate_with(
-            &mut self.sim,
-            self.t,
-            &mut self.x,
-            t,
-            &self.opts,
-            &mut self.cache,
-            progress,
-        )?;
+        let run = match &mut self.integrator {
+            Some(run) => run,
+            None => self.integrator.insert(Integrator::new(
+                &mut self.sim,
+                self.t,
+                &self.x,
+                &self.opts,
+                std::mem::take(&mut self.cache),
+            )),
+        };
+        let before = run.stats();
+        let outcome = run.advance_to(&mut self.sim, t, progress);
         self.wall += start.elapsed();
-        self.stats.steps += st.steps;
-        self.stats.rejected += st.rejected;
-        self.stats.rhs_evals += st.rhs_evals;
-        self.stats.events += st.events;
-        self.stats.jacobians += st.jacobians;
-        self.stats.reused_matrices += st.reused_matrices;
-        self.stats.factorizations += st.factorizations;
-        self.stats.linear_solves += st.linear_solves;
-        self.stats.bandwidth = st.bandwidth;
-        if let Some(at) = st.implicit_from_s {
-            self.stats.implicit_from_s.get_or_insert(at);
-            // The rest of the run (the next calls of the step API) starts implicit.
+        if let Err(e) = outcome {
+            // As before the integrator was kept: the failing call's work is not counted,
+            // and a next call starts afresh at the last time reached.
+            if let Some(run) = self.integrator.take() {
+                self.cache = run.into_cache();
+            }
+            accumulate(&mut self.stats, &before);
+            return Err(e.into());
+        }
+        if before.implicit_from_s.is_none() && run.stats().implicit_from_s.is_some() {
+            // The rest of the run steps implicitly, and a restart after a failure too;
+            // the implicit method's longer default step applies from the next call on.
             self.opts.method = solver::Method::Ros34pw2;
             if self.sim.model.scenario().simulation.max_step_s.is_none() {
                 self.opts.h_max = solver::Method::Ros34pw2.default_max_step();
+                run.set_max_step(self.opts.h_max);
             }
         }
+        self.x.copy_from_slice(run.state());
         self.t = t;
         Ok(())
     }
@@ -239,6 +252,14 @@ impl Stepper {
     pub fn set_rotary_speed(&mut self, omega: f64) {
         self.sim.operation.omega = crate::operations::Ramp::constant(omega);
         self.sim.held = None;
+        self.changed();
+    }
+
+    /// The caller changed the system: the integrator takes its derivative anew.
+    fn changed(&mut self) {
+        if let Some(run) = &mut self.integrator {
+            run.system_changed();
+        }
     }
 
     /// Watches the run from now on: `hook` receives each new row and the events so far, and
@@ -280,6 +301,7 @@ impl Stepper {
         self.sim.next_update = self.t;
         let x = self.x.clone();
         self.sim.update_drive(self.t, &x);
+        self.changed();
         Ok(())
     }
 
@@ -307,6 +329,10 @@ impl Stepper {
             )
         });
         let wall = self.wall.as_secs_f64();
+        let mut stats = self.stats;
+        if let Some(run) = &self.integrator {
+            accumulate(&mut stats, &run.stats());
+        }
         RunResult {
             rows: std::mem::take(&mut self.sim.rows),
             events: std::mem::take(&mut self.sim.events),
@@ -319,21 +345,39 @@ impl Stepper {
                 rtol: s.simulation.rtol,
                 atol: s.simulation.atol,
                 states: model.n_states(),
-                steps: self.stats.steps,
-                rejected_steps: self.stats.rejected,
-                rhs_evals: self.stats.rhs_evals,
-                events: self.stats.events,
-                jacobians: self.stats.jacobians,
-                reused_matrices: self.stats.reused_matrices,
-                implicit_from_s: self.stats.implicit_from_s,
-                factorizations: self.stats.factorizations,
-                linear_solves: self.stats.linear_solves,
-                bandwidth: self.stats.bandwidth,
+                steps: stats.steps,
+                rejected_steps: stats.rejected,
+                rhs_evals: stats.rhs_evals,
+                events: stats.events,
+                jacobians: stats.jacobians,
+                reused_matrices: stats.reused_matrices,
+                implicit_from_s: stats.implicit_from_s,
+                factorizations: stats.factorizations,
+                linear_solves: stats.linear_solves,
+                bandwidth: stats.bandwidth,
                 wall_s: wall,
                 simulated_s: self.t,
                 real_time_factor: self.t / wall.max(1e-9),
             },
             steady: self.steady,
         }
+    }
+}
+
+/// Adds the work of `part` to `total`.
+fn accumulate(total: &mut Stats, part: &Stats) {
+    total.steps += part.steps;
+    total.rejected += part.rejected;
+    total.rhs_evals += part.rhs_evals;
+    total.events += part.events;
+    total.jacobians += part.jacobians;
+    total.reused_matrices += part.reused_matrices;
+    total.factorizations += part.factorizations;
+    total.linear_solves += part.linear_solves;
+    if part.bandwidth != (0, 0) {
+        total.bandwidth = part.bandwidth;
+    }
+    if let Some(at) = part.implicit_from_s {
+        total.implicit_from_s.get_or_insert(at);
     }
 }

@@ -1,48 +1,12 @@
-//! The step loop shared by the methods: Dormand–Prince 5(4) and Bogacki–Shampine 3(2)
-//! (Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4–II.6 and the DOPRI5 code) and the
-//! Rosenbrock–W method ROS34PW2 (`rosw.rs`), with dense output, PI step control, and event
-//! location by the Illinois method on the dense output.
+//! The step loop shared by the methods, the [`Integrator`]: the explicit pairs
+//! Dormand–Prince 5(4) and Bogacki–Shampine 3(2) (`explicit.rs`) and the Rosenbrock–W method
+//! ROS34PW2 (`rosw.rs`), with dense output, PI step control, and event location by the
+//! Illinois method on the dense output.
 
+use super::explicit::{self, ExplicitTableau, Terms, BS3, DOPRI5, MAX_STAGES};
 use super::jacobian::{detect_pattern, BandJacobian};
 use super::rosw::{Implicit, Work};
 use super::{Crossing, HybridSystem};
-
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const A71: f64 = 35.0 / 384.0;
-const A73: f64 = 500.0 / 1113.0;
-const A74: f64 = 125.0 / 192.0;
-const A75: f64 = -2187.0 / 6784.0;
-const A76: f64 = 11.0 / 84.0;
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
-const D1: f64 = -12715105075.0 / 11282082432.0;
-const D3: f64 = 87487479700.0 / 32700410799.0;
-const D4: f64 = -10690763975.0 / 1880347072.0;
-const D5: f64 = 701980252875.0 / 199316789632.0;
-const D6: f64 = -1453857185.0 / 822651844.0;
-const D7: f64 = 69997945.0 / 29380423.0;
 
 /// The integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -280,6 +244,7 @@ pub enum SolveError {
     },
 }
 
+/// The dense output of the last step that needed one, on [t0, t0 + h].
 struct Dense {
     t0: f64,
     h: f64,
@@ -295,22 +260,6 @@ impl Dense {
         for i in 0..out.len() {
             out[i] = r1[i] + s * (r2[i] + s1 * (r3[i] + s * (r4[i] + s1 * r5[i])));
         }
-    }
-}
-
-/// out = y + h Σ a_j k_j. The slices are cut to one length first, so the loop runs
-/// without bounds checks.
-#[inline(always)]
-fn stage<const K: usize>(out: &mut [f64], y: &[f64], h: f64, ks: [&[f64]; K], a: [f64; K]) {
-    let n = out.len();
-    let y = &y[..n];
-    let ks = ks.map(|k| &k[..n]);
-    for i in 0..n {
-        let mut s = 0.0;
-        for j in 0..K {
-            s += a[j] * ks[j][i];
-        }
-        out[i] = y[i] + h * s;
     }
 }
 
@@ -335,17 +284,17 @@ pub fn integrate<S: HybridSystem>(
     )
 }
 
-/// What the implicit method keeps between calls of [`integrate_with`] on one system: the
-/// Jacobian's pattern, order, band and column groups, found once (n evaluations) instead
-/// of at every call — a step API advanced in short intervals would pay them each time.
+/// What the implicit method keeps between integrations of one system: the Jacobian's
+/// pattern, order, band and column groups, found once (n evaluations) instead of at every
+/// call of [`integrate_with`] or every [`Integrator`].
 #[derive(Default)]
 pub struct SolverCache {
-    implicit: Option<Implicit>,
+    implicit: Option<Box<Implicit>>,
 }
 
 /// [`integrate`], keeping the implicit method's set-up in `cache` for the next call on the
-/// same system. The Jacobian itself is taken afresh at each call's start (the caller may
-/// have changed the system in between).
+/// same system. Each call is a new [`Integrator`]: the first step, the derivative and the
+/// Jacobian are taken afresh (the caller may have changed the system in between).
 pub fn integrate_with<S: HybridSystem>(
     sys: &mut S,
     t0: f64,
@@ -353,359 +302,597 @@ pub fn integrate_with<S: HybridSystem>(
     t_end: f64,
     opts: &Options,
     cache: &mut SolverCache,
-    mut progress: impl FnMut(f64),
+    progress: impl FnMut(f64),
 ) -> Result<Stats, SolveError> {
-    let n = sys.dim();
-    let mut method = opts.method.resolve(n);
-    let ne = sys.n_events();
-    let mut st = Stats::default();
-    let z = || vec![0.0; n];
-    let (mut k1, mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) =
-        (z(), z(), z(), z(), z(), z(), z());
-    let (mut y, mut ynew, mut tmp) = (z(), z(), z());
-    let mut dense = Dense {
-        t0,
-        h: 1.0,
-        r: [z(), z(), z(), z(), z()],
-    };
-    let mut g_old = vec![0.0; ne];
-    let mut g_new = vec![0.0; ne];
-    let mut te_of = vec![0.0; ne];
-    let mut g_tmp = vec![0.0; ne];
-    let mut hit = vec![false; ne];
-    let atol: Vec<f64> = (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect();
-    let atol = &atol[..n];
-    let mut rosw = method == Method::Ros34pw2;
-    let mut errv = if rosw { z() } else { vec![] };
-    let mut work = Work::default();
-    let (mut beta, mut expo) = step_control(method);
-    y.copy_from_slice(x);
-    let mut t = t0;
-    sys.rhs(t, &y, &mut k1);
-    st.rhs_evals += 1;
-    let mut implicit = if rosw {
-        Some(start_implicit(cache, sys, t, &y, &k1, opts, &mut st))
-    } else {
-        None
-    };
-    let mut watch = WorkWatch::new(t);
-    sys.events(t, &y, &mut g_old, true);
-    sys.output(t, &y);
-    let mut n_out: u64 = 1;
-    let out_time = |k: u64| t0 + k as f64 * opts.output_interval;
-    let mut h = opts.h0.min(opts.h_max).max(1e-12);
-    let mut facold: f64 = 1e-4;
-    let mut rejected_last = false;
-    let mut last_progress = t;
-    let span = (t_end - t0).max(1e-300);
+    let mut run = Integrator::new(sys, t0, x, opts, std::mem::take(cache));
+    let outcome = run.advance_to(sys, t_end, progress);
+    if outcome.is_ok() {
+        x.copy_from_slice(run.state());
+    }
+    let stats = run.stats();
+    *cache = run.into_cache();
+    outcome.map(|()| stats)
+}
 
-    while t < t_end {
-        if st.steps >= opts.max_steps {
-            return Err(SolveError::TooManySteps { t, steps: st.steps });
-        }
-        let last = t + h >= t_end;
-        if last {
-            h = t_end - t;
-        }
-        h = h.min(opts.h_max);
-        // Stages.
-        let bs3 = method == Method::Bs3;
-        let mut singular = false;
-        if let Some(imp) = implicit.as_mut() {
-            singular = imp
-                .step(
-                    sys,
-                    t,
-                    &y,
-                    &k1,
-                    h,
-                    &opts.abs_scale,
-                    &mut ynew,
-                    &mut errv,
-                    &mut k7,
-                    &mut tmp,
-                    &mut work,
-                )
-                .is_err();
-        } else if bs3 {
-            stage(&mut tmp, &y, h, [&k1], [0.5]);
-            sys.rhs(t + 0.5 * h, &tmp, &mut k2);
-            stage(&mut tmp, &y, h, [&k2], [0.75]);
-            sys.rhs(t + 0.75 * h, &tmp, &mut k3);
-            stage(
-                &mut ynew,
-                &y,
-                h,
-                [&k1, &k2, &k3],
-                [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0],
-            );
-            sys.rhs(t + h, &ynew, &mut k7);
-            st.rhs_evals += 3;
-        } else {
-            stage(&mut tmp, &y, h, [&k1], [A21]);
-            sys.rhs(t + C2 * h, &tmp, &mut k2);
-            stage(&mut tmp, &y, h, [&k1, &k2], [A31, A32]);
-            sys.rhs(t + C3 * h, &tmp, &mut k3);
-            stage(&mut tmp, &y, h, [&k1, &k2, &k3], [A41, A42, A43]);
-            sys.rhs(t + C4 * h, &tmp, &mut k4);
-            stage(&mut tmp, &y, h, [&k1, &k2, &k3, &k4], [A51, A52, A53, A54]);
-            sys.rhs(t + C5 * h, &tmp, &mut k5);
-            stage(
-                &mut tmp,
-                &y,
-                h,
-                [&k1, &k2, &k3, &k4, &k5],
-                [A61, A62, A63, A64, A65],
-            );
-            sys.rhs(t + h, &tmp, &mut k6);
-            stage(
-                &mut ynew,
-                &y,
-                h,
-                [&k1, &k3, &k4, &k5, &k6],
-                [A71, A73, A74, A75, A76],
-            );
-            sys.rhs(t + h, &ynew, &mut k7);
-            st.rhs_evals += 6;
-        }
-        let hs = h;
-        let (ya, yb, k1s, k2s, k3s, k4s, k5s, k6s, k7s) = (
-            &y[..n],
-            &ynew[..n],
-            &k1[..n],
-            &k2[..n],
-            &k3[..n],
-            &k4[..n],
-            &k5[..n],
-            &k6[..n],
-            &k7[..n],
-        );
-        let errs = &errv[..];
-        let err_of = |i: usize| {
-            let e = if rosw {
-                errs[i]
-            } else if bs3 {
-                // b − b* of Bogacki–Shampine 3(2); k7 holds the FSAL stage f(t + h, y₁).
-                hs * (-5.0 / 72.0 * k1s[i] + 1.0 / 12.0 * k2s[i] + 1.0 / 9.0 * k3s[i]
-                    - 0.125 * k7s[i])
-            } else {
-                hs * (E1 * k1s[i]
-                    + E3 * k3s[i]
-                    + E4 * k4s[i]
-                    + E5 * k5s[i]
-                    + E6 * k6s[i]
-                    + E7 * k7s[i])
-            };
-            let r = e / (atol[i] + opts.rtol * ya[i].abs().max(yb[i].abs()));
-            r * r
+/// How the steps are taken.
+enum Scheme {
+    /// An explicit pair, by its tableau.
+    Explicit(&'static ExplicitTableau),
+    /// ROS34PW2 with its Jacobian, LU and kept matrices.
+    Implicit(Box<Implicit>),
+}
+
+/// The explicit pair's tableau of a method; None for the implicit one.
+fn explicit_tableau(method: Method) -> Option<&'static ExplicitTableau> {
+    match method {
+        Method::Dopri5 => Some(&DOPRI5),
+        Method::Bs3 | Method::Auto => Some(&BS3),
+        Method::Ros34pw2 => None,
+    }
+}
+
+/// An integration under way. [`advance_to`](Self::advance_to) may be called again and
+/// again: each call stops exactly at its end time, and the next goes on from there with
+/// what the steps so far left: the step size proposed before that stop, the derivative at
+/// the current state (first same as last), the implicit method's matrices, the output
+/// times, the work watch and the counts. So a run in many short calls takes about the
+/// steps of one. After a change to the system between calls, [`system_changed`]
+/// (Self::system_changed) has the next call take the derivative, the event functions and
+/// the Jacobian anew.
+pub struct Integrator {
+    opts: Options,
+    /// Absolute tolerance of each state.
+    atol: Vec<f64>,
+    method: Method,
+    scheme: Scheme,
+    /// The PI controller's β and exponent for the method.
+    beta: f64,
+    expo: f64,
+    facold: f64,
+    rejected_last: bool,
+    t: f64,
+    /// The next step, as the controller proposes it (before the end time or `h_max` cut it).
+    h: f64,
+    y: Vec<f64>,
+    ynew: Vec<f64>,
+    tmp: Vec<f64>,
+    /// The last step's error estimate.
+    err: Vec<f64>,
+    /// The stages; k[0] = f(t, y), the last step's f at its end.
+    k: [Vec<f64>; MAX_STAGES],
+    /// f at the end of the step just taken.
+    k_end: Vec<f64>,
+    dense: Dense,
+    g_old: Vec<f64>,
+    g_new: Vec<f64>,
+    g_tmp: Vec<f64>,
+    te_of: Vec<f64>,
+    hit: Vec<bool>,
+    /// Output times are `out_origin + k · output_interval`; the next is k = `n_out`.
+    out_origin: f64,
+    n_out: u64,
+    /// The implicit method's set-up held while an explicit pair steps, for a switch.
+    spare: Option<Box<Implicit>>,
+    work: Work,
+    stats: Stats,
+    watch: WorkWatch,
+    system_changed: bool,
+}
+
+impl Integrator {
+    /// Starts at (t0, x): evaluates f there (and sets up the implicit method unless `cache`
+    /// holds its set-up for this system), the event functions, and writes the first output.
+    pub fn new<S: HybridSystem>(
+        sys: &mut S,
+        t0: f64,
+        x: &[f64],
+        opts: &Options,
+        cache: SolverCache,
+    ) -> Self {
+        let n = sys.dim();
+        let ne = sys.n_events();
+        let method = opts.method.resolve(n);
+        let (beta, expo) = step_control(method);
+        let z = || vec![0.0; n];
+        let mut y = z();
+        y.copy_from_slice(x);
+        let mut run = Integrator {
+            opts: opts.clone(),
+            atol: (0..n).map(|i| opts.atol * opts.abs_scale[i]).collect(),
+            method,
+            scheme: Scheme::Explicit(&BS3),
+            beta,
+            expo,
+            facold: 1e-4,
+            rejected_last: false,
+            t: t0,
+            h: opts.h0.min(opts.h_max).max(1e-12),
+            y,
+            ynew: z(),
+            tmp: z(),
+            err: z(),
+            k: std::array::from_fn(|_| z()),
+            k_end: z(),
+            dense: Dense {
+                t0,
+                h: 1.0,
+                r: std::array::from_fn(|_| z()),
+            },
+            g_old: vec![0.0; ne],
+            g_new: vec![0.0; ne],
+            g_tmp: vec![0.0; ne],
+            te_of: vec![0.0; ne],
+            hit: vec![false; ne],
+            out_origin: t0,
+            n_out: 1,
+            spare: cache.implicit,
+            work: Work::default(),
+            stats: Stats::default(),
+            watch: WorkWatch::new(t0),
+            system_changed: false,
         };
-        let mut err = ((0..n).map(err_of).sum::<f64>() / n as f64).sqrt();
-        if singular {
-            // The iteration matrix is singular at this step: a smaller one changes it.
-            err = 1e6;
+        sys.rhs(t0, &run.y, &mut run.k[0]);
+        run.stats.rhs_evals += 1;
+        run.start_scheme(sys);
+        sys.events(t0, &run.y, &mut run.g_old, true);
+        sys.output(t0, &run.y);
+        run
+    }
+
+    /// Advances to `t_end`, stopping exactly there; `progress` is called now and then with
+    /// the current time, and at the end.
+    pub fn advance_to<S: HybridSystem>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+        mut progress: impl FnMut(f64),
+    ) -> Result<(), SolveError> {
+        if std::mem::take(&mut self.system_changed) {
+            self.restart(sys);
         }
-        let finite = err.is_finite();
-        let h_min = 1e-14 * t.abs().max(1.0);
-        if err <= 1.0 {
-            st.steps += 1;
-            let t_new = t + h;
-            sys.events(t_new, &ynew, &mut g_new, true);
-            let mut any_hit = false;
-            for i in 0..ne {
-                hit[i] = match sys.crossing(i) {
-                    // Sign changes between step ends only: an excursion shorter than a step
-                    // can be missed, which `h_max` bounds.
-                    Crossing::Falling => g_old[i] > 0.0 && g_new[i] <= 0.0,
-                    Crossing::Any => (g_old[i] > 0.0) != (g_new[i] > 0.0),
-                };
-                any_hit |= hit[i];
-            }
-            // Dense output only when a step holds an output time or an event.
-            let output_due = out_time(n_out) <= t_new * (1.0 + 1e-12)
-                && out_time(n_out) <= t_end * (1.0 + 1e-15);
-            if any_hit || output_due {
-                for i in 0..n {
-                    let dy = ynew[i] - y[i];
-                    let bspl = h * k1[i] - dy;
-                    dense.r[0][i] = y[i];
-                    dense.r[1][i] = dy;
-                    dense.r[2][i] = bspl;
-                    dense.r[3][i] = dy - h * k7[i] - bspl;
-                    // DOPRI5's 4th-order correction; BS3 and ROS34PW2 keep the cubic
-                    // Hermite (3rd order).
-                    dense.r[4][i] = if bs3 || rosw {
-                        0.0
-                    } else {
-                        h * (D1 * k1[i]
-                            + D3 * k3[i]
-                            + D4 * k4[i]
-                            + D5 * k5[i]
-                            + D6 * k6[i]
-                            + D7 * k7[i])
-                    };
-                }
-                dense.t0 = t;
-                dense.h = h;
-            }
-            // Earliest event in (t, t_new].
-            let mut first: Option<(usize, f64)> = None;
-            for i in (0..ne).filter(|&i| hit[i]) {
-                let te = locate(
-                    sys, &dense, i, t, t_new, g_old[i], g_new[i], &mut tmp, &mut g_tmp,
-                );
-                te_of[i] = te;
-                if first.is_none_or(|(_, tf)| te < tf) {
-                    first = Some((i, te));
-                }
-            }
-            let t_stop = first.map_or(t_new, |(_, te)| te);
-            while n_out as f64 * opts.output_interval <= (t_stop - t0) * (1.0 + 1e-12)
-                && out_time(n_out) <= t_end * (1.0 + 1e-15)
-            {
-                let to = out_time(n_out).min(t_stop);
-                dense.eval(to, &mut tmp);
-                sys.output(to, &tmp);
-                n_out += 1;
-            }
-            match first {
-                Some((i, te)) => {
-                    dense.eval(te, &mut y);
-                    t = te;
-                    sys.accepted(t, &y);
-                    if let Some(e) = sys.halt(t, &y) {
-                        return Err(e);
-                    }
-                    sys.handle_event(i, t, &mut y);
-                    st.events += 1;
-                    let mut switched = sys.changes_jacobian(i);
-                    let mut restructured = sys.changes_structure(i);
-                    // Events due at the same time (two clocks ticking together): each is
-                    // handled now, else its function would restart at zero and never cross.
-                    let tol = 2e-12 * te.abs().max(1.0);
-                    for j in (0..ne).filter(|&j| hit[j] && j != i) {
-                        if te_of[j] <= te + tol {
-                            sys.handle_event(j, t, &mut y);
-                            st.events += 1;
-                            switched |= sys.changes_jacobian(j);
-                            restructured |= sys.changes_structure(j);
-                        }
-                    }
-                    if let Some(imp) = implicit.as_mut() {
-                        imp.switched |= switched;
-                    }
-                    sys.rhs(t, &y, &mut k1);
-                    st.rhs_evals += 1;
-                    if restructured {
-                        if let Some(imp) = implicit.as_mut() {
-                            // A rare event (a drive switching its law): the one place the
-                            // loop allocates, to find the new pattern and band.
-                            imp.jac = set_up_jacobian(sys, t, &y, &k1, opts, &mut st);
-                            imp.reset();
-                            st.bandwidth = imp.jac.bandwidths();
-                        }
-                    }
-                    sys.events(t, &y, &mut g_old, true);
-                }
-                None => {
-                    t = t_new;
-                    std::mem::swap(&mut y, &mut ynew);
-                    std::mem::swap(&mut k1, &mut k7);
-                    std::mem::swap(&mut g_old, &mut g_new);
-                    sys.accepted(t, &y);
-                    if let Some(e) = sys.halt(t, &y) {
-                        return Err(e);
-                    }
-                }
-            }
-            if let Some(imp) = implicit.as_mut() {
-                imp.accepted();
-            }
-            // PI step control (Gustafsson).
-            let fac11 = err.max(1e-10).powf(expo);
-            let mut fac = (fac11 / facold.powf(beta) / 0.9).clamp(0.1, 5.0);
-            if rejected_last {
-                fac = fac.max(1.0);
-            }
-            rejected_last = false;
-            facold = err.max(1e-4);
-            h /= fac;
-            if let Some(mean) = watch.steady_mean(t, &st, opts.h_max) {
-                let interval = method.stability_interval();
-                if opts.switch_when_stiff
-                    && interval.is_some_and(|rho| mean < 0.25 * rho / AUTO_IMPLICIT_RATE)
-                {
-                    // Stiff beyond what `auto` takes the explicit pair for (a parameter
-                    // that makes a mode fast only once the run is under way): the
-                    // implicit method from here on. Its set-up allocates, once.
-                    method = Method::Ros34pw2;
-                    rosw = true;
-                    errv = z();
-                    (beta, expo) = step_control(method);
-                    implicit = Some(start_implicit(cache, sys, t, &y, &k1, opts, &mut st));
-                    st.implicit_from_s = Some(t);
-                } else {
-                    let projected = st.steps as f64 + (t_end - t) / mean.max(1e-300);
-                    if projected > 2.0 * opts.max_steps as f64 {
-                        return Err(SolveError::TooMuchWork {
-                            t,
-                            mean_step: mean,
-                            projected,
-                            limit: opts.max_steps,
-                            explicit: interval.is_some(),
-                        });
-                    }
-                }
-            }
-            if t - last_progress > 0.01 * span {
-                progress(t);
-                last_progress = t;
-            }
-        } else {
-            st.rejected += 1;
-            rejected_last = true;
-            if let Some(imp) = implicit.as_mut() {
-                imp.rejected();
-            }
-            let fac11 = if err.is_finite() {
-                err.powf(expo)
-            } else {
-                10.0
-            };
-            h /= (fac11 / 0.9)
-                .clamp(1.0, 5.0)
-                .max(if err.is_finite() { 1.0 } else { 10.0 });
-            if h < h_min {
-                // The state with the largest scaled error (or a non-finite one) limits the step.
-                let worst = (0..n)
-                    .map(|i| {
-                        (
-                            i,
-                            if ynew[i].is_finite() {
-                                err_of(i)
-                            } else {
-                                f64::INFINITY
-                            },
-                        )
-                    })
-                    .fold((0, f64::NEG_INFINITY), |a, b| {
-                        if b.1.is_nan() || b.1 > a.1 {
-                            b
-                        } else {
-                            a
-                        }
-                    });
-                let state = sys.state_name(worst.0);
-                return Err(if finite {
-                    SolveError::StepCollapse { t, h, state }
-                } else {
-                    SolveError::NonFinite { t, h, state }
+        let span = (t_end - self.t).max(1e-300);
+        let mut last_progress = self.t;
+        while self.t < t_end {
+            if self.stats.steps >= self.opts.max_steps {
+                return Err(SolveError::TooManySteps {
+                    t: self.t,
+                    steps: self.stats.steps,
                 });
             }
+            if self.step(sys, t_end)? && self.t - last_progress > 0.01 * span {
+                progress(self.t);
+                last_progress = self.t;
+            }
+        }
+        progress(self.t);
+        Ok(())
+    }
+
+    /// The caller changed the system (a set point, a law): the next call takes f, the
+    /// event functions and the implicit method's matrices anew, as a new start would.
+    pub fn system_changed(&mut self) {
+        self.system_changed = true;
+    }
+
+    /// Bounds the step from now on.
+    pub fn set_max_step(&mut self, h_max: f64) {
+        self.opts.h_max = h_max;
+    }
+
+    /// The time reached.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The state at [`time`](Self::time).
+    pub fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// The method stepping now (`auto` resolved; ROS34PW2 after a switch).
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The work done since the start.
+    pub fn stats(&self) -> Stats {
+        with_work(self.stats, self.work)
+    }
+
+    /// The implicit method's set-up, for another integration of the same system.
+    pub fn into_cache(self) -> SolverCache {
+        let implicit = match self.scheme {
+            Scheme::Implicit(imp) => Some(imp),
+            Scheme::Explicit(_) => self.spare,
+        };
+        SolverCache { implicit }
+    }
+
+    /// The scheme of `self.method` at the current state: an implicit set-up kept in
+    /// `spare` is taken when it is of this system's order (else found: n evaluations, and
+    /// allocations, once), reset for the new start.
+    fn start_scheme<S: HybridSystem>(&mut self, sys: &mut S) {
+        if let Some(tab) = explicit_tableau(self.method) {
+            self.scheme = Scheme::Explicit(tab);
+            return;
+        }
+        let n = self.y.len();
+        let mut imp = match self.spare.take() {
+            Some(imp) if imp.dim() == n => imp,
+            _ => {
+                let jac = set_up_jacobian(
+                    sys,
+                    self.t,
+                    &self.y,
+                    &self.k[0],
+                    &self.opts,
+                    &mut self.stats,
+                );
+                Box::new(Implicit::new(jac, n))
+            }
+        };
+        imp.reset();
+        self.stats.bandwidth = imp.jac.bandwidths();
+        self.scheme = Scheme::Implicit(imp);
+    }
+
+    /// After a change to the system: f(t, y), the event functions and the matrices anew.
+    fn restart<S: HybridSystem>(&mut self, sys: &mut S) {
+        sys.rhs(self.t, &self.y, &mut self.k[0]);
+        self.stats.rhs_evals += 1;
+        if let Scheme::Implicit(imp) = &mut self.scheme {
+            imp.reset();
+        }
+        sys.events(self.t, &self.y, &mut self.g_old, true);
+    }
+
+    /// One attempted step, cut to end at `t_end`. Accepted (true), the integration moves
+    /// to its end or to the first event in it, handled there; rejected, the step shrinks.
+    fn step<S: HybridSystem>(&mut self, sys: &mut S, t_end: f64) -> Result<bool, SolveError> {
+        let proposed = self.h;
+        let clipped = self.t + proposed >= t_end;
+        let h = if clipped { t_end - self.t } else { proposed }.min(self.opts.h_max);
+        let singular = self.attempt(sys, h);
+        let err = if singular {
+            // The iteration matrix is singular at this step: a smaller one changes it.
+            1e6
+        } else {
+            self.error_norm()
+        };
+        if err > 1.0 {
+            self.reject(sys, h, err)?;
+            return Ok(false);
+        }
+        let fac = self.accept(sys, h, err, t_end)?;
+        if clipped && self.t >= t_end && fac <= 1.0 {
+            // Cut short only to stop at t_end: the next call resumes at the pace before.
+            self.h = self.h.max(proposed);
+        }
+        Ok(true)
+    }
+
+    /// The stages of a step of size h from (t, y): the solution into `ynew`, its error
+    /// estimate into `err`, f at its end into `k_end`. True if the implicit method's matrix
+    /// was singular.
+    fn attempt<S: HybridSystem>(&mut self, sys: &mut S, h: f64) -> bool {
+        let t = self.t;
+        let tab = match &mut self.scheme {
+            Scheme::Implicit(imp) => {
+                return imp
+                    .step(
+                        sys,
+                        t,
+                        &self.y,
+                        &self.k[0],
+                        h,
+                        &self.opts.abs_scale,
+                        &mut self.ynew,
+                        &mut self.err,
+                        &mut self.k_end,
+                        &mut self.tmp,
+                        &mut self.work,
+                    )
+                    .is_err();
+            }
+            Scheme::Explicit(tab) => *tab,
+        };
+        let s = tab.stages;
+        for i in 1..s {
+            let terms = Terms::new(&tab.a[i][..i], self.k.iter().map(Vec::as_slice));
+            explicit::stage(&mut self.tmp, &self.y, h, &terms);
+            sys.rhs(t + tab.c[i] * h, &self.tmp, &mut self.k[i]);
+        }
+        let terms = Terms::new(&tab.b[..s], self.k.iter().map(Vec::as_slice));
+        explicit::stage(&mut self.ynew, &self.y, h, &terms);
+        sys.rhs(t + h, &self.ynew, &mut self.k_end);
+        self.stats.rhs_evals += s as u64;
+        let mut terms = Terms::new(&tab.e[..s], self.k.iter().map(Vec::as_slice));
+        terms.push(tab.e_end, &self.k_end);
+        explicit::weighted(&mut self.err, h, &terms);
+        false
+    }
+
+    /// The RMS of the error estimate over each state's tolerance.
+    fn error_norm(&self) -> f64 {
+        let n = self.y.len();
+        let (ya, yb, e, atol) = (
+            &self.y[..n],
+            &self.ynew[..n],
+            &self.err[..n],
+            &self.atol[..n],
+        );
+        let rtol = self.opts.rtol;
+        let scaled = |i: usize| {
+            let r = e[i] / (atol[i] + rtol * ya[i].abs().max(yb[i].abs()));
+            r * r
+        };
+        ((0..n).map(scaled).sum::<f64>() / n as f64).sqrt()
+    }
+
+    /// The state with the largest scaled error, a non-finite one first: the one that
+    /// limits the step.
+    fn worst_state(&self) -> usize {
+        let rtol = self.opts.rtol;
+        (0..self.y.len())
+            .map(|i| {
+                let r = if self.ynew[i].is_finite() {
+                    let r = self.err[i]
+                        / (self.atol[i] + rtol * self.y[i].abs().max(self.ynew[i].abs()));
+                    r * r
+                } else {
+                    f64::INFINITY
+                };
+                (i, r)
+            })
+            .fold((0, f64::NEG_INFINITY), |a, b| {
+                if b.1.is_nan() || b.1 > a.1 {
+                    b
+                } else {
+                    a
+                }
+            })
+            .0
+    }
+
+    /// An accepted step of size h: the events in it located, the outputs due written, the
+    /// first event handled (or the step's end taken), the next step proposed, the work
+    /// looked at. Returns the controller's factor (the step is divided by it).
+    fn accept<S: HybridSystem>(
+        &mut self,
+        sys: &mut S,
+        h: f64,
+        err: f64,
+        t_end: f64,
+    ) -> Result<f64, SolveError> {
+        let ne = self.g_old.len();
+        self.stats.steps += 1;
+        let t = self.t;
+        let t_new = t + h;
+        sys.events(t_new, &self.ynew, &mut self.g_new, true);
+        let mut any_hit = false;
+        for i in 0..ne {
+            self.hit[i] = match sys.crossing(i) {
+                // Sign changes between step ends only: an excursion shorter than a step
+                // can be missed, which `h_max` bounds.
+                Crossing::Falling => self.g_old[i] > 0.0 && self.g_new[i] <= 0.0,
+                Crossing::Any => (self.g_old[i] > 0.0) != (self.g_new[i] > 0.0),
+            };
+            any_hit |= self.hit[i];
+        }
+        // Dense output only when a step holds an output time or an event.
+        let next_out = self.out_time(self.n_out);
+        let output_due = next_out <= t_new * (1.0 + 1e-12) && next_out <= t_end * (1.0 + 1e-15);
+        if any_hit || output_due {
+            self.fill_dense(t, h);
+        }
+        // Earliest event in (t, t_new].
+        let mut first: Option<(usize, f64)> = None;
+        for i in (0..ne).filter(|&i| self.hit[i]) {
+            let te = locate(
+                sys,
+                &self.dense,
+                i,
+                t,
+                t_new,
+                self.g_old[i],
+                self.g_new[i],
+                &mut self.tmp,
+                &mut self.g_tmp,
+            );
+            self.te_of[i] = te;
+            if first.is_none_or(|(_, tf)| te < tf) {
+                first = Some((i, te));
+            }
+        }
+        let t_stop = first.map_or(t_new, |(_, te)| te);
+        self.write_outputs(sys, t_stop, t_end);
+        match first {
+            Some((i, te)) => self.handle_events(sys, i, te)?,
+            None => {
+                self.t = t_new;
+                std::mem::swap(&mut self.y, &mut self.ynew);
+                std::mem::swap(&mut self.k[0], &mut self.k_end);
+                std::mem::swap(&mut self.g_old, &mut self.g_new);
+                sys.accepted(self.t, &self.y);
+                if let Some(e) = sys.halt(self.t, &self.y) {
+                    return Err(e);
+                }
+            }
+        }
+        if let Scheme::Implicit(imp) = &mut self.scheme {
+            imp.accepted();
+        }
+        // PI step control (Gustafsson).
+        let fac11 = err.max(1e-10).powf(self.expo);
+        let mut fac = (fac11 / self.facold.powf(self.beta) / 0.9).clamp(0.1, 5.0);
+        if self.rejected_last {
+            fac = fac.max(1.0);
+        }
+        self.rejected_last = false;
+        self.facold = err.max(1e-4);
+        self.h = h / fac;
+        self.watch_work(sys, t_end)?;
+        Ok(fac)
+    }
+
+    /// The output time k.
+    fn out_time(&self, k: u64) -> f64 {
+        self.out_origin + k as f64 * self.opts.output_interval
+    }
+
+    /// The dense output of the step of size h from t, just accepted: the cubic Hermite
+    /// and, for DOPRI5, its 4th-order correction.
+    fn fill_dense(&mut self, t: f64, h: f64) {
+        let n = self.y.len();
+        let (y, ynew, k0, k_end) = (
+            &self.y[..n],
+            &self.ynew[..n],
+            &self.k[0][..n],
+            &self.k_end[..n],
+        );
+        let [r0, r1, r2, r3, r4] = &mut self.dense.r;
+        let (r0, r1, r2, r3) = (&mut r0[..n], &mut r1[..n], &mut r2[..n], &mut r3[..n]);
+        for i in 0..n {
+            let dy = ynew[i] - y[i];
+            let bspl = h * k0[i] - dy;
+            r0[i] = y[i];
+            r1[i] = dy;
+            r2[i] = bspl;
+            r3[i] = dy - h * k_end[i] - bspl;
+        }
+        // BS3 and ROS34PW2 keep the cubic Hermite (3rd order).
+        match explicit_tableau(self.method).and_then(|tab| tab.dense.map(|d| (tab.stages, d))) {
+            Some((s, (d, d_end))) => {
+                let mut terms = Terms::new(&d[..s], self.k.iter().map(Vec::as_slice));
+                terms.push(d_end, &self.k_end);
+                explicit::weighted(r4, h, &terms);
+            }
+            None => r4.fill(0.0),
+        }
+        self.dense.t0 = t;
+        self.dense.h = h;
+    }
+
+    /// The outputs due up to t_stop (and not past t_end), from the dense output.
+    fn write_outputs<S: HybridSystem>(&mut self, sys: &mut S, t_stop: f64, t_end: f64) {
+        while self.n_out as f64 * self.opts.output_interval
+            <= (t_stop - self.out_origin) * (1.0 + 1e-12)
+            && self.out_time(self.n_out) <= t_end * (1.0 + 1e-15)
+        {
+            let to = self.out_time(self.n_out).min(t_stop);
+            self.dense.eval(to, &mut self.tmp);
+            sys.output(to, &self.tmp);
+            self.n_out += 1;
         }
     }
-    x.copy_from_slice(&y);
-    progress(t);
-    Ok(with_work(st, work))
+
+    /// The step ends at event i, located at te: the state there, the event and any due at
+    /// the same time handled, f and the event functions anew (and the implicit method told).
+    fn handle_events<S: HybridSystem>(
+        &mut self,
+        sys: &mut S,
+        i: usize,
+        te: f64,
+    ) -> Result<(), SolveError> {
+        self.dense.eval(te, &mut self.y);
+        self.t = te;
+        let t = te;
+        sys.accepted(t, &self.y);
+        if let Some(e) = sys.halt(t, &self.y) {
+            return Err(e);
+        }
+        sys.handle_event(i, t, &mut self.y);
+        self.stats.events += 1;
+        let mut switched = sys.changes_jacobian(i);
+        let mut restructured = sys.changes_structure(i);
+        // Events due at the same time (two clocks ticking together): each is handled now,
+        // else its function would restart at zero and never cross.
+        let tol = 2e-12 * te.abs().max(1.0);
+        for j in (0..self.hit.len()).filter(|&j| self.hit[j] && j != i) {
+            if self.te_of[j] <= te + tol {
+                sys.handle_event(j, t, &mut self.y);
+                self.stats.events += 1;
+                switched |= sys.changes_jacobian(j);
+                restructured |= sys.changes_structure(j);
+            }
+        }
+        if let Scheme::Implicit(imp) = &mut self.scheme {
+            imp.switched |= switched;
+        }
+        sys.rhs(t, &self.y, &mut self.k[0]);
+        self.stats.rhs_evals += 1;
+        if restructured {
+            if let Scheme::Implicit(imp) = &mut self.scheme {
+                // A rare event (a drive switching its law): the one place the loop
+                // allocates, to find the new pattern and band.
+                imp.jac = set_up_jacobian(sys, t, &self.y, &self.k[0], &self.opts, &mut self.stats);
+                imp.reset();
+                self.stats.bandwidth = imp.jac.bandwidths();
+            }
+        }
+        sys.events(t, &self.y, &mut self.g_old, true);
+        Ok(())
+    }
+
+    /// At the end of each work window: an explicit pair held far below what `auto` takes
+    /// it for switches to ROS34PW2 (`switch_when_stiff`), and a run whose projected steps
+    /// pass twice the limit stops.
+    fn watch_work<S: HybridSystem>(&mut self, sys: &mut S, t_end: f64) -> Result<(), SolveError> {
+        let Some(mean) = self.watch.steady_mean(self.t, &self.stats, self.opts.h_max) else {
+            return Ok(());
+        };
+        let interval = self.method.stability_interval();
+        if self.opts.switch_when_stiff
+            && interval.is_some_and(|rho| mean < 0.25 * rho / AUTO_IMPLICIT_RATE)
+        {
+            // Stiff beyond what `auto` takes the explicit pair for (a parameter that makes
+            // a mode fast only once the run is under way): the implicit method from here
+            // on. Its set-up allocates, once.
+            self.method = Method::Ros34pw2;
+            (self.beta, self.expo) = step_control(self.method);
+            self.start_scheme(sys);
+            self.stats.implicit_from_s = Some(self.t);
+            return Ok(());
+        }
+        let projected = self.stats.steps as f64 + (t_end - self.t) / mean.max(1e-300);
+        if projected > 2.0 * self.opts.max_steps as f64 {
+            return Err(SolveError::TooMuchWork {
+                t: self.t,
+                mean_step: mean,
+                projected,
+                limit: self.opts.max_steps,
+                explicit: interval.is_some(),
+            });
+        }
+        Ok(())
+    }
+
+    /// A rejected step of size h: the next attempt smaller, or the step-size collapse
+    /// reported with the state that limits it.
+    fn reject<S: HybridSystem>(&mut self, sys: &mut S, h: f64, err: f64) -> Result<(), SolveError> {
+        self.stats.rejected += 1;
+        self.rejected_last = true;
+        if let Scheme::Implicit(imp) = &mut self.scheme {
+            imp.rejected();
+        }
+        let finite = err.is_finite();
+        let fac11 = if finite { err.powf(self.expo) } else { 10.0 };
+        self.h = h
+            / (fac11 / 0.9)
+                .clamp(1.0, 5.0)
+                .max(if finite { 1.0 } else { 10.0 });
+        let h_min = 1e-14 * self.t.abs().max(1.0);
+        if self.h >= h_min {
+            return Ok(());
+        }
+        let (t, h) = (self.t, self.h);
+        let state = sys.state_name(self.worst_state());
+        Err(if finite {
+            SolveError::StepCollapse { t, h, state }
+        } else {
+            SolveError::NonFinite { t, h, state }
+        })
+    }
 }
 
 /// Accepted steps between looks at the work: the mean step over the last this many
@@ -753,27 +940,6 @@ impl WorkWatch {
         };
         steady.then_some(mean)
     }
-}
-
-/// The implicit method's state in `cache` for this system (set up at (t, y), f(t, y) = f0,
-/// when the cache holds none of its order), reset for a new integration.
-fn start_implicit<'c, S: HybridSystem>(
-    cache: &'c mut SolverCache,
-    sys: &mut S,
-    t: f64,
-    y: &[f64],
-    f0: &[f64],
-    opts: &Options,
-    st: &mut Stats,
-) -> &'c mut Implicit {
-    let n = y.len();
-    if cache.implicit.as_ref().is_none_or(|imp| imp.dim() != n) {
-        cache.implicit = Some(Implicit::new(set_up_jacobian(sys, t, y, f0, opts, st), n));
-    }
-    let imp = cache.implicit.as_mut().expect("just set");
-    imp.reset();
-    st.bandwidth = imp.jac.bandwidths();
-    imp
 }
 
 /// The PI controller's β and exponent for a method.

@@ -2,10 +2,10 @@
 //!
 //! The drillstring is a hybrid system: the stick state changes the vector field and
 //! resets the bit's momentum, and the rock contact switches on and off. One step loop
-//! (`integrate.rs`: dense output, PI step control, event location on the dense output)
-//! drives three methods: the explicit pairs Bogacki–Shampine 3(2) and Dormand–Prince 5(4),
-//! and the Rosenbrock–W method ROS34PW2 (`rosw.rs`) on a banded difference Jacobian
-//! (`jacobian.rs`). They are written here rather than taken from diffsol because the event
+//! (`integrate.rs`: the [`Integrator`], with dense output, PI step control, event location
+//! on the dense output) drives three methods: the explicit pairs Bogacki–Shampine 3(2) and
+//! Dormand–Prince 5(4), as tableaux (`explicit.rs`), and the Rosenbrock–W method ROS34PW2
+//! (`rosw.rs`) on a banded difference Jacobian (`jacobian.rs`). They are written here rather than taken from diffsol because the event
 //! handling must (a) stop exactly at each switch, (b) let the system change its mode and
 //! state there and restart, and (c) keep the step loop free of allocation and dynamic
 //! dispatch; diffsol's root finding stops but does not switch vector fields, and its 0.x
@@ -16,13 +16,14 @@
 //! the segment count. `Method::Auto` picks by the state count and, on small models, by the
 //! fastest rate of the Jacobian.
 
+mod explicit;
 mod integrate;
 pub mod jacobian;
 mod rosw;
 
 pub use integrate::{
-    integrate, integrate_with, Method, Options, SolveError, SolverCache, Stats, AUTO_IMPLICIT_RATE,
-    AUTO_IMPLICIT_STATES, MAX_RUN_STEPS,
+    integrate, integrate_with, Integrator, Method, Options, SolveError, SolverCache, Stats,
+    AUTO_IMPLICIT_RATE, AUTO_IMPLICIT_STATES, MAX_RUN_STEPS,
 };
 
 /// Direction of the zero crossing that triggers an event.
