@@ -179,8 +179,9 @@ fn the_implicit_method_advanced_in_short_intervals_matches_one_run() {
     }
     let parts = stepper.finish();
     let n = m.n_states() as u64;
-    // One pattern search (n evaluations) for the 200 calls, not 200: each call costs a new
-    // Jacobian and a restart (about 22 evaluations measured), far below n = 95.
+    // One pattern search (n evaluations) for the 200 calls, not 200: the calls go on with
+    // the matrices and the step size kept (about 4 evaluations a call more, measured; 22
+    // when each call restarted), far below n = 95.
     assert!(
         parts.solver.rhs_evals < whole.solver.rhs_evals + 2 * n + 200 * 30,
         "{} evaluations in parts vs {} whole",
@@ -196,9 +197,8 @@ fn the_implicit_method_advanced_in_short_intervals_matches_one_run() {
         .zip(&parts.rows)
         .map(|(a, b)| (a[0] - b[0]).abs().max((a[w] - b[w]).abs()))
         .fold(0.0, f64::max);
-    // Five times the tolerance on 60 rad/s: each call starts with a new Jacobian and the
-    // error estimate is filtered through it, so the parts' steps differ from the whole's
-    // at that level (1.2e-3 rad/s measured).
+    // Five times the tolerance on 60 rad/s: the steps cut at the 200 stops differ from the
+    // whole's, and so do the trajectories at that level (1.7e-3 rad/s measured).
     assert!(
         worst < 5.0 * 1e-5 * 60.0,
         "time or bit speed differs by {worst}"
@@ -241,9 +241,10 @@ fn runs_that_could_not_finish_are_refused_or_switched() {
 }
 
 /// The integrator's state survives `advance_to`: a run in 200 calls takes about the steps
-/// of one (a restart at each call, from the first step of 10 µs, took a fifth more under
-/// ROS34PW2, whose steps reach 5 ms here) and agrees with it to the tolerance, explicit
-/// and implicit. Steady drilling at 60 rad/s, so that differences stay at that level.
+/// of one and agrees with it to the tolerance, explicit and implicit (measured: 186 and
+/// 156 steps more than 40 464 and 11 987; restarting at each call from the first step of
+/// 10 µs, as the step API did, 668 and 710 more, ROS34PW2 5.9 %). Steady drilling at
+/// 60 rad/s, so that differences stay at the tolerance's level.
 #[test]
 fn a_run_in_many_calls_takes_the_steps_of_one() {
     for method in ["bs3", "ros34pw2"] {
@@ -264,8 +265,10 @@ fn a_run_in_many_calls_takes_the_steps_of_one() {
         }
         let parts = stepper.finish();
         let (a, b) = (whole.solver.steps as f64, parts.solver.steps as f64);
+        // A call's end cuts one step short, so about one step more a call; a restart at
+        // each call cost 3.3 (BS3) and 3.6 (ROS34PW2) more.
         assert!(
-            (b / a - 1.0).abs() < 0.03,
+            (b / a - 1.0).abs() < 0.03 && b - a < 1.5 * 200.0,
             "{method}: {b} steps in 200 calls against {a} in one"
         );
         assert_eq!(whole.rows.len(), parts.rows.len(), "{method}");
