@@ -559,11 +559,13 @@ impl Integrator {
         } else {
             self.error_norm()
         };
-        if err > 1.0 {
+        // Written so that a NaN error rejects.
+        let fac = if err <= 1.0 {
+            self.accept(sys, h, err, t_end)?
+        } else {
             self.reject(sys, h, err)?;
             return Ok(false);
-        }
-        let fac = self.accept(sys, h, err, t_end)?;
+        };
         if clipped && self.t >= t_end && fac <= 1.0 {
             // Cut short only to stop at t_end: the next call resumes at the pace before.
             self.h = self.h.max(proposed);
