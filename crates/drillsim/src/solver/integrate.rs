@@ -336,9 +336,9 @@ fn explicit_tableau(method: Method) -> Option<&'static ExplicitTableau> {
 /// what the steps so far left: the step size proposed before that stop, the derivative at
 /// the current state (first same as last), the implicit method's matrices, the output
 /// times, the work watch and the counts. So a run in many short calls takes about the
-/// steps of one. After a change to the system between calls, [`system_changed`]
-/// (Self::system_changed) has the next call take the derivative, the event functions and
-/// the Jacobian anew.
+/// steps of one. After a change to the system between calls,
+/// [`system_changed`](Self::system_changed) has the next call take the derivative, the
+/// event functions and the Jacobian anew.
 pub struct Integrator {
     opts: Options,
     /// Absolute tolerance of each state.
