@@ -2,7 +2,7 @@
 //! friction estimator on a synthetic signal, the detection scores on a hand-made truth,
 //! channel delays, surface channels only, and the Fig. 10 run.
 
-use drillsim::bitlaws::BitLaw;
+use drillsim::bitlaws::{BitLaw, FitSet, Fittable};
 use drillsim::linalg::expm::zoh;
 use drillsim::model::Drillstring;
 use drillsim::observer::chain;
@@ -107,7 +107,14 @@ fn the_friction_estimator_converges_under_persistent_excitation() {
         .bit_rock()
         .yigit_christoforou()
         .unwrap();
-    let mut est = FrictionEstimator::new(&params(&s), 0.09, 3.0, 0.01);
+    let start = |mu0: f64, alpha: f64| {
+        let mut l = drillsim::model::bit_rock_of(&s.rock, &s.bit);
+        l.set_fit_parameter(0, mu0);
+        l.set_fit_parameter(1, alpha);
+        l
+    };
+    let fit = FitSet::resolve(&law, &law.default_fit()).unwrap();
+    let mut est = FrictionEstimator::new(&params(&s), start(0.09, 3.0), fit, 0.01);
     for k in 0..3000 {
         let t = k as f64 * 0.01;
         let w = 24.0 + 21.0 * (0.7 * t).sin();
@@ -117,7 +124,7 @@ fn the_friction_estimator_converges_under_persistent_excitation() {
     assert!((est.mu0() / 0.06 - 1.0).abs() < 1e-3, "μ0 {}", est.mu0());
     assert!((est.alpha() / 2.0 - 1.0).abs() < 1e-3, "α {}", est.alpha());
     // At one speed only (no excitation) the estimate stays where it was.
-    let mut still = FrictionEstimator::new(&params(&s), 0.09, 3.0, 0.01);
+    let mut still = FrictionEstimator::new(&params(&s), start(0.09, 3.0), fit, 0.01);
     for _ in 0..3000 {
         still.update(15.0, law.sliding(175e3, 15.0).total, 175e3);
     }
@@ -174,7 +181,7 @@ fn detection_scores_on_a_hand_made_truth() {
     assert_eq!((sc.bounce.true_count, sc.bounce.detected_count), (1, 2));
     assert_eq!(sc.bounce.recall, Some(1.0));
     assert_eq!(sc.bounce.precision, Some(0.5));
-    assert_eq!(sc.friction_mu0.error, 0.0);
+    assert_eq!(sc.friction_mu0.as_ref().unwrap().error, 0.0);
     assert_eq!(sc.parameters_within_10_percent_from_s, Some(rows[0][0]));
 }
 
@@ -322,9 +329,14 @@ fn kalman_on_own_model(
     let h = 0.01;
     let (w0, wob) = (30.0, 175e3);
     let z = tm.torsional_steady(w0, 160.0, 43.2);
-    let mut truth = KalmanFilter::new(tm, &[0.15, 7.75], law, 1.0, h);
+    let fit = FitSet::resolve(&law, &law.default_fit()).unwrap();
+    let (law, start_law) = (
+        drillsim::bitlaws::BitRock::YigitChristoforou(law),
+        drillsim::bitlaws::BitRock::YigitChristoforou(start_law),
+    );
+    let mut truth = KalmanFilter::new(tm, &[0.15, 7.75], law, fit, 1.0, h);
     truth.start(&z);
-    let mut filter = KalmanFilter::new(tm, &[0.15, 7.75], start_law, 1.0, h);
+    let mut filter = KalmanFilter::new(tm, &[0.15, 7.75], start_law, fit, 1.0, h);
     filter.start(&z.iter().map(|v| 1.3 * v).collect::<Vec<_>>());
     let mut y = [0.0; 2];
     let (mut err2, mut speed2, mut stuck, mut samples) = (0.0, 0.0, 0, 0);

@@ -100,7 +100,27 @@ fn the_regenerative_laws_fields_are_checked() {
         "rock.rgd_yield_damping_n_s_m=1",
         "rock.rgd_yield_damping_n_s_m",
     );
-    bad("observer.enabled=true", "observer.enabled");
+    // The observer fits the law's parameters by name: one that is not RGD's is refused,
+    // naming the field, the bad name and the allowed ones.
+    let mut s = rgd(&["observer.enabled=true"]);
+    s.set("observer.fit_parameters=[\"rock.rgd_cutting_ratio\", \"rock.friction_mu0\"]")
+        .unwrap();
+    let e = Drillstring::new(&s).unwrap_err().to_string();
+    for want in [
+        "observer.fit_parameters",
+        "\"rock.friction_mu0\" is not fittable",
+        "rock.rgd_cutting_ratio, rock.rgd_friction_mu_gamma, rock.rgd_intrinsic_energy_pa",
+    ] {
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    let mut s = rgd(&[]);
+    s.set_all(&[
+        "observer.fit_parameters=[\"rock.rgd_cutting_ratio\"]",
+        "observer.initial_values=[0.9, 0.9]",
+    ])
+    .unwrap();
+    let e = Drillstring::new(&s).unwrap_err().to_string();
+    assert!(e.contains("observer.initial_values"), "{e}");
     let mut s = rgd(&[]);
     assert!(s
         .set("rock.law=\"rgb\"")
@@ -160,4 +180,37 @@ fn hostile_values_of_the_law_fields_are_errors_naming_them() {
     assert!(layer("law = 3").contains("must be a name"));
     assert!(layer("rgd_blades = 6").contains("the bit's"));
     assert!(layer("law = \"rgb\"").contains("rock.layer[0]"));
+}
+
+/// scenarios/rgd.toml with the observer of scenarios/fig10-observer.toml (its channels,
+/// noise and delays), every fitted parameter starting 50 % above the truth.
+fn rgd_observed() -> Scenario {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+    let read =
+        |name: &str| Scenario::from_file(std::path::Path::new(&format!("{dir}/{name}"))).unwrap();
+    let mut s = read("rgd.toml");
+    s.observer = read("fig10-observer.toml").observer;
+    s.set("observer.initial_scale=1.5").unwrap();
+    s
+}
+
+#[test]
+fn the_observer_fits_the_regenerative_laws_named_parameters_from_50_percent_off() {
+    let s = rgd_observed();
+    let r = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap();
+    let o = r.observer.unwrap();
+    let names: Vec<&str> = o
+        .fitted_parameters
+        .iter()
+        .map(|p| p.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["rock.rgd_cutting_ratio", "rock.rgd_friction_mu_gamma"]
+    );
+    // The paper's μ₀ and α are not this law's: absent from the score.
+    assert!(o.friction_mu0.is_none());
+    for p in &o.fitted_parameters {
+        eprintln!("{} {} vs {} ({:+.3})", p.name, p.estimate, p.truth, p.error);
+    }
 }

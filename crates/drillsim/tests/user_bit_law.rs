@@ -122,3 +122,31 @@ fn an_unregistered_name_and_a_bad_name_are_refused() {
     let law = Delegate(yigit_christoforou_of(&s.rock, &s.bit));
     assert!(user::register("two words", Box::new(law)).is_err());
 }
+
+#[test]
+fn the_observer_runs_on_a_users_law_without_a_fit_and_refuses_a_fit_list() {
+    // A user's law names no parameters: the observer estimates the states on it as given
+    // and fits nothing (docs/observer.md); a fit list is refused, naming the field.
+    let s = short();
+    let law = yigit_christoforou_of(&s.rock, &s.bit);
+    user::register("delegate-observed", Box::new(Delegate(law))).unwrap();
+    let mut u = s.clone();
+    u.set_all(&[
+        "rock.law=\"user\"",
+        "rock.user_law=\"delegate-observed\"",
+        "observer.enabled=true",
+    ])
+    .unwrap();
+    let r = run(&Drillstring::new(&u).unwrap(), |_| {}).unwrap();
+    let o = r.observer.unwrap();
+    assert!(o.fitted_parameters.is_empty());
+    assert!(o.friction_mu0.is_none() && o.friction_alpha.is_none());
+    assert!(o.stick.true_count + o.stick.detected_count > 0 || o.rms.bit_speed_rad_s > 0.0);
+    u.set("observer.fit_parameters=[\"rock.friction_mu0\"]")
+        .unwrap();
+    let e = Drillstring::new(&u).unwrap_err().to_string();
+    assert!(
+        e.contains("observer.fit_parameters") && e.contains("names no fittable parameters"),
+        "{e}"
+    );
+}

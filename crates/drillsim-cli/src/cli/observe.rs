@@ -78,8 +78,8 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
             f(s.stick.mean_delay_s),
             f(s.bounce.precision),
             f(s.bounce.recall),
-            format!("{}", s.friction_mu0.error),
-            format!("{}", s.friction_alpha.error),
+            format!("{}", error(&s.friction_mu0)),
+            format!("{}", error(&s.friction_alpha)),
             format!("{}", s.lagged.lag_s),
             format!("{}", s.lagged.rms.bit_speed_over_omega_d),
             format!("{}", s.lagged.rms.tob_n_m),
@@ -103,8 +103,8 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
             md(s.stick.mean_delay_s),
             md(s.bounce.recall),
             md(s.lagged.bounce.recall),
-            s.friction_mu0.error,
-            s.friction_alpha.error
+            error(&s.friction_mu0),
+            error(&s.friction_alpha)
         ));
     }
     print!("{table}");
@@ -147,4 +147,10 @@ pub fn observe(quick: bool, design: &str, out: &std::path::Path) -> anyhow::Resu
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// A paper's parameter's relative error (NaN where the law has none: the suite runs the
+/// paper's law).
+fn error(p: &Option<drillsim::sim::observer_score::Parameter>) -> f64 {
+    p.as_ref().map_or(f64::NAN, |p| p.error)
 }

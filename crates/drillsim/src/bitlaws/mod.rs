@@ -13,11 +13,13 @@
 //!
 //! This module sits below the scenario and the model (`docs/architecture.md`).
 
+pub mod fit;
 pub mod registry;
 pub mod rgd;
 pub mod user;
 pub mod yigit_christoforou;
 
+pub use fit::{FitParameter, FitSet, Fittable};
 pub use registry::{BitRock, LawName};
 pub use rgd::Rgd;
 pub use user::{User, UserBitLaw};

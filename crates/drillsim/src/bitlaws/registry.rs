@@ -2,7 +2,8 @@
 //! and [`BitRock`] (the law the model evaluates, its parameters resolved), both enums with a
 //! variant per law, so the integrator's hot path is a `match`, not a trait object.
 //!
-//! To add a law: write its file beside the others (its parameters and its [`BitLaw`]), add
+//! To add a law: write its file beside the others (its parameters, its [`BitLaw`] and its
+//! [`super::Fittable`], which names what the observer may fit; empty: nothing), add
 //! `pub mod` for it in `bitlaws/mod.rs` and its line below, its fields in the scenario's
 //! `[rock]` (`scenario::Rock` and `model::bit_rock_of`), and document it in docs/model.md.
 
@@ -40,6 +41,20 @@ macro_rules! registry {
             /// The law's name.
             pub fn name(&self) -> LawName {
                 match self { $(BitRock::$variant(_) => LawName::$variant,)* }
+            }
+        }
+
+        impl super::Fittable for BitRock {
+            fn fit_parameters(&self) -> &'static [super::FitParameter] {
+                match self { $(BitRock::$variant(l) => l.fit_parameters(),)* }
+            }
+            #[inline]
+            fn fit_parameter(&self, i: usize) -> f64 {
+                match self { $(BitRock::$variant(l) => l.fit_parameter(i),)* }
+            }
+            #[inline]
+            fn set_fit_parameter(&mut self, i: usize, value: f64) {
+                match self { $(BitRock::$variant(l) => l.set_fit_parameter(i, value),)* }
             }
         }
 

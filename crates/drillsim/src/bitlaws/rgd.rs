@@ -22,6 +22,7 @@
 //! backwards (Coulomb friction has no velocity weakening: here the instability comes
 //! through the delay).
 
+use super::fit::{FitParameter, Fittable};
 use super::{BitLaw, Tob};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -105,6 +106,58 @@ impl Rgd {
     #[inline]
     fn cutting_force(&self, wob: f64, w: f64) -> f64 {
         (self.cutting_stiffness() * self.cut_at(wob, w)).min(wob.max(0.0))
+    }
+}
+
+/// RGD's parameters the torque of a slipping bit depends on, by their scenario names. The
+/// observer evaluates the law at its steady cut (it knows no cut history), where the
+/// torque is nearly (a / 2ζ)(WOB − a ℓ σ) + ½ μγ a² ℓ σ: ζ sets the slope in the WOB, μγ
+/// the flats' share; ε enters only through c_p ω / (2π a ζ ε), about 10⁻³ at the
+/// scenario's c_p, so it is listed but not fitted by default (docs/observer.md).
+const FIT: &[FitParameter] = &[
+    FitParameter {
+        name: "rock.rgd_cutting_ratio",
+        default_fit: true,
+        range: (0.05, 5.0),
+    },
+    FitParameter {
+        name: "rock.rgd_friction_mu_gamma",
+        default_fit: true,
+        range: (0.01, 5.0),
+    },
+    FitParameter {
+        name: "rock.rgd_intrinsic_energy_pa",
+        default_fit: false,
+        range: (1e6, 1e11),
+    },
+    FitParameter {
+        name: "rock.rgd_contact_strength_pa",
+        default_fit: false,
+        range: (1e5, 1e11),
+    },
+];
+
+impl Fittable for Rgd {
+    fn fit_parameters(&self) -> &'static [FitParameter] {
+        FIT
+    }
+    fn fit_parameter(&self, i: usize) -> f64 {
+        match i {
+            0 => self.zeta,
+            1 => self.mu_gamma,
+            2 => self.energy,
+            3 => self.contact_strength,
+            _ => f64::NAN,
+        }
+    }
+    fn set_fit_parameter(&mut self, i: usize, value: f64) {
+        match i {
+            0 => self.zeta = value,
+            1 => self.mu_gamma = value,
+            2 => self.energy = value,
+            3 => self.contact_strength = value,
+            _ => {}
+        }
     }
 }
 

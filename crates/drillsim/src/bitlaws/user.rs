@@ -122,6 +122,9 @@ pub fn names() -> Vec<&'static str> {
     all.iter().map(|u| u.name).collect()
 }
 
+/// A user's law names no parameters: the observer runs on it as given and fits nothing.
+impl super::fit::Fittable for User {}
+
 impl BitLaw for User {
     fn radius(&self) -> f64 {
         self.law.radius()

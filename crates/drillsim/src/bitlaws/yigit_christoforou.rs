@@ -3,6 +3,7 @@
 //! an empirical rate of penetration, with the Karnopp-type stick state of SPEC §4. All
 //! torques in N m, speeds in rad/s, forces in N.
 
+use super::fit::{FitParameter, Fittable};
 use super::{BitLaw, Tob};
 use serde::Serialize;
 
@@ -52,6 +53,59 @@ impl YigitChristoforou {
             4.0 * r * r
         } else {
             0.0
+        }
+    }
+}
+
+/// μ₀ and α by their scenario names, in the projection the estimator has always used.
+const FIT: &[FitParameter] = &[
+    FitParameter {
+        name: "rock.friction_mu0",
+        default_fit: true,
+        range: (0.005, 0.5),
+    },
+    FitParameter {
+        name: "rock.friction_alpha",
+        default_fit: true,
+        range: (0.0, 20.0),
+    },
+];
+
+impl YigitChristoforou {
+    /// The friction torque's regressors φ at WOB `wob` and bit speed `w`: the friction part
+    /// of the sliding law is φᵀ θ, θ = (μ₀, μ₀ α), exactly (β, γ, ν and the radius known).
+    pub fn friction_regressors(&self, wob: f64, w: f64) -> [f64; 2] {
+        let p = if self.gamma == 1.0 {
+            w * w
+        } else {
+            w.abs().powf(2.0 * self.gamma)
+        };
+        let k = wob * self.radius;
+        [k * (w.tanh() + self.nu * w), k * w / (1.0 + self.beta * p)]
+    }
+
+    /// Whether the fit of `indices` is the linear one in θ = (μ₀, μ₀ α) (μ₀ then α).
+    pub fn is_linear_fit(indices: &[usize]) -> bool {
+        indices == [0, 1]
+    }
+}
+
+impl Fittable for YigitChristoforou {
+    fn fit_parameters(&self) -> &'static [FitParameter] {
+        FIT
+    }
+    fn fit_parameter(&self, i: usize) -> f64 {
+        match i {
+            0 => self.mu0,
+            1 => self.alpha,
+            _ => f64::NAN,
+        }
+    }
+    fn set_fit_parameter(&mut self, i: usize, value: f64) {
+        match i {
+            0 => self.mu0 = value,
+            1 => self.alpha = value,
+            _ => {}
         }
     }
 }

@@ -1,12 +1,16 @@
 //! The Kalman baseline (docs/observer.md): an extended Kalman filter on the adaptive
 //! observer's torsional chain ([`super::chain::torsional`] without its random-walk torque), with
 //! the torque on bit given by the bit–rock law (Eqs. 3–8, SPEC §4) at the estimated bit
-//! speed and WOB, and the law's friction parameters θ = (μ₀, μ₀ α) as random-walk states.
+//! speed and WOB, and the law's fitted parameters as random-walk states: for the paper's
+//! law fitting μ₀ and α, θ = (μ₀, μ₀ α); for any other law or fit set, the named
+//! parameters themselves ([`crate::bitlaws::Fittable`], `observer.fit_parameters`), each
+//! scaled by its start value. A law with memory is evaluated at its steady cut.
 //!
 //! Discrete–discrete at the observer's period h: the chain's linear part is exact (ZOH, as
 //! in the adaptive observer), the torque on bit is held over the period at its value at the
-//! estimate, and its Jacobian (∂T/∂ω_b by a central difference, ∂T/∂θ = the regressors of
-//! [`estimator::regressors`], linear in θ) enters the covariance's propagation. The stick
+//! estimate, and its Jacobian (∂T/∂ω_b by a central difference; ∂T/∂θ = the regressors of
+//! [`estimator::regressors`] for the paper's θ, in which the torque is linear, else central
+//! differences in each parameter) enters the covariance's propagation. The stick
 //! state is the law's own Karnopp rule seen through the estimates: stuck when the estimated
 //! bit speed enters the stick band while the string torque at the bit is below the law's
 //! capacity at θ̂; then the torque on bit is what keeps the bit at rest, the bit speed is
@@ -29,7 +33,8 @@
 
 use super::chain::LinearModel;
 use super::estimator;
-use crate::bitlaws::{BitLaw, YigitChristoforou as BitRock};
+use crate::bitlaws::fit::MAX_FIT;
+use crate::bitlaws::{BitLaw, BitRock, FitSet, Fittable, YigitChristoforou};
 use faer::Mat;
 
 /// The register block of the covariance products: `BR` rows × `BC` columns of accumulators
@@ -49,7 +54,8 @@ const MU0_RANGE: (f64, f64) = (0.005, 0.5);
 const ALPHA_RANGE: (f64, f64) = (0.0, 20.0);
 
 #[derive(Clone, Debug)]
-/// The baseline observer: an extended Kalman filter with the bit–rock law inside and (μ₀, μ₀α) as states.
+/// The baseline observer: an extended Kalman filter with the bit–rock law inside and its
+/// fitted parameters as states.
 pub struct KalmanFilter {
     /// Chain states (the torsional model's without the torque on bit) and all states.
     n: usize,
@@ -85,7 +91,12 @@ pub struct KalmanFilter {
     ph: Vec<f64>,
     next: Vec<f64>,
     scale: Vec<f64>,
-    theta0: [f64; 2],
+    /// The parameter states' scales: a state is its parameter (or θ's entry) over this.
+    theta0: [f64; MAX_FIT],
+    /// The fitted parameters (the states after the chain's).
+    fit: FitSet,
+    /// The paper's law fitting (μ₀, α): the states are θ = (μ₀, μ₀ α), linear in the torque.
+    linear: bool,
     bit_speed: usize,
     twists: std::ops::Range<usize>,
     law: BitRock,
@@ -102,13 +113,23 @@ pub struct KalmanFilter {
 impl KalmanFilter {
     /// The filter on the torsional model `tm` (the adaptive observer's, whose last state is
     /// the torque on bit), measurement noise `noise`, the law with the start parameters
-    /// `law`, the period `h`.
-    pub fn new(tm: &LinearModel, noise: &[f64], law: BitRock, stick_speed: f64, h: f64) -> Self {
+    /// `law` and the parameters `fit` to estimate, the period `h`.
+    pub fn new(
+        tm: &LinearModel,
+        noise: &[f64],
+        law: BitRock,
+        fit: FitSet,
+        stick_speed: f64,
+        h: f64,
+    ) -> Self {
+        let law = law.with_cut(0.0, 0.0, 0.0);
+        let linear = matches!(law, BitRock::YigitChristoforou(_))
+            && YigitChristoforou::is_linear_fit(fit.indices());
         let nz = tm.a.nrows();
         let ib = tm.load[0].0;
         debug_assert_eq!(ib, nz - 1);
         let n = nz - 1;
-        let nt = n + 2;
+        let nt = n + fit.len;
         let ny = tm.c.nrows();
         let d = &tm.scale;
         let a = Mat::<f64>::from_fn(n, n, |i, j| tm.a[(i, j)] * d[j] / d[i]);
@@ -132,13 +153,28 @@ impl KalmanFilter {
                 }
             })
             .collect();
-        let theta0 = [law.mu0, law.mu0 * law.alpha.max(1e-3)];
+        let mut theta0 = [1.0; MAX_FIT];
+        let mut start = [0.0; MAX_FIT];
+        match (linear, &law) {
+            (true, BitRock::YigitChristoforou(l)) => {
+                theta0[..2].copy_from_slice(&[l.mu0, l.mu0 * l.alpha.max(1e-3)]);
+                start[..2].copy_from_slice(&[1.0, l.mu0 * l.alpha / theta0[1]]);
+            }
+            _ => {
+                for (k, &i) in fit.indices().iter().enumerate() {
+                    let p = law.fit_parameter(i);
+                    theta0[k] = if p.abs() > 0.0 { p.abs() } else { 1.0 };
+                    start[k] = p / theta0[k];
+                }
+            }
+        }
         let mut q = vec![0.0; nt];
         for (i, qi) in q.iter_mut().enumerate().take(n) {
             *qi = tm.process[i] / (d[i] * d[i]) * h;
         }
-        q[n] = PARAMETER_WALK * PARAMETER_WALK * h;
-        q[n + 1] = q[n];
+        for qi in &mut q[n..] {
+            *qi = PARAMETER_WALK * PARAMETER_WALK * h;
+        }
         let ld = nt.div_ceil(BC) * BC;
         let rows = nt.div_ceil(BR) * BR;
         let mut p = vec![0.0; rows * ld];
@@ -154,8 +190,9 @@ impl KalmanFilter {
                 ft[k * ld + i] = phi[(i, k)];
             }
         }
-        ft[n * ld + n] = 1.0;
-        ft[(n + 1) * ld + n + 1] = 1.0;
+        for i in n..nt {
+            ft[i * ld + i] = 1.0;
+        }
         let stuck_reads = (0..n).filter(|&j| stuck_row[j] != 0.0).collect();
         let c: Vec<f64> = (0..ny * n)
             .map(|k| tm.c[(k / n, k % n)] * d[k % n])
@@ -164,8 +201,7 @@ impl KalmanFilter {
             .map(|m| (0..n).filter(|&j| c[m * n + j] != 0.0).collect())
             .collect();
         let mut x = vec![0.0; nt];
-        x[n] = 1.0;
-        x[n + 1] = law.mu0 * law.alpha / theta0[1];
+        x[n..].copy_from_slice(&start[..fit.len]);
         KalmanFilter {
             n,
             nt,
@@ -189,6 +225,8 @@ impl KalmanFilter {
             next: vec![0.0; n],
             scale: d[..n].to_vec(),
             theta0,
+            fit,
+            linear,
             bit_speed: b,
             twists: tm.twists.clone(),
             law,
@@ -206,13 +244,33 @@ impl KalmanFilter {
         }
     }
 
-    /// The estimate of μ₀.
+    /// The estimate of μ₀ (the paper's law; NaN under another).
     pub fn mu0(&self) -> f64 {
-        self.x[self.n] * self.theta0[0]
+        if self.linear {
+            self.x[self.n] * self.theta0[0]
+        } else {
+            super::estimator::paper_values(&self.law_at()).0
+        }
     }
-    /// The estimate of α.
+    /// The estimate of α (the paper's law; NaN under another).
     pub fn alpha(&self) -> f64 {
-        self.x[self.n + 1] * self.theta0[1] / self.mu0()
+        if self.linear {
+            self.x[self.n + 1] * self.theta0[1] / self.mu0()
+        } else {
+            super::estimator::paper_values(&self.law_at()).1
+        }
+    }
+    /// The estimate of fitted parameter `k` (in the fit set's order).
+    pub fn value(&self, k: usize) -> f64 {
+        if self.linear {
+            [self.mu0(), self.alpha()][k]
+        } else {
+            self.x[self.n + k] * self.theta0[k]
+        }
+    }
+    /// The parameters fitted.
+    pub fn fit(&self) -> FitSet {
+        self.fit
     }
     /// Chain state i in the model's units (the torsional model's layout).
     pub fn state(&self, i: usize) -> f64 {
@@ -307,15 +365,43 @@ impl KalmanFilter {
         self.x[..n].copy_from_slice(next);
     }
 
-    fn law_at(&self) -> BitRock {
+    /// The law at the estimated parameters.
+    pub fn law_at(&self) -> BitRock {
         let mut l = self.law;
-        l.mu0 = self.mu0();
-        l.alpha = self.alpha();
+        if self.linear {
+            l.set_fit_parameter(0, self.mu0());
+            l.set_fit_parameter(1, self.alpha());
+        } else {
+            for (k, &i) in self.fit.indices().iter().enumerate() {
+                l.set_fit_parameter(i, self.x[self.n + k] * self.theta0[k]);
+            }
+        }
         l
     }
 
     fn sliding(&self, wob: f64, w: f64) -> f64 {
         self.law_at().slipping(wob, w, 1.0).total
+    }
+
+    /// ∂T/∂(parameter states) at WOB `wob` and bit speed `w` (outside the stick band): the
+    /// paper's regressors scaled, or central differences of the law.
+    fn parameter_jacobian(&self, wob: f64, w: f64, dtheta: &mut [f64; MAX_FIT]) {
+        if let (true, BitRock::YigitChristoforou(l)) = (self.linear, &self.law) {
+            let phi = estimator::regressors(l, wob.max(0.0), w);
+            dtheta[0] = phi[0] * self.theta0[0];
+            dtheta[1] = phi[1] * self.theta0[1];
+            return;
+        }
+        let base = self.law_at();
+        for (k, &i) in self.fit.indices().iter().enumerate() {
+            let h = 1e-6 * self.theta0[k];
+            let p = base.fit_parameter(i);
+            let (mut up, mut down) = (base, base);
+            up.set_fit_parameter(i, p + h);
+            down.set_fit_parameter(i, p - h);
+            let t = |l: &BitRock| l.slipping(wob, w, 1.0).total;
+            dtheta[k] = (t(&up) - t(&down)) / 2e-6;
+        }
     }
 
     /// The Karnopp rule on the estimates.
@@ -377,6 +463,15 @@ impl KalmanFilter {
 
     fn project(&mut self) {
         let n = self.n;
+        if !self.linear {
+            let ranges = self.law.fit_parameters();
+            for (k, &i) in self.fit.indices().iter().enumerate() {
+                let (lo, hi) = ranges[i].range;
+                let p = (self.x[n + k] * self.theta0[k]).clamp(lo, hi);
+                self.x[n + k] = p / self.theta0[k];
+            }
+            return;
+        }
         let mu0 = (self.x[n] * self.theta0[0]).clamp(MU0_RANGE.0, MU0_RANGE.1);
         let alpha = (self.x[n + 1] * self.theta0[1] / mu0).clamp(ALPHA_RANGE.0, ALPHA_RANGE.1);
         self.x[n] = mu0 / self.theta0[0];
@@ -388,18 +483,17 @@ impl KalmanFilter {
         let (n, nt) = (self.n, self.nt);
         // F = [Φ + g_t ∂T/∂z, g_t ∂T/∂θ; 0, I].
         let (dz, dtheta) = if self.stuck {
-            (None, [0.0; 2])
+            (None, [0.0; MAX_FIT])
         } else {
             let w = self.bit_speed();
             let dw = 1e-4 * (1.0 + w.abs());
             let slope = (self.sliding(wob, w + dw) - self.sliding(wob, w - dw)) / (2.0 * dw);
-            let phi = estimator::regressors(&self.law, wob.max(0.0), w);
             let band = self.law.band(wob.max(0.0));
-            let phi = if w.abs() < band { [0.0; 2] } else { phi };
-            (
-                Some(slope * self.scale[self.bit_speed]),
-                [phi[0] * self.theta0[0], phi[1] * self.theta0[1]],
-            )
+            let mut dtheta = [0.0; MAX_FIT];
+            if w.abs() >= band {
+                self.parameter_jacobian(wob, w, &mut dtheta);
+            }
+            (Some(slope * self.scale[self.bit_speed]), dtheta)
         };
         // Fᵀ: row k < n is Φ's column k plus g_t times the Jacobian's entry k; rows n, n + 1
         // are g_t ∂T/∂θ (F's columns of the parameters). Φ's columns stay from update to
@@ -425,7 +519,7 @@ impl KalmanFilter {
                 *f += g * s;
             }
         }
-        for (l, dt) in dtheta.iter().enumerate() {
+        for (l, dt) in dtheta.iter().enumerate().take(nt - n) {
             let row = &mut self.ft[(n + l) * ld..(n + l) * ld + n];
             for (f, g) in row.iter_mut().zip(&self.g_t) {
                 *f = g * dt;

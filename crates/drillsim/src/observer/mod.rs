@@ -12,7 +12,8 @@
 //!    pump's pulsation;
 //! 3. the bit one wave travel time ago, reconstructed from the surface channels by the
 //!    travelling waves ([`lagged`], [`wave`]): the *lagged* estimates;
-//! 4. a least-squares estimator of μ₀ and α (Eq. 8) on the lagged bit speed, torque and
+//! 4. a least-squares estimator of the law's named parameters (the paper's μ₀ and α of
+//!    Eq. 8 by default; [`crate::bitlaws::Fittable`]) on the lagged bit speed, torque and
 //!    WOB ([`estimator`]);
 //! 5. the bit *now*: the collars and bit driven by the wave arriving at the pipe's bottom,
 //!    with the fitted law ([`predictor`]): the real-time estimates.
@@ -28,6 +29,8 @@ pub mod lagged;
 pub mod predictor;
 pub mod wave;
 
+use crate::bitlaws::fit::MAX_FIT;
+use crate::bitlaws::{BitRock, FitSet, Fittable};
 use crate::controllers::Measurements;
 use crate::linalg::care::{self, CareError};
 use crate::model::Params;
@@ -192,10 +195,14 @@ pub struct Estimates {
     pub wob_n: f64,
     /// Bit axial velocity (m/s, down).
     pub bit_axial_velocity_m_s: f64,
-    /// The estimate of μ₀.
+    /// The estimate of μ₀ (the paper's law; NaN under another).
     pub friction_mu0: f64,
-    /// The estimate of α.
+    /// The estimate of α (the paper's law; NaN under another).
     pub friction_alpha: f64,
+    /// The estimates of the fitted parameters, in the fit set's order
+    /// ([`Observer::fit_names`]; the first `fit.len`).
+    #[serde(skip)]
+    pub fitted: [f64; MAX_FIT],
     /// Stick detected.
     pub stuck: bool,
     /// Bit bounce detected.
@@ -295,23 +302,16 @@ impl Observer {
         noise_stuck.push(STUCK_SPEED_NOISE);
         let torsional_stuck = LinearObserver::design(&stuck_model, &noise_stuck, period)?;
         let axial = LinearObserver::design(&am, &noise_a, period)?;
-        let mu0_start = if o.initial_friction_mu0 > 0.0 {
-            o.initial_friction_mu0
-        } else {
-            s.rock.friction_mu0
-        };
-        let alpha_start = if o.initial_friction_alpha > 0.0 {
-            o.initial_friction_alpha
-        } else {
-            s.rock.friction_alpha
-        };
+        let (start, fit) =
+            start_law(s).map_err(|(field, e)| CareError::Check(format!("{field}: {e}")))?;
         let kalman = (o.design == crate::scenario::ObserverDesign::Kalman).then(|| {
-            let mut law = crate::model::yigit_christoforou_of(&s.rock, &s.bit);
-            law.mu0 = mu0_start;
-            law.alpha = alpha_start;
-            kalman::KalmanFilter::new(&tm, &noise_t, law, o.stick_speed_rad_s, period)
+            kalman::KalmanFilter::new(&tm, &noise_t, start, fit, o.stick_speed_rad_s, period)
         });
-        let (mu0, alpha) = (mu0_start, alpha_start);
+        let (mu0, alpha) = estimator::paper_values(&start);
+        let mut fitted = [0.0; MAX_FIT];
+        for (k, &i) in fit.indices().iter().enumerate() {
+            fitted[k] = start.fit_parameter(i);
+        }
         let segments = chain::observer_segments(s);
         let delay = |c: &crate::scenario::Channel| {
             if c.sample_rate_hz > 0.0 {
@@ -363,7 +363,7 @@ impl Observer {
             axial,
             torsional_model: tm,
             axial_model: am,
-            estimator: FrictionEstimator::new(s, mu0, alpha, period),
+            estimator: FrictionEstimator::new(s, start, fit, period),
             surface_torque,
             period,
             next_update: 0.0,
@@ -376,6 +376,7 @@ impl Observer {
             estimates: Estimates {
                 friction_mu0: mu0,
                 friction_alpha: alpha,
+                fitted,
                 ..Default::default()
             },
             channels: crate::controllers::channels::Channels::new(&o.measurement),
@@ -447,6 +448,9 @@ impl Observer {
             self.estimates.stuck = k.stuck;
             self.estimates.friction_mu0 = k.mu0();
             self.estimates.friction_alpha = k.alpha();
+            for (v, j) in self.estimates.fitted.iter_mut().zip(0..k.fit().len) {
+                *v = k.value(j);
+            }
             return;
         }
         let e = self.estimates;
@@ -483,6 +487,14 @@ impl Observer {
         }
         self.estimates.friction_mu0 = self.estimator.mu0();
         self.estimates.friction_alpha = self.estimator.alpha();
+        for (v, j) in self
+            .estimates
+            .fitted
+            .iter_mut()
+            .zip(0..self.estimator.fit().len)
+        {
+            *v = self.estimator.value(j);
+        }
         // The bit now: predicted from the wave arriving at the pipe's bottom.
         let alpha = self.reconstruction.incoming(m.t);
         if lagged.valid {
@@ -572,6 +584,17 @@ impl Observer {
             .derivative(&uy[..self.torsional_channels()], dz);
     }
 
+    /// The fitted parameters' names, in [`Estimates::fitted`]'s order.
+    pub fn fit_names(&self) -> Vec<&'static str> {
+        let all = self.estimator.fitted_law().fit_parameters();
+        self.estimator
+            .fit()
+            .indices()
+            .iter()
+            .map(|&i| all[i].name)
+            .collect()
+    }
+
     /// Poles of the torsional observer's error dynamics ([re, im], 1/s).
     pub fn torsional_poles(&self) -> &[[f64; 2]] {
         &self.torsional.error_poles
@@ -580,4 +603,52 @@ impl Observer {
     pub fn axial_poles(&self) -> &[[f64; 2]] {
         &self.axial.error_poles
     }
+}
+
+/// The law the observer starts from and the parameters it fits (`[observer]`'s
+/// `fit_parameters`, `initial_values`, `initial_scale` and, under the paper's law,
+/// `initial_friction_mu0`/`_alpha`): the `[rock]` law with each fitted parameter at its
+/// start value. An error names the field, the bad name and the allowed ones.
+pub fn start_law(
+    s: &crate::scenario::Scenario,
+) -> Result<(BitRock, FitSet), (&'static str, String)> {
+    let o = &s.observer;
+    let mut law = crate::model::bit_rock_of(&s.rock, &s.bit);
+    let fit = if o.fit_parameters.is_empty() {
+        FitSet::resolve(&law, &law.default_fit())
+    } else {
+        FitSet::resolve(&law, &o.fit_parameters)
+    }
+    .map_err(|e| ("observer.fit_parameters", e))?;
+    if !o.initial_values.is_empty() && o.initial_values.len() != fit.len {
+        return Err((
+            "observer.initial_values",
+            format!(
+                "{} values for the {} fitted parameters: give one per name of observer.fit_parameters, or none",
+                o.initial_values.len(),
+                fit.len
+            ),
+        ));
+    }
+    let names = law.fit_parameters();
+    for (k, &i) in fit.indices().iter().enumerate() {
+        // The old keys of the paper's law keep their meaning: > 0 is given.
+        let legacy = match names[i].name {
+            "rock.friction_mu0" => o.initial_friction_mu0,
+            "rock.friction_alpha" => o.initial_friction_alpha,
+            _ => 0.0,
+        };
+        let given = o.initial_values.get(k).copied().unwrap_or(0.0);
+        let value = if given > 0.0 {
+            given
+        } else if legacy > 0.0 {
+            legacy
+        } else if o.initial_scale == 1.0 {
+            law.fit_parameter(i)
+        } else {
+            law.fit_parameter(i) * o.initial_scale
+        };
+        law.set_fit_parameter(i, value);
+    }
+    Ok((law, fit))
 }

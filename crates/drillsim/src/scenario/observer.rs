@@ -60,9 +60,18 @@ pub struct ObserverSpec {
     /// The parameter estimator: on/off, its start values (0 = the `[rock]` value) and its
     /// memory (s).
     pub estimate_parameters: bool,
-    /// Start value of μ₀ (0 = the `[rock]` value).
+    /// The bit–rock law's parameters to fit, by their scenario names (`"rock.friction_mu0"`);
+    /// empty: the law's default set (the paper's: μ₀ and α; RGD's: ζ and μγ). A user's law
+    /// names none and is observed at its given parameters (docs/observer.md).
+    pub fit_parameters: Vec<String>,
+    /// Start values of the fitted parameters, in `fit_parameters`' order (which must then
+    /// be given); 0 = the `[rock]` value times `initial_scale`.
+    pub initial_values: Vec<f64>,
+    /// Start of a fitted parameter not given a start value: its `[rock]` value times this.
+    pub initial_scale: f64,
+    /// Start value of μ₀ under the paper's law (0 = as `initial_scale` says).
     pub initial_friction_mu0: f64,
-    /// Start value of α (0 = the `[rock]` value).
+    /// Start value of α under the paper's law (0 = as `initial_scale` says).
     pub initial_friction_alpha: f64,
     /// The estimator's memory (s).
     pub memory_s: f64,
@@ -102,6 +111,9 @@ impl Default for ObserverSpec {
             tob_rate_n_m_s: 0.0,
             surface_acceleration_m_s2: 0.25,
             estimate_parameters: true,
+            fit_parameters: vec![],
+            initial_values: vec![],
+            initial_scale: 1.0,
             initial_friction_mu0: 0.0,
             initial_friction_alpha: 0.0,
             memory_s: 20.0,

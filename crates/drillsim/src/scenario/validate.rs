@@ -479,22 +479,38 @@ fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::Well
     }
     // The ranges below hold whether or not the observer runs: a value out of range is a
     // mistake in the file either way, and would surprise once the observer is switched on.
-    // The observer's bit model and friction fit are written on the paper's law.
-    let paper = super::LawName::YigitChristoforou.name();
-    let other_law = s.rock.law != super::LawName::YigitChristoforou
-        || s.rock.layer.iter().any(|l| {
-            l.overrides
-                .get("law")
-                .and_then(|v| v.as_str())
-                .is_some_and(|name| name != paper)
-        });
+    // The observer's bit model and fit are of one law: the one the run starts in.
+    let law = s.rock.law.name();
+    let other_law = s.rock.layer.iter().any(|l| {
+        l.overrides
+            .get("law")
+            .and_then(|v| v.as_str())
+            .is_some_and(|name| name != law)
+    });
     if o.enabled && other_law {
         c.fail(
             "observer.enabled",
             true,
-            &format!("the observer's bit model and friction fit are the paper's law (rock.law = \"{paper}\"); with another law, run without it"),
+            &format!("the observer's bit model and parameter fit are of one law (rock.law = \"{law}\"); a layer changes it: run without the observer, or keep the law"),
         );
     }
+    // The fit's names against the law in force (a user's law must be registered first).
+    let law_known = s.rock.law != super::LawName::User
+        || crate::bitlaws::user::find(&s.rock.user_law).is_some();
+    if law_known {
+        if let Err((field, rule)) = crate::observer::start_law(s) {
+            let value = if field == "observer.fit_parameters" {
+                format!("{:?}", o.fit_parameters)
+            } else {
+                format!("{:?}", o.initial_values)
+            };
+            c.fail(field, value, &rule);
+        }
+    }
+    for (k, v) in o.initial_values.iter().enumerate() {
+        c.range(&format!("observer.initial_values[{k}]"), *v, 0.0, 1e12);
+    }
+    c.range("observer.initial_scale", o.initial_scale, 0.01, 100.0);
     // Its chains are the vertical string's: no wall contact, the whole weight axial.
     if o.enabled && path.is_some_and(|p| !p.is_vertical()) {
         c.fail(

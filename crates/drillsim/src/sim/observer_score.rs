@@ -40,6 +40,19 @@ pub struct Parameter {
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// A fitted parameter of the law in force, by its scenario name, against the truth.
+pub struct NamedParameter {
+    /// Its scenario field name (`rock.friction_mu0`).
+    pub name: String,
+    /// The estimate at the end of the run.
+    pub estimate: f64,
+    /// The true value (the last row's layer's).
+    pub truth: f64,
+    /// (estimate − truth) / truth.
+    pub error: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
 /// A detector's score against the true events.
 pub struct Detection {
     /// Detected that were true; None without a detection.
@@ -124,11 +137,14 @@ pub struct ObserverScore {
     pub window_start_s: f64,
     /// RMS errors.
     pub rms: Rms,
-    /// μ₀ against the truth.
-    pub friction_mu0: Parameter,
-    /// α against the truth.
-    pub friction_alpha: Parameter,
-    /// From this time on both parameters stay within ±10 % of the truth (None: never).
+    /// μ₀ against the truth (the paper's law only: absent under another).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_mu0: Option<Parameter>,
+    /// α against the truth (the paper's law only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_alpha: Option<Parameter>,
+    /// From this time on μ₀ and α stay within ±10 % of the truth (None: never, or another
+    /// law than the paper's).
     pub parameters_within_10_percent_from_s: Option<f64>,
     /// The stick detector.
     pub stick: Detection,
@@ -136,6 +152,36 @@ pub struct ObserverScore {
     pub bounce: Detection,
     /// The lagged estimates.
     pub lagged: LaggedScore,
+    /// Every fitted parameter of the law in force, by name ([`named_parameters`]).
+    pub fitted_parameters: Vec<NamedParameter>,
+}
+
+/// The fitted parameters `names` (the law's fit set) with their final estimates `values`
+/// against the truth: the parameters of the law of the last row's layer.
+pub fn named_parameters(
+    model: &Drillstring,
+    rows: &[[f64; NCOL]],
+    names: &[&str],
+    values: &[f64],
+) -> Vec<NamedParameter> {
+    use crate::bitlaws::Fittable;
+    let layer = rows.last().map_or(0, |r| r[column("layer")] as usize);
+    let law = &model.layers()[layer].bit_rock;
+    names
+        .iter()
+        .zip(values)
+        .map(|(&name, &estimate)| {
+            let truth = law
+                .fit_index(name)
+                .map_or(f64::NAN, |i| law.fit_parameter(i));
+            NamedParameter {
+                name: name.to_string(),
+                estimate,
+                truth,
+                error: (estimate - truth) / truth,
+            }
+        })
+        .collect()
 }
 
 /// Column `col` of the rows at time `t`, linearly interpolated (clamped to the run).
@@ -404,6 +450,10 @@ pub fn score(
     };
     let last = rows.last().copied().unwrap_or([0.0; NCOL]);
     let (mu_true, alpha_true) = truth_of(&last);
+    let paper = matches!(
+        model.layers()[last[c("layer")] as usize].bit_rock,
+        crate::bitlaws::BitRock::YigitChristoforou(_)
+    );
     let param = |est: f64, truth: f64| Parameter {
         estimate: est,
         truth,
@@ -497,8 +547,8 @@ pub fn score(
                 c("bit_axial_velocity_est_m_s"),
             ),
         },
-        friction_mu0: param(last[c("friction_mu0_est")], mu_true),
-        friction_alpha: param(last[c("friction_alpha_est")], alpha_true),
+        friction_mu0: paper.then(|| param(last[c("friction_mu0_est")], mu_true)),
+        friction_alpha: paper.then(|| param(last[c("friction_alpha_est")], alpha_true)),
         parameters_within_10_percent_from_s: converged,
         stick,
         bounce: Detection {
@@ -510,5 +560,6 @@ pub fn score(
             detected_count: predicted_eps,
         },
         lagged: score_lagged(rows, events, window_start),
+        fitted_parameters: vec![],
     }
 }

@@ -298,13 +298,21 @@ impl Stepper {
             observer_score::fill_truth_at_lag(&mut self.sim.rows);
         }
         let metrics = self.sim.acc.finish(self.t, &self.sim.rows);
-        let observer = self.sim.observer.as_ref().map(|_| {
-            observer_score::score(
+        let observer = self.sim.observer.as_ref().map(|o| {
+            let mut score = observer_score::score(
                 &model,
                 &self.sim.rows,
                 &self.sim.events,
                 metrics.window_start_s,
-            )
+            );
+            let names = o.fit_names();
+            score.fitted_parameters = observer_score::named_parameters(
+                &model,
+                &self.sim.rows,
+                &names,
+                &o.estimates.fitted[..names.len()],
+            );
+            score
         });
         let wall = self.wall.as_secs_f64();
         RunResult {
