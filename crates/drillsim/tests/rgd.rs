@@ -182,35 +182,33 @@ fn hostile_values_of_the_law_fields_are_errors_naming_them() {
     assert!(layer("law = \"rgb\"").contains("rock.layer[0]"));
 }
 
-/// scenarios/rgd.toml with the observer of scenarios/fig10-observer.toml (its channels,
-/// noise and delays), every fitted parameter starting 50 % above the truth.
+/// scenarios/rgd-observer.toml: scenarios/rgd.toml with the observer of
+/// scenarios/fig10-observer.toml, every fitted parameter starting 50 % above the truth.
 fn rgd_observed() -> Scenario {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
-    let read =
-        |name: &str| Scenario::from_file(std::path::Path::new(&format!("{dir}/{name}"))).unwrap();
-    let mut s = read("rgd.toml");
-    s.observer = read("fig10-observer.toml").observer;
-    s.set("observer.initial_scale=1.5").unwrap();
-    s
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/rgd-observer.toml"
+    );
+    Scenario::from_file(std::path::Path::new(path)).unwrap()
 }
 
 #[test]
 fn the_observer_fits_the_regenerative_laws_named_parameters_from_50_percent_off() {
-    let s = rgd_observed();
-    let r = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap();
-    let o = r.observer.unwrap();
-    let names: Vec<&str> = o
-        .fitted_parameters
-        .iter()
-        .map(|p| p.name.as_str())
-        .collect();
-    assert_eq!(
-        names,
-        ["rock.rgd_cutting_ratio", "rock.rgd_friction_mu_gamma"]
-    );
-    // The paper's μ₀ and α are not this law's: absent from the score.
-    assert!(o.friction_mu0.is_none());
-    for p in &o.fitted_parameters {
-        eprintln!("{} {} vs {} ({:+.3})", p.name, p.estimate, p.truth, p.error);
+    // Both designs fit RGD's default set, the cutting ratio ζ, from 0.9 (truth 0.6).
+    // Measured (docs/observer.md, `drillsim run scenarios/rgd-observer.toml`): 0.592 with
+    // either design, −1.3 %; held here at 5 %, which a fit left at its start (+50 %) fails.
+    for design in ["adaptive", "kalman"] {
+        let mut s = rgd_observed();
+        s.set(&format!("observer.design=\"{design}\"")).unwrap();
+        let r = run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap();
+        let o = r.observer.unwrap();
+        let [p] = &o.fitted_parameters[..] else {
+            panic!("{design}: {:?}", o.fitted_parameters)
+        };
+        assert_eq!(p.name, "rock.rgd_cutting_ratio");
+        assert_eq!(p.truth, 0.6);
+        assert!(p.error.abs() < 0.05, "{design}: {p:?}");
+        // The paper's μ₀ and α are not this law's: absent from the score.
+        assert!(o.friction_mu0.is_none() && o.friction_alpha.is_none());
     }
 }

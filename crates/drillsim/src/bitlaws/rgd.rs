@@ -111,9 +111,10 @@ impl Rgd {
 
 /// RGD's parameters the torque of a slipping bit depends on, by their scenario names. The
 /// observer evaluates the law at its steady cut (it knows no cut history), where the
-/// torque is nearly (a / 2ζ)(WOB − a ℓ σ) + ½ μγ a² ℓ σ: ζ sets the slope in the WOB, μγ
-/// the flats' share; ε enters only through c_p ω / (2π a ζ ε), about 10⁻³ at the
-/// scenario's c_p, so it is listed but not fitted by default (docs/observer.md).
+/// torque is nearly (a / 2ζ)(WOB − a ℓ σ) + ½ μγ a² ℓ σ: ζ sets the slope in the WOB and is
+/// the default set; μγ's share is a few hundred N m of some 14 kN m, and ε enters only
+/// through c_p ω / (2π a ζ ε), about 10⁻³: listed, for a fit that names them, but not
+/// identifiable on the RGD run (measured, docs/observer.md).
 const FIT: &[FitParameter] = &[
     FitParameter {
         name: "rock.rgd_cutting_ratio",
@@ -122,7 +123,7 @@ const FIT: &[FitParameter] = &[
     },
     FitParameter {
         name: "rock.rgd_friction_mu_gamma",
-        default_fit: true,
+        default_fit: false,
         range: (0.01, 5.0),
     },
     FitParameter {

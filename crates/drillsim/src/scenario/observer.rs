@@ -61,7 +61,7 @@ pub struct ObserverSpec {
     /// memory (s).
     pub estimate_parameters: bool,
     /// The bit–rock law's parameters to fit, by their scenario names (`"rock.friction_mu0"`);
-    /// empty: the law's default set (the paper's: μ₀ and α; RGD's: ζ and μγ). A user's law
+    /// empty: the law's default set (the paper's: μ₀ and α; RGD's: ζ). A user's law
     /// names none and is observed at its given parameters (docs/observer.md).
     pub fit_parameters: Vec<String>,
     /// Start values of the fitted parameters, in `fit_parameters`' order (which must then
