@@ -127,8 +127,7 @@ registry! {
 }
 
 impl BitRock {
-    /// The paper's law, if it is the one in force (the observer's friction fit reads its
-    /// μ₀ and α).
+    /// The paper's law, if it is the one in force.
     pub fn yigit_christoforou(&self) -> Option<&super::YigitChristoforou> {
         match self {
             BitRock::YigitChristoforou(l) => Some(l),

@@ -235,7 +235,7 @@ pub fn bit_rock_of(r: &Rock, bit: &Bit) -> BitRock {
 }
 
 /// The paper's law (Eqs. 3–10) with the parameters of rock `r` under bit `bit`, whichever
-/// law `r.law` names (the observer's friction fit is written on it).
+/// law `r.law` names.
 pub fn yigit_christoforou_of(r: &Rock, bit: &Bit) -> YigitChristoforou {
     YigitChristoforou {
         radius: 0.5 * bit.diameter_m,
