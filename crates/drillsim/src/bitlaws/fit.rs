@@ -25,9 +25,14 @@ pub const MAX_FIT: usize = 4;
 
 /// A law whose parameters the observer may fit by name.
 pub trait Fittable {
-    /// The fittable parameters, in a fixed order (the index of the calls below).
+    /// The fittable parameters, in a fixed order (the index of the calls below): the list
+    /// the scenario's check reads by the law's name ([`super::LawName::fit_parameters`]).
+    const FIT_PARAMETERS: &'static [FitParameter] = &[];
+
+    /// The fittable parameters of this law (the enum [`super::BitRock`] answers for the
+    /// law it holds).
     fn fit_parameters(&self) -> &'static [FitParameter] {
-        &[]
+        Self::FIT_PARAMETERS
     }
     /// Parameter `i` of [`Self::fit_parameters`].
     fn fit_parameter(&self, _i: usize) -> f64 {
@@ -42,12 +47,17 @@ pub trait Fittable {
     }
     /// The names of the default fit set.
     fn default_fit(&self) -> Vec<&'static str> {
-        self.fit_parameters()
-            .iter()
-            .filter(|p| p.default_fit)
-            .map(|p| p.name)
-            .collect()
+        default_names(self.fit_parameters())
     }
+}
+
+/// The names of the default fit set of the list `parameters`.
+pub fn default_names(parameters: &[FitParameter]) -> Vec<&'static str> {
+    parameters
+        .iter()
+        .filter(|p| p.default_fit)
+        .map(|p| p.name)
+        .collect()
 }
 
 /// The fit set an observer resolved from its names: indices into the law's
@@ -63,8 +73,29 @@ pub struct FitSet {
 impl FitSet {
     /// The fit set of `names` on `law`: an error names the bad name and the allowed ones.
     pub fn resolve<L: Fittable, S: AsRef<str>>(law: &L, names: &[S]) -> Result<Self, String> {
+        Self::resolve_in(law.fit_parameters(), names)
+    }
+
+    /// The fit set a scenario's `observer.fit_parameters` names among a law's `parameters`
+    /// (empty: the law's default set).
+    pub fn of_scenario<S: AsRef<str>>(
+        parameters: &[FitParameter],
+        names: &[S],
+    ) -> Result<Self, String> {
+        if names.is_empty() {
+            Self::resolve_in(parameters, &default_names(parameters))
+        } else {
+            Self::resolve_in(parameters, names)
+        }
+    }
+
+    /// The fit set of `names` among `parameters`.
+    pub fn resolve_in<S: AsRef<str>>(
+        parameters: &[FitParameter],
+        names: &[S],
+    ) -> Result<Self, String> {
         let allowed = || {
-            let all: Vec<&str> = law.fit_parameters().iter().map(|p| p.name).collect();
+            let all: Vec<&str> = parameters.iter().map(|p| p.name).collect();
             if all.is_empty() {
                 "the law names no fittable parameters".to_string()
             } else {
@@ -80,7 +111,7 @@ impl FitSet {
         let mut set = FitSet::default();
         for (k, name) in names.iter().enumerate() {
             let name = name.as_ref();
-            let Some(i) = law.fit_index(name) else {
+            let Some(i) = parameters.iter().position(|p| p.name == name) else {
                 return Err(format!("\"{name}\" is not fittable: {}", allowed()));
             };
             if set.index[..k].contains(&i) {

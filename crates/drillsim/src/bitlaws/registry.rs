@@ -27,6 +27,13 @@ macro_rules! registry {
             pub fn name(self) -> &'static str {
                 match self { $(LawName::$variant => $name,)* }
             }
+
+            /// The law's fittable parameters (what `observer.fit_parameters` may name).
+            pub fn fit_parameters(self) -> &'static [super::FitParameter] {
+                match self {
+                    $(LawName::$variant => <$law as super::Fittable>::FIT_PARAMETERS,)*
+                }
+            }
         }
 
         /// A bit–rock law with its parameters.
@@ -44,6 +51,7 @@ macro_rules! registry {
             }
         }
 
+        // The enum answers for the law it holds (its own FIT_PARAMETERS stays empty).
         impl super::Fittable for BitRock {
             fn fit_parameters(&self) -> &'static [super::FitParameter] {
                 match self { $(BitRock::$variant(l) => l.fit_parameters(),)* }

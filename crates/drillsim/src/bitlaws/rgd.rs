@@ -139,9 +139,7 @@ const FIT: &[FitParameter] = &[
 ];
 
 impl Fittable for Rgd {
-    fn fit_parameters(&self) -> &'static [FitParameter] {
-        FIT
-    }
+    const FIT_PARAMETERS: &'static [FitParameter] = FIT;
     fn fit_parameter(&self, i: usize) -> f64 {
         match i {
             0 => self.zeta,

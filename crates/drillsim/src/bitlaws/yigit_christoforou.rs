@@ -91,9 +91,7 @@ impl YigitChristoforou {
 }
 
 impl Fittable for YigitChristoforou {
-    fn fit_parameters(&self) -> &'static [FitParameter] {
-        FIT
-    }
+    const FIT_PARAMETERS: &'static [FitParameter] = FIT;
     fn fit_parameter(&self, i: usize) -> f64 {
         match i {
             0 => self.mu0,

@@ -614,12 +614,8 @@ pub fn start_law(
 ) -> Result<(BitRock, FitSet), (&'static str, String)> {
     let o = &s.observer;
     let mut law = crate::model::bit_rock_of(&s.rock, &s.bit);
-    let fit = if o.fit_parameters.is_empty() {
-        FitSet::resolve(&law, &law.default_fit())
-    } else {
-        FitSet::resolve(&law, &o.fit_parameters)
-    }
-    .map_err(|e| ("observer.fit_parameters", e))?;
+    let fit = FitSet::of_scenario(law.fit_parameters(), &o.fit_parameters)
+        .map_err(|e| ("observer.fit_parameters", e))?;
     if !o.initial_values.is_empty() && o.initial_values.len() != fit.len {
         return Err((
             "observer.initial_values",

@@ -494,18 +494,23 @@ fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::Well
             &format!("the observer's bit model and parameter fit are of one law (rock.law = \"{law}\"); a layer changes it: run without the observer, or keep the law"),
         );
     }
-    // The fit's names against the law in force (a user's law must be registered first).
-    let law_known = s.rock.law != super::LawName::User
-        || crate::bitlaws::user::find(&s.rock.user_law).is_some();
-    if law_known {
-        if let Err((field, rule)) = crate::observer::start_law(s) {
-            let value = if field == "observer.fit_parameters" {
-                format!("{:?}", o.fit_parameters)
-            } else {
-                format!("{:?}", o.initial_values)
-            };
-            c.fail(field, value, &rule);
-        }
+    // The fit's names against the law in force.
+    match crate::bitlaws::FitSet::of_scenario(s.rock.law.fit_parameters(), &o.fit_parameters) {
+        Err(rule) => c.fail(
+            "observer.fit_parameters",
+            format!("{:?}", o.fit_parameters),
+            &rule,
+        ),
+        Ok(fit) if !o.initial_values.is_empty() && o.initial_values.len() != fit.len => c.fail(
+            "observer.initial_values",
+            format!("{:?}", o.initial_values),
+            &format!(
+                "{} values for the {} fitted parameters: give one per name of observer.fit_parameters, or none",
+                o.initial_values.len(),
+                fit.len
+            ),
+        ),
+        Ok(_) => {}
     }
     for (k, v) in o.initial_values.iter().enumerate() {
         c.range(&format!("observer.initial_values[{k}]"), *v, 0.0, 1e12);
