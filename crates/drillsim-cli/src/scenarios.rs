@@ -41,6 +41,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../scenarios/observer-formation.toml"),
     ),
     ("rgd", include_str!("../../../scenarios/rgd.toml")),
+    (
+        "rgd-observer",
+        include_str!("../../../scenarios/rgd-observer.toml"),
+    ),
     ("stall", include_str!("../../../scenarios/stall.toml")),
     ("stand", include_str!("../../../scenarios/stand.toml")),
     ("table-c1", include_str!("../../../scenarios/table-c1.toml")),
