@@ -280,15 +280,17 @@ fn solve(a: &mut [[f64; MAX_FIT]; MAX_FIT], b: &mut [f64; MAX_FIT], n: usize) ->
         let pivot = (col..n)
             .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
             .unwrap_or(col);
-        if !(a[pivot][col].abs() > 1e-300) {
+        let size = a[pivot][col].abs();
+        if size.is_nan() || size <= 1e-300 {
             return false;
         }
         a.swap(col, pivot);
         b.swap(col, pivot);
         for row in col + 1..n {
             let m = a[row][col] / a[col][col];
-            for k in col..n {
-                a[row][k] -= m * a[col][k];
+            let pivot_row = a[col];
+            for (x, p) in a[row][col..n].iter_mut().zip(&pivot_row[col..n]) {
+                *x -= m * p;
             }
             b[row] -= m * b[col];
         }
