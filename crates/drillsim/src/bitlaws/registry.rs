@@ -2,7 +2,8 @@
 //! and [`BitRock`] (the law the model evaluates, its parameters resolved), both enums with a
 //! variant per law, so the integrator's hot path is a `match`, not a trait object.
 //!
-//! To add a law: write its file beside the others (its parameters and its [`BitLaw`]), add
+//! To add a law: write its file beside the others (its parameters, its [`BitLaw`] and its
+//! [`super::Fittable`], which names what the observer may fit; empty: nothing), add
 //! `pub mod` for it in `bitlaws/mod.rs` and its line below, its fields in the scenario's
 //! `[rock]` (`scenario::Rock` and `model::bit_rock_of`), and document it in docs/model.md.
 
@@ -26,6 +27,13 @@ macro_rules! registry {
             pub fn name(self) -> &'static str {
                 match self { $(LawName::$variant => $name,)* }
             }
+
+            /// The law's fittable parameters (what `observer.fit_parameters` may name).
+            pub fn fit_parameters(self) -> &'static [super::FitParameter] {
+                match self {
+                    $(LawName::$variant => <$law as super::Fittable>::FIT_PARAMETERS,)*
+                }
+            }
         }
 
         /// A bit–rock law with its parameters.
@@ -40,6 +48,21 @@ macro_rules! registry {
             /// The law's name.
             pub fn name(&self) -> LawName {
                 match self { $(BitRock::$variant(_) => LawName::$variant,)* }
+            }
+        }
+
+        // The enum answers for the law it holds (its own FIT_PARAMETERS stays empty).
+        impl super::Fittable for BitRock {
+            fn fit_parameters(&self) -> &'static [super::FitParameter] {
+                match self { $(BitRock::$variant(l) => l.fit_parameters(),)* }
+            }
+            #[inline]
+            fn fit_parameter(&self, i: usize) -> f64 {
+                match self { $(BitRock::$variant(l) => l.fit_parameter(i),)* }
+            }
+            #[inline]
+            fn set_fit_parameter(&mut self, i: usize, value: f64) {
+                match self { $(BitRock::$variant(l) => l.set_fit_parameter(i, value),)* }
             }
         }
 
@@ -112,8 +135,7 @@ registry! {
 }
 
 impl BitRock {
-    /// The paper's law, if it is the one in force (the observer's friction fit reads its
-    /// μ₀ and α).
+    /// The paper's law, if it is the one in force.
     pub fn yigit_christoforou(&self) -> Option<&super::YigitChristoforou> {
         match self {
             BitRock::YigitChristoforou(l) => Some(l),
