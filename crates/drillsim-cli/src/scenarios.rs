@@ -45,6 +45,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "rgd-observer",
         include_str!("../../../scenarios/rgd-observer.toml"),
     ),
+    (
+        "j-well-observer",
+        include_str!("../../../scenarios/j-well-observer.toml"),
+    ),
     ("stall", include_str!("../../../scenarios/stall.toml")),
     ("stand", include_str!("../../../scenarios/stand.toml")),
     ("table-c1", include_str!("../../../scenarios/table-c1.toml")),

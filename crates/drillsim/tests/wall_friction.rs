@@ -276,3 +276,91 @@ fn the_offbottom_startup_stores_the_friction_torque_and_swings_about_the_dynamic
     // The regularisation's effect shrinks as it is refined.
     assert!((peaks[2] - peaks[1]).abs() < (peaks[1] - peaks[0]).abs());
 }
+
+/// The observer's chains in a straight inclined hole: the wall's friction torque on each
+/// segment in the hole is μ w sin θ dx r_c (its normal force the weight's part across the
+/// hole), the torsional chain's constant loads sum to the plant's wall torque above, and the
+/// axial chain carries the weights' axial part w cos θ.
+#[test]
+fn the_observers_chains_take_the_wall_and_the_axial_weight() {
+    use drillsim::model::Params;
+    use drillsim::observer::chain::{axial, observer_segments, torsional, wall_loads};
+    for theta in [30.0_f64, 60.0] {
+        let mut s = quiet(Scenario::default());
+        s.well.survey = vec![station(0.0, theta), station(5000.0, theta)];
+        s.well.friction_factor = 0.25;
+        s.observer.enabled = true;
+        let p = Params::new(s.clone()).unwrap();
+        let segs = observer_segments(&p);
+        let walls = wall_loads(&p, &segs);
+        let (sin, cos) = theta.to_radians().sin_cos();
+        for (g, w) in segs.iter().zip(&walls) {
+            let expected = if g.section.in_hole() {
+                0.25 * g.weight_n * sin * g.contact_radius_m
+            } else {
+                0.0
+            };
+            assert!(
+                (w.torque_n_m - expected).abs() <= 1e-9 * expected.max(1.0),
+                "θ {theta}, {}: {} vs {expected}",
+                g.label(),
+                w.torque_n_m
+            );
+        }
+        // The same total as the plant's steady wall torque (the closed form above).
+        let buoy = 1.0 - 1198.0 / 7800.0;
+        let w = |od: f64, id: f64| 7800.0 * PI / 4.0 * (od * od - id * id) * G * buoy;
+        let (wp, wc) = (w(0.101, 0.0848), w(0.171, 0.0571));
+        let plant = 0.25 * sin * (wp * 4000.0 * 0.0505 + wc * 200.0 * 0.0855);
+        let tm = torsional(&p, false);
+        let chain: f64 = -tm.force.iter().sum::<f64>();
+        assert!(
+            (chain - plant).abs() < 1e-9 * plant,
+            "θ {theta}: {chain} vs {plant}"
+        );
+        assert_eq!(tm.drift.len(), tm.a.nrows());
+        let am = axial(&p);
+        for (k, g) in segs.iter().enumerate().filter(|(_, g)| g.section.in_hole()) {
+            // No mud flow (quiet): the constant force is the weight's axial part alone.
+            assert!(
+                (am.force[k] - g.weight_n * cos).abs() < 1e-9 * g.weight_n,
+                "θ {theta}, {}",
+                g.label()
+            );
+        }
+    }
+    // A vertical well: no wall loads, no drift (the paper's chains, unchanged).
+    let p = Params::new(Scenario::default()).unwrap();
+    assert!(wall_loads(&p, &observer_segments(&p)).is_empty());
+    assert!(torsional(&p, false).drift.is_empty());
+}
+
+/// The observer in the J well (`scenarios/j-well-observer.toml`: a 60° tangent, realistic
+/// surface channels): it runs, and its estimates keep the margins measured for it
+/// (docs/observer.md, "In an inclined well": real-time bit speed 0.38 of ω_d, lagged
+/// 0.16, WOB 21 kN RMS over 80–100 s; the chains without the wall were 1.2 ω_d and
+/// 271 kN off).
+#[test]
+fn the_observer_estimates_the_bit_in_the_j_well() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/j-well-observer.toml"
+    );
+    let s = Scenario::from_file(std::path::Path::new(path)).unwrap();
+    let r = drillsim::sim::run(&Drillstring::new(&s).unwrap(), |_| {}).unwrap();
+    let o = r.observer.as_ref().expect("the observer's scores");
+    let lagged = &o.lagged;
+    assert!(r.metrics.stick_slip, "the J well stick-slips at 15 rad/s");
+    assert!(
+        o.rms.bit_speed_over_omega_d < 0.5,
+        "real time {}",
+        o.rms.bit_speed_over_omega_d
+    );
+    assert!(
+        lagged.rms.bit_speed_over_omega_d < 0.25,
+        "lagged {}",
+        lagged.rms.bit_speed_over_omega_d
+    );
+    assert!(o.rms.wob_n < 50e3, "WOB {}", o.rms.wob_n);
+    assert!(lagged.stick.f1.unwrap_or(0.0) > 0.7);
+}

@@ -42,8 +42,13 @@ pub struct LinearModel {
     pub stiffness: Vec<f64>,
     /// Ground damping per node.
     pub ground: Vec<f64>,
-    /// Constant force on each node (axial).
+    /// Constant force on each node (axial: the buoyed weights' axial part less the mud
+    /// drag at rest; torsional: the wall's friction torque in an inclined well, < 0).
     pub force: Vec<f64>,
+    /// The rate a constant load adds to each state, ż = A z + B u + `drift` (torsional: the
+    /// wall friction over each node's inertia); empty when there is none (a vertical
+    /// well), so the vertical string's arithmetic is unchanged.
+    pub drift: Vec<f64>,
 }
 
 impl LinearModel {
@@ -58,11 +63,13 @@ impl LinearModel {
             z[1 + i] = speed;
         }
         let losses: f64 = self.ground.iter().sum::<f64>() * speed;
-        let tob = torque_per_amp * current - losses;
+        let wall: f64 = self.force.iter().sum();
+        let tob = torque_per_amp * current - losses + wall;
         z[self.load[0].0] = tob;
         for k in 0..n - 1 {
             let below: f64 = self.ground[k + 1..].iter().sum::<f64>() * speed;
-            z[self.twists.start + k] = (tob + below) / self.stiffness[k];
+            let wall_below: f64 = self.force[k + 1..].iter().sum();
+            z[self.twists.start + k] = (tob + below - wall_below) / self.stiffness[k];
         }
         z
     }
@@ -157,6 +164,7 @@ pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
     let mut ground: Vec<f64> = segs.iter().map(|g| g.mud_torque).collect();
     ground[0] += mo.table_damping_n_m_s;
     ground.push(s.bit().mud_torque_n_m_s);
+    let walls = wall_loads(s, &segs);
     let nk = mo.gear_ratio * mo.torque_constant_n_m_a;
     let mut a = Mat::<f64>::zeros(nz, nz);
     a[(0, 0)] = -mo.resistance_ohm / mo.inductance_h;
@@ -209,9 +217,22 @@ pub fn torsional(s: &Params, surface_torque: bool) -> LinearModel {
         twists: it..it + n - 1,
         process,
         stiffness: segs.iter().map(|g| g.torsional_stiffness_n_m_rad).collect(),
+        force: if walls.is_empty() {
+            vec![0.0; n]
+        } else {
+            walls.iter().map(|w| -w.torque_n_m).chain([0.0]).collect()
+        },
+        drift: if walls.is_empty() {
+            vec![]
+        } else {
+            let mut d = vec![0.0; nz];
+            for (i, w) in walls.iter().enumerate() {
+                d[iw + i] = -w.torque_n_m / inertia[i];
+            }
+            d
+        },
         inertia,
         ground,
-        force: vec![],
     }
 }
 
@@ -235,8 +256,17 @@ pub fn axial(s: &Params) -> LinearModel {
     let mut force = vec![0.0; n];
     let mut damping = vec![0.0; n];
     let mut pulse = vec![0.0; n];
+    let walls = wall_loads(s, &segs);
+    let omega_d = s.operation().rotary_speed_rad_s.abs().max(1.0);
     for (i, g) in segs.iter().enumerate() {
-        force[i] = g.weight_n;
+        force[i] = g.weight_n * axial_part(s, i, g);
+        if let Some(w) = walls.get(i) {
+            // The wall's drag μ N v / |v_c| about steady rotation (|v_c| ≈ ω r_c): a
+            // damping; its torque is the torsional chain's constant load.
+            if w.contact_radius_m > 0.0 {
+                damping[i] += w.torque_n_m / (w.contact_radius_m.powi(2) * omega_d);
+            }
+        }
         if g.annulus_drag > 0.0 {
             // B2 about v = 0: −a |V_a + v| (V_a + v) ≈ −a V_a² − 2 a V_a (v + δQ/A_a).
             let va = q / g.annulus_area_m2;
@@ -254,7 +284,9 @@ pub fn axial(s: &Params) -> LinearModel {
     }
     force[0] += s.rig().swivel_mass_kg * s.well().gravity_m_s2;
     let buoy = 1.0 - s.mud().density_kg_m3 / s.material().density_kg_m3;
-    force[n - 1] = s.bit().mass_kg * s.well().gravity_m_s2 * buoy;
+    let bit_md = segs.last().map_or(0.0, |g| g.top_m + g.length_m) - s.string().kelly.length_m;
+    force[n - 1] =
+        s.bit().mass_kg * s.well().gravity_m_s2 * buoy * s.well_path().at(bit_md).tangent[2];
     let kd = s.rig().derrick_stiffness_n_m;
     let mut a = Mat::<f64>::zeros(nz, nz);
     let mut b = Mat::<f64>::zeros(nz, 3);
@@ -314,5 +346,83 @@ pub fn axial(s: &Params) -> LinearModel {
         inertia: mass,
         ground: damping,
         force,
+        drift: vec![],
     }
+}
+
+/// The wall contact of one observer segment in an inclined well, at steady drilling.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallLoad {
+    /// The wall's friction torque on the segment while it rotates (N m, > 0): μ N r_c.
+    pub torque_n_m: f64,
+    /// The contact radius r_c (m).
+    pub contact_radius_m: f64,
+}
+
+/// The axial part t_z of the weight of observer segment `i` (1 above the table).
+fn axial_part(s: &Params, _i: usize, g: &Segment) -> f64 {
+    if g.section.in_hole() && !s.well_path().is_vertical() {
+        let md = g.top_m - s.string().kelly.length_m + 0.5 * g.length_m;
+        s.well_path().at(md).tangent[2]
+    } else {
+        1.0
+    }
+}
+
+/// The wall loads of the observer's segments `segs` in steady drilling at the operating
+/// point: the soft string's normal force N = |T κ dx + W⊥| (the model's, docs/model.md
+/// "Along-string friction") with the tension T of the weights' axial parts below less the
+/// WOB, and the kinetic friction factor of the hole there. Empty in a vertical well.
+/// The observer knows what a driller's torque & drag model knows: the survey, the pipe
+/// tally and the friction factors; it takes the load as constant about steady rotation
+/// (a segment that stops is outside its model, as a bit off bottom is).
+pub fn wall_loads(s: &Params, segs: &[Segment]) -> Vec<WallLoad> {
+    if s.well_path().is_vertical() {
+        return vec![];
+    }
+    let kelly = s.string().kelly.length_m;
+    let buoy = 1.0 - s.mud().density_kg_m3 / s.material().density_kg_m3;
+    let bit_md = segs.last().map_or(0.0, |g| g.top_m + g.length_m) - kelly;
+    let bit_weight =
+        s.bit().mass_kg * s.well().gravity_m_s2 * buoy * s.well_path().at(bit_md).tangent[2];
+    let axial: Vec<f64> = segs
+        .iter()
+        .enumerate()
+        .map(|(i, g)| g.weight_n * axial_part(s, i, g))
+        .collect();
+    let mut below = bit_weight - s.operation().wob_n;
+    let mut out = vec![
+        WallLoad {
+            torque_n_m: 0.0,
+            contact_radius_m: 0.0
+        };
+        segs.len()
+    ];
+    for i in (0..segs.len()).rev() {
+        let g = &segs[i];
+        // Tension at the segment's middle (N, > 0 in tension).
+        let tension = below + 0.5 * axial[i];
+        below += axial[i];
+        if !g.section.in_hole() {
+            continue;
+        }
+        let md = g.top_m - kelly + 0.5 * g.length_m;
+        let at = s.well_path().at(md);
+        let (t, kappa) = (at.tangent, at.curvature);
+        let w = g.weight_n;
+        let w_perp = [-w * t[2] * t[0], -w * t[2] * t[1], w * (1.0 - t[2] * t[2])];
+        let dx = g.length_m;
+        let n_vec = [
+            tension * kappa[0] * dx + w_perp[0],
+            tension * kappa[1] * dx + w_perp[1],
+            tension * kappa[2] * dx + w_perp[2],
+        ];
+        let normal = (n_vec[0].powi(2) + n_vec[1].powi(2) + n_vec[2].powi(2)).sqrt();
+        let mu = s.well().hole_at(md).friction_factor;
+        out[i] = WallLoad {
+            torque_n_m: mu * normal * g.contact_radius_m,
+            contact_radius_m: g.contact_radius_m,
+        };
+    }
+    out
 }

@@ -68,6 +68,8 @@ pub struct KalmanFilter {
     /// The voltage's column and the held torque on bit's column over one period (scaled).
     g_u: Vec<f64>,
     g_t: Vec<f64>,
+    /// The step of the model's constant load (empty without one).
+    g_c: Vec<f64>,
     c: Vec<f64>,
     /// The torque on bit that holds the bit node at rest, as a row on the scaled chain.
     stuck_row: Vec<f64>,
@@ -134,12 +136,12 @@ impl KalmanFilter {
         let d = &tm.scale;
         let a = Mat::<f64>::from_fn(n, n, |i, j| tm.a[(i, j)] * d[j] / d[i]);
         // Inputs: the voltage and the torque on bit in N m.
-        let inputs = Mat::<f64>::from_fn(n, 2, |i, j| {
-            if j == 0 {
-                tm.b[(i, 0)] / d[i]
-            } else {
-                tm.a[(i, ib)] / d[i]
-            }
+        // A constant load (the wall's friction in an inclined well) as a third input at 1.
+        let columns = if tm.drift.is_empty() { 2 } else { 3 };
+        let inputs = Mat::<f64>::from_fn(n, columns, |i, j| match j {
+            0 => tm.b[(i, 0)] / d[i],
+            1 => tm.a[(i, ib)] / d[i],
+            _ => tm.drift[i] / d[i],
         });
         let (phi, gamma) = crate::linalg::expm::zoh(&a, &inputs, h);
         let b = tm.bit_speed;
@@ -210,6 +212,11 @@ impl KalmanFilter {
             phi_t: (0..n * n).map(|k| phi[(k % n, k / n)]).collect(),
             g_u: (0..n).map(|i| gamma[(i, 0)]).collect(),
             g_t: (0..n).map(|i| gamma[(i, 1)]).collect(),
+            g_c: if columns == 3 {
+                (0..n).map(|i| gamma[(i, 2)]).collect()
+            } else {
+                vec![]
+            },
             c,
             stuck_row,
             c_nz,
@@ -361,6 +368,9 @@ impl KalmanFilter {
         }
         for ((v, gu), gt) in next.iter_mut().zip(&self.g_u).zip(&self.g_t) {
             *v = *v + gu * u + gt * self.tob;
+        }
+        for (v, gc) in next.iter_mut().zip(&self.g_c) {
+            *v += gc;
         }
         self.x[..n].copy_from_slice(next);
     }

@@ -166,7 +166,9 @@ impl Reconstruction {
             // The material damping's time c/k, the same for every segment of a section
             // whatever their count.
             let spread = gs[0].torsional_damping_n_m_s_rad / gs[0].torsional_stiffness_n_m_rad;
-            let cells = cells_of_section(tau, z, ground, 0.0, 0.0, spread, count, h);
+            // The wall's friction torque in an inclined well (0 in a vertical one).
+            let wall: f64 = section.iter().map(|(i, _)| tm.force[*i]).sum();
+            let cells = cells_of_section(tau, z, ground, wall, 0.0, spread, count, h);
             if is_pipe {
                 pipe_cells = cells.len();
                 pipe_impedance = z;

@@ -53,6 +53,10 @@ pub struct LinearObserver {
     /// linearisation of plant + observer + drive (`analysis::stability`).
     a_cl: Vec<f64>,
     inputs: Vec<f64>,
+    /// The model's constant load ([`LinearModel::drift`]), scaled, and its exact step over
+    /// a period; both empty without one.
+    drift: Vec<f64>,
+    drift_step: Vec<f64>,
     /// Eigenvalues of the continuous error dynamics A − L C (1/s), for the docs and tests.
     pub error_poles: Vec<[f64; 2]>,
 }
@@ -104,6 +108,14 @@ impl LinearObserver {
                 |i, j| if j < nu { b[(i, j)] } else { l[(i, j - nu)] },
             );
         let (phi, gamma) = crate::linalg::expm::zoh(&a_cl, &inputs, period);
+        let drift: Vec<f64> = model.drift.iter().zip(d).map(|(r, di)| r / di).collect();
+        let drift_step = if drift.is_empty() {
+            vec![]
+        } else {
+            let col = Mat::<f64>::from_fn(n, 1, |i, _| drift[i]);
+            let (_, g) = crate::linalg::expm::zoh(&a_cl, &col, period);
+            (0..n).map(|i| g[(i, 0)]).collect()
+        };
         let m = nu + ny;
         Ok(LinearObserver {
             n,
@@ -115,6 +127,8 @@ impl LinearObserver {
             z: vec![0.0; n],
             next: vec![0.0; n],
             scale: d.clone(),
+            drift,
+            drift_step,
             error_poles: poles,
         })
     }
@@ -148,6 +162,9 @@ impl LinearObserver {
             s += g.iter().zip(uy).map(|(p, v)| p * v).sum::<f64>();
             self.next[i] = s;
         }
+        for (v, c) in self.next.iter_mut().zip(&self.drift_step) {
+            *v += c;
+        }
         std::mem::swap(&mut self.z, &mut self.next);
     }
 
@@ -176,6 +193,9 @@ impl LinearObserver {
             let g = &self.inputs[i * m..(i + 1) * m];
             *d = row.iter().zip(&self.z).map(|(p, z)| p * z).sum::<f64>()
                 + g.iter().zip(uy).map(|(p, v)| p * v).sum::<f64>();
+        }
+        for (d, c) in dz.iter_mut().zip(&self.drift) {
+            *d += c;
         }
     }
 }
@@ -356,7 +376,8 @@ impl Observer {
             reconstruction.pipe_impedance,
             period,
             s.operation().rotary_speed_rad_s,
-        );
+        )
+        .with_wall(collar_nodes.iter().map(|&i| tm.force[i]).sum());
         Ok(Observer {
             torsional,
             torsional_stuck,

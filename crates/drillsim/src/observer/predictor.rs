@@ -26,6 +26,9 @@ pub struct BitPredictor {
     inertia: f64,
     impedance: f64,
     ground: f64,
+    /// The wall's friction torque on the BHA while it turns (N m, ≤ 0; 0 in a vertical
+    /// well).
+    wall: f64,
     dt: f64,
     /// Predicted bit speed (rad/s).
     pub omega: f64,
@@ -45,12 +48,21 @@ impl BitPredictor {
             inertia,
             impedance,
             ground,
+            wall: 0.0,
             dt: period / SUBSTEPS as f64,
             omega,
             stuck: false,
             tob: 0.0,
             stuck_since: f64::INFINITY,
         }
+    }
+
+    /// The predictor with the wall's friction torque `wall` (N m, ≤ 0) on the turning BHA
+    /// (an inclined well): it adds to the drive while the BHA turns and holds it back, up
+    /// to its size, at rest.
+    pub fn with_wall(mut self, wall: f64) -> Self {
+        self.wall = wall;
+        self
     }
 
     /// The lagged estimate corrects the predicted stick state: a stick predicted since
@@ -78,7 +90,7 @@ impl BitPredictor {
         let m = self.inertia / self.dt;
         for _ in 0..SUBSTEPS {
             if self.stuck {
-                if drive.abs() > capacity {
+                if drive.abs() > capacity - self.wall {
                     self.stuck = false;
                     self.stuck_since = f64::INFINITY;
                 } else {
@@ -89,11 +101,16 @@ impl BitPredictor {
             }
             let t_str = z * (alpha - self.omega);
             let tob = law.slipping(wob, self.omega, t_str).total;
-            // Implicit in the linear terms, explicit in the law.
-            let next = (m * self.omega + drive - tob) / (m + z + self.ground);
+            // Implicit in the linear terms, explicit in the law (and in the wall's torque).
+            let driven = if self.wall == 0.0 {
+                drive
+            } else {
+                drive + self.wall
+            };
+            let next = (m * self.omega + driven - tob) / (m + z + self.ground);
             self.tob = tob;
             let crossed = next * self.omega <= 0.0 || next.abs() < band;
-            if crossed && drive.abs() <= capacity && wob > 0.0 {
+            if crossed && drive.abs() <= capacity - self.wall && wob > 0.0 {
                 self.stuck = true;
                 self.stuck_since = t;
                 self.omega = 0.0;

@@ -462,7 +462,7 @@ fn check_all_finite(c: &mut Checker, s: &Scenario) {
 }
 
 /// The observer: surface channels only, and its tuning in range.
-fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::WellPath>) {
+fn check_observer(c: &mut Checker, s: &Scenario) {
     let o = &s.observer;
     let observer_fed = |d: &DriveSpec| d.reads_observer();
     if !o.enabled
@@ -516,14 +516,6 @@ fn check_observer(c: &mut Checker, s: &Scenario, path: Option<&crate::well::Well
         c.range(&format!("observer.initial_values[{k}]"), *v, 0.0, 1e12);
     }
     c.range("observer.initial_scale", o.initial_scale, 0.01, 100.0);
-    // Its chains are the vertical string's: no wall contact, the whole weight axial.
-    if o.enabled && path.is_some_and(|p| !p.is_vertical()) {
-        c.fail(
-            "observer.enabled",
-            true,
-            "the observer's models are of a string in a vertical hole (no wall friction, the whole weight axial); this well is inclined (well.survey): run it without the observer, or in a vertical well",
-        );
-    }
     if o.enabled && !s.drive.uses_motor() {
         c.fail(
             "observer.enabled",
@@ -1310,7 +1302,7 @@ fn check(s: &Scenario) -> Checker {
         c.range("initial.off_bottom_m", s.initial.off_bottom_m, 1e-3, 100.0);
     }
     check_operations(&mut c, s);
-    check_observer(&mut c, s, path.as_ref());
+    check_observer(&mut c, s);
     let sim = &s.simulation;
     c.positive("simulation.duration_s", sim.duration_s);
     c.positive("simulation.output_interval_s", sim.output_interval_s);
