@@ -332,6 +332,19 @@ def test_replay_a_record_from_a_file_and_from_columns_like_the_cli(tmp_path):
     with pytest.raises(ValueError, match="hook load"):
         drillsim.replay({"TIME": [0.0, 0.01], "RPM": [1.0, 1.0], "I": [1.0, 1.0]}, s,
                         {"time": "TIME:s", "table_speed": "RPM:rpm", "current": "I:A"})
+    # The scenario's [record] names the file and the mapping: the same estimates.
+    rig = tmp_path / "rig.csv"
+    header = list(data)[:-1]
+    rig.write_text(",".join(header) + "\n" + "\n".join(
+        ",".join(repr(float(data[h][k])) for h in header) for k in range(len(rpm))) + "\n")
+    named = drillsim.Scenario.from_file(str(ROOT / "scenarios" / "fig10-observer.toml"))
+    named.set("record.file", str(rig))
+    named.set("record.map", [f"{k}={v}" for k, v in mapping.items()])
+    by_table = drillsim.replay(None, named)
+    c = by_table.timeseries["bit_speed_est_rad_s"]
+    assert c.shape == b.shape and np.max(np.abs(c - b)) < 1e-6
+    with pytest.raises(ValueError, match="no record"):
+        drillsim.replay(None, s)
 
 
 def test_replay_refuses_hostile_columns_by_name():

@@ -121,6 +121,23 @@ fn the_regenerative_laws_fields_are_checked() {
     .unwrap();
     let e = Drillstring::new(&s).unwrap_err().to_string();
     assert!(e.contains("observer.initial_values"), "{e}");
+    // A start value outside the fit's range is refused by its field: the start law runs
+    // the observer before the first fit projects it.
+    let mut s = rgd(&[]);
+    s.set("observer.initial_values=[1e6]").unwrap();
+    let e = Drillstring::new(&s).unwrap_err().to_string();
+    assert!(
+        e.contains("observer.initial_values[0]") && e.contains("rock.rgd_cutting_ratio"),
+        "{e}"
+    );
+    let mut s = Scenario::default();
+    s.set_all(&["observer.enabled=true", "observer.initial_scale=100"])
+        .unwrap();
+    let e = Drillstring::new(&s).unwrap_err().to_string();
+    assert!(
+        e.contains("observer.initial_scale") && e.contains("rock.friction_mu0 = 6"),
+        "{e}"
+    );
     let mut s = rgd(&[]);
     assert!(s
         .set("rock.law=\"rgb\"")

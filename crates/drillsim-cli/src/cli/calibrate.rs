@@ -168,15 +168,16 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
             "--drive-from {other}: the channel that drives the model is table_speed or voltage"
         ),
     };
-    let (given, maps) = super::record_of(o.record.as_deref(), &o.maps, &scenario, "--record")?;
+    let (given, named_by, maps) =
+        super::record_of(o.record.as_deref(), &o.maps, &scenario, "--record")?;
     if super::record_parquet::is_parquet(&given) {
         anyhow::bail!(
-            "--record {}: calibrate reads CSV records (the recorded drive streams the file at every run); convert the Parquet file to CSV",
+            "{named_by} {}: calibrate reads CSV records (the recorded drive streams the file at every run); convert the Parquet file to CSV",
             given.display()
         );
     }
     if !given.is_file() {
-        anyhow::bail!("--record {}: no such file", given.display());
+        anyhow::bail!("{named_by} {}: no such file", given.display());
     }
     let record = std::path::absolute(&given).unwrap_or(given.clone());
     let fit = o

@@ -75,20 +75,18 @@ impl ScenarioArgs {
     }
 }
 
-/// `text` as a safe folder name: ASCII letters, digits, `-` and `_` only (others become
-/// `-`), no leading or trailing `-`, at most 80 characters, `fallback` if nothing is left.
-/// The record a command reads and its mapping: the command line's where given, else the
-/// scenario's `[record]` (a `--map` replaces the whole `[record] map`). `what` names the
-/// argument in the error when neither gives a file.
-pub(crate) fn record_of(
+/// The record a command reads, where it was named (`what`, the argument, or
+/// `record.file`) and its mapping: the command line's where given, else the scenario's
+/// `[record]` (a `--map` replaces the whole `[record] map`).
+pub(crate) fn record_of<'a>(
     given: Option<&std::path::Path>,
     maps: &[String],
     s: &drillsim::scenario::Scenario,
-    what: &str,
-) -> anyhow::Result<(PathBuf, Vec<String>)> {
-    let file = match given {
-        Some(p) => p.to_path_buf(),
-        None if !s.record.file.is_empty() => PathBuf::from(&s.record.file),
+    what: &'a str,
+) -> anyhow::Result<(PathBuf, &'a str, Vec<String>)> {
+    let (file, named_by) = match given {
+        Some(p) => (p.to_path_buf(), what),
+        None if !s.record.file.is_empty() => (PathBuf::from(&s.record.file), "record.file"),
         None => anyhow::bail!(
             "no record: give {what}, or name one in the scenario's [record] table (file = \"log.csv\")"
         ),
@@ -98,9 +96,11 @@ pub(crate) fn record_of(
     } else {
         maps.to_vec()
     };
-    Ok((file, maps))
+    Ok((file, named_by, maps))
 }
 
+/// `text` as a safe folder name: ASCII letters, digits, `-` and `_` only (others become
+/// `-`), no leading or trailing `-`, at most 80 characters, `fallback` if nothing is left.
 pub fn safe_name(text: &str, fallback: &str) -> String {
     let mut name: String = text
         .chars()

@@ -34,7 +34,7 @@ pub(super) fn parse_window(text: &str) -> anyhow::Result<Window> {
 pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
     let s = o.scenario.resolve()?;
     let model = Drillstring::new(&s)?;
-    let (record, maps) = super::record_of(o.record.as_deref(), &o.maps, &s, "RECORD")?;
+    let (record, named_by, maps) = super::record_of(o.record.as_deref(), &o.maps, &s, "RECORD")?;
     let mapping = Mapping::parse(&maps)?;
     let window = o
         .window
@@ -67,7 +67,7 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
     }
     if !record.is_file() {
         anyhow::bail!(
-            "record '{}': no such file (give a CSV file, or - for standard input with --follow)",
+            "record '{}' ({named_by}): no such file (give a CSV file, or - for standard input with --follow)",
             record.display()
         );
     }

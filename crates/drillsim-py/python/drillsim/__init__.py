@@ -157,13 +157,27 @@ def _mapping_entries(mapping: Any) -> list:
     return list(mapping)
 
 
+def _record_of(record: Any, scenario: Scenario) -> Any:
+    """The record given, or (None) the scenario's `[record] file`."""
+    if record is not None:
+        return record
+    file = scenario.to_dict().get("record", {}).get("file") or ""
+    if not file:
+        raise ValueError("no record: give one, or name it in the scenario's [record] table (file = \"log.csv\")")
+    return file
+
+
 def replay(record: Any, scenario: Scenario, mapping: Any = None, window: Optional[tuple] = None) -> ReplayResult:
     """Runs the scenario's observer on a recorded log (docs/recorded-data.md), as
     `drillsim replay` does. `record` is a CSV file's path, a pandas DataFrame or a dict of
-    column name → array; `mapping` is a dict of channel → "COLUMN:UNIT[:FILL]" (e.g.
+    column name → array (None: the scenario's `[record] file`); `mapping` is a dict of channel → "COLUMN:UNIT[:FILL]" (e.g.
     {"table_speed": "TopRPM:rpm", "hook_load": "HKLD:klbf", "time": "TIME:s"}) or a list of
-    "CHANNEL=COLUMN:UNIT" strings; None reads drillsim's own record columns (a run's
-    record.csv). `window` = (start_s, end_s) for the metrics and scores."""
+    "CHANNEL=COLUMN:UNIT" strings; None takes the scenario's `[record] map`, and without
+    one reads drillsim's own record columns (a run's record.csv). `window` = (start_s,
+    end_s) for the metrics and scores."""
+    record = _record_of(record, scenario)
+    if mapping is None:
+        mapping = scenario.to_dict().get("record", {}).get("map") or None
     entries = _mapping_entries(mapping)
     win = None if window is None else (float(window[0]), float(window[1]))
     if isinstance(record, (str, bytes)) or hasattr(record, "__fspath__"):
@@ -222,7 +236,8 @@ def calibrate(
     checkpoint: Any = None,
 ) -> dict:
     """Fits scenario fields to a recorded log, as `drillsim calibrate` does
-    (docs/recorded-data.md). `record` is a CSV file's path; `fit` maps each field to its
+    (docs/recorded-data.md). `record` is a CSV file's path (None: the scenario's `[record]
+    file`); `fit` maps each field to its
     bounds, {"rock.friction_mu0": (0.02, 0.2)} (the scenario's value is the start);
     `match` is a list of channels or a dict of channel → weight; `mapping` as in
     `replay`; `window` = (start_s, end_s) of the record [default: all of it]. Returns a
@@ -231,6 +246,7 @@ def calibrate(
     import json
     import os
 
+    record = _record_of(record, scenario)
     entries = _mapping_entries(mapping)
     matches = list(match.items()) if isinstance(match, dict) else [(m, 1.0) for m in match]
     fits = [(str(k), float(lo), float(hi)) for k, (lo, hi) in fit.items()]

@@ -64,8 +64,9 @@ pub struct ObserverSpec {
     /// empty: the law's default set (the paper's: μ₀ and α; RGD's: ζ). A user's law
     /// names none and is observed at its given parameters (docs/observer.md).
     pub fit_parameters: Vec<String>,
-    /// Start values of the fitted parameters, in `fit_parameters`' order (which must then
-    /// be given); 0 = the `[rock]` value times `initial_scale`.
+    /// Start values of the fitted parameters, in `fit_parameters`' order (the law's default
+    /// set's order when `fit_parameters` is empty); 0 = the `[rock]` value times
+    /// `initial_scale`. Each must lie in the fit's range of its parameter.
     pub initial_values: Vec<f64>,
     /// Start of a fitted parameter not given a start value: its `[rock]` value times this.
     pub initial_scale: f64,

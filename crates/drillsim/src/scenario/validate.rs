@@ -510,7 +510,7 @@ fn check_observer(c: &mut Checker, s: &Scenario) {
                 fit.len
             ),
         ),
-        Ok(_) => {}
+        Ok(fit) => check_start_values(c, s, &fit),
     }
     for (k, v) in o.initial_values.iter().enumerate() {
         c.range(&format!("observer.initial_values[{k}]"), *v, 0.0, 1e12);
@@ -1405,6 +1405,45 @@ fn check_record(c: &mut Checker, r: &super::RecordSpec) {
     for (k, entry) in r.map.iter().enumerate() {
         if let Err(e) = mapping.add(entry) {
             c.fail(&format!("record.map[{k}]"), entry, &e.message);
+        }
+    }
+}
+
+/// The observer's start value of each fitted parameter (given, or the `[rock]` value times
+/// `initial_scale`) inside the range its fit projects onto: the start law also sets the
+/// stick capacity and sliding torque the observer runs on before its first fit.
+fn check_start_values(c: &mut Checker, s: &Scenario, fit: &crate::bitlaws::FitSet) {
+    let o = &s.observer;
+    let parameters = s.rock.law.fit_parameters();
+    let rock = toml::Value::try_from(&s.rock).ok();
+    for (k, &i) in fit.indices().iter().enumerate() {
+        let p = &parameters[i];
+        let (lo, hi) = p.range;
+        let rule = format!(
+            "must be within {lo} to {hi} (the fit's range of {})",
+            p.name
+        );
+        match o.initial_values.get(k) {
+            Some(&v) if v > 0.0 && !(lo..=hi).contains(&v) => {
+                c.fail(&format!("observer.initial_values[{k}]"), v, &rule);
+            }
+            Some(&v) if v > 0.0 => {}
+            _ if o.initial_scale != 1.0 => {
+                let value = p
+                    .name
+                    .strip_prefix("rock.")
+                    .and_then(|f| rock.as_ref()?.get(f)?.as_float());
+                if let Some(v) = value.map(|v| v * o.initial_scale) {
+                    if v.is_finite() && !(lo..=hi).contains(&v) {
+                        c.fail(
+                            "observer.initial_scale",
+                            o.initial_scale,
+                            &format!("gives {} = {v}, which {rule}", p.name),
+                        );
+                    }
+                }
+            }
+            _ => {}
         }
     }
 }

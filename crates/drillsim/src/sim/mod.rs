@@ -841,9 +841,9 @@ impl HybridSystem for Simulation {
     }
 
     fn output(&mut self, t: f64, x: &[f64]) {
-        // A continued run (`Stepper::advance_to`) starts its output at its start time,
-        // which the last piece wrote already — or wrote a rounding before it (0.39999…
-        // for 0.4): within a millionth of the output interval it is the same row.
+        // A row at (or a rounding past) the last one written is the same row: a run started
+        // again after a failed `Stepper::advance_to` writes its start time once more
+        // (0.39999… for 0.4), within a millionth of the output interval.
         let tol = 1e-6 * self.model.params().simulation().output_interval_s;
         if self.rows.last().is_some_and(|r| t <= r[0] + tol) {
             return;

@@ -276,12 +276,6 @@ fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
         .find_map(|n| visit(n, graph, &mut state, &mut vec![]))
 }
 
-/// What the sources under `src` break of `layers` (lowest first): a file of module A that
-/// names module B through `crate::B` needs B's layer ≤ A's; no cycle among the top-level
-/// modules, nor among the files of one folder (through `super::x` and `crate::a::x`);
-/// every module is in the table and every name of the table is a module. The crate root
-/// (`lib.rs` or `main.rs`, and `crate::item` for an item of the root) is named by its file
-/// stem, `lib` or `main`. Returns the problems, one a line, each with its file and line.
 /// Each place under `src` (as "file:line", the path relative to `src`) whose code, comments
 /// and literals blanked, contains `needle`, except in the files `allowed` (relative paths).
 #[allow(dead_code)] // the library's layer test uses it, the CLI's does not
@@ -302,6 +296,12 @@ pub fn occurrences(src: &Path, needle: &str, allowed: &[&str]) -> Vec<String> {
     out
 }
 
+/// What the sources under `src` break of `layers` (lowest first): a file of module A that
+/// names module B through `crate::B` needs B's layer ≤ A's; no cycle among the top-level
+/// modules, nor among the files of one folder (through `super::x` and `crate::a::x`);
+/// every module is in the table and every name of the table is a module. The crate root
+/// (`lib.rs` or `main.rs`, and `crate::item` for an item of the root) is named by its file
+/// stem, `lib` or `main`. Returns the problems, one a line, each with its file and line.
 pub fn check(src: &Path, layers: &[&[&str]]) -> Vec<String> {
     let files = rust_files(src);
     let rel = |f: &Path| f.strip_prefix(src).expect("under src").to_path_buf();
