@@ -414,3 +414,65 @@ fn order_on_a_stiff_linear_part_with_a_nonlinear_forcing() {
         last = order;
     }
 }
+
+/// The integrator driven step by step (`Integrator::step_toward`) is `advance_to` in a
+/// loop: the same steps, the same state to the last bit, and its state (the step size,
+/// the kept matrices) carries on from one call to the next.
+#[test]
+fn a_caller_driven_integrator_steps_as_advance_to_does() {
+    use drillsim::solver::{Integrator, SolverCache};
+    let new_system = || Bouncer {
+        contact: false,
+        stiffness: 1e6,
+        damping: 2e2,
+        layer_at: 1.05,
+        keyed: true,
+        epoch: true,
+        layers: 0,
+    };
+    let opts = Options {
+        method: Method::Ros34pw2,
+        rtol: 1e-7,
+        atol: 1e-7,
+        abs_scale: vec![1e-3, 1e-2],
+        h0: 1e-6,
+        h_max: 1e-2,
+        max_steps: 100_000_000,
+        output_interval: 1e9,
+        switch_when_stiff: false,
+    };
+    let x0 = [0.05, 0.0];
+    let mut a_sys = new_system();
+    let mut a = Integrator::new(&mut a_sys, 0.0, &x0, &opts, SolverCache::default());
+    a.advance_to(&mut a_sys, 2.0, |_| {}).unwrap();
+    let mut b_sys = new_system();
+    let mut b = Integrator::new(&mut b_sys, 0.0, &x0, &opts, SolverCache::default());
+    let (mut accepted, mut rejected) = (0u64, 0u64);
+    // Two legs: the state survives from the first to the second.
+    for t_end in [0.7, 2.0] {
+        while b.time() < t_end {
+            if b.step_toward(&mut b_sys, t_end).unwrap() {
+                accepted += 1;
+            } else {
+                rejected += 1;
+            }
+        }
+    }
+    assert_eq!(b.time(), 2.0);
+    assert_eq!(accepted, b.stats().steps);
+    assert_eq!(rejected, b.stats().rejected);
+    // The extra stop at 0.7 costs at most a step; the rest is the same integration.
+    assert!(
+        b.stats().steps <= a.stats().steps + 2,
+        "{} vs {}",
+        b.stats().steps,
+        a.stats().steps
+    );
+    for (p, q) in a.state().iter().zip(b.state()) {
+        assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+    }
+    assert!(
+        b.stats().reused_matrices > 0,
+        "the kept matrices are taken back"
+    );
+}

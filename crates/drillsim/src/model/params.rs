@@ -13,6 +13,7 @@
 
 use super::geometry::{self, SectionKind, Segment};
 use super::{layers_of, Layer};
+use crate::bitlaws::{BitRock, FitSet, Fittable};
 use crate::drives::ChannelId;
 use crate::scenario::{self as file, Scenario, ScenarioError};
 
@@ -79,6 +80,7 @@ pub struct Params {
     scenario: Scenario,
     motor_limits: MotorLimits,
     observer_inputs: Vec<ChannelId>,
+    observer_start: (BitRock, FitSet),
     segments: Vec<Segment>,
     layers: Vec<Layer>,
     top_node_inertia_kg_m2: f64,
@@ -119,10 +121,12 @@ impl Params {
             .iter()
             .filter_map(|name| ChannelId::from_name(name))
             .collect();
+        let observer_start = observer_start(&scenario)?;
         Ok(Params {
             scenario,
             motor_limits,
             observer_inputs,
+            observer_start,
             segments,
             layers,
             top_node_inertia_kg_m2,
@@ -176,6 +180,14 @@ impl Params {
         self.scenario.observer_feeds_drive()
     }
 
+    /// The law the observer starts from and the parameters it fits: the `[rock]` law with
+    /// each fitted parameter at its start value (`[observer]`'s `fit_parameters`,
+    /// `initial_values`, `initial_scale` and, under the paper's law,
+    /// `initial_friction_mu0`/`_alpha`), decoded here once.
+    pub fn observer_start(&self) -> (BitRock, FitSet) {
+        self.observer_start
+    }
+
     /// Whether the observer reads `channel`.
     pub fn observer_reads(&self, channel: ChannelId) -> bool {
         self.observer_inputs.contains(&channel)
@@ -222,4 +234,55 @@ impl TryFrom<Scenario> for Params {
     fn try_from(s: Scenario) -> Result<Self, ScenarioError> {
         Params::new(s)
     }
+}
+
+/// [`Params::observer_start`] of a validated scenario (the validation checked the names, the
+/// counts and the ranges; a failure here is one it let through, named all the same).
+fn observer_start(s: &Scenario) -> Result<(BitRock, FitSet), ScenarioError> {
+    let o = &s.observer;
+    let invalid = |field: &str, value: String, rule: String| ScenarioError::Invalid {
+        field: field.into(),
+        value,
+        rule,
+    };
+    let mut law = super::bit_rock_of(&s.rock, &s.bit);
+    let fit = FitSet::of_scenario(law.fit_parameters(), &o.fit_parameters).map_err(|rule| {
+        invalid(
+            "observer.fit_parameters",
+            format!("{:?}", o.fit_parameters),
+            rule,
+        )
+    })?;
+    if !o.initial_values.is_empty() && o.initial_values.len() != fit.len {
+        return Err(invalid(
+            "observer.initial_values",
+            format!("{:?}", o.initial_values),
+            format!(
+                "{} values for the {} fitted parameters: give one per name of observer.fit_parameters, or none",
+                o.initial_values.len(),
+                fit.len
+            ),
+        ));
+    }
+    let names = law.fit_parameters();
+    for (k, &i) in fit.indices().iter().enumerate() {
+        // The old keys of the paper's law keep their meaning: > 0 is given.
+        let legacy = match names[i].name {
+            "rock.friction_mu0" => o.initial_friction_mu0,
+            "rock.friction_alpha" => o.initial_friction_alpha,
+            _ => 0.0,
+        };
+        let given = o.initial_values.get(k).copied().unwrap_or(0.0);
+        let value = if given > 0.0 {
+            given
+        } else if legacy > 0.0 {
+            legacy
+        } else if o.initial_scale == 1.0 {
+            law.fit_parameter(i)
+        } else {
+            law.fit_parameter(i) * o.initial_scale
+        };
+        law.set_fit_parameter(i, value);
+    }
+    Ok((law, fit))
 }

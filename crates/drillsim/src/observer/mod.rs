@@ -30,7 +30,7 @@ pub mod predictor;
 pub mod wave;
 
 use crate::bitlaws::fit::MAX_FIT;
-use crate::bitlaws::{BitRock, FitSet, Fittable};
+use crate::bitlaws::Fittable;
 use crate::controllers::Measurements;
 use crate::drives::ChannelId;
 use crate::linalg::care::{self, CareError};
@@ -323,8 +323,7 @@ impl Observer {
         noise_stuck.push(STUCK_SPEED_NOISE);
         let torsional_stuck = LinearObserver::design(&stuck_model, &noise_stuck, period)?;
         let axial = LinearObserver::design(&am, &noise_a, period)?;
-        let (start, fit) =
-            start_law(s).map_err(|(field, e)| CareError::Check(format!("{field}: {e}")))?;
+        let (start, fit) = s.observer_start();
         let kalman = (o.design == crate::scenario::ObserverDesign::Kalman).then(|| {
             kalman::KalmanFilter::new(&tm, &noise_t, start, fit, o.stick_speed_rad_s, period)
         });
@@ -625,46 +624,4 @@ impl Observer {
     pub fn axial_poles(&self) -> &[[f64; 2]] {
         &self.axial.error_poles
     }
-}
-
-/// The law the observer starts from and the parameters it fits (`[observer]`'s
-/// `fit_parameters`, `initial_values`, `initial_scale` and, under the paper's law,
-/// `initial_friction_mu0`/`_alpha`): the `[rock]` law with each fitted parameter at its
-/// start value. An error names the field, the bad name and the allowed ones.
-pub fn start_law(s: &Params) -> Result<(BitRock, FitSet), (&'static str, String)> {
-    let o = s.observer();
-    let mut law = crate::model::bit_rock_of(s.rock(), s.bit());
-    let fit = FitSet::of_scenario(law.fit_parameters(), &o.fit_parameters)
-        .map_err(|e| ("observer.fit_parameters", e))?;
-    if !o.initial_values.is_empty() && o.initial_values.len() != fit.len {
-        return Err((
-            "observer.initial_values",
-            format!(
-                "{} values for the {} fitted parameters: give one per name of observer.fit_parameters, or none",
-                o.initial_values.len(),
-                fit.len
-            ),
-        ));
-    }
-    let names = law.fit_parameters();
-    for (k, &i) in fit.indices().iter().enumerate() {
-        // The old keys of the paper's law keep their meaning: > 0 is given.
-        let legacy = match names[i].name {
-            "rock.friction_mu0" => o.initial_friction_mu0,
-            "rock.friction_alpha" => o.initial_friction_alpha,
-            _ => 0.0,
-        };
-        let given = o.initial_values.get(k).copied().unwrap_or(0.0);
-        let value = if given > 0.0 {
-            given
-        } else if legacy > 0.0 {
-            legacy
-        } else if o.initial_scale == 1.0 {
-            law.fit_parameter(i)
-        } else {
-            law.fit_parameter(i) * o.initial_scale
-        };
-        law.set_fit_parameter(i, value);
-    }
-    Ok((law, fit))
 }

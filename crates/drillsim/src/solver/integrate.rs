@@ -447,25 +447,37 @@ impl Integrator {
         t_end: f64,
         mut progress: impl FnMut(f64),
     ) -> Result<(), SolveError> {
-        if std::mem::take(&mut self.system_changed) {
-            self.restart(sys);
-        }
         let span = (t_end - self.t).max(1e-300);
         let mut last_progress = self.t;
         while self.t < t_end {
-            if self.stats.steps >= self.opts.max_steps {
-                return Err(SolveError::TooManySteps {
-                    t: self.t,
-                    steps: self.stats.steps,
-                });
-            }
-            if self.step(sys, t_end)? && self.t - last_progress > 0.01 * span {
+            if self.step_toward(sys, t_end)? && self.t - last_progress > 0.01 * span {
                 progress(self.t);
                 last_progress = self.t;
             }
         }
         progress(self.t);
         Ok(())
+    }
+
+    /// One attempted step toward `t_end` (never past it), for a caller that drives the
+    /// integration step by step: true when the step was accepted (the time moved, to the
+    /// step's end or to the first event in it, handled there), false when it was rejected
+    /// and the next attempt will be smaller. [`Integrator::advance_to`] is this in a loop.
+    pub fn step_toward<S: HybridSystem>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<bool, SolveError> {
+        if std::mem::take(&mut self.system_changed) {
+            self.restart(sys);
+        }
+        if self.stats.steps >= self.opts.max_steps {
+            return Err(SolveError::TooManySteps {
+                t: self.t,
+                steps: self.stats.steps,
+            });
+        }
+        self.step(sys, t_end)
     }
 
     /// The caller changed the system (a set point, a law): the next call takes f, the
