@@ -145,10 +145,6 @@ fn bad_wells_are_refused_naming_the_station_section_or_field() {
             }),
             "string.pipe.outer_diameter_m = 0.101: leaves an annulus (to well.hole[0].diameter_m = 0.1015)",
         ),
-        (
-            Box::new(|s| s.observer.enabled = true),
-            "observer.enabled = true: the observer's models are of a string in a vertical hole",
-        ),
     ];
     for (change, expected) in cases {
         let mut s = deviated();

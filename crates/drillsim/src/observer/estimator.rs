@@ -264,12 +264,13 @@ impl FrictionEstimator {
     }
 }
 
-/// μ₀ and α of `law` if it is the paper's, else NaN (the estimates' and the time series'
-/// `friction_*` columns are the paper's parameters).
+/// μ₀ and α of `law` if it is the paper's, else 0 (the estimates' and the time series'
+/// `friction_*` columns are the paper's parameters; a file never holds a NaN, and μ₀ = 0
+/// lies outside every fit's range, so it reads as "not this law").
 pub fn paper_values(law: &BitRock) -> (f64, f64) {
     match law {
         BitRock::YigitChristoforou(l) => (l.mu0, l.alpha),
-        _ => (f64::NAN, f64::NAN),
+        _ => (0.0, 0.0),
     }
 }
 
