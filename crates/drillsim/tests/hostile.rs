@@ -416,3 +416,50 @@ fn a_state_in_an_error_names_its_fields() {
         "{name}"
     );
 }
+
+/// The `[record]` table: wrong types, an unknown key, a bad or doubled mapping entry and a
+/// huge mapping are refused, each naming its field.
+#[test]
+fn record_table_mistakes_are_named() {
+    let refused = |set: &str, field: &str| {
+        let mut s = Scenario::default();
+        let e = match s.set(set) {
+            Err(e) => e.to_string(),
+            Ok(()) => Params::new(s).unwrap_err().to_string(),
+        };
+        assert!(e.contains(field), "{set}: {e}");
+    };
+    refused("record.file=3", "record.file");
+    refused("record.map=\"table_speed=RPM:rpm\"", "record.map");
+    refused("record.map=[1]", "record.map");
+    refused("record.mapping=[]", "mapping");
+    refused("record.map=[\"table_speed=RPM:furlongs\"]", "record.map[0]");
+    refused("record.map=[\"spin=RPM:rpm\"]", "record.map[0]");
+    refused(
+        "record.map=[\"table_speed=RPM:rpm\", \"table_speed=TOP:rpm\"]",
+        "record.map[1]",
+    );
+    let huge: Vec<String> = (0..10_000)
+        .map(|k| format!("\"table_speed=C{k}:rpm\""))
+        .collect();
+    refused(&format!("record.map=[{}]", huge.join(",")), "at most");
+    // The observer's fit keys, likewise.
+    refused("observer.fit_parameters=3", "observer.fit_parameters");
+    refused(
+        "observer.fit_parameters=[\"rock.nothing\"]",
+        "observer.fit_parameters",
+    );
+    refused("observer.initial_values=\"x\"", "observer.initial_values");
+    refused(
+        "observer.initial_values=[1e300, 1]",
+        "observer.initial_values[0]",
+    );
+    refused("observer.initial_scale=1e300", "observer.initial_scale");
+    refused("observer.initial_scale=nan", "observer.initial_scale");
+    // A good table is accepted.
+    let mut s = Scenario::default();
+    s.set("record.map=[\"table_speed=RPM:rpm\", \"time=T:s\"]")
+        .unwrap();
+    s.set("record.file=\"log.csv\"").unwrap();
+    Params::new(s).unwrap();
+}

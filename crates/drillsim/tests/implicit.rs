@@ -198,6 +198,21 @@ impl HybridSystem for Bouncer {
     }
 }
 
+/// The bouncer's integration options at `rtol` (= atol).
+fn bounce_options(method: Method, rtol: f64) -> Options {
+    Options {
+        method,
+        rtol,
+        atol: rtol,
+        abs_scale: vec![1e-3, 1e-2],
+        h0: 1e-6,
+        h_max: 1e-2,
+        max_steps: 100_000_000,
+        output_interval: 1e9,
+        switch_when_stiff: false,
+    }
+}
+
 fn bounce(method: Method, rtol: f64, keyed: bool, epoch: bool) -> (Stats, [f64; 2]) {
     let mut sys = Bouncer {
         contact: false,
@@ -209,17 +224,7 @@ fn bounce(method: Method, rtol: f64, keyed: bool, epoch: bool) -> (Stats, [f64; 
         layers: 0,
     };
     let mut x = [0.05, 0.0];
-    let opts = Options {
-        method,
-        rtol,
-        atol: rtol,
-        abs_scale: vec![1e-3, 1e-2],
-        h0: 1e-6,
-        h_max: 1e-2,
-        max_steps: 100_000_000,
-        output_interval: 1e9,
-        switch_when_stiff: false,
-    };
+    let opts = bounce_options(method, rtol);
     let st = integrate(&mut sys, 0.0, &mut x, 2.0, &opts, |_| {}).unwrap();
     (st, x)
 }
@@ -430,17 +435,7 @@ fn a_caller_driven_integrator_steps_as_advance_to_does() {
         epoch: true,
         layers: 0,
     };
-    let opts = Options {
-        method: Method::Ros34pw2,
-        rtol: 1e-7,
-        atol: 1e-7,
-        abs_scale: vec![1e-3, 1e-2],
-        h0: 1e-6,
-        h_max: 1e-2,
-        max_steps: 100_000_000,
-        output_interval: 1e9,
-        switch_when_stiff: false,
-    };
+    let opts = bounce_options(Method::Ros34pw2, 1e-7);
     let x0 = [0.05, 0.0];
     let mut a_sys = new_system();
     let mut a = Integrator::new(&mut a_sys, 0.0, &x0, &opts, SolverCache::default());

@@ -190,13 +190,7 @@ fn the_implicit_method_advanced_in_short_intervals_matches_one_run() {
     );
     // One row per output time, none doubled at the 200 seams.
     assert_eq!(whole.rows.len(), parts.rows.len());
-    let w = column("bit_speed_rad_s");
-    let worst = whole
-        .rows
-        .iter()
-        .zip(&parts.rows)
-        .map(|(a, b)| (a[0] - b[0]).abs().max((a[w] - b[w]).abs()))
-        .fold(0.0, f64::max);
+    let worst = worst_difference(&whole.rows, &parts.rows);
     // Five times the tolerance on 60 rad/s: the steps cut at the 200 stops differ from the
     // whole's, and so do the trajectories at that level (1.7e-3 rad/s measured).
     assert!(
@@ -272,16 +266,20 @@ fn a_run_in_many_calls_takes_the_steps_of_one() {
             "{method}: {b} steps in 200 calls against {a} in one"
         );
         assert_eq!(whole.rows.len(), parts.rows.len(), "{method}");
-        let w = column("bit_speed_rad_s");
-        let worst = whole
-            .rows
-            .iter()
-            .zip(&parts.rows)
-            .map(|(a, b)| (a[0] - b[0]).abs().max((a[w] - b[w]).abs()))
-            .fold(0.0, f64::max);
+        let worst = worst_difference(&whole.rows, &parts.rows);
         assert!(
             worst < 5.0 * s.simulation.rtol * 60.0,
             "{method}: time or bit speed differs by {worst}"
         );
     }
+}
+
+/// The largest difference in time or bit speed between two runs' rows, row by row.
+fn worst_difference<R: AsRef<[f64]>>(a: &[R], b: &[R]) -> f64 {
+    let w = column("bit_speed_rad_s");
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p.as_ref(), q.as_ref()))
+        .map(|(p, q)| (p[0] - q[0]).abs().max((p[w] - q[w]).abs()))
+        .fold(0.0, f64::max)
 }

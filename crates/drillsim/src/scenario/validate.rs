@@ -1401,6 +1401,16 @@ fn check(s: &Scenario) -> Checker {
 /// `[record]`: each mapping entry reads (a channel, a unit of its quantity), and no channel
 /// is mapped twice. The file is opened by the command that reads it, which names it.
 fn check_record(c: &mut Checker, r: &super::RecordSpec) {
+    // A channel at most once each, and the time.
+    let most = crate::record::RecordChannel::ALL.len() + 1;
+    if r.map.len() > most {
+        c.fail(
+            "record.map",
+            format!("{} entries", r.map.len()),
+            &format!("at most {most} entries: one per channel and the time"),
+        );
+        return;
+    }
     let mut mapping = crate::record::Mapping::default();
     for (k, entry) in r.map.iter().enumerate() {
         if let Err(e) = mapping.add(entry) {
