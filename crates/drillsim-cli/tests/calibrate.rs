@@ -3,6 +3,8 @@
 //! refused with the argument named and no folder left.
 
 use std::path::PathBuf;
+
+mod common;
 use std::process::Command;
 
 fn drillsim() -> Command {
@@ -212,6 +214,73 @@ fn bad_arguments_name_themselves_and_leave_no_folder() {
         ])
         .output()
         .unwrap();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("convert the Parquet file to CSV"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("not a readable Parquet file"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A Parquet record calibrates as its CSV does: the same report, field for field, and a
+/// calibrated-recorded.toml that names the Parquet file and runs.
+#[test]
+fn a_parquet_record_calibrates_as_its_csv() {
+    let dir = scratch("parquet");
+    let csv = common::recorded_run(&dir);
+    let (pq, rig) = (dir.join("record.parquet"), dir.join("rig.parquet"));
+    common::write_parquet(&csv, &pq, false);
+    common::write_parquet(&csv, &rig, true);
+    let calibrate = |record: &std::path::Path, out: &str| {
+        let o = drillsim()
+            .args(["calibrate", "fig10", "--quiet", "--record"])
+            .arg(record)
+            .args([
+                "--set",
+                "rock.friction_mu0=0.08",
+                "--fit",
+                "rock.friction_mu0:0.02:0.2",
+                "--match",
+                "surface_torque",
+                "--window",
+                "0:11.9",
+                "--global",
+                "0",
+                "--stages",
+                "1",
+                "--starts",
+                "1",
+                "--out",
+            ])
+            .arg(dir.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join(out).join("report.json")).unwrap())
+                .unwrap();
+        report["calibration"].clone()
+    };
+    let (from_csv, from_pq) = (calibrate(&csv, "csv"), calibrate(&pq, "pq"));
+    // The same doubles: the same calibration.
+    assert_eq!(from_csv["fields"], from_pq["fields"]);
+    assert_eq!(from_csv["misfit_start"], from_pq["misfit_start"]);
+    // A rig's types (millisecond timestamps, the hook load as f32 with a null): the times
+    // are whole milliseconds rather than the CSV's decimal doubles, and the fit moves by
+    // rounding (measured: 0.060131 against 0.060150).
+    let from_rig = calibrate(&rig, "rig");
+    let mu0 = |c: &serde_json::Value| c["fields"][0]["value"].as_f64().unwrap();
+    assert!(
+        (mu0(&from_csv) - mu0(&from_rig)).abs() < 1e-3 * mu0(&from_csv),
+        "{} against {}",
+        mu0(&from_rig),
+        mu0(&from_csv)
+    );
+    let driven = std::fs::read_to_string(dir.join("pq").join("calibrated-recorded.toml")).unwrap();
+    assert!(driven.contains("record.parquet"), "{driven}");
+    let ok = drillsim()
+        .args(["run", "--quiet", "--out"])
+        .arg(dir.join("again"))
+        .arg(dir.join("pq").join("calibrated-recorded.toml"))
+        .status()
+        .unwrap();
+    assert!(ok.success());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::recorded_run;
+use common::{recorded_run, write_parquet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -301,47 +301,6 @@ fn hostile_records_get_named_errors_and_leave_nothing() {
     let o = replay(&[dir.join("rec.csv").to_str().unwrap(), "--scenario", "fig10"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("observer.enabled"));
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// The CSV record as a Parquet file: the same columns as f64, or with the time as a
-/// millisecond timestamp and the hook load as f32 with a null.
-fn write_parquet(csv: &Path, path: &Path, rig_types: bool) {
-    use arrow_array::{
-        ArrayRef, Float32Array, Float64Array, RecordBatch, TimestampMillisecondArray,
-    };
-    use std::sync::Arc;
-    let text = std::fs::read_to_string(csv).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
-    let mut fields: Vec<(String, ArrayRef)> = vec![];
-    for (k, name) in header.iter().enumerate() {
-        let array: ArrayRef = match (rig_types, *name) {
-            (true, "time_s") => Arc::new(TimestampMillisecondArray::from(
-                col(k)
-                    .iter()
-                    .map(|t| 1_797_000_000_000 + (t * 1000.0).round() as i64)
-                    .collect::<Vec<_>>(),
-            )),
-            (true, "hook_load_n") => Arc::new(Float32Array::from(
-                col(k)
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| (i != 50).then_some(*v as f32))
-                    .collect::<Vec<_>>(),
-            )),
-            _ => Arc::new(Float64Array::from(col(k))),
-        };
-        fields.push((name.to_string(), array));
-    }
-    let batch = RecordBatch::try_from_iter(fields).unwrap();
-    let mut file = std::fs::File::create(path).unwrap();
-    let mut w = parquet::arrow::ArrowWriter::try_new(&mut file, batch.schema(), None).unwrap();
-    w.write(&batch).unwrap();
-    w.close().unwrap();
 }
 
 #[test]

@@ -562,7 +562,7 @@ fn replay_samples(
 /// `drillsim calibrate` on a CSV record: the calibration's result as JSON text and the
 /// calibrated scenario (the given one with the fitted values).
 #[pyfunction]
-#[pyo3(signature = (scenario, path, fit, matches, mapping, window, drive_from, smoothing, features, global_evaluations, stages, iterations, starts, seed, jobs, checkpoint))]
+#[pyo3(signature = (scenario, path, fit, matches, mapping, window, drive_from, smoothing, features, global_evaluations, stages, iterations, starts, seed, jobs, checkpoint, wob_from=None))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate(
     py: Python<'_>,
@@ -582,14 +582,21 @@ fn calibrate(
     seed: u64,
     jobs: Option<usize>,
     checkpoint: Option<String>,
+    wob_from: Option<&str>,
 ) -> PyResult<(String, PyScenario)> {
     use drillsim::calibrate::{FitField, Match, Options, Problem, Setup};
-    let drive_from = match drive_from {
-        "table_speed" => drillsim::drives::recorded::Imposes::TableSpeed,
-        "voltage" => drillsim::drives::recorded::Imposes::Voltage,
-        other => {
+    let Some(drive_from) = drillsim::drives::recorded::Imposes::from_name(drive_from) else {
+        return Err(PyValueError::new_err(format!(
+            "drive_from = {drive_from:?}: the channel that drives the model is \"table_speed\", \"voltage\" or \"surface_torque\""
+        )));
+    };
+    let wob_from = match wob_from {
+        None => None,
+        Some("wob") => Some(drillsim::scenario::WobChannel::Wob),
+        Some("hook_load") => Some(drillsim::scenario::WobChannel::HookLoad),
+        Some(other) => {
             return Err(PyValueError::new_err(format!(
-                "drive_from = {other:?}: the channel that drives the model is \"table_speed\" or \"voltage\""
+                "wob_from = {other:?}: the channel that sets the WOB is \"wob\" or \"hook_load\" (None: the scenario's operation)"
             )))
         }
     };
@@ -622,6 +629,7 @@ fn calibrate(
         matches,
         window,
         drive_from,
+        wob_from,
         smoothing_s: smoothing,
         features,
     };

@@ -70,6 +70,7 @@ fn setup(record: PathBuf, fit: &[&str], window: (f64, f64)) -> Setup {
         matches: vec![Match::parse("surface_torque").unwrap()],
         window,
         drive_from: Imposes::TableSpeed,
+        wob_from: None,
         smoothing_s: calibrate::DEFAULT_SMOOTHING_S,
         features: false,
     }

@@ -157,6 +157,58 @@ fn a_runs_own_voltage_gives_back_the_run() {
     assert!(table < 1e-9 && bit < 1e-9, "table {table:e}, bit {bit:e}");
 }
 
+/// The drive's torque on the table, recorded as a top drive logs its motor torque and
+/// imposed through an effort source on the same string, gives back the run: the string
+/// below the drive sees the same torque, so it moves the same, to the interpolation of the
+/// 1 ms record.
+#[test]
+fn a_runs_own_drive_torque_gives_back_the_run() {
+    let (s, original) = dense_fig10();
+    let path = scratch().join("fig10-drive-torque.csv");
+    write_record(&path, &original, &["time_s", "drive_torque_n_m"]);
+    let mut rec = s.clone();
+    rec.set_all(&[
+        "drive.kind=\"recorded\"",
+        "drive.imposes=\"surface_torque\"",
+        &format!("drive.record={:?}", path.display().to_string()),
+        "drive.map=[\"time=time_s:s\", \"surface_torque=drive_torque_n_m:N.m\"]",
+    ])
+    .unwrap();
+    let replayed = run(&rec);
+    let omega_d = s.operation.rotary_speed_rad_s;
+    let rel =
+        |name: &str, a: f64, b: f64| rms_difference(&original, &replayed, name, a, b) / omega_d;
+    let table_20 = rel("table_speed_rad_s", 0.0, 20.0);
+    let bit_20 = rel("bit_speed_rad_s", 0.0, 20.0);
+    let bit_window = rel("bit_speed_rad_s", 80.0, 100.0);
+    let mean = |r: &RunResult| {
+        let k = column("table_speed_rad_s");
+        r.rows.iter().map(|row| row[k]).sum::<f64>() / r.rows.len() as f64
+    };
+    eprintln!(
+        "drive torque imposed: RMS difference / ω_d: table 0–20 s {table_20:.3e}, bit 0–20 s {bit_20:.3e}, bit 80–100 s {bit_window:.3e}; mean table speed {:.4} / {:.4} rad/s; SSI {:.4} / {:.4}",
+        mean(&original),
+        mean(&replayed),
+        original.metrics.ssi,
+        replayed.metrics.ssi
+    );
+    // Measured: table 6.6e-11 and bit 4.0e-6 of ω_d over 0–20 s (before the first stick),
+    // the bit 2.2e-2 over 80–100 s, where the conventional run differs from itself at a
+    // tenth of the solver's tolerance by 1.8e-2; the mean speed held open loop (14.9993
+    // against 14.9991 rad/s).
+    assert!(replayed.metrics.stick_slip);
+    assert!(table_20 < 1e-8, "table 0–20 s: {table_20:.3e}");
+    assert!(bit_20 < 1e-4, "bit 0–20 s: {bit_20:.3e}");
+    assert!(bit_window < 5e-2, "bit 80–100 s: {bit_window:.3e}");
+    assert!((mean(&original) - mean(&replayed)).abs() < 1e-3 * omega_d);
+    assert!(
+        (original.metrics.ssi - replayed.metrics.ssi).abs() < 0.05 * original.metrics.ssi,
+        "SSI {} against {}",
+        original.metrics.ssi,
+        replayed.metrics.ssi
+    );
+}
+
 /// A speed record that is steady drilling's (15 rad/s throughout) starts the string as the
 /// conventional drive does: the table holds 15 rad/s from t = 0 without a jolt, and the bit
 /// does what it does under the (stiff) conventional drive — the rock profile, held still in

@@ -9,6 +9,7 @@ use drillsim::calibrate::{
 use drillsim::drives::recorded::Imposes;
 use drillsim::record::RecordChannel;
 use drillsim::scenario::Scenario;
+use drillsim::scenario::WobChannel;
 use drillsim::sim::Column;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -45,10 +46,15 @@ pub struct CalibrateOptions {
     /// string is in that state.
     #[arg(long, value_name = "START:END")]
     pub window: Option<String>,
-    /// The recorded channel that drives the model: table_speed (an ideal speed source)
-    /// or voltage (on the DC motor).
+    /// The recorded channel that drives the model: table_speed (an ideal speed source),
+    /// voltage (on the DC motor) or surface_torque (the drive's torque on the table).
     #[arg(long, value_name = "CHANNEL", default_value = "table_speed")]
     pub drive_from: String,
+    /// The recorded channel that sets the WOB over the window, as [operation.wob_record]:
+    /// wob, or hook_load (read as the weight indicator) [default: the scenario's
+    /// operation].
+    #[arg(long, value_name = "CHANNEL")]
+    pub wob_from: Option<String>,
     /// The centred moving average (s) taken of the driving channel: a noisy record's
     /// start level is its mean, not one noise draw.
     #[arg(long, value_name = "S", default_value_t = drillsim::calibrate::DEFAULT_SMOOTHING_S)]
@@ -161,21 +167,22 @@ struct Report<'a> {
 pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
     let began = Instant::now();
     let scenario = o.scenario.resolve()?;
-    let drive_from = match o.drive_from.as_str() {
-        "table_speed" => Imposes::TableSpeed,
-        "voltage" => Imposes::Voltage,
-        other => anyhow::bail!(
-            "--drive-from {other}: the channel that drives the model is table_speed or voltage"
-        ),
+    let Some(drive_from) = Imposes::from_name(&o.drive_from) else {
+        anyhow::bail!(
+            "--drive-from {}: the channel that drives the model is table_speed, voltage or surface_torque",
+            o.drive_from
+        );
+    };
+    let wob_from = match o.wob_from.as_deref() {
+        None => None,
+        Some("wob") => Some(WobChannel::Wob),
+        Some("hook_load") => Some(WobChannel::HookLoad),
+        Some(other) => {
+            anyhow::bail!("--wob-from {other}: the channel that sets the WOB is wob or hook_load")
+        }
     };
     let (given, named_by, maps) =
         super::record_of(o.record.as_deref(), &o.maps, &scenario, "--record")?;
-    if super::record_parquet::is_parquet(&given) {
-        anyhow::bail!(
-            "{named_by} {}: calibrate reads CSV records (the recorded drive streams the file at every run); convert the Parquet file to CSV",
-            given.display()
-        );
-    }
     if !given.is_file() {
         anyhow::bail!("{named_by} {}: no such file", given.display());
     }
@@ -198,6 +205,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         matches,
         window: (0.0, 0.0),
         drive_from,
+        wob_from,
         smoothing_s: o.smoothing,
         features: !o.no_features,
     };

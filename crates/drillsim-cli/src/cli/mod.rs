@@ -5,7 +5,6 @@ mod analysis;
 pub mod bench;
 mod calibrate;
 mod observe;
-mod record_parquet;
 mod replay;
 mod run;
 mod sweep;

@@ -6,7 +6,7 @@ use crate::output::atomic::StreamedFile;
 use crate::output::plot::{self, TimePanel};
 use drillsim::model::Drillstring;
 use drillsim::record::reader::{self, Follow, RecordReader};
-use drillsim::record::{Mapping, Sample};
+use drillsim::record::{Mapping, Records, Sample};
 use drillsim::replay::{Replay, Row, Summary, Window, COLUMNS};
 use drillsim::sim::Event;
 use std::io::{IsTerminal, Write};
@@ -71,13 +71,11 @@ pub fn replay(o: &ReplayOptions) -> anyhow::Result<()> {
             record.display()
         );
     }
-    let reader = if super::record_parquet::is_parquet(&record) {
+    let reader = if drillsim::record::is_parquet(&record) {
         if o.follow {
             anyhow::bail!("--follow reads a CSV stream; a Parquet file is replayed whole");
         }
-        Records::Parquet(super::record_parquet::ParquetRecord::open(
-            &record, &mapping,
-        )?)
+        drillsim::record::open_any(&record, &mapping)?
     } else {
         let reader = reader::open(&record, &mapping, follow)?;
         if o.follow {
@@ -128,27 +126,6 @@ impl Thinned {
             }
         }
         self.seen += 1;
-    }
-}
-
-/// A record file: CSV (streamed line by line) or Parquet (batch by batch).
-enum Records {
-    Csv(RecordReader<std::io::BufReader<std::fs::File>>),
-    Parquet(super::record_parquet::ParquetRecord),
-}
-
-impl Records {
-    fn mapping(&self) -> &Mapping {
-        match self {
-            Records::Csv(r) => r.mapping(),
-            Records::Parquet(r) => r.mapping(),
-        }
-    }
-    fn next_sample(&mut self, s: &mut Sample) -> anyhow::Result<bool> {
-        match self {
-            Records::Csv(r) => Ok(r.next_sample(s)?),
-            Records::Parquet(r) => r.next_sample(s),
-        }
     }
 }
 

@@ -63,11 +63,22 @@ fn run_into(
         let sv = &result.solver;
         println!("scenario {}: {}", s.name, s.description);
         let rpm = |w: f64| w / drillsim::scenario::RPM;
+        // A laboratory rig's WOB is hundreds of newtons.
+        let w = s.operation.wob_n;
+        let wob = if w < 1e4 {
+            format!("{w:.0} N")
+        } else {
+            format!("{:.0} kN", w * 1e-3)
+        };
         println!(
-            "  ω_d {:.2} rad/s ({:.0} rpm), WOB {:.0} kN",
+            "  ω_d {:.2} rad/s ({:.0} rpm), WOB {wob}{}",
             s.operation.rotary_speed_rad_s,
             rpm(s.operation.rotary_speed_rad_s),
-            s.operation.wob_n * 1e-3
+            if s.operation.wob_record.is_some() {
+                " at the start, then the record's (operation.wob_record)"
+            } else {
+                ""
+            }
         );
         // The stuck fraction is the converged measure of stick-slip; the count of stick
         // entries is not (docs/solver.md).

@@ -234,10 +234,13 @@ def calibrate(
     seed: int = 1,
     jobs: Optional[int] = None,
     checkpoint: Any = None,
+    wob_from: Optional[str] = None,
 ) -> dict:
     """Fits scenario fields to a recorded log, as `drillsim calibrate` does
     (docs/recorded-data.md). `record` is a CSV file's path (None: the scenario's `[record]
-    file`); `fit` maps each field to its
+    file`); `drive_from` the recorded channel that drives the model ("table_speed",
+    "voltage" or "surface_torque"); `wob_from` the one that sets the WOB ("wob" or
+    "hook_load"; None: the scenario's operation); `fit` maps each field to its
     bounds, {"rock.friction_mu0": (0.02, 0.2)} (the scenario's value is the start);
     `match` is a list of channels or a dict of channel → weight; `mapping` as in
     `replay`; `window` = (start_s, end_s) of the record [default: all of it]. Returns a
@@ -256,7 +259,7 @@ def calibrate(
         scenario._inner, path, fits, [(str(c), float(w)) for c, w in matches], entries, win,
         drive_from, float(smoothing), bool(features), int(global_evaluations), int(stages),
         int(iterations), int(starts), int(seed), jobs,
-        None if checkpoint is None else os.fspath(checkpoint),
+        None if checkpoint is None else os.fspath(checkpoint), wob_from,
     )
     out = json.loads(text)
     out["scenario"] = Scenario(calibrated)

@@ -18,6 +18,7 @@ use crate::drives::recorded::Imposes;
 use crate::model::{Drillstring, Params};
 use crate::record::{reader, Mapping, RecordChannel, Sample};
 use crate::scenario::Scenario;
+use crate::scenario::WobChannel;
 use crate::sim::{Column, RunResult};
 use std::path::PathBuf;
 
@@ -129,6 +130,9 @@ pub struct Setup {
     pub window: (f64, f64),
     /// The recorded channel that drives the model.
     pub drive_from: Imposes,
+    /// The recorded channel that sets the WOB over the window (`[operation.wob_record]`);
+    /// None: the scenario's operation.
+    pub wob_from: Option<WobChannel>,
     /// The moving average (s) taken of the driving channel ([`DEFAULT_SMOOTHING_S`]).
     pub smoothing_s: f64,
     /// Compare the stick-slip part of each matched channel by its features (mean, peak,
@@ -232,10 +236,11 @@ fn model_column(c: RecordChannel, drive: Imposes) -> Result<Column, String> {
     use RecordChannel as R;
     Ok(match c {
         R::TableSpeed => Column::TableSpeedRadS,
-        R::Current | R::Voltage if drive == Imposes::TableSpeed => {
+        R::Current | R::Voltage if drive != Imposes::Voltage => {
             return Err(format!(
-                "{}: the model has no motor when the record's table speed drives it; match surface_torque, or drive the model by the voltage (--drive-from voltage)",
-                c.name()
+                "{}: the model has no motor when the record's {} drives it; match surface_torque or table_speed, or drive the model by the voltage (--drive-from voltage)",
+                c.name(),
+                drive.name()
             ))
         }
         R::Current => Column::MotorCurrentA,
@@ -328,6 +333,16 @@ impl Problem {
                     m.channel.name().into(),
                     format!(
                         "drives the model (--drive-from {}): the model reproduces it by construction; match another channel",
+                        m.channel.name()
+                    ),
+                ));
+            }
+            if setup.wob_from.map(|w| w.channel()) == Some(m.channel) {
+                return Err(arg(
+                    "--match",
+                    m.channel.name().into(),
+                    format!(
+                        "sets the WOB (--wob-from {}): match another channel",
                         m.channel.name()
                     ),
                 ));
@@ -593,6 +608,35 @@ fn driven_scenario(setup: &Setup) -> Result<Scenario, CalibrateError> {
     ])
     .map_err(|e| scenario_error(&e))?;
     s.schedule.retain(|e| e.drive.is_none());
+    if let Some(channel) = setup.wob_from {
+        // The record's WOB from the window's start, smoothed as the driving channel; the run
+        // starts from steady drilling at the recorded WOB there.
+        let mut w = crate::scenario::WobRecord::default();
+        w.record = setup.record.display().to_string();
+        w.map = setup.map.clone();
+        w.channel = channel;
+        w.start_s = Some(setup.window.0);
+        w.smoothing_s = (setup.smoothing_s > 0.0).then_some(setup.smoothing_s);
+        // Read over the whole window once: the table is kept with the section, and every
+        // evaluation's copy of the scenario reuses it.
+        let table = w
+            .table(Some((0.0, setup.window.1 - setup.window.0)))
+            .map_err(|e| {
+                CalibrateError::Scenario(format!(
+                    "--wob-from {}: {}",
+                    channel.channel().name(),
+                    e.rule
+                ))
+            })?;
+        if channel == WobChannel::Wob {
+            let mut i = 0;
+            s.operation.wob_n = crate::record::table::interpolate(&table.t, &table.v, 0.0, &mut i);
+        }
+        s.operation.wob_record = Some(w);
+        s.autodriller.enabled = false;
+        s.schedule
+            .retain(|e| e.wob_n.is_none() && e.hook.is_none() && e.hook_speed_m_s.is_none());
+    }
     let crate::scenario::DriveSpec::Recorded(recorded) = &s.drive else {
         unreachable!("the drive was just set to recorded")
     };
@@ -601,7 +645,13 @@ fn driven_scenario(setup: &Setup) -> Result<Scenario, CalibrateError> {
         .map_err(|e| CalibrateError::Scenario(format!("drive.{}: {}", e.field, e.rule)))?;
     let mut i = 0;
     let at_start = crate::drives::recorded::interpolate(&table.t, &table.v, 0.0, &mut i);
-    if setup.drive_from == Imposes::TableSpeed {
+    // A recorded torque starts from steady drilling at the record's table speed, where
+    // the record has it.
+    let at_start = match setup.drive_from {
+        Imposes::SurfaceTorque => record_table_speed_at_start(setup).unwrap_or(f64::NAN),
+        _ => at_start,
+    };
+    if setup.drive_from != Imposes::Voltage && at_start.is_finite() {
         // Steady drilling at the recorded speed, or at rest where the table is.
         use crate::scenario::InitialKind;
         if at_start.abs() < 1e-3 && s.initial.state == InitialKind::Steady {
@@ -616,6 +666,30 @@ fn driven_scenario(setup: &Setup) -> Result<Scenario, CalibrateError> {
     Ok(s)
 }
 
+/// The record's table speed at the window's start (smoothed as the driving channel is),
+/// if the record has it.
+fn record_table_speed_at_start(setup: &Setup) -> Option<f64> {
+    let src = crate::record::table::Source {
+        record: setup.record.to_str()?,
+        map: &setup.map,
+        start_s: Some(setup.window.0),
+        smoothing_s: (setup.smoothing_s > 0.0).then_some(setup.smoothing_s),
+    }
+    .read(
+        &crate::record::table::Need {
+            channel: RecordChannel::TableSpeed,
+            by: "the start",
+            example: "table_speed=TopRPM:rpm",
+        },
+        Some((0.0, 0.0)),
+    )
+    .ok()?;
+    let mut i = 0;
+    Some(crate::record::table::interpolate(
+        &src.t, &src.v, 0.0, &mut i,
+    ))
+}
+
 /// A record's first and last time (s, from its time origin): the default window.
 pub fn record_span(record: &std::path::Path, map: &[String]) -> Result<(f64, f64), CalibrateError> {
     let mapping = Mapping::parse(map).map_err(|e| CalibrateError::Argument {
@@ -623,7 +697,7 @@ pub fn record_span(record: &std::path::Path, map: &[String]) -> Result<(f64, f64
         value: e.entry.clone(),
         message: e.message.clone(),
     })?;
-    let mut r = reader::open(record, &mapping, None)?;
+    let mut r = crate::record::open_any(record, &mapping)?;
     let mut s = Sample::empty(0.0);
     let (mut first, mut last) = (f64::NAN, f64::NAN);
     while r.next_sample(&mut s)? {
@@ -677,7 +751,7 @@ fn read_series(setup: &Setup) -> Result<Vec<Series>, CalibrateError> {
         value: e.entry.clone(),
         message: e.message.clone(),
     })?;
-    let mut r = reader::open(&setup.record, &mapping, None)?;
+    let mut r = crate::record::open_any(&setup.record, &mapping)?;
     let file = setup.record.display();
     for m in &setup.matches {
         if r.mapping().get(m.channel).is_none() {

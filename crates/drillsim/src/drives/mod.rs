@@ -284,6 +284,9 @@ pub enum Plant {
         /// ω_c (rad/s).
         bandwidth_rad_s: f64,
     },
+    /// An imposed torque on the rotary table (the command, N m): an effort source; no
+    /// motor.
+    ImposedTorque,
 }
 
 /// What a drive's check may know of the run it is in force over.

@@ -45,6 +45,8 @@ pub struct Handles {
     pub motor_inductance: Option<ElemId>,
     /// The STRS virtual spring (STRS drives).
     pub strs_spring: Option<ElemId>,
+    /// Whether the drive is a torque source on the table (its torque the DRIVE input).
+    pub torque_source: bool,
     /// Bond whose effort is the drive's torque on the rotary table.
     pub drive_bond: BondId,
     /// Integrator of the bit speed: the bit angle.
@@ -277,7 +279,7 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
                 ],
             ))
         }
-        crate::drives::Plant::Motor => None,
+        crate::drives::Plant::Motor | crate::drives::Plant::ImposedTorque => None,
     };
     if let Some((stiffness_n_m_rad, damping_n_m_s_rad, names)) = speed_source {
         // ---- Top drive: STRS virtual elements (Fig. 8 d), or a recorded speed ----
@@ -297,6 +299,14 @@ pub fn build(p: &Params) -> (Graph<DrillLaw>, Handles) {
         let cs = g.damper(names[4], damping_n_m_s_rad);
         g.bond(comp, cs);
         h.strs_spring = Some(ks);
+    } else if s.drive().plant() == crate::drives::Plant::ImposedTorque {
+        // ---- Top drive: a recorded torque on the table (an effort source) ----
+        let source = g.se(
+            "recorded drive torque",
+            Source::Scaled(1.0, Signal::External(external::DRIVE)),
+        );
+        h.drive_bond = g.bond(source, table);
+        h.torque_source = true;
     } else {
         // ---- Top drive: DC motor (Eq. 12 rows 1, 3) ----
         let circuit = g.one("armature circuit");

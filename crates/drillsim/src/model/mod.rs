@@ -438,7 +438,7 @@ impl Drillstring {
         );
         if steady {
             // Torsional: twists carrying the steady load at ω_d, and the drive's state that
-            // holds it: motor current and voltage, or the STRS spring's wind-up.
+            // holds it: motor current and voltage, the STRS spring's wind-up, or a torque.
             for &c in &h.torsional_spring {
                 unknowns.push(Unknown::State(st(c)));
                 scale.push(1e-2);
@@ -456,6 +456,10 @@ impl Drillstring {
                 u[external::DRIVE] = omega;
                 unknowns.push(Unknown::State(ks));
                 scale.push(1.0);
+            } else if h.torque_source {
+                // The drive's torque that holds the steady speed.
+                unknowns.push(Unknown::External(external::DRIVE));
+                scale.push(1e3);
             }
         }
         equilibrium::solve(

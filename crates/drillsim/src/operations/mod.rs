@@ -6,6 +6,7 @@
 //! times the integrator locates, so a ramp reaches its value exactly at its end.
 
 use crate::model::{Drillstring, LayerStart, ModelError, StateIndex};
+use crate::record::table::Imposed;
 use crate::scenario::{HookMode, ScheduleEntry};
 
 /// A set point moving linearly from `from` at `t0` to `to` at `t1`.
@@ -88,6 +89,9 @@ pub enum Hook {
     Free(Ramp),
     /// The autodriller sets the block speed.
     Autodriller,
+    /// Held where its static WOB is the recorded one (`[operation.wob_record]`): the
+    /// position moves at Ẇ/k_s.
+    Recorded,
 }
 
 /// The autodriller's law: PI on the WOB read from the hook load (the driller's weight
@@ -178,6 +182,8 @@ pub struct Operation {
     pub layer: usize,
     /// The autodriller's law.
     pub autodriller: AutodrillerLaw,
+    /// The recorded static WOB (N) over the run, with [`Hook::Recorded`].
+    pub recorded_wob: Option<Imposed>,
     schedule: Vec<ScheduleEntry>,
     next_entry: usize,
     breakpoints: Vec<f64>,
@@ -213,17 +219,32 @@ impl Operation {
         breakpoints.dedup();
         let wob_set = s.autodriller_wob_n().unwrap_or(s.operation().wob_n);
         let autodriller = AutodrillerLaw::new(model)?;
+        // The validation read the record; reading it here fails only if the file changed.
+        let recorded_wob = match &s.operation().wob_record {
+            Some(w) => Some(
+                w.imposed(s.simulation().duration_s, s.operation().wob_n)
+                    .map_err(|e| crate::scenario::ScenarioError::Invalid {
+                        field: format!("operation.wob_record.{}", e.field),
+                        value: e.value,
+                        rule: e.rule,
+                    })?,
+            ),
+            None => None,
+        };
         let mut op = Operation {
             omega,
             flow: Ramp::constant(s.mud().flow_mean_m3_s),
             wob_set: Ramp::constant(wob_set),
             hook: if s.autodriller().enabled {
                 Hook::Autodriller
+            } else if recorded_wob.is_some() {
+                Hook::Recorded
             } else {
                 Hook::Hold(Ramp::constant(0.0))
             },
             layer: 0,
             autodriller,
+            recorded_wob,
             schedule: s.schedule().to_vec(),
             next_entry: 0,
             breakpoints,
@@ -261,6 +282,10 @@ impl Operation {
             Hook::Hold(r) => (r.rate(t), 0.0),
             Hook::Free(r) => (r.value(t), 1.0),
             Hook::Autodriller => (0.0, 1.0),
+            Hook::Recorded => (
+                self.recorded_wob.as_ref().map_or(0.0, |w| w.slope_at(t)) / self.hook_stiffness,
+                0.0,
+            ),
         }
     }
 

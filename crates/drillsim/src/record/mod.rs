@@ -5,15 +5,22 @@
 //! - [`Mapping`]: which column of the record is which drillsim channel, in which unit, and
 //!   how its missing samples are filled (`table_speed=TopRPM:rpm`);
 //! - [`reader`]: a CSV record read one line at a time (a 10 GB file is streamed, a growing
-//!   file followed), each line a [`Sample`] in SI units;
+//!   file followed), each line a [`Sample`] in SI units; `parquet` (with the `parquet`
+//!   feature): a Parquet record batch by batch, by the same rules; [`open_any`] opens
+//!   either by the file's extension;
+//! - [`table`]: one channel of a record as a time/value table over a run, for what imposes
+//!   it on the model (the recorded drive, the recorded WOB);
 //! - [`resample`]: the channels at the times a consumer asks for (the observer's clock),
 //!   held or interpolated, with the age of each value.
 //!
 //! This module knows nothing of the model: its channels are named here, and the layers
 //! above turn them into the observer's and the drives' measurements.
 
+#[cfg(feature = "parquet")]
+pub mod parquet;
 pub mod reader;
 pub mod resample;
+pub mod table;
 pub mod units;
 
 use std::fmt;
@@ -354,6 +361,67 @@ impl fmt::Display for Mapping {
         }
         Ok(())
     }
+}
+
+/// Whether a path names a Parquet file (by its extension, `.parquet` or `.pq`).
+pub fn is_parquet(path: &std::path::Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet") || e.eq_ignore_ascii_case("pq"))
+}
+
+/// A record file being read: CSV (line by line) or Parquet (batch by batch).
+pub enum Records {
+    /// A CSV file.
+    Csv(reader::RecordReader<std::io::BufReader<std::fs::File>>),
+    /// A Parquet file.
+    #[cfg(feature = "parquet")]
+    Parquet(parquet::ParquetRecord),
+}
+
+impl Records {
+    /// The mapping read (the one given, or drillsim's own columns found).
+    pub fn mapping(&self) -> &Mapping {
+        match self {
+            Records::Csv(r) => r.mapping(),
+            #[cfg(feature = "parquet")]
+            Records::Parquet(r) => r.mapping(),
+        }
+    }
+    /// The next sample; false at the end.
+    pub fn next_sample(&mut self, s: &mut Sample) -> Result<bool, reader::RecordError> {
+        match self {
+            Records::Csv(r) => r.next_sample(s),
+            #[cfg(feature = "parquet")]
+            Records::Parquet(r) => r.next_sample(s),
+        }
+    }
+    /// The line (CSV) or row (Parquet) of the last sample read, 1-based.
+    pub fn line(&self) -> u64 {
+        match self {
+            Records::Csv(r) => r.line(),
+            #[cfg(feature = "parquet")]
+            Records::Parquet(r) => r.line(),
+        }
+    }
+}
+
+/// Opens a record file whole (not followed): Parquet by its extension, else CSV.
+pub fn open_any(path: &std::path::Path, mapping: &Mapping) -> Result<Records, reader::RecordError> {
+    if is_parquet(path) {
+        #[cfg(feature = "parquet")]
+        return Ok(Records::Parquet(parquet::ParquetRecord::open(
+            path, mapping,
+        )?));
+        #[cfg(not(feature = "parquet"))]
+        return Err(reader::RecordError::Line {
+            file: path.display().to_string(),
+            line: 0,
+            column: None,
+            message: "a Parquet record, and this build of drillsim reads CSV records only (the command-line tool reads Parquet; from Python, read it with pandas.read_parquet and pass the frame)".into(),
+        });
+    }
+    Ok(Records::Csv(reader::open(path, mapping, None)?))
 }
 
 /// One line of a record, in SI units: NaN where the record has no valid value.

@@ -8,6 +8,7 @@ mod operations;
 mod string;
 mod validate;
 mod well;
+mod wob_record;
 
 pub use observer::{ObserverDesign, ObserverSpec, SURFACE_CHANNELS};
 pub use operations::{Autodriller, HookMode, RockLayer, ScheduleEntry};
@@ -332,7 +333,14 @@ pub struct Operation {
     pub rotary_speed_rad_s: f64,
     /// Applied (static) weight on bit (N).
     pub wob_n: f64,
+    /// The static WOB over the run from a record (`[operation.wob_record]`); absent: the
+    /// hook held at `wob_n`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wob_record: Option<WobRecord>,
 }
+
+/// `[operation.wob_record]`: the WOB (or hook load) of a record imposed over the run.
+pub use wob_record::{WobChannel, WobRecord};
 
 /// Revolutions per minute in rad/s.
 pub const RPM: f64 = std::f64::consts::PI / 30.0;
@@ -346,6 +354,7 @@ fn operation_with_rpm<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Operatio
         rotary_speed_rad_s: Option<f64>,
         rotary_speed_rpm: Option<f64>,
         wob_n: Option<f64>,
+        wob_record: Option<WobRecord>,
     }
     let p = Partial::deserialize(d)?;
     let def = Operation::default();
@@ -362,6 +371,7 @@ fn operation_with_rpm<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Operatio
     Ok(Operation {
         rotary_speed_rad_s: omega,
         wob_n: p.wob_n.unwrap_or(def.wob_n),
+        wob_record: p.wob_record,
     })
 }
 
@@ -370,6 +380,7 @@ impl Default for Operation {
         Operation {
             rotary_speed_rad_s: 15.0,
             wob_n: 175e3,
+            wob_record: None,
         }
     }
 }
@@ -719,6 +730,9 @@ impl Scenario {
         if let Some(dir) = path.parent() {
             s.well.resolve_paths(dir);
             s.record.resolve_paths(dir);
+            if let Some(w) = &mut s.operation.wob_record {
+                w.resolve_paths(dir);
+            }
             // A recorded drive's record, as the survey file.
             s.drive.resolve_paths(dir);
             for e in &mut s.schedule {
@@ -983,6 +997,10 @@ const OPTIONAL_FIELDS: &[&str] = &[
     "well.survey_file",
     "well.static_friction_factor",
     "well.hole",
+    "operation.wob_record",
+    "operation.wob_record.start_s",
+    "operation.wob_record.smoothing_s",
+    "operation.wob_record.zero_hook_load_n",
 ];
 
 /// Sets `path` in the scenario's TOML tree to `value`; the path must name an existing field
@@ -1007,6 +1025,13 @@ fn apply(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), S
         if let Some(t) = root.as_table_mut() {
             t.entry("record")
                 .or_insert_with(|| toml::Value::try_from(RecordSpec::default()).expect("a table"));
+        }
+    }
+    // So is `[operation.wob_record]` while absent, when one of its fields is set.
+    if keys.len() > 2 && keys[0] == "operation" && keys[1] == "wob_record" {
+        if let Some(op) = root.get_mut("operation").and_then(|o| o.as_table_mut()) {
+            op.entry("wob_record")
+                .or_insert_with(|| toml::Value::try_from(WobRecord::default()).expect("a table"));
         }
     }
     let mut node = root;

@@ -1394,6 +1394,20 @@ fn check(s: &Scenario) -> Checker {
             },
         );
     }
+    if let Some(w) = &s.operation.wob_record {
+        let duration =
+            (sim.duration_s.is_finite() && sim.duration_s > 0.0).then_some(sim.duration_s);
+        for (field, value, rule) in w.check(duration, s.operation.wob_n) {
+            c.fail(&field, value, &rule);
+        }
+        if s.autodriller.enabled {
+            c.fail(
+                "autodriller.enabled",
+                true,
+                "must be false with [operation.wob_record]: the record moves the hook, the autodriller would too",
+            );
+        }
+    }
     check_all_finite(&mut c, s);
     c
 }

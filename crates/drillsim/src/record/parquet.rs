@@ -1,15 +1,25 @@
-//! A Parquet record read batch by batch into the library's samples (the CSV reader's
-//! rules: the same mapping, time column defaults, missing values as NaN, strictly
-//! increasing times, errors naming the file, the row and the column). In the CLI because
-//! the library has no Arrow dependency; the writer of `drillsim sweep` already builds it.
+//! A Parquet record read batch by batch into samples, by the CSV reader's rules: the same
+//! mapping, time column defaults, missing values as NaN, strictly increasing times, errors
+//! naming the file, the row (as the CSV reader's line) and the column. Behind the
+//! `parquet` feature (the CLI's), since Arrow is a large build the Python module does not
+//! need.
 
+use super::reader::RecordError;
+use super::{own_column, Mapping, RecordChannel, Sample, CHANNELS, DEFAULT_TIME_COLUMNS};
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::{DataType, TimeUnit};
-use drillsim::record::{
-    own_column, Mapping, RecordChannel, Sample, CHANNELS, DEFAULT_TIME_COLUMNS,
-};
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use std::path::Path;
+
+/// An error about the file as a whole.
+fn whole(file: &str, message: String) -> RecordError {
+    RecordError::Line {
+        file: file.to_string(),
+        line: 0,
+        column: None,
+        message,
+    }
+}
 
 /// A Parquet record being read.
 pub struct ParquetRecord {
@@ -30,20 +40,16 @@ pub struct ParquetRecord {
     origin: Option<i64>,
 }
 
-/// Whether a path names a Parquet file (by its extension).
-pub fn is_parquet(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("parquet") || e.eq_ignore_ascii_case("pq"))
-}
-
 impl ParquetRecord {
     /// Opens `path` and finds the mapped columns (no mapping: drillsim's own).
-    pub fn open(path: &Path, mapping: &Mapping) -> anyhow::Result<ParquetRecord> {
+    pub fn open(path: &Path, mapping: &Mapping) -> Result<ParquetRecord, RecordError> {
         let file = path.display().to_string();
-        let f = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let f = std::fs::File::open(path).map_err(|source| RecordError::Io {
+            file: file.clone(),
+            source,
+        })?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(f)
-            .map_err(|e| anyhow::anyhow!("{file}: not a readable Parquet file: {e}"))?;
+            .map_err(|e| whole(&file, format!("not a readable Parquet file: {e}")))?;
         let names: Vec<String> = builder
             .schema()
             .fields()
@@ -58,7 +64,7 @@ impl ParquetRecord {
                 .filter(|&c| has(&own_column(c)))
                 .collect();
             if own.is_empty() || !has("time_s") {
-                anyhow::bail!("{file}: no mapping given and the columns are not drillsim's own record's (time_s, table_speed_rad_s, …; found: {found}): map them with --map");
+                return Err(whole(&file, format!("no mapping given and the columns are not drillsim's own record's (time_s, table_speed_rad_s, …; found: {found}): map them with --map")));
             }
             Mapping::own(&own)
         } else {
@@ -66,28 +72,36 @@ impl ParquetRecord {
         };
         let time_column = match &mapping.time.column {
             Some(c) if has(c) => c.clone(),
-            Some(c) => anyhow::bail!("{file}: no time column `{c}` (columns: {found})"),
+            Some(c) => {
+                return Err(whole(
+                    &file,
+                    format!("no time column `{c}` (columns: {found})"),
+                ))
+            }
             None => DEFAULT_TIME_COLUMNS
                 .iter()
                 .find(|c| has(c))
                 .map(|c| c.to_string())
-                .ok_or_else(|| anyhow::anyhow!("{file}: no time column: none is called {} (columns: {found}); name it with --map time=COLUMN:UNIT", DEFAULT_TIME_COLUMNS.join(", ")))?,
+                .ok_or_else(|| whole(&file, format!("no time column: none is called {} (columns: {found}); name it with --map time=COLUMN:UNIT", DEFAULT_TIME_COLUMNS.join(", "))))?,
         };
         let mut columns = vec![];
         for c in &mapping.channels {
             if !has(&c.column) {
-                anyhow::bail!(
-                    "{file}: no column `{}` for {} (columns: {found})",
-                    c.column,
-                    c.channel.name()
-                );
+                return Err(whole(
+                    &file,
+                    format!(
+                        "no column `{}` for {} (columns: {found})",
+                        c.column,
+                        c.channel.name()
+                    ),
+                ));
             }
             columns.push((c.column.clone(), c.channel.index(), c.unit.factor));
         }
         let batches = builder
             .with_batch_size(8192)
             .build()
-            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+            .map_err(|e| whole(&file, e.to_string()))?;
         Ok(ParquetRecord {
             file,
             batches,
@@ -108,8 +122,19 @@ impl ParquetRecord {
         &self.mapping
     }
 
+    /// The row of the last sample read (1-based; 0 before the first), as the CSV reader's
+    /// line.
+    pub fn line(&self) -> u64 {
+        self.offset + self.row as u64
+    }
+
+    /// The time column's name.
+    pub fn time_column(&self) -> &str {
+        &self.time_column
+    }
+
     /// The next sample; false at the end.
-    pub fn next_sample(&mut self, out: &mut Sample) -> anyhow::Result<bool> {
+    pub fn next_sample(&mut self, out: &mut Sample) -> Result<bool, RecordError> {
         loop {
             if let Some(b) = &self.batch {
                 if self.row < b.num_rows() {
@@ -120,7 +145,7 @@ impl ParquetRecord {
             match self.batches.next() {
                 None => return Ok(false),
                 Some(b) => {
-                    self.batch = Some(b.map_err(|e| anyhow::anyhow!("{}: {e}", self.file))?);
+                    self.batch = Some(b.map_err(|e| whole(&self.file, e.to_string()))?);
                     self.row = 0;
                 }
             }
@@ -128,8 +153,11 @@ impl ParquetRecord {
         let b = self.batch.as_ref().expect("a batch");
         let k = self.row;
         let line = self.offset + k as u64 + 1;
-        let err = |column: &str, message: String| {
-            anyhow::anyhow!("{}: row {line}, column `{column}`: {message}", self.file)
+        let err = |column: &str, message: String| RecordError::Line {
+            file: self.file.clone(),
+            line,
+            column: Some(column.to_string()),
+            message,
         };
         let tcol = b.column_by_name(&self.time_column).expect("found at open");
         let t = match value(tcol.as_ref(), k) {
