@@ -420,6 +420,112 @@ fn a_state_in_an_error_names_its_fields() {
 /// The `[record]` table: wrong types, an unknown key, a bad or doubled mapping entry and a
 /// huge mapping are refused, each naming its field.
 #[test]
+fn wob_record_mistakes_are_named() {
+    let dir = std::env::temp_dir().join(format!("drillsim-hostile-wob-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("wob.csv");
+    let mut text = String::from("TIME,WOB,HKLD\n");
+    for k in 0..=200 {
+        text.push_str(&format!("{},175,900\n", 0.5 * k as f64));
+    }
+    std::fs::write(&good, text).unwrap();
+    let binary = dir.join("binary.csv");
+    std::fs::write(&binary, vec![0u8; 3 << 20]).unwrap();
+    let empty = dir.join("empty.csv");
+    std::fs::write(&empty, "TIME,WOB\n").unwrap();
+    let with_record = |extra: &[&str]| {
+        let mut s = Scenario::default();
+        s.set_all(&[
+            &format!(
+                "operation.wob_record.record={:?}",
+                good.display().to_string()
+            ),
+            "operation.wob_record.map=[\"time=TIME:s\", \"wob=WOB:kN\"]",
+        ])
+        .unwrap();
+        match s.set_all(extra) {
+            Err(e) => e.to_string(),
+            Ok(()) => match Params::new(s) {
+                Err(e) => drillsim::error_chain(&e),
+                Ok(_) => String::new(),
+            },
+        }
+    };
+    let refused = |extra: &[&str], field: &str| {
+        let e = with_record(extra);
+        assert!(e.contains(field), "{extra:?}: {e}");
+    };
+    // The good record is accepted as it is.
+    assert_eq!(with_record(&[]), "");
+    refused(&["operation.wob_record.record=3"], "record");
+    refused(&["operation.wob_record.map=\"wob=WOB:kN\""], "map");
+    refused(&["operation.wob_record.channel=3"], "channel");
+    refused(&["operation.wob_record.channel=\"torque\""], "torque");
+    refused(&["operation.wob_record.start_s=\"x\""], "start_s");
+    refused(&["operation.wob_record.spin=1"], "spin");
+    refused(
+        &["operation.wob_record.map=[\"wob=WOB:furlongs\"]"],
+        "operation.wob_record.map[0]",
+    );
+    refused(
+        &["operation.wob_record.map=[\"wob=NOPE:kN\"]"],
+        "operation.wob_record.map[0]",
+    );
+    refused(
+        &["operation.wob_record.start_s=1e300"],
+        "operation.wob_record.start_s",
+    );
+    refused(
+        &["operation.wob_record.start_s=nan"],
+        "operation.wob_record.start_s",
+    );
+    refused(
+        &["operation.wob_record.smoothing_s=1e300"],
+        "operation.wob_record.smoothing_s",
+    );
+    refused(
+        &["operation.wob_record.zero_hook_load_n=1e6"],
+        "operation.wob_record.zero_hook_load_n",
+    );
+    refused(
+        &[
+            "operation.wob_record.channel=\"hook_load\"",
+            "operation.wob_record.map=[\"time=TIME:s\", \"hook_load=HKLD:kN\"]",
+            "operation.wob_record.zero_hook_load_n=1e300",
+        ],
+        "operation.wob_n",
+    );
+    refused(&["simulation.duration_s=1e6"], "simulation.duration_s");
+    refused(
+        &[&format!(
+            "operation.wob_record.record={:?}",
+            binary.display().to_string()
+        )],
+        "operation.wob_record",
+    );
+    refused(
+        &[&format!(
+            "operation.wob_record.record={:?}",
+            empty.display().to_string()
+        )],
+        "0 valid wob samples",
+    );
+    let huge: Vec<String> = (0..10_000).map(|k| format!("\"wob=C{k}:kN\"")).collect();
+    let e = with_record(&[&format!("operation.wob_record.map=[{}]", huge.join(","))]);
+    assert!(
+        e.contains("operation.wob_record.map[1]") && e.len() < 2000,
+        "{}",
+        &e[..e.len().min(400)]
+    );
+    // A recorded drive's `imposes`, likewise.
+    refused(
+        &["drive.kind=\"recorded\"", "drive.imposes=\"torque\""],
+        "surface_torque",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn record_table_mistakes_are_named() {
     let refused = |set: &str, field: &str| {
         let mut s = Scenario::default();
