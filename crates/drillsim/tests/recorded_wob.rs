@@ -169,3 +169,77 @@ fn wob_record_faults_name_the_field() {
     ]);
     assert!(e.contains("operation.wob_record.record"), "{e}");
 }
+
+/// A laboratory rig (scenarios/lab-rig.toml: a 4 m solid 10 mm shaft, a 50 kg disk, 1 kHz
+/// rows) recorded at 1 kHz and driven by its own record: the motor voltage on the motor and
+/// the load cell's WOB through `[operation.wob_record]` (its schedule's load ramp left out)
+/// give back the run's stick-slip.
+#[test]
+fn a_laboratory_rig_driven_by_its_own_record_gives_back_the_run() {
+    let lab = Scenario::from_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/lab-rig.toml"),
+    )
+    .unwrap();
+    assert_eq!(lab.simulation.output_interval_s, 0.001);
+    let original = run(&lab);
+    let path = scratch().join("lab.csv");
+    {
+        use std::fmt::Write;
+        let (t, v, w) = (column("time_s"), column("motor_voltage_v"), column("wob_n"));
+        let mut text = String::from("t,V,W\n");
+        for row in &original.rows {
+            writeln!(text, "{},{},{}", row[t], row[v], row[w]).unwrap();
+        }
+        std::fs::write(&path, text).unwrap();
+    }
+    let mut driven = lab.clone();
+    driven.schedule.clear();
+    driven
+        .set_all(&[
+            "drive.kind=\"recorded\"",
+            "drive.imposes=\"voltage\"",
+            &format!("drive.record={:?}", path.display().to_string()),
+            "drive.map=[\"time=t:s\", \"voltage=V:V\"]",
+            &format!(
+                "operation.wob_record.record={:?}",
+                path.display().to_string()
+            ),
+            "operation.wob_record.map=[\"time=t:s\", \"wob=W:N\"]",
+        ])
+        .unwrap();
+    let replayed = run(&driven);
+    let bit = rms(&original, &replayed, "bit_speed_rad_s");
+    let torque = rms(&original, &replayed, "surface_torque_n_m");
+    let range = |r: &RunResult, name: &str| {
+        let (t, k) = (column("time_s"), column(name));
+        r.rows
+            .iter()
+            .filter(|row| row[t] >= 20.0)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), row| {
+                (a.min(row[k]), b.max(row[k]))
+            })
+    };
+    let (a, b) = (
+        range(&original, "surface_torque_n_m"),
+        range(&replayed, "surface_torque_n_m"),
+    );
+    eprintln!(
+        "laboratory rig from its 1 kHz record: RMS difference over 0–30 s: bit speed {bit:.3e} rad/s, surface torque {torque:.3e} N m; surface torque over 20–30 s {:.3}..{:.3} N m against {:.3}..{:.3}; SSI {:.4} / {:.4}",
+        b.0, b.1, a.0, a.1, replayed.metrics.ssi, original.metrics.ssi
+    );
+    // Measured: bit speed 9.1e-3 rad/s and surface torque 1.9e-2 N m RMS over 30 s (on a
+    // 6 rad/s and 20 N m swing), the cycle's torque range the same to 1 mN m, SSI 1.5819
+    // against 1.5816.
+    assert!(original.metrics.stick_slip && replayed.metrics.stick_slip);
+    assert!(bit < 0.05 && torque < 0.1, "bit {bit}, torque {torque}");
+    assert!(
+        (a.0 - b.0).abs() < 0.05 && (a.1 - b.1).abs() < 0.05,
+        "{a:?} {b:?}"
+    );
+    assert!(
+        (original.metrics.ssi - replayed.metrics.ssi).abs() < 0.01 * original.metrics.ssi,
+        "SSI {} against {}",
+        replayed.metrics.ssi,
+        original.metrics.ssi
+    );
+}

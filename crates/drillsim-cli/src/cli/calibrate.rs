@@ -309,9 +309,9 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         }
     });
     let bit_speed = bit.as_ref().map(|b| {
-        let record = features::stick_slip(&b.t, &b.record);
-        let start = features::stick_slip(&b.t, &b.start);
-        let calibrated = features::stick_slip(&b.t, &b.calibrated);
+        let record = features::stick_slip(&b.t, &b.record, problem.time_scale.min_slip_s);
+        let start = features::stick_slip(&b.t, &b.start, problem.time_scale.min_slip_s);
+        let calibrated = features::stick_slip(&b.t, &b.calibrated, problem.time_scale.min_slip_s);
         let rel = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) if b != 0.0 => Some((a - b) / b),
             _ => None,

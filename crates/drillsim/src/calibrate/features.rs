@@ -20,14 +20,53 @@ pub struct StickSlip {
     pub threshold_rad_s: f64,
 }
 
-/// A slip shorter than this (s) is the noise of a stuck bit, not a slip.
+/// A slip shorter than this (s) is the noise of a stuck bit, not a slip (a field string's;
+/// a shorter string's is [`TimeScale::min_slip_s`]).
 pub const MIN_SLIP_S: f64 = 0.2;
+
+/// The times the features are taken over, from the string's first torsional period T₁:
+/// the field values (a few seconds' T₁: Fig. 10's 7.9 s, the 2500 m J well's 3.8 s) cap
+/// them, so a laboratory shaft's tenths of a second are resolved and a field string's
+/// features stay as they were.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeScale {
+    /// The moving average taken before the features (s): min([`FEATURE_SMOOTHING_S`], T₁/5).
+    pub smoothing_s: f64,
+    /// The shortest slip (s): min([`MIN_SLIP_S`], T₁/12.5).
+    pub min_slip_s: f64,
+    /// The features are taken once the window reaches this far past the onset (s):
+    /// min([`MIN_FEATURE_SPAN_S`], T₁).
+    pub min_span_s: f64,
+}
+
+impl TimeScale {
+    /// The field string's: the constants as they are.
+    pub const FIELD: TimeScale = TimeScale {
+        smoothing_s: FEATURE_SMOOTHING_S,
+        min_slip_s: MIN_SLIP_S,
+        min_span_s: MIN_FEATURE_SPAN_S,
+    };
+
+    /// The scale of a string whose first torsional period is `t1_s` (s); not finite or
+    /// not positive: [`TimeScale::FIELD`].
+    pub fn of_period(t1_s: f64) -> TimeScale {
+        if !(t1_s.is_finite() && t1_s > 0.0) {
+            return TimeScale::FIELD;
+        }
+        TimeScale {
+            smoothing_s: FEATURE_SMOOTHING_S.min(t1_s / 5.0),
+            min_slip_s: MIN_SLIP_S.min(t1_s / 12.5),
+            min_span_s: MIN_FEATURE_SPAN_S.min(t1_s),
+        }
+    }
+}
 
 /// The stuck threshold relative to the trace's mean speed.
 pub const THRESHOLD_OF_MEAN: f64 = 0.1;
 
-/// The features of the bit speed `w` at the times `t`.
-pub fn stick_slip(t: &[f64], w: &[f64]) -> StickSlip {
+/// The features of the bit speed `w` at the times `t`, a slip lasting at least
+/// `min_slip_s` ([`MIN_SLIP_S`] for a field string).
+pub fn stick_slip(t: &[f64], w: &[f64], min_slip_s: f64) -> StickSlip {
     let n = t.len().min(w.len());
     let mean = if n > 0 {
         w[..n].iter().sum::<f64>() / n as f64
@@ -45,7 +84,7 @@ pub fn stick_slip(t: &[f64], w: &[f64]) -> StickSlip {
             peak = peak.max(w[k]);
         } else {
             if let Some(since) = above_since.take() {
-                if t[k] - since >= MIN_SLIP_S {
+                if t[k] - since >= min_slip_s {
                     if !starts.is_empty() {
                         peaks.push(peak);
                     }
@@ -84,6 +123,8 @@ pub struct Cycles {
     pub level: f64,
     /// Halfway from `level` to the peak: a cycle starts where the channel rises through it.
     pub halfway: f64,
+    /// The times the features are taken over.
+    pub scale: TimeScale,
 }
 
 /// The moving average (s) both the record and the model are smoothed by before their
@@ -101,11 +142,11 @@ pub const MIN_FEATURE_SPAN_S: f64 = 2.0;
 
 impl Cycles {
     /// The record's cycles, or None if it does not stick-slip.
-    pub fn of_record(t: &[f64], v: &[f64]) -> Option<Cycles> {
+    pub fn of_record(t: &[f64], v: &[f64], scale: TimeScale) -> Option<Cycles> {
         if t.len() < 10 {
             return None;
         }
-        let s = crate::drives::recorded::moving_average(t, v, 0.5 * FEATURE_SMOOTHING_S);
+        let s = crate::drives::recorded::moving_average(t, v, 0.5 * scale.smoothing_s);
         let span = t[t.len() - 1] - t[0];
         let k = t
             .partition_point(|&x| x <= t[0] + START_FRACTION * span)
@@ -121,15 +162,16 @@ impl Cycles {
             onset_s: t[onset],
             level,
             halfway,
+            scale,
         })
     }
 
     /// The features' residuals over the samples after the onset: the smoothed channel's
     /// mean, peak and trough (in units of `scale`) and its period (relative), model less
-    /// record; none until the window reaches [`MIN_FEATURE_SPAN_S`] past the onset.
+    /// record; none until the window reaches the scale's `min_span_s` past the onset.
     pub fn residuals(&self, t: &[f64], record: &[f64], model: &[f64], scale: f64) -> Vec<f64> {
         let k = t.partition_point(|&x| x <= self.onset_s);
-        if t.len() < k + 2 || t[t.len() - 1] - self.onset_s < MIN_FEATURE_SPAN_S {
+        if t.len() < k + 2 || t[t.len() - 1] - self.onset_s < self.scale.min_span_s {
             return vec![];
         }
         let a = self.levels(&t[k..], &record[k..]);
@@ -152,7 +194,7 @@ impl Cycles {
     /// between them and of each cycle's mean. With fewer than two peaks, the span's mean
     /// and its [`UPPER_QUANTILE`] and 1 − [`UPPER_QUANTILE`] quantiles.
     fn levels(&self, t: &[f64], v: &[f64]) -> [f64; 4] {
-        let s = crate::drives::recorded::moving_average(t, v, 0.5 * FEATURE_SMOOTHING_S);
+        let s = crate::drives::recorded::moving_average(t, v, 0.5 * self.scale.smoothing_s);
         let n = s.len();
         let mean = s.iter().sum::<f64>() / n as f64;
         let mut sorted = s.clone();
@@ -237,6 +279,25 @@ pub const MAX_LAG_FRACTION: f64 = 0.75;
 mod tests {
     use super::*;
 
+    /// Field strings keep the constants; a laboratory shaft's are its period's fractions.
+    #[test]
+    fn the_time_scale_follows_the_first_torsional_period_below_the_field_values() {
+        // Fig. 10's T₁ (0.794 rad/s) and the J well's (1.637 rad/s): the constants.
+        for w in [0.794, 1.637] {
+            assert_eq!(
+                TimeScale::of_period(2.0 * std::f64::consts::PI / w),
+                TimeScale::FIELD
+            );
+        }
+        let lab = TimeScale::of_period(0.25);
+        assert_eq!(
+            (lab.smoothing_s, lab.min_slip_s, lab.min_span_s),
+            (0.05, 0.02, 0.25)
+        );
+        assert_eq!(TimeScale::of_period(f64::NAN), TimeScale::FIELD);
+        assert_eq!(TimeScale::of_period(0.0), TimeScale::FIELD);
+    }
+
     /// A torque that is steady for 10 s and then cycles (a slow wind-up, a sharp drop, a
     /// trough) with period 7 s: the onset is found, the period comes back from the
     /// autocorrelation, and the same cycles shifted by 0.4 s give the same features to a
@@ -261,7 +322,7 @@ mod tests {
                 .collect()
         };
         let record = torque(0.0);
-        let c = Cycles::of_record(&t, &record).unwrap();
+        let c = Cycles::of_record(&t, &record, TimeScale::FIELD).unwrap();
         assert!((10.0..16.0).contains(&c.onset_s), "{c:?}");
         let a = c.levels(
             &t[t.partition_point(|&x| x <= c.onset_s)..],
@@ -276,7 +337,7 @@ mod tests {
         }
         assert!((a[3] - b[3]).abs() < 0.05);
         // Steady drilling has no cycles.
-        assert!(Cycles::of_record(&t, &vec![5000.0; t.len()]).is_none());
+        assert!(Cycles::of_record(&t, &vec![5000.0; t.len()], TimeScale::FIELD).is_none());
     }
 
     /// A sawtooth-like cycle: stuck for 4 s, then a half-sine slip of peak 40 rad/s for
@@ -296,13 +357,13 @@ mod tests {
                 }
             })
             .collect();
-        let f = stick_slip(&t, &w);
+        let f = stick_slip(&t, &w, MIN_SLIP_S);
         assert!((f.period_s.unwrap() - 7.0).abs() < 0.02, "{f:?}");
         assert!(
             (f.mean_slip_peak_rad_s.unwrap() - 40.0).abs() < 0.01,
             "{f:?}"
         );
-        let steady = stick_slip(&t, &vec![15.0; t.len()]);
+        let steady = stick_slip(&t, &vec![15.0; t.len()], MIN_SLIP_S);
         assert!(steady.period_s.is_none() && steady.slip_peaks_rad_s.is_empty());
     }
 }

@@ -229,6 +229,8 @@ pub struct Problem {
     pub start: Vec<f64>,
     /// What identifies the problem (for a checkpoint).
     pub fingerprint: u64,
+    /// The times the stick-slip features are taken over (the string's).
+    pub time_scale: features::TimeScale,
 }
 
 /// The model's column for a record channel, if the model has one under the drive.
@@ -350,7 +352,8 @@ impl Problem {
             model_column(m.channel, setup.drive_from)
                 .map_err(|e| arg("--match", m.channel.name().into(), e))?;
         }
-        let series = read_series(setup)?;
+        let time_scale = time_scale(&setup.scenario);
+        let series = read_series(setup, time_scale)?;
         let base = driven_scenario(setup)?;
         let start = setup
             .fit
@@ -377,6 +380,7 @@ impl Problem {
             window: setup.window,
             start,
             fingerprint: 0,
+            time_scale,
         };
         // Each bound must give a scenario the model takes, the others at their start.
         for (k, f) in setup.fit.iter().enumerate() {
@@ -732,7 +736,7 @@ pub fn record_channel(
         }],
         ..setup.clone()
     };
-    match read_series(&one) {
+    match read_series(&one, features::TimeScale::FIELD) {
         Ok(mut s) => {
             let s = s.remove(0);
             Ok(Some((s.t, s.v)))
@@ -745,7 +749,17 @@ pub fn record_channel(
 }
 
 /// The matched channels over the window, from the record.
-fn read_series(setup: &Setup) -> Result<Vec<Series>, CalibrateError> {
+/// The stick-slip features' times for the scenario's string, from its first torsional
+/// period (the field constants where the modes cannot be taken).
+pub fn time_scale(s: &Scenario) -> features::TimeScale {
+    let t1 = crate::analysis::modes::modes(s)
+        .ok()
+        .and_then(|m| m.torsional.omega_rad_s.first().copied())
+        .map_or(f64::NAN, |w| 2.0 * std::f64::consts::PI / w);
+    features::TimeScale::of_period(t1)
+}
+
+fn read_series(setup: &Setup, scale: features::TimeScale) -> Result<Vec<Series>, CalibrateError> {
     let mapping = Mapping::parse(&setup.map).map_err(|e| CalibrateError::Argument {
         flag: "--map",
         value: e.entry.clone(),
@@ -841,7 +855,7 @@ fn read_series(setup: &Setup) -> Result<Vec<Series>, CalibrateError> {
         let sd = (s.v.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
         s.scale = sd.max(SCALE_FLOOR * mean.abs()).max(f64::MIN_POSITIVE);
         if setup.features {
-            s.cycles = features::Cycles::of_record(&s.t, &s.v);
+            s.cycles = features::Cycles::of_record(&s.t, &s.v, scale);
         }
     }
     Ok(series)
