@@ -239,7 +239,7 @@ pub fn assign<L: Law>(g: &Graph<L>) -> Result<Causality, GraphError> {
     }
     // A nonlinear R must receive flow.
     for (e, el) in g.elements.iter().enumerate() {
-        if let Kind::R(RLaw::Quadratic(_) | RLaw::Law(..)) = el.kind {
+        if let Kind::R(RLaw::Quadratic(_) | RLaw::Law(..) | RLaw::Signal(_)) = el.kind {
             if effort_by[a.ports[e][0]] != e {
                 return Err(GraphError::NonInvertibleR {
                     element: el.name.clone(),

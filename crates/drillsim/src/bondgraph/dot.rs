@@ -58,7 +58,7 @@ pub fn to_dot<L: Law>(g: &Graph<L>, plan: &Plan<L>, title: &str) -> String {
         for sig in el.kind.signal_list() {
             let src = match sig {
                 Signal::Effort(b) | Signal::Flow(b) => Some(g.bonds[b].to),
-                Signal::State(x) | Signal::Block(x) => Some(x),
+                Signal::State(x) | Signal::Block(x) | Signal::Output(x, _) => Some(x),
                 _ => None,
             };
             if let Some(src) = src {

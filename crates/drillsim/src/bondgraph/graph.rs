@@ -19,6 +19,20 @@ pub trait Law: Clone + fmt::Debug {
     /// resistance-causal R, 0 for sources and blocks); `signals` are the values of the
     /// element's modulating signals, in the order they were given.
     fn eval(&self, input: f64, signals: &[f64]) -> f64;
+
+    /// Number of values the law gives: 1 for most. A law of a [`Kind::Block`] may give
+    /// several (read with [`Signal::Output`]), for example the efforts of several Rs
+    /// ([`RLaw::Signal`]) that share one costly factor: it is then evaluated once, by
+    /// [`eval_outputs`](Self::eval_outputs), never by `eval`.
+    fn outputs(&self) -> usize {
+        1
+    }
+
+    /// The values of a law that gives several, into `out` (as long as
+    /// [`outputs`](Self::outputs)).
+    fn eval_outputs(&self, input: f64, signals: &[f64], out: &mut [f64]) {
+        out[0] = self.eval(input, signals);
+    }
 }
 
 /// A law type for graphs that need no user law.
@@ -40,8 +54,11 @@ pub enum Signal {
     Flow(BondId),
     /// State of an I (momentum), C (displacement) or integrator element.
     State(ElemId),
-    /// Output of a signal block.
+    /// Output of a signal block (its first, if its law gives several).
     Block(ElemId),
+    /// Output `j` of a signal block whose law gives several ([`Law::outputs`]);
+    /// `Output(e, 0)` is `Block(e)`.
+    Output(ElemId, usize),
     /// An input slot set from outside the graph before each evaluation (a drive
     /// command, a discrete mode).
     External(usize),
@@ -84,6 +101,10 @@ pub enum RLaw<L> {
     Quadratic(f64),
     /// e = law(f, signals): needs resistance causality (flow in).
     Law(L, Vec<Signal>),
+    /// e = signal: the effort computed elsewhere, by a block that reads this R's flow
+    /// (one output of a law that gives the efforts of several Rs at once); needs
+    /// resistance causality (flow in).
+    Signal(Signal),
 }
 
 /// Modulus of a TF (e₂ = n e₁, f₁ = n f₂) or GY (e₂ = r f₁, e₁ = r f₂).
@@ -135,7 +156,7 @@ impl<L> Kind<L> {
             Kind::Sf(_) => "MSf",
             Kind::I { .. } => "I",
             Kind::C(_) => "C",
-            Kind::R(RLaw::Law(..)) => "MR",
+            Kind::R(RLaw::Law(..) | RLaw::Signal(_)) => "MR",
             Kind::R(_) => "R",
             Kind::TF(Modulus::Constant(_)) => "TF",
             Kind::TF(_) => "MTF",
@@ -161,6 +182,7 @@ impl<L> Kind<L> {
                 Source::Law(_, sigs) => sigs.clone(),
             },
             Kind::R(RLaw::Law(_, sigs)) | Kind::Block(_, sigs) => sigs.clone(),
+            Kind::R(RLaw::Signal(sig)) => vec![*sig],
             Kind::TF(Modulus::Law(_, sigs)) | Kind::GY(Modulus::Law(_, sigs)) => sigs.clone(),
             Kind::Integrator(sig) => vec![*sig],
             _ => vec![],
@@ -495,6 +517,10 @@ impl<L: Law> Graph<L> {
                     Signal::Block(e) => {
                         matches!(self.elements.get(e).map(|x| &x.kind), Some(Kind::Block(..)))
                     }
+                    Signal::Output(e, j) => matches!(
+                        self.elements.get(e).map(|x| &x.kind),
+                        Some(Kind::Block(law, _)) if j < law.outputs()
+                    ),
                     Signal::External(_) | Signal::Time => true,
                 };
                 if !ok {

@@ -52,6 +52,12 @@ pub enum NlOp<L> {
     Scale(L),
     /// input / law(0, signals).
     Divide(L),
+    /// law(input, signals) of a law that gives several values ([`Law::outputs`]): into
+    /// this op's atom and the next ones, which are [`NlOp::Output`]s.
+    Outputs(L),
+    /// A further value of the [`NlOp::Outputs`] before it: written by that op, never
+    /// evaluated itself (it has no inputs and no place in the evaluation order).
+    Output,
 }
 
 /// Sparse rows over the atom vector z, in compressed-row form.
@@ -140,7 +146,13 @@ pub struct Plan<L> {
     /// same values in either order and computes them the same way: only the schedule
     /// differs, and the results are the same to the bit.
     order: Vec<u32>,
+    /// The leaves of one output (the first of `order`); the leaves of several
+    /// ([`NlOp::Outputs`], the wall friction's) follow them, up to `n_leaves`.
+    n_single_leaves: usize,
     n_leaves: usize,
+    /// Whether an op after the leaves gives several outputs (one that reads another
+    /// op's output): those are then evaluated by a loop of their own.
+    rest_multi: bool,
     /// For leaf i (of `order`): its inputs are `leaf_inputs[i]..leaf_inputs[i+1]` of the
     /// workspace's buffer.
     leaf_inputs: Vec<u32>,
@@ -224,24 +236,36 @@ impl<L: Law> Compiler<'_, L> {
                 Atom::State(self.state_of[e].expect("checked state signal")),
                 1.0,
             )],
-            Signal::Block(e) => {
-                let k = match self.block_nl[e] {
-                    Some(k) => k,
-                    None => {
-                        let Kind::Block(law, sigs) = &self.g.elements[e].kind else {
-                            unreachable!()
-                        };
-                        let (law, sigs) = (law.clone(), sigs.clone());
-                        let k = self.push_law(NlOp::Law(law), vec![], &sigs)?;
-                        self.block_nl[e] = Some(k);
-                        k
-                    }
-                };
-                vec![(Atom::Nl(k), 1.0)]
-            }
+            Signal::Block(e) => vec![(Atom::Nl(self.block_op(e)?), 1.0)],
+            Signal::Output(e, j) => vec![(Atom::Nl(self.block_op(e)? + j), 1.0)],
             Signal::External(j) => vec![(Atom::External(j), 1.0)],
             Signal::Time => vec![(Atom::Time, 1.0)],
         })
+    }
+
+    /// The op of block `e` (its first output), pushed on first use; a law that gives
+    /// several values takes as many consecutive ops.
+    fn block_op(&mut self, e: ElemId) -> Result<usize, GraphError> {
+        if let Some(k) = self.block_nl[e] {
+            return Ok(k);
+        }
+        let Kind::Block(law, sigs) = &self.g.elements[e].kind else {
+            unreachable!()
+        };
+        let (law, sigs) = (law.clone(), sigs.clone());
+        let outputs = law.outputs();
+        let k = if outputs > 1 {
+            let k = self.push_law(NlOp::Outputs(law), vec![], &sigs)?;
+            for _ in 1..outputs {
+                self.nl.push(NlOp::Output);
+                self.nl_inputs.push(vec![]);
+            }
+            k
+        } else {
+            self.push_law(NlOp::Law(law), vec![], &sigs)?
+        };
+        self.block_nl[e] = Some(k);
+        Ok(k)
     }
 
     fn push_law(&mut self, op: NlOp<L>, input: Expr, sigs: &[Signal]) -> Result<usize, GraphError> {
@@ -351,6 +375,7 @@ impl<L: Law> Compiler<'_, L> {
                         RLaw::Law(l, sigs) => {
                             vec![(Atom::Nl(self.push_law(NlOp::Law(l), f, &sigs)?), 1.0)]
                         }
+                        RLaw::Signal(sig) => self.signal(sig)?,
                     }
                 } else {
                     let RLaw::Linear(r) = law else {
@@ -447,6 +472,17 @@ fn apply<L: Law>(op: &NlOp<L>, inp: &[f64]) -> f64 {
         NlOp::Unilateral(kc) => kc * inp[0].max(0.0),
         NlOp::Scale(l) => inp[0] * l.eval(0.0, &inp[1..]),
         NlOp::Divide(l) => inp[0] / l.eval(0.0, &inp[1..]),
+        NlOp::Outputs(..) | NlOp::Output => unreachable!("evaluated by apply_into"),
+    }
+}
+
+/// Op `op` at inputs `inp` into `z[at..]`: its atom and (for a law that gives several
+/// values) the next ones.
+#[inline(always)]
+fn apply_into<L: Law>(op: &NlOp<L>, inp: &[f64], z: &mut [f64], at: usize) {
+    match op {
+        NlOp::Outputs(l) => l.eval_outputs(inp[0], &inp[1..], &mut z[at..at + l.outputs()]),
+        op => z[at] = apply(op, inp),
     }
 }
 
@@ -551,12 +587,19 @@ impl<L: Law> Plan<L> {
                     .all(|&(a, _)| !matches!(a, Atom::Nl(_)))
             })
             .collect();
+        // A further output of an op is written by that op: it has no place of its own. The
+        // leaves of one output come first, then those of several, then the rest.
+        let single = |k: usize| !matches!(cp.nl[k], NlOp::Output | NlOp::Outputs(..));
+        let multi = |k: usize| matches!(cp.nl[k], NlOp::Outputs(..));
         let order: Vec<u32> = (0..m)
-            .filter(|&k| leaf[k])
+            .filter(|&k| leaf[k] && single(k))
+            .chain((0..m).filter(|&k| leaf[k] && multi(k)))
             .chain((0..m).filter(|&k| !leaf[k]))
             .map(|k| k as u32)
             .collect();
-        let n_leaves = leaf.iter().filter(|&&l| l).count();
+        let n_single_leaves = (0..m).filter(|&k| leaf[k] && single(k)).count();
+        let n_leaves = n_single_leaves + (0..m).filter(|&k| leaf[k] && multi(k)).count();
+        let rest_multi = order[n_leaves..].iter().any(|&k| multi(k as usize));
         let mut leaf_inputs = vec![0u32];
         for &k in &order[..n_leaves] {
             let k = k as usize;
@@ -610,7 +653,9 @@ impl<L: Law> Plan<L> {
             nl,
             nl_rows,
             order,
+            n_single_leaves,
             n_leaves,
+            rest_multi,
             leaf_inputs,
             deriv_rows,
             effort_rows,
@@ -691,8 +736,12 @@ impl<L: Law> Plan<L> {
             d
         };
         for k in 0..m {
-            // Laws are in dependency order: a law reads only the ones before it.
-            let d = collect(self.nl_rows[k]..self.nl_rows[k + 1], &nl_deps);
+            // Laws are in dependency order: a law reads only the ones before it. A further
+            // output of an op depends on what that op reads.
+            let d = match self.nl[k] {
+                NlOp::Output => nl_deps[k - 1].clone(),
+                _ => collect(self.nl_rows[k]..self.nl_rows[k + 1], &nl_deps),
+            };
             nl_deps.push(d);
         }
         self.deriv_rows
@@ -742,11 +791,21 @@ impl<L: Law> Plan<L> {
                 j += 1;
             }
         }
-        for (i, &k) in leaves.iter().enumerate() {
+        let (single, multi) = leaves.split_at(self.n_single_leaves);
+        for (i, &k) in single.iter().enumerate() {
             let inp = &buf[self.leaf_inputs[i] as usize..self.leaf_inputs[i + 1] as usize];
             z[n + k as usize] = apply(&self.nl[k as usize], inp);
         }
+        for (i, &k) in multi.iter().enumerate() {
+            let i = self.n_single_leaves + i;
+            let inp = &buf[self.leaf_inputs[i] as usize..self.leaf_inputs[i + 1] as usize];
+            apply_into(&self.nl[k as usize], inp, z, n + k as usize);
+        }
         let mut inp = [0.0; MAX_LAW_INPUTS];
+        if self.rest_multi {
+            self.evaluate_rest_multi(rest, z, &mut inp);
+            return;
+        }
         for &k in rest {
             let k = k as usize;
             let (r0, r1) = (self.nl_rows[k], self.nl_rows[k + 1]);
@@ -754,6 +813,23 @@ impl<L: Law> Plan<L> {
                 inp[slot] = self.rows.dot(r, z);
             }
             z[n + k] = apply(&self.nl[k], &inp[..r1 - r0]);
+        }
+    }
+
+    /// The ops after the leaves when some give several outputs (a law of several outputs
+    /// that reads another op's output): the loop of [`evaluate`](Self::evaluate) with
+    /// a case for those, kept apart so that loop has none.
+    #[cold]
+    #[inline(never)]
+    fn evaluate_rest_multi(&self, rest: &[u32], z: &mut [f64], inp: &mut [f64; MAX_LAW_INPUTS]) {
+        let n = self.n_states;
+        for &k in rest {
+            let k = k as usize;
+            let (r0, r1) = (self.nl_rows[k], self.nl_rows[k + 1]);
+            for (slot, r) in (r0..r1).enumerate() {
+                inp[slot] = self.rows.dot(r, z);
+            }
+            apply_into(&self.nl[k], &inp[..r1 - r0], z, n + k);
         }
     }
 
@@ -781,6 +857,9 @@ impl<L: Law> Plan<L> {
             Signal::State(e) => ProbeAt::Atom(self.element_state[e].expect("state element")),
             Signal::Block(e) => {
                 ProbeAt::Atom(self.n_states + self.block_nl[e].expect("block element"))
+            }
+            Signal::Output(e, j) => {
+                ProbeAt::Atom(self.n_states + self.block_nl[e].expect("block element") + j)
             }
             Signal::External(j) => {
                 assert!(

@@ -564,25 +564,23 @@ fn wall_contact(
         let axial_flow = Signal::Flow(g.bonds_of(h.axial_mass[i])[0]);
         let spin = Signal::Flow(g.bonds_of(h.torsional_inertia[i])[0]);
         let spring = Signal::State(h.axial_spring[i]);
-        let r2 = seg.contact_radius_m * seg.contact_radius_m;
-        let factor = g.add(
-            format!("wall friction factor [{label}]"),
+        // One block gives both the torque and the drag (the factor computed once); the
+        // two Rs take its outputs as their efforts.
+        let friction = g.add(
+            format!("wall friction [{label}]"),
             Kind::Block(
-                DrillLaw::WallFactor(contact),
+                DrillLaw::WallFriction(contact),
                 vec![axial_flow, spin, spring],
             ),
         );
         let torque = g.add(
             format!("wall friction torque [{label}]"),
-            Kind::R(RLaw::Law(
-                DrillLaw::WallTorque(r2),
-                vec![Signal::Block(factor)],
-            )),
+            Kind::R(RLaw::Signal(Signal::Output(friction, 0))),
         );
         g.bond(tor_nodes[i], torque);
         let drag = g.add(
             format!("wall friction drag [{label}]"),
-            Kind::R(RLaw::Law(DrillLaw::WallDrag, vec![Signal::Block(factor)])),
+            Kind::R(RLaw::Signal(Signal::Output(friction, 1))),
         );
         g.bond(ax_nodes[i], drag);
     }

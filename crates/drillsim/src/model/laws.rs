@@ -106,16 +106,12 @@ pub enum DrillLaw {
     /// Hook velocity relative to the hole bottom: the commanded rate, less the rate of
     /// penetration while the hook is free; signals [rate, free, ROP].
     HookRate,
-    /// The wall friction's factor μ N / √(|u|² + v_ε²) of a segment in a curved or
-    /// inclined hole (a block, evaluated once for its torque and its drag); signals [the
-    /// node's axial velocity in the frame, its ω, its spring's compression].
-    WallFactor(WallContact),
-    /// The wall's friction torque on the node, the factor times ω r_c²; input ω, signals
-    /// \[factor\]; the parameter is r_c² (m²).
-    WallTorque(f64),
-    /// The wall's axial friction on the node, the factor times v; input v, signals
-    /// \[factor\].
-    WallDrag,
+    /// The wall friction of a segment in a curved or inclined hole, a block of two
+    /// outputs: the torque on the node, F ω r_c², and the axial drag, F v, with the
+    /// factor F = μ N / √(|u|² + v_ε²) computed once for both; signals [the node's axial
+    /// velocity v in the frame, its ω, its spring's compression]. Two Rs
+    /// (`RLaw::Signal`) take the outputs as their efforts.
+    WallFriction(WallContact),
 }
 
 /// Soft-string wall contact of one segment (Johancsik et al. 1984, vector form;
@@ -172,18 +168,37 @@ impl WallContact {
 }
 
 impl Law for DrillLaw {
-    /// The cheap laws (the wall friction's three, evaluated for every segment in a
-    /// deviated well, and the hook's) are evaluated inline in the plan's loop; the bit's
-    /// laws and the others go through one out-of-line call, so the inlined part stays
-    /// small. The arithmetic is the same either way.
+    /// The cheap laws (the hook's, and the wall friction's in
+    /// [`eval_outputs`](Law::eval_outputs)) are evaluated inline in the plan's loop; the
+    /// bit's laws and the others go through one out-of-line call, so the inlined part
+    /// stays small. The arithmetic is the same either way.
     #[inline(always)]
     fn eval(&self, input: f64, s: &[f64]) -> f64 {
         match self {
-            DrillLaw::WallFactor(w) => w.factor(s[0], s[1], s[2]),
-            DrillLaw::WallTorque(r2) => s[0] * input * r2,
-            DrillLaw::WallDrag => s[0] * input,
             DrillLaw::HookRate => s[0] - s[1] * s[2],
             _ => self.eval_heavy(input, s),
+        }
+    }
+
+    #[inline(always)]
+    fn outputs(&self) -> usize {
+        match self {
+            DrillLaw::WallFriction(_) => 2,
+            _ => 1,
+        }
+    }
+
+    /// The wall friction's torque and drag (the only law of two outputs).
+    #[inline(always)]
+    fn eval_outputs(&self, input: f64, s: &[f64], out: &mut [f64]) {
+        match self {
+            DrillLaw::WallFriction(w) => {
+                let (v, omega) = (s[0], s[1]);
+                let f = w.factor(v, omega, s[2]);
+                out[0] = f * omega * (w.radius * w.radius);
+                out[1] = f * v;
+            }
+            _ => out[0] = self.eval(input, s),
         }
     }
 }
@@ -237,10 +252,8 @@ impl DrillLaw {
                 law.rop((stiffness * s[0]).max(0.0), s[1]) - s[6]
                     + s[2] * s0 * b * (b * s[7]).cos() * s[1]
             }
-            DrillLaw::HookRate
-            | DrillLaw::WallFactor(_)
-            | DrillLaw::WallTorque(_)
-            | DrillLaw::WallDrag => unreachable!("evaluated inline by Law::eval"),
+            DrillLaw::HookRate => unreachable!("evaluated inline by Law::eval"),
+            DrillLaw::WallFriction(_) => unreachable!("two outputs: Law::eval_outputs"),
         }
     }
 }
