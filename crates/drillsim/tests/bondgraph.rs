@@ -364,3 +364,106 @@ fn a_workspace_or_probe_of_another_plan_is_refused() {
     large.evaluate(0.0, &vec![0.0; large.n_states()], &[], &mut ws);
     assert_eq!(large.read(probe_large, &ws), 0.0);
 }
+
+/// Laws for the test of a law of two outputs: `Pair` gives (s₀ s₁, s₀ + s₁), `Gain(c)`
+/// gives c s₀.
+#[derive(Clone, Debug)]
+enum PairLaw {
+    Pair,
+    Gain(f64),
+}
+impl drillsim::bondgraph::Law for PairLaw {
+    fn eval(&self, _input: f64, s: &[f64]) -> f64 {
+        match self {
+            PairLaw::Gain(c) => c * s[0],
+            PairLaw::Pair => unreachable!("two outputs"),
+        }
+    }
+    fn outputs(&self) -> usize {
+        match self {
+            PairLaw::Pair => 2,
+            PairLaw::Gain(_) => 1,
+        }
+    }
+    fn eval_outputs(&self, input: f64, s: &[f64], out: &mut [f64]) {
+        match self {
+            PairLaw::Pair => {
+                out[0] = s[0] * s[1];
+                out[1] = s[0] + s[1];
+            }
+            _ => out[0] = self.eval(input, s),
+        }
+    }
+}
+
+#[test]
+fn a_block_of_two_outputs_gives_the_efforts_of_two_resistors() {
+    // Two masses, each on a 1-junction with a spring and an R whose effort is one output
+    // of one block: e₁ = a v₁ v₂, e₂ = a v₁ + v₂, with a = v₁ itself (a leaf: the block
+    // reads flows alone) or the output of a gain block (a block reading another's output).
+    for through_gain in [false, true] {
+        let mut g: Graph<PairLaw> = Graph::new();
+        let (j1, j2) = (g.one("n1"), g.one("n2"));
+        let (i1, i2) = (g.inertia("m1", 2.0), g.inertia("m2", 5.0));
+        let b1 = g.bond(j1, i1);
+        let b2 = g.bond(j2, i2);
+        let (c1, c2) = (g.spring("k1", 3.0), g.spring("k2", 4.0));
+        g.bond(j1, c1);
+        g.bond(j2, c2);
+        let first = if through_gain {
+            let gain = g.add(
+                "gain",
+                Kind::Block(PairLaw::Gain(1.5), vec![Signal::Flow(b1)]),
+            );
+            Signal::Block(gain)
+        } else {
+            Signal::Flow(b1)
+        };
+        let pair = g.add(
+            "pair",
+            Kind::Block(PairLaw::Pair, vec![first, Signal::Flow(b2)]),
+        );
+        let r1 = g.add("r1", Kind::R(RLaw::Signal(Signal::Output(pair, 0))));
+        g.bond(j1, r1);
+        let r2 = g.add("r2", Kind::R(RLaw::Signal(Signal::Output(pair, 1))));
+        g.bond(j2, r2);
+        let plan = Plan::compile(&g).unwrap();
+        let idx = |e| plan.state_index(e).unwrap();
+        let mut x = vec![0.0; 4];
+        x[idx(i1)] = 2.0 * 0.7;
+        x[idx(i2)] = 5.0 * -1.1;
+        x[idx(c1)] = 0.2;
+        x[idx(c2)] = -0.3;
+        let mut ws = plan.workspace();
+        let mut dx = vec![0.0; 4];
+        plan.rhs(0.0, &x, &[], &mut ws, &mut dx);
+        let (v1, v2) = (0.7, -1.1);
+        let a = if through_gain { 1.5 * v1 } else { v1 };
+        let (e1, e2) = (a * v2, a + v2);
+        assert!((dx[idx(i1)] - (-3.0 * 0.2 - e1)).abs() < 1e-12);
+        assert!((dx[idx(i2)] - (4.0 * 0.3 - e2)).abs() < 1e-12);
+        assert!((plan.read(plan.probe(Signal::Output(pair, 1)), &ws) - e2).abs() < 1e-12);
+        assert_eq!(
+            plan.read(plan.probe(Signal::Output(pair, 0)), &ws),
+            plan.read(plan.probe(Signal::Block(pair)), &ws)
+        );
+        // Both Rs' efforts depend on both velocities.
+        let deps = plan.state_dependencies();
+        let both = [idx(i1), idx(i2)];
+        for i in [i1, i2] {
+            assert!(both.iter().all(|s| deps[idx(i)].contains(s)), "{deps:?}");
+        }
+        check_power_balance(&plan, &[], &[], 5);
+    }
+    // An output the law does not give is a bad signal.
+    let mut g: Graph<PairLaw> = Graph::new();
+    let pair = g.add("pair", Kind::Block(PairLaw::Pair, vec![Signal::Time]));
+    g.add(
+        "gain",
+        Kind::Block(PairLaw::Gain(1.0), vec![Signal::Output(pair, 2)]),
+    );
+    assert!(matches!(
+        Plan::compile(&g),
+        Err(GraphError::BadSignal { .. })
+    ));
+}
