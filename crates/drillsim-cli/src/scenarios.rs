@@ -40,6 +40,7 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "observer-formation",
         include_str!("../../../scenarios/observer-formation.toml"),
     ),
+    ("lab-rig", include_str!("../../../scenarios/lab-rig.toml")),
     ("rgd", include_str!("../../../scenarios/rgd.toml")),
     (
         "rgd-observer",
