@@ -408,3 +408,8 @@ def test_calibrate_refuses_bad_arguments_by_name(tmp_path):
         drillsim.calibrate(s, short, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"])
     with pytest.raises(ValueError, match="drive_from"):
         drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], drive_from="torque")
+    with pytest.raises(ValueError, match="wob_from"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], wob_from="torque")
+    # The record sets the WOB: it must have the channel, and it cannot also be matched.
+    with pytest.raises(ValueError, match="not `wob_n`"):
+        drillsim.calibrate(s, record, fit={"rock.friction_mu0": (0.02, 0.2)}, match=["surface_torque"], wob_from="wob")
