@@ -184,6 +184,33 @@ fn bad_arguments_name_themselves_and_leave_no_folder() {
             vec!["--fit".into(), "drive.stiffness_n_m_rad:1:2".into()],
             "is the drive's",
         ),
+        (
+            vec![
+                "--fit".into(),
+                "rock.friction_mu0:0.02:0.2".into(),
+                "--wob-from".into(),
+                "torque".into(),
+            ],
+            "--wob-from torque",
+        ),
+        (
+            vec![
+                "--fit".into(),
+                "rock.friction_mu0:0.02:0.2".into(),
+                "--wob-from".into(),
+                "wob".into(),
+            ],
+            "--wob-from wob",
+        ),
+        (
+            vec![
+                "--fit".into(),
+                "operation.wob_record.smoothing_s:0:1".into(),
+                "--wob-from".into(),
+                "hook_load".into(),
+            ],
+            "is the recorded WOB's",
+        ),
     ];
     for (extra, want) in cases {
         let out = dir.join("out");

@@ -417,8 +417,9 @@ fn a_state_in_an_error_names_its_fields() {
     );
 }
 
-/// The `[record]` table: wrong types, an unknown key, a bad or doubled mapping entry and a
-/// huge mapping are refused, each naming its field.
+/// `[operation.wob_record]`: wrong types, unknown keys and channels, huge and NaN values,
+/// a binary, an empty and a short record, a huge mapping, and a recorded drive's unknown
+/// `imposes`, each refused naming its field.
 #[test]
 fn wob_record_mistakes_are_named() {
     let dir = std::env::temp_dir().join(format!("drillsim-hostile-wob-{}", std::process::id()));
@@ -493,7 +494,7 @@ fn wob_record_mistakes_are_named() {
             "operation.wob_record.map=[\"time=TIME:s\", \"hook_load=HKLD:kN\"]",
             "operation.wob_record.zero_hook_load_n=1e300",
         ],
-        "operation.wob_n",
+        "must lie within",
     );
     refused(&["simulation.duration_s=1e6"], "simulation.duration_s");
     refused(
@@ -517,6 +518,30 @@ fn wob_record_mistakes_are_named() {
         "{}",
         &e[..e.len().min(400)]
     );
+    refused(&["initial.state=\"off-bottom\""], "initial.state");
+    // A WOB column that ends before the run, and one that begins after its first row.
+    let ends = dir.join("ends.csv");
+    std::fs::write(&ends, "TIME,WOB\n0,175\n1,175\n2,\n200,\n").unwrap();
+    refused(
+        &[
+            &format!(
+                "operation.wob_record.record={:?}",
+                ends.display().to_string()
+            ),
+            "operation.wob_record.start_s=1.5",
+            "simulation.duration_s=10",
+        ],
+        "operation.wob_record.start_s",
+    );
+    let late = dir.join("late.csv");
+    std::fs::write(&late, "TIME,WOB\n0,\n1,175\n200,175\n").unwrap();
+    refused(
+        &[&format!(
+            "operation.wob_record.record={:?}",
+            late.display().to_string()
+        )],
+        "set start_s to 1 or later",
+    );
     // A recorded drive's `imposes`, likewise.
     refused(
         &["drive.kind=\"recorded\"", "drive.imposes=\"torque\""],
@@ -525,6 +550,8 @@ fn wob_record_mistakes_are_named() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The `[record]` table: wrong types, an unknown key, a bad or doubled mapping entry and a
+/// huge mapping are refused, each naming its field.
 #[test]
 fn record_table_mistakes_are_named() {
     let refused = |set: &str, field: &str| {

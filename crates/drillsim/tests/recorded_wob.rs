@@ -1,4 +1,4 @@
-//! The WOB from a record (`[operation.wob_record]`, operations/recorded_wob.rs): a recorded
+//! The WOB from a record (`[operation.wob_record]`, scenario/wob_record.rs): a recorded
 //! WOB ramp moves the held hook as the same ramp in the schedule does, read from the WOB
 //! or from the hook load as the weight indicator; faults name the field.
 

@@ -25,9 +25,9 @@ pub struct StickSlip {
 pub const MIN_SLIP_S: f64 = 0.2;
 
 /// The times the features are taken over, from the string's first torsional period T₁:
-/// the field values (a few seconds' T₁: Fig. 10's 7.9 s, the 2500 m J well's 3.8 s) cap
-/// them, so a laboratory shaft's tenths of a second are resolved and a field string's
-/// features stay as they were.
+/// the field values cap them, so a laboratory shaft's tenths of a second are resolved and a
+/// string with T₁ ≥ 2.5 s (Fig. 10's 7.9 s, the 2500 m J well's 3.8 s) keeps the field
+/// values exactly; a shorter field string (under about 1600 m) gets shorter times.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimeScale {
     /// The moving average taken before the features (s): min([`FEATURE_SMOOTHING_S`], T₁/5).

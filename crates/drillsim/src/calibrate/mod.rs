@@ -311,6 +311,13 @@ impl Problem {
             if setup.fit[..k].iter().any(|g| g.field == f.field) {
                 return Err(arg("--fit", f.field.clone(), "is given twice".into()));
             }
+            if f.field.starts_with("operation.wob_record") {
+                return Err(arg(
+                    "--fit",
+                    f.field.clone(),
+                    "is the recorded WOB's: the record sets it in a calibration; fit the string's, the rock's or the rig's fields".into(),
+                ));
+            }
             if f.field == "drive" || f.field.starts_with("drive.") {
                 return Err(arg(
                     "--fit",
@@ -438,11 +445,12 @@ impl Problem {
             .map(|(f, v)| (f.field.clone(), toml::Value::Float(*v)))
             .collect();
         s.set_values(&values).map_err(|e| crate::error_chain(&e))?;
-        // `set_values` goes through TOML, which drops the record's table the recorded
-        // drive read at the setup; no fitted field is the drive's (`Problem::new`), so
-        // the base's drive, table and all, is the one: the record is read once, not at
-        // every run.
+        // `set_values` goes through TOML, which drops the record's tables the recorded
+        // drive and the recorded WOB read at the setup; no fitted field is theirs
+        // (`Problem::new`), so the base's, tables and all, are the ones: the record is
+        // read once, not at every run.
         s.drive = self.base.drive.clone();
+        s.operation.wob_record = self.base.operation.wob_record.clone();
         Ok(s)
     }
 

@@ -196,6 +196,9 @@ impl Source<'_> {
         let mut before: Option<(f64, f64)> = None;
         let mut complete = true;
         while r.next_sample(&mut sample).map_err(record_problem)? {
+            // Simulation time 0 is the record's first row (whatever this channel holds
+            // there), so two channels of one record share their times.
+            let origin = *start.get_or_insert(sample.t);
             let x = sample.values[k];
             if x.is_nan() {
                 continue;
@@ -215,7 +218,7 @@ impl Source<'_> {
                 first = sample.t;
             }
             last = sample.t;
-            let ts = sample.t - *start.get_or_insert(sample.t);
+            let ts = sample.t - origin;
             if let Some((a, b)) = span {
                 if ts < a {
                     before = Some((ts, x));
@@ -249,6 +252,18 @@ impl Source<'_> {
                     self.record,
                     if first.is_nan() { 0 } else { 1 },
                     if first.is_nan() { "s" } else { "" }
+                ),
+            });
+        }
+        if t.len() < 2 {
+            // Every valid sample lies before the span asked for: one is kept, none to
+            // interpolate to.
+            return Err(Problem {
+                field: "start_s".into(),
+                value: self.start_s.map_or_else(|| "absent".into(), |s| s.to_string()),
+                rule: format!(
+                    "{}: the {name} (column `{column}`) has no valid sample after {last} s of record time, before the span the run needs: choose an earlier start_s or a record that spans the run",
+                    self.record
                 ),
             });
         }
@@ -302,6 +317,14 @@ impl Source<'_> {
                     ),
                 ));
             }
+        }
+        if self.start_s.is_none() && start + from_s < first - eps(first) {
+            return Err(SpanProblem::Start(
+                "absent".into(),
+                format!(
+                    "must be given: simulation time 0 is then the record's first row, {start} s, but {spans}; set start_s to {first} or later (a recorded channel is never extrapolated)"
+                ),
+            ));
         }
         let need = start + to_s;
         if table.complete && last < need - eps(need) {
@@ -427,9 +450,13 @@ pub fn moving_average(t: &[f64], v: &[f64], half: f64) -> Vec<f64> {
 }
 
 /// Linear interpolation in (t, v) at `x`, from the interval `*i` on (updated): the
-/// neighbouring intervals are tried before a binary search; held at the ends.
+/// neighbouring intervals are tried before a binary search; held at the ends (a table of
+/// one value holds it, of none gives NaN).
 #[inline]
 pub fn interpolate(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
+    if t.len() < 2 {
+        return v.first().copied().unwrap_or(f64::NAN);
+    }
     let k = locate(t, x, i);
     let f = ((x - t[k]) / (t[k + 1] - t[k])).clamp(0.0, 1.0);
     v[k] + f * (v[k + 1] - v[k])
@@ -439,6 +466,9 @@ pub fn interpolate(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
 /// value is held), from the interval `*i` on (updated).
 #[inline]
 pub fn slope(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
+    if t.len() < 2 {
+        return 0.0;
+    }
     let k = locate(t, x, i);
     if x < t[0] || x >= t[t.len() - 1] {
         return 0.0;
@@ -446,7 +476,8 @@ pub fn slope(t: &[f64], v: &[f64], x: f64, i: &mut usize) -> f64 {
     (v[k + 1] - v[k]) / (t[k + 1] - t[k])
 }
 
-/// The interval k of `t` (t[k] <= x < t[k + 1], clamped to the table) from `*i` on.
+/// The interval k of `t` (t[k] <= x < t[k + 1], clamped to the table) from `*i` on; `t`
+/// has at least two times.
 #[inline]
 fn locate(t: &[f64], x: f64, i: &mut usize) -> usize {
     let n = t.len();

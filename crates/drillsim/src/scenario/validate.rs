@@ -636,7 +636,7 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
                 field,
                 v,
                 &format!(
-                    "applies to drives through the DC motor; drive.kind = \"{}\" is an ideal speed source{}",
+                    "applies to drives through the DC motor; drive.kind = \"{}\" is an ideal source (of speed, or of torque), not the motor{}",
                     s.drive.name(),
                     speed_source_hint(&s.drive, " (use \"strs-motor\" for STRS with limits)")
                 ),
@@ -774,7 +774,7 @@ fn check_operations(c: &mut Checker, s: &Scenario) {
                 c.fail(
                     &f("drive.kind"),
                     d.name(),
-                    &format!("a drive switch goes between drives through the DC motor ({}); an ideal speed source (\"strs\", \"recorded\" imposing the table speed) is another plant, use \"strs-motor\" for STRS", crate::drives::DriveSpec::motor_kinds()),
+                    &format!("a drive switch goes between drives through the DC motor ({}); an ideal source (\"strs\", \"recorded\" imposing the table speed or the surface torque) is another plant, use \"strs-motor\" for STRS", crate::drives::DriveSpec::motor_kinds()),
                 );
             }
             in_force = d;
@@ -1405,6 +1405,13 @@ fn check(s: &Scenario) -> Checker {
                 "autodriller.enabled",
                 true,
                 "must be false with [operation.wob_record]: the record moves the hook, the autodriller would too",
+            );
+        }
+        if s.initial.state == super::InitialKind::OffBottom {
+            c.fail(
+                "initial.state",
+                "off-bottom",
+                "must start on bottom (\"steady\" or \"static\") with [operation.wob_record]: the record's WOB is imposed from operation.wob_n at simulation time 0",
             );
         }
     }

@@ -41,6 +41,10 @@ impl WobChannel {
 /// to it.
 pub const START_WOB_TOLERANCE: f64 = 1e-4;
 
+/// The largest static WOB (N) a record may give, either way: 10⁴ tonnes-force, beyond any
+/// rig's hook.
+pub const MAX_WOB_N: f64 = 1e8;
+
 /// `[operation.wob_record]`. Its record, map, start and smoothing are a recorded drive's
 /// fields, spelled out again: serde's `flatten` does not combine with `deny_unknown_fields`.
 #[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -213,6 +217,22 @@ impl WobRecord {
             }
         }
         let w = self.wob_table(&table, wob_n);
+        if let Some((k, x)) =
+            w.v.iter()
+                .enumerate()
+                .find(|(_, x)| !(x.is_finite() && x.abs() <= MAX_WOB_N))
+        {
+            fail(
+                &mut out,
+                &format!("{P}.record"),
+                self.record.clone(),
+                format!(
+                    "the WOB it gives at {} s of record time is {x} N: it must lie within ±{MAX_WOB_N:e} N",
+                    w.t[k] + w.start_s
+                ),
+            );
+            return out;
+        }
         let mut i = 0;
         let w0 = crate::record::table::interpolate(&w.t, &w.v, 0.0, &mut i);
         if (w0 - wob_n).abs() > START_WOB_TOLERANCE * wob_n.abs().max(1.0) {
