@@ -836,3 +836,33 @@ fn every_scenario_file_is_built_in() {
     }
     std::fs::remove_dir_all(&empty).unwrap();
 }
+
+/// A recorded drive whose record is no Parquet file, though named so, is refused by the
+/// field, before anything is written (the library reads Parquet with the CLI's feature on).
+#[test]
+fn a_junk_parquet_drive_record_is_refused_by_name() {
+    let dir = scratch("junk-parquet");
+    std::fs::create_dir_all(&dir).unwrap();
+    let junk = dir.join("rig.parquet");
+    std::fs::write(&junk, b"PAR1 this is not a Parquet file").unwrap();
+    let record = format!("drive.record={:?}", junk.display().to_string());
+    rejects(
+        &[
+            "fig10",
+            "--set",
+            "drive.kind=\"recorded\"",
+            "--set",
+            "drive.imposes=\"surface_torque\"",
+            "--set",
+            &record,
+            "--set",
+            "drive.map=[\"time=time_s:s\", \"surface_torque=drive_torque_n_m:N.m\"]",
+        ],
+        &[
+            "drive.record = ",
+            "rig.parquet",
+            "not a readable Parquet file",
+        ],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

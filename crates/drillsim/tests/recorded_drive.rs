@@ -505,3 +505,46 @@ fn a_relative_record_is_the_scenario_folders() {
         "{shown}"
     );
 }
+
+/// A torque record a rig could not have logged: a value of 10⁹ N·m drives the table away,
+/// and the run stops saying when and which state, with nothing written; an infinite value
+/// is refused by the reader, naming the line and the column.
+#[test]
+fn hostile_torque_records_are_named() {
+    let dir = scratch();
+    let torque = |name: &str, value: &str| {
+        let path = dir.join(name);
+        let mut text = String::from("time_s,drive_torque_n_m\n");
+        for k in 0..=100 {
+            text.push_str(&format!("{},{value}\n", 0.1 * k as f64));
+        }
+        std::fs::write(&path, text).unwrap();
+        let mut s = fig10();
+        s.set_all(&[
+            "drive.kind=\"recorded\"".to_string(),
+            "drive.imposes=\"surface_torque\"".to_string(),
+            "simulation.duration_s=10".to_string(),
+            "simulation.metrics_window_s=5".to_string(),
+            format!("drive.record={:?}", path.display().to_string()),
+            "drive.map=[\"time=time_s:s\", \"surface_torque=drive_torque_n_m:N.m\"]".to_string(),
+        ])
+        .unwrap();
+        s
+    };
+    let huge = torque("huge.csv", "1e9");
+    validate(&huge).unwrap();
+    let e = drillsim::sim::run(&Drillstring::new(&huge).unwrap(), |_| {}).unwrap_err();
+    let e = drillsim::error_chain(&e);
+    assert!(
+        e.contains("ran away at t = ") && e.contains("the table speed (state"),
+        "{e}"
+    );
+
+    let e = error_of(&torque("inf.csv", "inf"));
+    assert!(
+        e.contains("drive.record = ")
+            && e.contains("inf.csv:2, column `drive_torque_n_m`")
+            && e.contains("is not a number"),
+        "{e}"
+    );
+}

@@ -299,10 +299,7 @@ impl Source<'_> {
             table.column,
             last - first
         );
-        let start_note = match self.start_s {
-            Some(s) => format!("{p}.start_s = {s} s"),
-            None => format!("the record's first time {start} s ({p}.start_s absent)"),
-        };
+        let start_note = self.start_note(table, p);
         if let Some(s) = self.start_s {
             if s + from_s < first - eps(first) || (table.complete && s >= last) {
                 return Err(SpanProblem::Start(

@@ -28,6 +28,13 @@ pub enum WobChannel {
 }
 
 impl WobChannel {
+    /// The channel the record names `name` (its scenario spelling, `wob` or `hook_load`).
+    pub fn from_name(name: &str) -> Option<WobChannel> {
+        [WobChannel::Wob, WobChannel::HookLoad]
+            .into_iter()
+            .find(|c| c.channel().name() == name)
+    }
+
     /// The record's channel.
     pub fn channel(self) -> RecordChannel {
         match self {
