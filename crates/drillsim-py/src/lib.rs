@@ -562,7 +562,7 @@ fn replay_samples(
 /// `drillsim calibrate` on a CSV record: the calibration's result as JSON text and the
 /// calibrated scenario (the given one with the fitted values).
 #[pyfunction]
-#[pyo3(signature = (scenario, path, fit, matches, mapping, window, drive_from, smoothing, features, global_evaluations, stages, iterations, starts, seed, jobs, checkpoint, wob_from=None))]
+#[pyo3(signature = (scenario, path, fit, matches, mapping, window, drive_from, smoothing, features, global_evaluations, stages, iterations, starts, seed, jobs, checkpoint, wob_from=None, walks=3))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate(
     py: Python<'_>,
@@ -583,6 +583,7 @@ fn calibrate(
     jobs: Option<usize>,
     checkpoint: Option<String>,
     wob_from: Option<&str>,
+    walks: usize,
 ) -> PyResult<(String, PyScenario)> {
     use drillsim::calibrate::{FitField, Match, Options, Problem, Setup};
     let Some(drive_from) = drillsim::drives::recorded::Imposes::from_name(drive_from) else {
@@ -592,13 +593,11 @@ fn calibrate(
     };
     let wob_from = match wob_from {
         None => None,
-        Some("wob") => Some(drillsim::scenario::WobChannel::Wob),
-        Some("hook_load") => Some(drillsim::scenario::WobChannel::HookLoad),
-        Some(other) => {
-            return Err(PyValueError::new_err(format!(
-                "wob_from = {other:?}: the channel that sets the WOB is \"wob\" or \"hook_load\" (None: the scenario's operation)"
-            )))
-        }
+        Some(name) => Some(drillsim::scenario::WobChannel::from_name(name).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "wob_from = {name:?}: the channel that sets the WOB is \"wob\" or \"hook_load\" (None: the scenario's operation)"
+            ))
+        })?),
     };
     let fit = fit
         .into_iter()
@@ -639,6 +638,7 @@ fn calibrate(
         stages,
         max_iterations: iterations,
         starts,
+        walks,
         seed,
         checkpoint: checkpoint.map(std::path::PathBuf::from),
     };

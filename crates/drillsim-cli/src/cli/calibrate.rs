@@ -80,6 +80,11 @@ pub struct CalibrateOptions {
     /// determined.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub starts: usize,
+    /// Walks along a flat valley at most: where a probe of ±10 % along the local fit's
+    /// directions finds a better fit than the refinements' best end, the refinement goes
+    /// on from there (0: the probe only reports the valley).
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub walks: usize,
     /// The global search's seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -175,11 +180,9 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
     };
     let wob_from = match o.wob_from.as_deref() {
         None => None,
-        Some("wob") => Some(WobChannel::Wob),
-        Some("hook_load") => Some(WobChannel::HookLoad),
-        Some(other) => {
-            anyhow::bail!("--wob-from {other}: the channel that sets the WOB is wob or hook_load")
-        }
+        Some(name) => Some(WobChannel::from_name(name).ok_or_else(|| {
+            anyhow::anyhow!("--wob-from {name}: the channel that sets the WOB is wob or hook_load")
+        })?),
     };
     let (given, named_by, maps) =
         super::record_of(o.record.as_deref(), &o.maps, &scenario, "--record")?;
@@ -226,6 +229,7 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
         stages: o.stages,
         max_iterations: o.iterations,
         starts: o.starts,
+        walks: o.walks,
         seed: o.seed,
         checkpoint: Some(checkpoint.clone()),
     };
@@ -422,6 +426,14 @@ fn report_md(r: &Report) -> String {
         c.misfit_start,
         c.misfit_final
     );
+    if c.walks > 0 {
+        let _ = writeln!(
+            s,
+            "The refinement went on {} time{} from a point the valley probe found to fit better (`--walks`).\n",
+            c.walks,
+            if c.walks == 1 { "" } else { "s" }
+        );
+    }
     s.push_str("| field | start | fitted | ± 1σ | bounds |\n|---|---|---|---|---|\n");
     for f in &c.fields {
         let value = match f.value {

@@ -235,6 +235,7 @@ def calibrate(
     jobs: Optional[int] = None,
     checkpoint: Any = None,
     wob_from: Optional[str] = None,
+    walks: int = 3,
 ) -> dict:
     """Fits scenario fields to a recorded log, as `drillsim calibrate` does
     (docs/recorded-data.md). `record` is a CSV file's path (None: the scenario's `[record]
@@ -243,7 +244,8 @@ def calibrate(
     "hook_load"; None: the scenario's operation); `fit` maps each field to its
     bounds, {"rock.friction_mu0": (0.02, 0.2)} (the scenario's value is the start);
     `match` is a list of channels or a dict of channel → weight; `mapping` as in
-    `replay`; `window` = (start_s, end_s) of the record [default: all of it]. Returns a
+    `replay`; `window` = (start_s, end_s) of the record [default: all of it]; `walks` as
+    `--walks` (refinements continued along a flat valley the probe finds). Returns a
     dict: the calibration (fields with value, std and note; correlation; misfits;
     refinements) and "scenario", the given scenario with the fitted values."""
     import json
@@ -259,7 +261,7 @@ def calibrate(
         scenario._inner, path, fits, [(str(c), float(w)) for c, w in matches], entries, win,
         drive_from, float(smoothing), bool(features), int(global_evaluations), int(stages),
         int(iterations), int(starts), int(seed), jobs,
-        None if checkpoint is None else os.fspath(checkpoint), wob_from,
+        None if checkpoint is None else os.fspath(checkpoint), wob_from, int(walks),
     )
     out = json.loads(text)
     out["scenario"] = Scenario(calibrated)

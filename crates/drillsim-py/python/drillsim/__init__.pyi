@@ -90,4 +90,6 @@ def calibrate(
     seed: int = ...,
     jobs: int | None = ...,
     checkpoint: Any = ...,
+    wob_from: str | None = ...,
+    walks: int = ...,
 ) -> dict: ...

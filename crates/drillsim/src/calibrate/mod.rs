@@ -22,7 +22,7 @@ use crate::scenario::WobChannel;
 use crate::sim::{Column, RunResult};
 use std::path::PathBuf;
 
-pub use search::{calibrate, Calibration, Options, Progress};
+pub use search::{calibrate, Calibration, Objective, Options, Progress};
 
 /// A field to fit, with its bounds.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -520,6 +520,24 @@ impl Problem {
                 ((sq / n).sqrt(), model)
             })
             .collect()
+    }
+}
+
+impl Objective for Problem {
+    fn fields(&self) -> &[FitField] {
+        &self.fit
+    }
+    fn start(&self) -> &[f64] {
+        &self.start
+    }
+    fn duration(&self) -> f64 {
+        Problem::duration(self)
+    }
+    fn fingerprint(&self) -> u64 {
+        self.fingerprint
+    }
+    fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
+        Problem::residuals(self, x, until)
     }
 }
 

@@ -18,12 +18,29 @@
 //! resumed from its checkpoint gives the same answer as one never stopped.
 
 use super::uncertainty::{self, Uncertainty};
-use super::{misfit, CalibrateError, Problem};
+use super::{misfit, CalibrateError, FitField};
 use crate::sweep::sample::{latin_hypercube, SplitMix64};
 use faer::linalg::solvers::Solve;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// What the search fits: residuals of the fields' values over the first `until` seconds
+/// of a window. [`super::Problem`] is the calibration's (model runs driven by a record);
+/// a closed-form one tests the search itself.
+pub trait Objective: Sync {
+    /// The fitted fields and their bounds.
+    fn fields(&self) -> &[FitField];
+    /// The start values, in the fields' order.
+    fn start(&self) -> &[f64];
+    /// The whole window's length (s).
+    fn duration(&self) -> f64;
+    /// What identifies this objective in a checkpoint.
+    fn fingerprint(&self) -> u64;
+    /// The residuals at `x` over the first `until` seconds (their sum of squares is the
+    /// misfit²).
+    fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String>;
+}
 
 /// How the search runs.
 #[derive(Clone, Debug)]
@@ -40,6 +57,10 @@ pub struct Options {
     /// Refinements from different starts: the global search's best members that lie
     /// apart. Their ends, compared, show a value the data do not fix.
     pub starts: usize,
+    /// Walks along a flat valley at most: where the valley probe finds a point that fits
+    /// better than the best refinement's end, the refinement goes on from there (0: the
+    /// probe only reports it).
+    pub walks: usize,
     /// The global search's seed.
     pub seed: u64,
     /// Where the state is kept after every generation and iteration (resumable).
@@ -62,6 +83,7 @@ impl Options {
             ),
             ("--iterations", options.max_iterations, 1, MAX_ITERATIONS),
             ("--starts", options.starts, 1, MAX_STARTS),
+            ("--walks", options.walks, 0, MAX_WALKS),
         ] {
             if !(lo..=hi).contains(&value) {
                 return Err(CalibrateError::Argument {
@@ -83,6 +105,7 @@ impl Default for Options {
             stages: 4,
             max_iterations: 16,
             starts: 3,
+            walks: 3,
             seed: 1,
             checkpoint: None,
         }
@@ -170,6 +193,8 @@ pub struct Calibration {
     pub refinements: Vec<Refinement>,
     /// The fitted values in the order of the fields.
     pub values: Vec<f64>,
+    /// Walks taken along a flat valley from the best refinement's end.
+    pub walks: usize,
 }
 
 impl Calibration {
@@ -221,6 +246,12 @@ struct State {
     /// The refinements that ended.
     ends: Vec<End>,
     done: bool,
+    /// Walks along a valley taken so far.
+    #[serde(default)]
+    walks: usize,
+    /// The end (index into `ends`) the refinement now running continues: a walk.
+    #[serde(default)]
+    walking: Option<usize>,
 }
 
 /// Where one refinement ended.
@@ -255,6 +286,15 @@ pub const MAX_GLOBAL_EVALUATIONS: usize = 100_000;
 pub const MAX_ITERATIONS: usize = 1000;
 /// See [`MAX_STAGES`].
 pub const MAX_STARTS: usize = 50;
+/// See [`MAX_STAGES`]: walks along a valley.
+pub const MAX_WALKS: usize = 20;
+
+/// A valley probe leads a walk when it fits better than the end by more than this fraction
+/// of the misfit (less is the misfit's fine roughness, not a valley).
+const WALK_GAIN: f64 = 1e-3;
+
+/// The Levenberg–Marquardt dampings of the walk's Gauss–Newton steps on the wide Jacobian.
+const WALK_DAMPINGS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 
 /// Dampings tried at once in each Levenberg–Marquardt round.
 const LAMBDA_CANDIDATES: usize = 2;
@@ -279,7 +319,7 @@ const LAMBDA_START: f64 = 1e-2;
 const RELATIVE_IMPROVEMENT: f64 = 1e-4;
 
 struct Searcher<'a> {
-    problem: &'a Problem,
+    problem: &'a dyn Objective,
     options: &'a Options,
     state: State,
     progress: &'a mut dyn FnMut(&Progress) -> bool,
@@ -290,23 +330,24 @@ struct Searcher<'a> {
 /// Runs the calibration; `progress` is told after each batch of runs and stops the
 /// search (its state kept in the checkpoint) by answering false.
 pub fn calibrate(
-    problem: &Problem,
+    problem: &dyn Objective,
     options: &Options,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Calibration, CalibrateError> {
     let options_key = format!(
-        "{}/{}/{}/{}/{}",
+        "{}/{}/{}/{}/{}/w{}",
         options.global_evaluations,
         options.stages,
         options.max_iterations,
         options.seed,
-        options.starts
+        options.starts,
+        options.walks
     );
-    let fingerprint = format!("{:016x}", problem.fingerprint);
+    let fingerprint = format!("{:016x}", problem.fingerprint());
     let u0: Vec<f64> = problem
-        .fit
+        .fields()
         .iter()
-        .zip(&problem.start)
+        .zip(problem.start())
         .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
         .collect();
     let fresh = State {
@@ -332,6 +373,8 @@ pub fn calibrate(
         stages: vec![],
         ends: vec![],
         done: false,
+        walks: 0,
+        walking: None,
     };
     let state = match &options.checkpoint {
         Some(path) if path.exists() => {
@@ -367,7 +410,7 @@ pub fn calibrate(
 impl Searcher<'_> {
     fn x_of(&self, u: &[f64]) -> Vec<f64> {
         self.problem
-            .fit
+            .fields()
             .iter()
             .zip(u)
             .map(|(f, u)| f.lo + u.clamp(0.0, 1.0) * (f.hi - f.lo))
@@ -453,7 +496,7 @@ impl Searcher<'_> {
             let r = self.batch(&[u], full).remove(0).ok_or_else(|| {
                 let e = self
                     .problem
-                    .residuals(&self.problem.start, full)
+                    .residuals(self.problem.start(), full)
                     .err()
                     .unwrap_or_default();
                 CalibrateError::Scenario(format!("the model fails at the start values: {e}"))
@@ -464,16 +507,20 @@ impl Searcher<'_> {
         if !self.state.global_done {
             self.global()?;
         }
-        while !self.state.done {
-            self.local_step()?;
+        loop {
+            while !self.state.done {
+                self.local_step()?;
+            }
+            if let Some(c) = self.finish()? {
+                return Ok(c);
+            }
         }
-        self.finish()
     }
 
     /// Differential evolution (rand/1/bin, F 0.7, CR 0.9) on the first window; the start
     /// point is a member of the first generation, so the search never ends worse than it.
     fn global(&mut self) -> Result<(), CalibrateError> {
-        let p = self.problem.dim();
+        let p = self.problem.fields().len();
         let size = (4 * p)
             .clamp(8, 40)
             .min(self.options.global_evaluations.max(2));
@@ -615,7 +662,7 @@ impl Searcher<'_> {
         let mut points = vec![u.to_vec()];
         let mut steps = vec![];
         for j in 0..p {
-            let f = &self.problem.fit[j];
+            let f = &self.problem.fields()[j];
             let h = (UNCERTAINTY_STEP * x[j].abs() / (f.hi - f.lo)).max(FD_STEP);
             let (up, down) = ((u[j] + h).min(1.0), (u[j] - h).max(0.0));
             for v in [up, down] {
@@ -771,24 +818,35 @@ impl Searcher<'_> {
             self.state.stage_misfit_start = None;
             if self.state.stage >= self.options.stages {
                 let stages = std::mem::take(&mut self.state.stages);
-                let start = self.state.starts[self.state.ends.len()].clone();
-                self.state.ends.push(End {
-                    start,
-                    u: self.state.u.clone(),
-                    misfit: misfit_now,
-                    stages,
-                });
                 self.state.stage = 0;
-                match self.state.starts.get(self.state.ends.len()) {
-                    Some(next) => self.state.u = next.clone(),
-                    None => self.state.done = true,
+                if let Some(k) = self.state.walking.take() {
+                    // A walk continues its end: the same refinement, further along.
+                    let end = &mut self.state.ends[k];
+                    end.u = self.state.u.clone();
+                    end.misfit = misfit_now;
+                    end.stages.extend(stages);
+                    self.state.done = true;
+                } else {
+                    let start = self.state.starts[self.state.ends.len()].clone();
+                    self.state.ends.push(End {
+                        start,
+                        u: self.state.u.clone(),
+                        misfit: misfit_now,
+                        stages,
+                    });
+                    match self.state.starts.get(self.state.ends.len()) {
+                        Some(next) => self.state.u = next.clone(),
+                        None => self.state.done = true,
+                    }
                 }
             }
         }
         self.tell("local", misfit_now)
     }
 
-    fn finish(&mut self) -> Result<Calibration, CalibrateError> {
+    /// The uncertainty and the valley probe at the best end; `None` where a probe fits
+    /// better and a walk goes on from it (the state set for the refinement to continue).
+    fn finish(&mut self) -> Result<Option<Calibration>, CalibrateError> {
         let full = self.problem.duration();
         let mut ends = self.state.ends.clone();
         ends.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
@@ -801,10 +859,15 @@ impl Searcher<'_> {
         // The Jacobian in the fields' own units.
         let jac_x: Vec<Vec<f64>> = jac_u
             .iter()
-            .zip(&self.problem.fit)
+            .zip(self.problem.fields())
             .map(|(c, f)| c.iter().map(|v| v / (f.hi - f.lo)).collect())
             .collect();
-        let names: Vec<String> = self.problem.fit.iter().map(|f| f.field.clone()).collect();
+        let names: Vec<String> = self
+            .problem
+            .fields()
+            .iter()
+            .map(|f| f.field.clone())
+            .collect();
         let Uncertainty {
             std,
             correlation,
@@ -823,7 +886,7 @@ impl Searcher<'_> {
             for sign in [1.0, -1.0] {
                 let point: Vec<f64> = (0..x.len())
                     .map(|i| {
-                        let f = &self.problem.fit[i];
+                        let f = &self.problem.fields()[i];
                         let xi = x[i] * (1.0 + sign * uncertainty::PROBE_STEP * v[i]);
                         (xi.clamp(f.lo, f.hi) - f.lo) / (f.hi - f.lo)
                     })
@@ -831,7 +894,65 @@ impl Searcher<'_> {
                 probes.push(point);
             }
         }
-        let probed = self.batch(&probes, full);
+        // With walks left, Gauss–Newton steps on the wide Jacobian go in the same batch:
+        // its differences of ±5 % see through the misfit's fine roughness, which stops
+        // the search's own (a thousandth of the range) short of a valley's floor.
+        let walking = self.state.walks < self.options.walks;
+        if walking {
+            let p = u.len();
+            let mut a = vec![vec![0.0; p]; p];
+            let mut g = vec![0.0; p];
+            for i in 0..p {
+                g[i] = jac_u[i].iter().zip(&r).map(|(j, r)| j * r).sum();
+                for k in 0..p {
+                    a[i][k] = jac_u[i].iter().zip(&jac_u[k]).map(|(x, y)| x * y).sum();
+                }
+            }
+            for lambda in WALK_DAMPINGS {
+                let delta = damped_step(&a, &g, lambda);
+                probes.push(
+                    u.iter()
+                        .zip(&delta)
+                        .map(|(x, d)| (x + d).clamp(0.0, 1.0))
+                        .collect(),
+                );
+            }
+        }
+        let mut probed = self.batch(&probes, full);
+        if walking {
+            let better = probed
+                .iter()
+                .zip(&probes)
+                .filter_map(|(r, u)| r.as_ref().map(|r| (misfit(r), u, r)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((m, point, r)) = better {
+                if m < best_here * (1.0 - WALK_GAIN) {
+                    // The search stopped short in a valley: refine again on the whole
+                    // window from the better point, continuing the best end.
+                    let k = self
+                        .state
+                        .ends
+                        .iter()
+                        .enumerate()
+                        .min_by(|a, b| a.1.misfit.total_cmp(&b.1.misfit))
+                        .map(|(k, _)| k)
+                        .expect("an end");
+                    self.last = Some((point.clone(), full, r.clone()));
+                    self.state.walks += 1;
+                    self.state.walking = Some(k);
+                    self.state.u = point.clone();
+                    self.state.stage = self.options.stages - 1;
+                    self.state.iteration = 0;
+                    self.state.lambda = LAMBDA_START;
+                    self.state.misfit = None;
+                    self.state.stage_misfit_start = None;
+                    self.state.done = false;
+                    self.tell("walk", m)?;
+                    return Ok(None);
+                }
+            }
+            probed.truncate(2 * dirs.len());
+        }
         for (k, v) in dirs.iter().enumerate() {
             let rise = [&probed[2 * k], &probed[2 * k + 1]]
                 .iter()
@@ -875,7 +996,7 @@ impl Searcher<'_> {
         }
         let fields = self
             .problem
-            .fit
+            .fields()
             .iter()
             .enumerate()
             .map(|(k, f)| {
@@ -883,7 +1004,7 @@ impl Searcher<'_> {
                 let determined = undetermined[k].is_empty();
                 Fitted {
                     field: f.field.clone(),
-                    start: self.problem.start[k],
+                    start: self.problem.start()[k],
                     lo: f.lo,
                     hi: f.hi,
                     value: determined.then_some(x[k]),
@@ -916,8 +1037,9 @@ impl Searcher<'_> {
                 })
                 .collect(),
             values: x,
+            walks: self.state.walks,
         };
-        Ok(c)
+        Ok(Some(c))
     }
 }
 
@@ -946,4 +1068,87 @@ fn damped_step(a: &[Vec<f64>], g: &[f64], lambda: f64) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valley along x₁ = x₂ whose floor falls slowly towards (1, 1): r = (10 (x₁ − x₂),
+    /// x₁ x₂ − 1).
+    struct Valley {
+        fields: Vec<FitField>,
+        start: Vec<f64>,
+    }
+
+    impl Objective for Valley {
+        fn fields(&self) -> &[FitField] {
+            &self.fields
+        }
+        fn start(&self) -> &[f64] {
+            &self.start
+        }
+        fn duration(&self) -> f64 {
+            1.0
+        }
+        fn fingerprint(&self) -> u64 {
+            7
+        }
+        fn residuals(&self, x: &[f64], _until: f64) -> Result<Vec<f64>, String> {
+            Ok(vec![10.0 * (x[0] - x[1]), x[0] * x[1] - 1.0])
+        }
+    }
+
+    fn search(walks: usize) -> Calibration {
+        let field = |name: &str| FitField {
+            field: name.into(),
+            lo: 0.2,
+            hi: 4.0,
+        };
+        let valley = Valley {
+            fields: vec![field("a"), field("b")],
+            start: vec![2.5, 2.4],
+        };
+        let options = Options {
+            jobs: 1,
+            global_evaluations: 0,
+            stages: 1,
+            max_iterations: 1,
+            starts: 1,
+            walks,
+            ..Options::default()
+        };
+        calibrate(&valley, &options, &mut |_| true).unwrap()
+    }
+
+    /// One Levenberg–Marquardt iteration stops short along the valley. Without walks the
+    /// probe reports it and gives no value; with them the refinement goes on from each
+    /// better probe, the misfit falls at every walk, and it ends at the valley's bottom.
+    #[test]
+    fn a_search_stopped_short_in_a_valley_walks_on_to_its_bottom() {
+        let short = search(0);
+        assert_eq!(short.walks, 0);
+        assert!(short.values[0] > 1.2, "{:?}", short.values);
+        assert!(short.fields.iter().all(|f| f.value.is_none()), "{short:?}");
+        assert!(
+            short
+                .unidentified
+                .iter()
+                .any(|t| t.contains("stopped short in a flat valley")),
+            "{:?}",
+            short.unidentified
+        );
+        let walked = search(MAX_WALKS);
+        eprintln!(
+            "stopped short at {:?} (misfit {:.3e}); after {} walks at {:?} (misfit {:.3e})",
+            short.values, short.misfit_final, walked.walks, walked.values, walked.misfit_final
+        );
+        assert!(walked.walks >= 1);
+        assert!(walked.misfit_final < 0.1 * short.misfit_final);
+        for x in &walked.values {
+            assert!((x - 1.0).abs() < 0.05, "{:?}", walked.values);
+        }
+        // Each walk continues the same refinement: one end, not one per walk.
+        assert_eq!(walked.refinements.len(), 1);
+    }
 }
