@@ -80,9 +80,10 @@ pub struct CalibrateOptions {
     /// determined.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub starts: usize,
-    /// Walks along a flat valley at most: where a probe of ±10 % along the local fit's
-    /// directions finds a better fit than the refinements' best end, the refinement goes
-    /// on from there (0: the probe only reports the valley).
+    /// Walks along a flat valley at most (up to 20): where a probe of ±10 % along the
+    /// local fit's directions, or a Gauss–Newton step on ±5 % differences, fits better
+    /// than the refinements' best end (by over 0.1 %), the refinement goes on from there
+    /// (0: the probe only reports the valley).
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub walks: usize,
     /// The global search's seed.
@@ -429,7 +430,7 @@ fn report_md(r: &Report) -> String {
     if c.walks > 0 {
         let _ = writeln!(
             s,
-            "The refinement went on {} time{} from a point the valley probe found to fit better (`--walks`).\n",
+            "The refinement went on {} time{} from a point that fitted better, found by the valley probe or a Gauss–Newton step on its wide differences (`--walks`).\n",
             c.walks,
             if c.walks == 1 { "" } else { "s" }
         );

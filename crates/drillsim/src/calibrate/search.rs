@@ -115,7 +115,7 @@ impl Default for Options {
 /// Where the search is, for a progress display.
 #[derive(Clone, Debug)]
 pub struct Progress {
-    /// `global` or `local`.
+    /// `start`, `global`, `local` or `walk`.
     pub phase: &'static str,
     /// The local window (0-based) and their number.
     pub stage: usize,
@@ -334,14 +334,18 @@ pub fn calibrate(
     options: &Options,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Calibration, CalibrateError> {
+    // Without walks the key is the one checkpoints had before walks existed: they resume.
+    let walks_key = match options.walks {
+        0 => String::new(),
+        n => format!("/w{n}"),
+    };
     let options_key = format!(
-        "{}/{}/{}/{}/{}/w{}",
+        "{}/{}/{}/{}/{}{walks_key}",
         options.global_evaluations,
         options.stages,
         options.max_iterations,
         options.seed,
-        options.starts,
-        options.walks
+        options.starts
     );
     let fingerprint = format!("{:016x}", problem.fingerprint());
     let u0: Vec<f64> = problem
@@ -1099,7 +1103,19 @@ mod tests {
         }
     }
 
-    fn search(walks: usize) -> Calibration {
+    fn search(
+        walks: usize,
+        checkpoint: Option<PathBuf>,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Calibration {
+        try_search(walks, checkpoint, progress).unwrap()
+    }
+
+    fn try_search(
+        walks: usize,
+        checkpoint: Option<PathBuf>,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Result<Calibration, CalibrateError> {
         let field = |name: &str| FitField {
             field: name.into(),
             lo: 0.2,
@@ -1116,9 +1132,10 @@ mod tests {
             max_iterations: 1,
             starts: 1,
             walks,
+            checkpoint,
             ..Options::default()
         };
-        calibrate(&valley, &options, &mut |_| true).unwrap()
+        calibrate(&valley, &options, progress)
     }
 
     /// One Levenberg–Marquardt iteration stops short along the valley. Without walks the
@@ -1126,7 +1143,7 @@ mod tests {
     /// better probe, the misfit falls at every walk, and it ends at the valley's bottom.
     #[test]
     fn a_search_stopped_short_in_a_valley_walks_on_to_its_bottom() {
-        let short = search(0);
+        let short = search(0, None, &mut |_| true);
         assert_eq!(short.walks, 0);
         assert!(short.values[0] > 1.2, "{:?}", short.values);
         assert!(short.fields.iter().all(|f| f.value.is_none()), "{short:?}");
@@ -1138,7 +1155,7 @@ mod tests {
             "{:?}",
             short.unidentified
         );
-        let walked = search(MAX_WALKS);
+        let walked = search(MAX_WALKS, None, &mut |_| true);
         eprintln!(
             "stopped short at {:?} (misfit {:.3e}); after {} walks at {:?} (misfit {:.3e})",
             short.values, short.misfit_final, walked.walks, walked.values, walked.misfit_final
@@ -1150,5 +1167,49 @@ mod tests {
         }
         // Each walk continues the same refinement: one end, not one per walk.
         assert_eq!(walked.refinements.len(), 1);
+    }
+
+    /// A search stopped as a walk begins, and again in the walk's refinement, resumes from
+    /// its checkpoint to the answer of one never stopped.
+    #[test]
+    fn a_search_stopped_in_a_walk_resumes_to_the_same_answer() {
+        let whole = search(MAX_WALKS, None, &mut |_| true);
+        let dir = std::env::temp_dir().join(format!("drillsim-walk-resume-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cp = dir.join("checkpoint.json");
+        let _ = std::fs::remove_file(&cp);
+        // Stop at the first walk, then at the first step after it, then run to the end.
+        for stop_after in ["walk", "local"] {
+            let mut seen_walk = false;
+            let stopped = try_search(MAX_WALKS, Some(cp.clone()), &mut |p| {
+                if p.phase == "walk" {
+                    seen_walk = true;
+                }
+                !(seen_walk && p.phase == stop_after)
+            });
+            assert!(
+                matches!(stopped, Err(CalibrateError::Stopped)),
+                "{stopped:?}"
+            );
+            assert!(cp.exists());
+        }
+        let resumed = search(MAX_WALKS, Some(cp.clone()), &mut |_| true);
+        assert_eq!(resumed.values, whole.values);
+        assert_eq!(resumed.walks, whole.walks);
+        assert_eq!(resumed.misfit_final, whole.misfit_final);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// More walks than the budget allows are refused naming the flag.
+    #[test]
+    fn too_many_walks_are_refused_by_the_flag() {
+        let e = Options {
+            walks: MAX_WALKS + 1,
+            ..Options::default()
+        }
+        .check()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("--walks") && e.contains("[0, 20]"), "{e}");
     }
 }
