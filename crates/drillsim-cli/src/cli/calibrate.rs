@@ -427,6 +427,9 @@ fn report_md(r: &Report) -> String {
         c.misfit_start,
         c.misfit_final
     );
+    if c.kept_start {
+        s.push_str("No refinement fitted the whole window better than the start values, so they are kept: the refinements began from the global search's best points on the first window, which lie in another basin of the whole. Try more `--starts`, more `--stages` or a narrower `--window`.\n\n");
+    }
     if c.walks > 0 {
         let _ = writeln!(
             s,

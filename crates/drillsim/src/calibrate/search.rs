@@ -195,6 +195,9 @@ pub struct Calibration {
     pub values: Vec<f64>,
     /// Walks taken along a flat valley from the best refinement's end.
     pub walks: usize,
+    /// No refinement's end fitted the whole window better than the start values: the
+    /// answer is the start's (or a walk from it).
+    pub kept_start: bool,
 }
 
 impl Calibration {
@@ -261,6 +264,9 @@ struct End {
     u: Vec<f64>,
     misfit: f64,
     stages: Vec<StageReport>,
+    /// The start values kept: they fitted better than every refinement's end.
+    #[serde(default)]
+    from_start: bool,
 }
 
 /// One refinement's end, in the fields' units.
@@ -412,6 +418,16 @@ pub fn calibrate(
 }
 
 impl Searcher<'_> {
+    /// The start values in u.
+    fn start_u(&self) -> Vec<f64> {
+        self.problem
+            .fields()
+            .iter()
+            .zip(self.problem.start())
+            .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
+            .collect()
+    }
+
     fn x_of(&self, u: &[f64]) -> Vec<f64> {
         self.problem
             .fields()
@@ -837,6 +853,7 @@ impl Searcher<'_> {
                         u: self.state.u.clone(),
                         misfit: misfit_now,
                         stages,
+                        from_start: false,
                     });
                     match self.state.starts.get(self.state.ends.len()) {
                         Some(next) => self.state.u = next.clone(),
@@ -852,6 +869,29 @@ impl Searcher<'_> {
     /// better and a walk goes on from it (the state set for the refinement to continue).
     fn finish(&mut self) -> Result<Option<Calibration>, CalibrateError> {
         let full = self.problem.duration();
+        // The start values, where they fit the whole window better than every refinement's
+        // end (each refinement starts from the global search's members on the first
+        // window, which can lie in another basin of the whole): the answer is never worse
+        // than the start. They join the ends as a refinement of no steps, so walks can go
+        // on from them.
+        let start_u = self.start_u();
+        let best_end = self
+            .state
+            .ends
+            .iter()
+            .map(|e| e.misfit)
+            .fold(f64::INFINITY, f64::min);
+        if let Some(m) = self.state.misfit_start {
+            if m < best_end && !self.state.ends.iter().any(|e| e.from_start) {
+                self.state.ends.push(End {
+                    start: start_u.clone(),
+                    u: start_u,
+                    misfit: m,
+                    stages: vec![],
+                    from_start: true,
+                });
+            }
+        }
         let mut ends = self.state.ends.clone();
         ends.sort_by(|a, b| a.misfit.total_cmp(&b.misfit));
         let u = ends[0].u.clone();
@@ -1040,6 +1080,7 @@ impl Searcher<'_> {
                     misfit: e.misfit,
                 })
                 .collect(),
+            kept_start: ends[0].from_start,
             values: x,
             walks: self.state.walks,
         };
@@ -1211,5 +1252,66 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("--walks") && e.contains("[0, 20]"), "{e}");
+    }
+
+    /// A first window whose best lies at a = 3, and a rugged whole window with its
+    /// global minimum at a = 1 and local ones near 2 and 3: r = (sin π(a − 1), 0.3 (a − 1)).
+    struct Deceptive {
+        fields: Vec<FitField>,
+        start: Vec<f64>,
+    }
+
+    impl Objective for Deceptive {
+        fn fields(&self) -> &[FitField] {
+            &self.fields
+        }
+        fn start(&self) -> &[f64] {
+            &self.start
+        }
+        fn duration(&self) -> f64 {
+            1.0
+        }
+        fn fingerprint(&self) -> u64 {
+            8
+        }
+        fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
+            let a = x[0];
+            Ok(if until < 1.0 {
+                vec![a - 3.0]
+            } else {
+                vec![(std::f64::consts::PI * (a - 1.0)).sin(), 0.3 * (a - 1.0)]
+            })
+        }
+    }
+
+    /// The start fits the whole window exactly; the global search and the refinement on
+    /// the first window take the search to the other basin. The answer keeps the start.
+    #[test]
+    fn the_answer_is_never_worse_than_the_start() {
+        let problem = Deceptive {
+            fields: vec![FitField {
+                field: "a".into(),
+                lo: 0.2,
+                hi: 4.0,
+            }],
+            start: vec![1.0],
+        };
+        let options = Options {
+            jobs: 1,
+            global_evaluations: 16,
+            stages: 2,
+            starts: 1,
+            ..Options::default()
+        };
+        let c = calibrate(&problem, &options, &mut |_| true).unwrap();
+        let ended = c
+            .refinements
+            .iter()
+            .find(|r| r.start != vec![1.0])
+            .expect("a refinement from the global search");
+        assert!(ended.misfit > 0.3, "{c:?}");
+        assert!(c.kept_start, "{c:?}");
+        assert!((c.values[0] - 1.0).abs() < 1e-9, "{c:?}");
+        assert!(c.misfit_final <= c.misfit_start, "{c:?}");
     }
 }
