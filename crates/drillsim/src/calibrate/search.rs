@@ -1119,14 +1119,31 @@ fn damped_step(a: &[Vec<f64>], g: &[f64], lambda: f64) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    /// A valley along x₁ = x₂ whose floor falls slowly towards (1, 1): r = (10 (x₁ − x₂),
-    /// x₁ x₂ − 1).
-    struct Valley {
+    /// A closed-form objective over a window of 1 s: `r(x, until)`, fields in [0.2, 4].
+    struct ClosedForm<F> {
         fields: Vec<FitField>,
         start: Vec<f64>,
+        r: F,
     }
 
-    impl Objective for Valley {
+    impl<F: Fn(&[f64], f64) -> Vec<f64> + Sync> ClosedForm<F> {
+        fn new(start: &[f64], r: F) -> Self {
+            let fields = (0..start.len())
+                .map(|k| FitField {
+                    field: format!("x{}", k + 1),
+                    lo: 0.2,
+                    hi: 4.0,
+                })
+                .collect();
+            ClosedForm {
+                fields,
+                start: start.to_vec(),
+                r,
+            }
+        }
+    }
+
+    impl<F: Fn(&[f64], f64) -> Vec<f64> + Sync> Objective for ClosedForm<F> {
         fn fields(&self) -> &[FitField] {
             &self.fields
         }
@@ -1139,8 +1156,8 @@ mod tests {
         fn fingerprint(&self) -> u64 {
             7
         }
-        fn residuals(&self, x: &[f64], _until: f64) -> Result<Vec<f64>, String> {
-            Ok(vec![10.0 * (x[0] - x[1]), x[0] * x[1] - 1.0])
+        fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
+            Ok((self.r)(x, until))
         }
     }
 
@@ -1157,15 +1174,10 @@ mod tests {
         checkpoint: Option<PathBuf>,
         progress: &mut dyn FnMut(&Progress) -> bool,
     ) -> Result<Calibration, CalibrateError> {
-        let field = |name: &str| FitField {
-            field: name.into(),
-            lo: 0.2,
-            hi: 4.0,
-        };
-        let valley = Valley {
-            fields: vec![field("a"), field("b")],
-            start: vec![2.5, 2.4],
-        };
+        // A valley along x₁ = x₂ whose floor falls slowly towards (1, 1).
+        let valley = ClosedForm::new(&[2.5, 2.4], |x, _| {
+            vec![10.0 * (x[0] - x[1]), x[0] * x[1] - 1.0]
+        });
         let options = Options {
             jobs: 1,
             global_evaluations: 0,
@@ -1254,48 +1266,20 @@ mod tests {
         assert!(e.contains("--walks") && e.contains("[0, 20]"), "{e}");
     }
 
-    /// A first window whose best lies at a = 3, and a rugged whole window with its
-    /// global minimum at a = 1 and local ones near 2 and 3: r = (sin π(a − 1), 0.3 (a − 1)).
-    struct Deceptive {
-        fields: Vec<FitField>,
-        start: Vec<f64>,
-    }
-
-    impl Objective for Deceptive {
-        fn fields(&self) -> &[FitField] {
-            &self.fields
-        }
-        fn start(&self) -> &[f64] {
-            &self.start
-        }
-        fn duration(&self) -> f64 {
-            1.0
-        }
-        fn fingerprint(&self) -> u64 {
-            8
-        }
-        fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
-            let a = x[0];
-            Ok(if until < 1.0 {
-                vec![a - 3.0]
-            } else {
-                vec![(std::f64::consts::PI * (a - 1.0)).sin(), 0.3 * (a - 1.0)]
-            })
-        }
-    }
-
     /// The start fits the whole window exactly; the global search and the refinement on
     /// the first window take the search to the other basin. The answer keeps the start.
     #[test]
     fn the_answer_is_never_worse_than_the_start() {
-        let problem = Deceptive {
-            fields: vec![FitField {
-                field: "a".into(),
-                lo: 0.2,
-                hi: 4.0,
-            }],
-            start: vec![1.0],
-        };
+        // The first window's best lies at 3; the whole window is rugged, with its global
+        // minimum at 1 and local ones near 2 and 3.
+        let problem = ClosedForm::new(&[1.0], |x, until| {
+            let a = x[0];
+            if until < 1.0 {
+                vec![a - 3.0]
+            } else {
+                vec![(std::f64::consts::PI * (a - 1.0)).sin(), 0.3 * (a - 1.0)]
+            }
+        });
         let options = Options {
             jobs: 1,
             global_evaluations: 16,
