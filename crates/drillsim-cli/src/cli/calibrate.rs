@@ -428,7 +428,11 @@ fn report_md(r: &Report) -> String {
         c.misfit_final
     );
     if c.kept_start {
-        s.push_str("No refinement fitted the whole window better than the start values, so they are kept: the refinements began from the global search's best points on the first window, which lie in another basin of the whole. Try more `--starts`, more `--stages` or a narrower `--window`.\n\n");
+        let _ = writeln!(
+            s,
+            "No refinement fitted the whole window better than the start values, so the answer starts from them{}: the refinements began from the global search's best points on the first window, which lie in another basin of the whole. Try more `--starts`, more `--stages` or a narrower `--window`.\n",
+            if c.walks > 0 { " and walks on" } else { " (they are kept)" }
+        );
     }
     if c.walks > 0 {
         let _ = writeln!(
