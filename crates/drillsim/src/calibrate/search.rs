@@ -354,12 +354,7 @@ pub fn calibrate(
         options.starts
     );
     let fingerprint = format!("{:016x}", problem.fingerprint());
-    let u0: Vec<f64> = problem
-        .fields()
-        .iter()
-        .zip(problem.start())
-        .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
-        .collect();
+    let u0 = start_in_u(problem);
     let fresh = State {
         fingerprint: fingerprint.clone(),
         options: options_key.clone(),
@@ -420,12 +415,7 @@ pub fn calibrate(
 impl Searcher<'_> {
     /// The start values in u.
     fn start_u(&self) -> Vec<f64> {
-        self.problem
-            .fields()
-            .iter()
-            .zip(self.problem.start())
-            .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
-            .collect()
+        start_in_u(self.problem)
     }
 
     fn x_of(&self, u: &[f64]) -> Vec<f64> {
@@ -764,17 +754,7 @@ impl Searcher<'_> {
         if self.state.stage_misfit_start.is_none() {
             self.state.stage_misfit_start = Some(m0);
         }
-        let p = u.len();
-        let mut a = vec![vec![0.0; p]; p];
-        let mut g = vec![0.0; p];
-        for i in 0..p {
-            g[i] = jac[i].iter().zip(&r0).map(|(j, r)| j * r).sum();
-            for k in 0..=i {
-                let v: f64 = jac[i].iter().zip(&jac[k]).map(|(x, y)| x * y).sum();
-                a[i][k] = v;
-                a[k][i] = v;
-            }
-        }
+        let (a, g) = normal_equations(&jac, &r0);
         let mut lambda = self.state.lambda;
         let mut accepted: Option<(Vec<f64>, f64, f64)> = None;
         for _round in 0..4 {
@@ -785,13 +765,7 @@ impl Searcher<'_> {
                 .collect();
             let candidates: Vec<Vec<f64>> = lambdas
                 .iter()
-                .map(|&l| {
-                    let delta = damped_step(&a, &g, l);
-                    u.iter()
-                        .zip(&delta)
-                        .map(|(x, d)| (x + d).clamp(0.0, 1.0))
-                        .collect()
-                })
+                .map(|&l| stepped(&u, &damped_step(&a, &g, l)))
                 .collect();
             let results = self.batch(&candidates, until);
             for ((c, r), l) in candidates.iter().zip(&results).zip(&lambdas) {
@@ -943,23 +917,9 @@ impl Searcher<'_> {
         // the search's own (a thousandth of the range) short of a valley's floor.
         let walking = self.state.walks < self.options.walks;
         if walking {
-            let p = u.len();
-            let mut a = vec![vec![0.0; p]; p];
-            let mut g = vec![0.0; p];
-            for i in 0..p {
-                g[i] = jac_u[i].iter().zip(&r).map(|(j, r)| j * r).sum();
-                for k in 0..p {
-                    a[i][k] = jac_u[i].iter().zip(&jac_u[k]).map(|(x, y)| x * y).sum();
-                }
-            }
+            let (a, g) = normal_equations(&jac_u, &r);
             for lambda in WALK_DAMPINGS {
-                let delta = damped_step(&a, &g, lambda);
-                probes.push(
-                    u.iter()
-                        .zip(&delta)
-                        .map(|(x, d)| (x + d).clamp(0.0, 1.0))
-                        .collect(),
-                );
+                probes.push(stepped(&u, &damped_step(&a, &g, lambda)));
             }
         }
         let mut probed = self.batch(&probes, full);
@@ -1086,6 +1046,40 @@ impl Searcher<'_> {
         };
         Ok(Some(c))
     }
+}
+
+/// The start values in u = (x − lo)/(hi − lo).
+fn start_in_u(problem: &dyn Objective) -> Vec<f64> {
+    problem
+        .fields()
+        .iter()
+        .zip(problem.start())
+        .map(|(f, x)| (x - f.lo) / (f.hi - f.lo))
+        .collect()
+}
+
+/// Gauss–Newton's normal equations: A = JᵀJ and g = Jᵀr, `jac[j]` being ∂r/∂u_j.
+fn normal_equations(jac: &[Vec<f64>], r: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let p = jac.len();
+    let mut a = vec![vec![0.0; p]; p];
+    let mut g = vec![0.0; p];
+    for i in 0..p {
+        g[i] = jac[i].iter().zip(r).map(|(j, r)| j * r).sum();
+        for k in 0..=i {
+            let v: f64 = jac[i].iter().zip(&jac[k]).map(|(x, y)| x * y).sum();
+            a[i][k] = v;
+            a[k][i] = v;
+        }
+    }
+    (a, g)
+}
+
+/// u + δ, held within the bounds.
+fn stepped(u: &[f64], delta: &[f64]) -> Vec<f64> {
+    u.iter()
+        .zip(delta)
+        .map(|(x, d)| (x + d).clamp(0.0, 1.0))
+        .collect()
 }
 
 /// The step δ of (A + λ diag A) δ = −g (Marquardt's scaling: the damping is relative to
