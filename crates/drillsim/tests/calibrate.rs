@@ -209,3 +209,23 @@ fn bad_setups_are_refused_naming_the_argument() {
     refuse(&s, "before the window's end");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run's budget: ten times the start values' model evaluations per second, over the
+/// run's window; within it a run is the unbudgeted one.
+#[test]
+fn runs_are_budgeted_by_the_start_values_evaluations() {
+    let dir = scratch("budget");
+    let rec = record(&dir, 10.0);
+    let p = Problem::new(&setup(rec, &["rock.friction_mu0:0.02:0.2"], (0.0, 9.9))).unwrap();
+    let start = p.run(&p.start, p.duration()).unwrap();
+    let per_s = start.solver.rhs_evals as f64 / p.duration();
+    let half = p.duration() / 2.0;
+    let want = (calibrate::RUN_BUDGET * per_s * half).max(50_000.0) as u64;
+    assert_eq!(p.budget(half), want);
+    let x = [0.05];
+    assert_eq!(
+        p.run(&x, p.duration()).unwrap().rows,
+        p.run_unbounded(&x, p.duration()).unwrap().rows
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

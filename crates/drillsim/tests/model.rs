@@ -313,16 +313,18 @@ fn stick_state_holds_below_capacity_and_releases_above() {
     assert!((back - br.sliding(175e3, -br.band(175e3)).total.abs()).abs() < 1e-12);
     assert!(br.stick_switch(175e3, 0.0, -0.9 * back, true) > 0.0);
     assert!(br.stick_switch(175e3, 0.0, -1.1 * back, true) < 0.0);
-    // Slipping: sticks only inside the band and below capacity (the simulation combines the
-    // speed part with the stuck test at rest, as here).
-    let slip = |w: f64, t: f64| {
-        br.stick_switch(175e3, w, 0.0, false)
-            .max(-br.stick_switch(175e3, 0.0, t, true))
-    };
+    // Slipping: sticks only inside the band and below capacity (the simulation tests the
+    // string torque at rest, as here).
+    let slip = |w: f64, t: f64| br.entry_switch(175e3, w, t);
     assert!(slip(1.0, 0.5 * cap) > 0.0);
     assert!(slip(0.01, 0.5 * cap) < 0.0);
     assert!(slip(0.01, 1.5 * cap) > 0.0);
     assert!(slip(-0.01, -0.5 * back) < 0.0);
+    // The hysteresis: released above the capacity, re-stuck only a fraction η below it.
+    let eta = drillsim::bitlaws::RESTICK_MARGIN;
+    assert!(br.stick_switch(175e3, 0.0, (1.0 - eta / 2.0) * cap, true) > 0.0);
+    assert!(slip(0.01, (1.0 - eta / 2.0) * cap) > 0.0);
+    assert!(slip(0.01, (1.0 - 2.0 * eta) * cap) < 0.0);
     // A stuck bit takes the string torque; off bottom nothing holds it.
     assert_eq!(br.torque(175e3, 0.0, 1234.0, true).total, 1234.0);
     assert_eq!(br.capacity(0.0, 1.0), 0.0);

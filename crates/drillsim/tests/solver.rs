@@ -1,7 +1,9 @@
 //! The integrators (DOPRI5, BS3, ROS34PW2) against closed-form solutions: accuracy, dense
 //! output, event location, and a clear error when a solution blows up.
 
-use drillsim::solver::{integrate, Crossing, HybridSystem, Method, Options, SolveError};
+use drillsim::solver::{
+    integrate, Crossing, HybridSystem, Integrator, Method, Options, SolveError, SolverCache,
+};
 
 /// A test system given by closures.
 struct Sys<F: FnMut(f64, &[f64], &mut [f64])> {
@@ -187,4 +189,52 @@ fn blow_up_names_time_and_state() {
         err.to_string().contains("t = 0.99") || err.to_string().contains("t = 1.00"),
         "{err}"
     );
+}
+
+#[test]
+fn a_run_that_starts_to_crawl_is_stopped_by_its_budget() {
+    // y' = −λ(t) (y − cos t): λ = 1 until t = 1, then 10⁷, where BS3's step falls to
+    // 10⁻⁷ s. Under a budget of 100 times what the first second costs, the run stops a
+    // hundredth of its span after the crawl begins, long before the budget is spent; the
+    // same run stiff from its start (no pace of its own to compare) goes on to the budget.
+    let lam = |t: f64| if t < 1.0 { 1.0 } else { 1e7 };
+    let mut s = Sys {
+        n: 1,
+        f: move |t: f64, x: &[f64], d: &mut [f64]| d[0] = -lam(t) * (x[0] - t.cos()),
+        outputs: vec![],
+        bounce: None,
+        impacts: vec![],
+    };
+    // A step limit far off, so that the budget, not the work watch's projection, stops it.
+    let o = Options {
+        max_steps: 1_000_000_000,
+        ..opts(Method::Bs3, 1, 1e-6, 0.1)
+    };
+    let mut first = Integrator::new(&mut s, 0.0, &[1.0], &o, SolverCache::default());
+    first.advance_to(&mut s, 1.0, |_| {}).unwrap();
+    let per_second = first.stats().rhs_evals;
+    let budget = 100 * per_second;
+    let mut run = Integrator::new(&mut s, 0.0, &[1.0], &o, SolverCache::default());
+    run.set_evaluation_budget(budget);
+    match run.advance_to(&mut s, 10.0, |_| {}) {
+        Err(SolveError::OverBudget { t, evaluations, .. }) => {
+            assert!(t > 1.0 && t < 1.25, "stopped at {t}");
+            assert!(evaluations < budget / 4, "{evaluations} of {budget}");
+        }
+        other => panic!("expected the budget's stop, got {other:?}"),
+    }
+    let stiff = |t: f64, x: &[f64], d: &mut [f64]| d[0] = -1e7 * (x[0] - t.cos());
+    let mut s2 = Sys {
+        n: 1,
+        f: stiff,
+        outputs: vec![],
+        bounce: None,
+        impacts: vec![],
+    };
+    let mut run = Integrator::new(&mut s2, 0.0, &[1.0], &o, SolverCache::default());
+    run.set_evaluation_budget(budget);
+    match run.advance_to(&mut s2, 10.0, |_| {}) {
+        Err(SolveError::OverBudget { evaluations, .. }) => assert!(evaluations >= budget),
+        other => panic!("expected the budget's stop, got {other:?}"),
+    }
 }

@@ -283,3 +283,35 @@ fn worst_difference<R: AsRef<[f64]>>(a: &[R], b: &[R]) -> f64 {
         .map(|(p, q)| (p[0] - q[0]).abs().max((p[w] - q[w]).abs()))
         .fold(0.0, f64::max)
 }
+
+#[test]
+fn a_run_within_a_budget_stops_when_it_is_spent_and_is_unchanged_within_it() {
+    // 10 s of Fig. 10: twice its own evaluations as the budget give the same rows as a
+    // plain run; a third of them stops it when they are spent, about a third of the way.
+    let s = scenario("[simulation]\nduration_s = 10.0\nmetrics_window_s = 5.0\n");
+    let m = Drillstring::new(&s).unwrap();
+    let plain = drillsim::sim::run(&m, |_| {}).unwrap();
+    let evaluations = plain.solver.rhs_evals;
+    let within = drillsim::sim::run_within(&m, 2 * evaluations, |_| {}).unwrap();
+    assert_eq!(within.rows, plain.rows);
+    let budget = evaluations / 3;
+    let e = drillsim::sim::run_within(&m, budget, |_| {}).unwrap_err();
+    match &e {
+        drillsim::sim::SimError::Solve(drillsim::solver::SolveError::OverBudget {
+            t,
+            evaluations: spent,
+            budget: b,
+            ..
+        }) => {
+            assert_eq!(*b, budget);
+            assert!(*spent >= budget && *spent < budget + 100, "{e:?}");
+            assert!(*t > 2.0 && *t < 5.0, "{e:?}");
+        }
+        other => panic!("expected the budget's error, got {other:?}"),
+    }
+    let text = drillsim::error_chain(&e);
+    assert!(
+        text.contains("budget") && text.contains("evaluations"),
+        "{text}"
+    );
+}

@@ -427,6 +427,13 @@ fn report_md(r: &Report) -> String {
         c.misfit_start,
         c.misfit_final
     );
+    if c.failed_evaluations > 0 {
+        let _ = writeln!(
+            s,
+            "A failed run is one the model could not finish at those values, or one stopped by its budget of {} times the model evaluations the start values make over the same time, where the model crawls (docs/recorded-data.md); the search takes it for a point that fits worse than any it has.\n",
+            drillsim::calibrate::RUN_BUDGET
+        );
+    }
     if c.kept_start {
         let _ = writeln!(
             s,

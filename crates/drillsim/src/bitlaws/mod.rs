@@ -25,6 +25,11 @@ pub use rgd::Rgd;
 pub use user::{User, UserBitLaw};
 pub use yigit_christoforou::YigitChristoforou;
 
+/// The stick state's hysteresis η, relative to the capacity: a slipping bit sticks with the
+/// string torque at rest below (1 − η) × capacity and is released above it (plus 10⁻⁹).
+/// Far below any torque a rig resolves; see [`BitLaw::entry_switch`].
+pub const RESTICK_MARGIN: f64 = 1e-6;
+
 /// Torque on bit split into its parts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Tob {
@@ -108,10 +113,9 @@ pub trait BitLaw: Copy {
 
     /// Event function of the stick state: crosses from positive to negative at a transition.
     /// Stuck: capacity − |T_str| + δ. Slipping: (|ω| − ω_band)·1e4 N m s while outside the
-    /// band (T_str unused); inside it the caller combines this with the stuck value at rest,
-    /// max(speed part, −stuck value). The margin δ = 1e-9·capacity makes a hysteresis of
-    /// 2δ: an event is located just past its zero, and without it round-off could leave
-    /// the new state's function on the wrong side of zero, never to cross.
+    /// band (T_str unused); inside it [`entry_switch`](Self::entry_switch). The margin
+    /// δ = 1e-9·capacity: an event is located just past its zero, and without it round-off
+    /// could leave the new state's function on the wrong side of zero, never to cross.
     /// Off bottom (WOB ≤ 0) nothing holds the bit: stuck, the function is −1 (release);
     /// slipping, the caller keeps it positive.
     fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
@@ -123,5 +127,19 @@ pub trait BitLaw: Copy {
         } else {
             (w.abs() - self.band(wob.max(0.0))) * 1e4
         }
+    }
+
+    /// Event function of the stick state of a slipping bit inside the band, `t_rest` the
+    /// string torque on the bit were it stopped now (its momentum reset, as a stick event
+    /// does): max(speed part, −(capacity − |t_rest| − η·capacity)), η = [`RESTICK_MARGIN`].
+    /// It sticks only with the string torque at rest a fraction η below what releases it: a
+    /// bit released with the string torque at the capacity, whose sliding torque at the band
+    /// edge balances it, would otherwise stick and slip again every few microseconds while
+    /// the collars' ringing carries the torque across the capacity (a run of a million
+    /// events, measured in docs/model.md).
+    fn entry_switch(&self, wob: f64, w: f64, t_rest: f64) -> f64 {
+        let cap = self.capacity(wob, t_rest);
+        let excess = self.stick_switch(wob, 0.0, t_rest, true) - RESTICK_MARGIN * cap;
+        self.stick_switch(wob, w, 0.0, false).max(-excess)
     }
 }

@@ -121,6 +121,9 @@ macro_rules! registry {
             fn stick_switch(&self, wob: f64, w: f64, t_str: f64, stuck: bool) -> f64 {
                 match self { $(BitRock::$variant(l) => l.stick_switch(wob, w, t_str, stuck),)* }
             }
+            fn entry_switch(&self, wob: f64, w: f64, t_rest: f64) -> f64 {
+                match self { $(BitRock::$variant(l) => l.entry_switch(wob, w, t_rest),)* }
+            }
         }
     };
 }

@@ -231,7 +231,22 @@ pub struct Problem {
     pub fingerprint: u64,
     /// The times the stick-slip features are taken over (the string's).
     pub time_scale: features::TimeScale,
+    /// The model's evaluations per simulated second at the start values over the whole
+    /// window (`None` where that run fails): the measure of a run's budget.
+    start_rate: std::sync::OnceLock<Option<f64>>,
 }
+
+/// A run may make this many times the model evaluations the start values make over the
+/// same time, and is stopped as soon as it crawls at a pace that would spend more
+/// ([`crate::solver::CRAWL_FACTOR`]): a parameter point where the model crawls (a bit
+/// creeping along the stick band's edge at microsecond steps, say) counts as a failed run
+/// instead of taking minutes. Thirty: a start without stick-slip makes a sixth of the
+/// evaluations of the same model in stick-slip (the laboratory rig under ROS34PW2), a
+/// crawl a hundred times and more (docs/recorded-data.md).
+pub const RUN_BUDGET: f64 = 30.0;
+
+/// Evaluations every run may make whatever its budget: a short window's start-up.
+const RUN_BUDGET_FLOOR: f64 = 50_000.0;
 
 /// The model's column for a record channel, if the model has one under the drive.
 fn model_column(c: RecordChannel, drive: Imposes) -> Result<Column, String> {
@@ -388,6 +403,7 @@ impl Problem {
             start,
             fingerprint: 0,
             time_scale,
+            start_rate: std::sync::OnceLock::new(),
         };
         // Each bound must give a scenario the model takes, the others at their start.
         for (k, f) in setup.fit.iter().enumerate() {
@@ -456,14 +472,66 @@ impl Problem {
 
     /// Runs the model at `x` for `until` seconds of the window (validated once, by
     /// `Params::new`).
+    /// The run is stopped, as a failure, beyond its budget ([`Self::budget`]); the start
+    /// values over the whole window, the budget's measure, never are.
     pub fn run(&self, x: &[f64], until: f64) -> Result<RunResult, String> {
+        if self.is_start(x) && until >= self.duration() {
+            return self.run_unbounded(x, until);
+        }
+        self.run_within(x, until, self.budget(until))
+    }
+
+    /// [`Self::run`] without a budget: for the points a search stands on, which it must
+    /// evaluate however long that takes. The start values' run over the whole window is
+    /// kept as the budget's measure.
+    pub fn run_unbounded(&self, x: &[f64], until: f64) -> Result<RunResult, String> {
+        let run = self.run_within(x, until, u64::MAX);
+        if self.is_start(x) && until >= self.duration() {
+            let _ = self
+                .start_rate
+                .set(run.as_ref().ok().map(|r| self.rate_of(r)));
+        }
+        run
+    }
+
+    fn is_start(&self, x: &[f64]) -> bool {
+        x.len() == self.start.len()
+            && x.iter()
+                .zip(&self.start)
+                .all(|(a, b)| (a - b).abs() <= 1e-12 * b.abs())
+    }
+
+    /// The model evaluations a run over the first `until` seconds of the window may make:
+    /// [`RUN_BUDGET`] times the start values' per second over that time (the start run
+    /// once if no run has measured it yet), and at least 50 000.
+    pub fn budget(&self, until: f64) -> u64 {
+        let rate = self.start_rate.get_or_init(|| {
+            // Not `run_unbounded`, which would set the cell being initialised.
+            self.run_within(&self.start, self.duration(), u64::MAX)
+                .ok()
+                .map(|r| self.rate_of(&r))
+        });
+        match rate {
+            Some(rate) => {
+                let until = until.min(self.duration());
+                (RUN_BUDGET * rate * until).max(RUN_BUDGET_FLOOR) as u64
+            }
+            None => u64::MAX,
+        }
+    }
+
+    fn rate_of(&self, run: &RunResult) -> f64 {
+        run.solver.rhs_evals as f64 / self.duration()
+    }
+
+    fn run_within(&self, x: &[f64], until: f64, budget: u64) -> Result<RunResult, String> {
         let mut s = self.changed(x)?;
         let until = until.min(self.duration());
         s.simulation.duration_s = until;
         s.simulation.metrics_window_s = s.simulation.metrics_window_s.min(until);
         let params = Params::new(s).map_err(|e| crate::error_chain(&e))?;
         let model = Drillstring::from_params(params).map_err(|e| crate::error_chain(&e))?;
-        crate::sim::run(&model, |_| {}).map_err(|e| crate::error_chain(&e))
+        crate::sim::run_within(&model, budget, |_| {}).map_err(|e| crate::error_chain(&e))
     }
 
     /// The weighted, normalised residuals at `x` over the first `until` seconds of the
@@ -538,6 +606,10 @@ impl Objective for Problem {
     }
     fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
         Problem::residuals(self, x, until)
+    }
+    fn residuals_unbounded(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
+        let run = self.run_unbounded(x, until)?;
+        Ok(self.residuals_of(&run, until))
     }
 }
 

@@ -40,6 +40,11 @@ pub trait Objective: Sync {
     /// The residuals at `x` over the first `until` seconds (their sum of squares is the
     /// misfit²).
     fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String>;
+    /// [`residuals`](Self::residuals) without the run budget a model's runs have: the
+    /// search's own point, which a budget must not fail.
+    fn residuals_unbounded(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
+        self.residuals(x, until)
+    }
 }
 
 /// How the search runs.
@@ -502,15 +507,14 @@ impl Searcher<'_> {
     fn run(&mut self) -> Result<Calibration, CalibrateError> {
         let full = self.problem.duration();
         if self.state.misfit_start.is_none() {
-            let u = self.state.u.clone();
-            let r = self.batch(&[u], full).remove(0).ok_or_else(|| {
-                let e = self
-                    .problem
-                    .residuals(self.problem.start(), full)
-                    .err()
-                    .unwrap_or_default();
-                CalibrateError::Scenario(format!("the model fails at the start values: {e}"))
-            })?;
+            // The start is a point the search stands on: evaluated without a run budget.
+            let r = self
+                .problem
+                .residuals_unbounded(self.problem.start(), full)
+                .map_err(|e| {
+                    CalibrateError::Scenario(format!("the model fails at the start values: {e}"))
+                })?;
+            self.state.evaluations += 1;
             self.state.misfit_start = Some(misfit(&r));
             self.tell("start", misfit(&r))?;
         }
@@ -683,7 +687,10 @@ impl Searcher<'_> {
             steps.push(up - down);
         }
         let mut rs = self.batch(&points, until).into_iter();
-        let r0 = rs.next()??;
+        let r0 = match rs.next()? {
+            Some(r) => r,
+            None => self.unbounded(u, until)?,
+        };
         let mut columns = vec![];
         for h in steps {
             let (a, b) = (rs.next()?, rs.next()?);
@@ -695,6 +702,17 @@ impl Searcher<'_> {
             });
         }
         Some((r0, columns))
+    }
+
+    /// The residuals at the search's own point u, where its budgeted run failed: once more
+    /// without the budget (a point the search stands on is evaluated however long it takes).
+    fn unbounded(&mut self, u: &[f64], until: f64) -> Option<Vec<f64>> {
+        let r = self.problem.residuals_unbounded(&self.x_of(u), until).ok();
+        self.state.evaluations += 1;
+        if r.is_some() {
+            self.state.failed = self.state.failed.saturating_sub(1);
+        }
+        r
     }
 
     /// The Jacobian of the residuals at u (forward differences, backward at an upper
@@ -725,7 +743,10 @@ impl Searcher<'_> {
         let mut rs = self.batch(&points, until);
         let r0 = match cached {
             Some(r) => r,
-            None => rs.remove(0)?,
+            None => match rs.remove(0) {
+                Some(r) => r,
+                None => self.unbounded(u, until)?,
+            },
         };
         let columns = rs
             .into_iter()
@@ -1153,6 +1174,51 @@ mod tests {
         fn residuals(&self, x: &[f64], until: f64) -> Result<Vec<f64>, String> {
             Ok((self.r)(x, until))
         }
+    }
+
+    /// The valley, where every budgeted run fails (a model that crawls everywhere but at
+    /// the points the search stands on, which it evaluates without the budget).
+    struct Crawling;
+
+    impl Objective for Crawling {
+        fn fields(&self) -> &[FitField] {
+            static FIELDS: std::sync::OnceLock<Vec<FitField>> = std::sync::OnceLock::new();
+            FIELDS.get_or_init(|| ClosedForm::new(&[2.5, 2.4], |_, _| vec![]).fields)
+        }
+        fn start(&self) -> &[f64] {
+            &[2.5, 2.4]
+        }
+        fn duration(&self) -> f64 {
+            1.0
+        }
+        fn fingerprint(&self) -> u64 {
+            8
+        }
+        fn residuals(&self, _x: &[f64], _until: f64) -> Result<Vec<f64>, String> {
+            Err("over its budget".into())
+        }
+        fn residuals_unbounded(&self, x: &[f64], _until: f64) -> Result<Vec<f64>, String> {
+            Ok(vec![10.0 * (x[0] - x[1]), x[0] * x[1] - 1.0])
+        }
+    }
+
+    #[test]
+    fn runs_over_their_budget_fail_but_the_search_evaluates_its_own_points() {
+        let options = Options {
+            jobs: 1,
+            global_evaluations: 0,
+            stages: 2,
+            max_iterations: 2,
+            starts: 1,
+            walks: 1,
+            ..Options::default()
+        };
+        let c = calibrate(&Crawling, &options, &mut |_| true).unwrap();
+        // Every trial point failed: the search stays at the start, whose misfit it has.
+        assert!(c.failed_evaluations > 0);
+        assert_eq!(c.values, vec![2.5, 2.4]);
+        let at_start = Crawling.residuals_unbounded(&[2.5, 2.4], 1.0).unwrap();
+        assert!((c.misfit_final - misfit(&at_start)).abs() < 1e-12);
     }
 
     fn search(

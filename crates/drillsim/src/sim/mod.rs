@@ -11,7 +11,7 @@ mod stepper;
 pub use columns::{column, Column, Event, EventKind, COLUMNS, NCOL, NCOL_WITHOUT_OBSERVER};
 use probes::{KellyProbe, MiddleProbe};
 use stepper::set_filters;
-pub use stepper::{run, start_state, Stepper, MIN_CONTROLLER_PERIOD_S};
+pub use stepper::{run, run_within, start_state, Stepper, MIN_CONTROLLER_PERIOD_S};
 // `LiveHook` and `Steer` are defined below, beside the simulation that calls them.
 
 use crate::bitlaws::{BitLaw, BitRock};
@@ -670,8 +670,7 @@ impl HybridSystem for Simulation {
             if wob <= 0.0 {
                 1.0 // off bottom: nothing to stick to
             } else {
-                let excess = br.stick_switch(wob, 0.0, md.string_torque(&self.ws_rest), true);
-                br.stick_switch(wob, w, 0.0, false).max(-excess)
+                br.entry_switch(wob, w, md.string_torque(&self.ws_rest))
             }
         };
     }

@@ -89,7 +89,21 @@ pub(super) fn set_filters(
 
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
+    run_within(model, solver::MAX_RUN_STEPS, progress)
+}
+
+/// [`run`] within a budget of right-hand-side evaluations: the run stops with an error
+/// once it has spent `evaluations`, or as soon as its pace over the last hundredth of its
+/// duration projects more by its end ([`solver::Integrator::set_evaluation_budget`]). For a
+/// caller of many runs (a calibration) that gives up on a parameter point where the model
+/// crawls rather than wait for it.
+pub fn run_within(
+    model: &Drillstring,
+    evaluations: u64,
+    progress: impl FnMut(f64),
+) -> Result<RunResult, SimError> {
     let mut stepper = Stepper::new(model)?;
+    stepper.eval_budget = evaluations;
     stepper.advance_to(model.params().simulation().duration_s, progress)?;
     Ok(stepper.finish())
 }
@@ -131,6 +145,8 @@ pub struct Stepper {
     stats: Stats,
     wall: std::time::Duration,
     steady: SteadyDrilling,
+    /// The integration's budget of right-hand-side evaluations ([`run_within`]).
+    eval_budget: u64,
 }
 
 impl Stepper {
@@ -179,6 +195,7 @@ impl Stepper {
             stats: Stats::default(),
             wall: start.elapsed(),
             steady: init.steady,
+            eval_budget: u64::MAX,
         })
     }
 
@@ -214,13 +231,17 @@ impl Stepper {
         let start = std::time::Instant::now();
         let run = match &mut self.integrator {
             Some(run) => run,
-            None => self.integrator.insert(Integrator::new(
-                &mut self.sim,
-                self.t,
-                &self.x,
-                &self.opts,
-                std::mem::take(&mut self.cache),
-            )),
+            None => {
+                let mut run = Integrator::new(
+                    &mut self.sim,
+                    self.t,
+                    &self.x,
+                    &self.opts,
+                    std::mem::take(&mut self.cache),
+                );
+                run.set_evaluation_budget(self.eval_budget);
+                self.integrator.insert(run)
+            }
         };
         let before = run.stats();
         let outcome = run.advance_to(&mut self.sim, t, progress);

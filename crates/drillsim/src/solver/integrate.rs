@@ -242,6 +242,22 @@ pub enum SolveError {
         /// The limit.
         steps: u64,
     },
+    #[error(
+        "at t = {t:.6} s the run has made {evaluations} evaluations of the model and would make about {projected:.1e} by its end, beyond its budget of {budget}"
+    )]
+    /// The caller's budget of right-hand-side evaluations
+    /// ([`Integrator::set_evaluation_budget`]) was spent, or would be at the pace of a
+    /// crawl.
+    OverBudget {
+        /// Time (s).
+        t: f64,
+        /// Evaluations so far (the difference Jacobians' included).
+        evaluations: u64,
+        /// Evaluations projected to the end of the call.
+        projected: f64,
+        /// The budget.
+        budget: u64,
+    },
 }
 
 /// The dense output of the last step that needed one, on [t0, t0 + h].
@@ -376,6 +392,15 @@ pub struct Integrator {
     work: Work,
     stats: Stats,
     watch: WorkWatch,
+    /// Right-hand-side evaluations allowed ([`Self::set_evaluation_budget`]), and the time
+    /// and evaluations at the last look.
+    eval_budget: u64,
+    budget_mark: (f64, u64),
+    /// The simulated time between looks at the budget (a hundredth of the first call's
+    /// span; NaN until then).
+    budget_span: f64,
+    /// Where the budget's looks began.
+    budget_start: f64,
     system_changed: bool,
 }
 
@@ -429,6 +454,10 @@ impl Integrator {
             work: Work::default(),
             stats: Stats::default(),
             watch: WorkWatch::new(t0),
+            eval_budget: u64::MAX,
+            budget_mark: (t0, 0),
+            budget_span: f64::NAN,
+            budget_start: t0,
             system_changed: false,
         };
         sys.rhs(t0, &run.y, &mut run.k[0]);
@@ -489,6 +518,15 @@ impl Integrator {
     /// Bounds the step from now on.
     pub fn set_max_step(&mut self, h_max: f64) {
         self.opts.h_max = h_max;
+    }
+
+    /// Bounds the right-hand-side evaluations (the difference Jacobians' included) of the
+    /// whole integration: it stops with [`SolveError::OverBudget`] when they pass `budget`,
+    /// or as soon as it crawls (its pace over the last hundredth of the span
+    /// [`CRAWL_FACTOR`] times its pace before) at a pace that would pass it by `t_end`. Evaluations rather than steps, since a crawling implicit step costs ten
+    /// evaluations and more (rejections, Jacobians) where a smooth one costs four.
+    pub fn set_evaluation_budget(&mut self, budget: u64) {
+        self.eval_budget = budget;
     }
 
     /// The time reached.
@@ -746,6 +784,7 @@ impl Integrator {
         self.facold = err.max(1e-4);
         self.h = h / fac;
         self.watch_work(sys, t_end)?;
+        self.watch_budget(t_end)?;
         Ok(fac)
     }
 
@@ -881,6 +920,48 @@ impl Integrator {
         Ok(())
     }
 
+    /// The evaluation budget: spent, or a crawl — the pace over the last hundredth of the
+    /// integration's span [`CRAWL_FACTOR`] times the pace before it — that would spend it by
+    /// `t_end`. A pace over simulated time, so that a burst of events lasting milliseconds
+    /// is no crawl; relative to the run's own, so that a run costly from its start is held
+    /// by the budget alone.
+    fn watch_budget(&mut self, t_end: f64) -> Result<(), SolveError> {
+        if self.eval_budget == u64::MAX {
+            return Ok(());
+        }
+        let evaluations = self.stats.rhs_evals + self.work.rhs;
+        let (t0, e0) = self.budget_mark;
+        if self.budget_span.is_nan() {
+            self.budget_span = (t_end - t0) / 100.0;
+            self.budget_start = t0;
+        }
+        let spent = evaluations >= self.eval_budget;
+        // The window closes after its span of simulated time, or as soon as it has made
+        // more evaluations than the run's own pace would make in CRAWL_FACTOR windows (a
+        // crawl at microsecond steps would not see its span's end before the budget's).
+        let before = e0 as f64 / (t0 - self.budget_start).max(1e-300);
+        let fast = t0 > self.budget_start
+            && (evaluations - e0) as f64 > CRAWL_FACTOR * before * self.budget_span;
+        if !spent && !fast && self.t - t0 < self.budget_span {
+            return Ok(());
+        }
+        self.budget_mark = (self.t, evaluations);
+        let rate = (evaluations - e0) as f64 / (self.t - t0).max(1e-300);
+        let projected = evaluations as f64 + rate * (t_end - self.t).max(0.0);
+        let crawling = t0 > self.budget_start
+            && rate > CRAWL_FACTOR * before
+            && projected > self.eval_budget as f64;
+        if spent || crawling {
+            return Err(SolveError::OverBudget {
+                t: self.t,
+                evaluations,
+                projected,
+                budget: self.eval_budget,
+            });
+        }
+        Ok(())
+    }
+
     /// A rejected step of size h: the next attempt smaller, or the step-size collapse
     /// reported with the state that limits it.
     fn reject<S: HybridSystem>(&mut self, sys: &mut S, h: f64, err: f64) -> Result<(), SolveError> {
@@ -908,6 +989,12 @@ impl Integrator {
         })
     }
 }
+
+/// A run under an evaluation budget crawls when its pace over a hundredth of its span is
+/// this many times its pace before: a bit creeping along the stick band's edge at
+/// microsecond steps runs at 60 to 500 times its pace (docs/recorded-data.md), the slip
+/// phases of a stick-slip cycle at a few times the stick phases'.
+pub const CRAWL_FACTOR: f64 = 20.0;
 
 /// Accepted steps between looks at the work: the mean step over the last this many
 /// decides a switch to the implicit method and projects the run's steps.

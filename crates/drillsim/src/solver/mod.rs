@@ -23,7 +23,7 @@ mod rosw;
 
 pub use integrate::{
     integrate, integrate_with, Integrator, Method, Options, SolveError, SolverCache, Stats,
-    AUTO_IMPLICIT_RATE, AUTO_IMPLICIT_STATES, MAX_RUN_STEPS,
+    AUTO_IMPLICIT_RATE, AUTO_IMPLICIT_STATES, CRAWL_FACTOR, MAX_RUN_STEPS,
 };
 
 /// Direction of the zero crossing that triggers an event.
