@@ -210,7 +210,7 @@ fn bad_setups_are_refused_naming_the_argument() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A run's budget: ten times the start values' model evaluations per second, over the
+/// A run's budget: `RUN_BUDGET` times the start values' model evaluations per second, over the
 /// run's window; within it a run is the unbudgeted one.
 #[test]
 fn runs_are_budgeted_by_the_start_values_evaluations() {

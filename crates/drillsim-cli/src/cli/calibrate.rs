@@ -268,11 +268,12 @@ pub fn calibrate(o: &CalibrateOptions) -> anyhow::Result<()> {
     let c = calibrate::calibrate(&problem, &options, &mut tell)?;
     bar.finish_and_clear();
     // The record against the model at the start and at the answer, over the whole window.
+    // Both without a run budget: the search evaluated them so, as points it stood on.
     let run_start = problem
-        .run(&problem.start, problem.duration())
+        .run_unbounded(&problem.start, problem.duration())
         .map_err(|e| anyhow::anyhow!("the model at the start values: {e}"))?;
     let run_end = problem
-        .run(&c.values, problem.duration())
+        .run_unbounded(&c.values, problem.duration())
         .map_err(|e| anyhow::anyhow!("the model at the fitted values: {e}"))?;
     let fits_start = problem.channel_fits(&run_start);
     let fits_end = problem.channel_fits(&run_end);

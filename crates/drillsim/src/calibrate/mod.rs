@@ -245,7 +245,7 @@ pub struct Problem {
 /// crawl a hundred times and more (docs/recorded-data.md).
 pub const RUN_BUDGET: f64 = 30.0;
 
-/// Evaluations every run may make whatever its budget: a short window's start-up.
+/// The least budget of a run: a short window's start-up.
 const RUN_BUDGET_FLOOR: f64 = 50_000.0;
 
 /// The model's column for a record channel, if the model has one under the drive.

@@ -89,12 +89,13 @@ pub(super) fn set_filters(
 
 /// Runs the scenario of `model` from its initial state; `progress` receives the simulated time.
 pub fn run(model: &Drillstring, progress: impl FnMut(f64)) -> Result<RunResult, SimError> {
-    run_within(model, solver::MAX_RUN_STEPS, progress)
+    run_within(model, u64::MAX, progress)
 }
 
 /// [`run`] within a budget of right-hand-side evaluations: the run stops with an error
-/// once it has spent `evaluations`, or as soon as its pace over the last hundredth of its
-/// duration projects more by its end ([`solver::Integrator::set_evaluation_budget`]). For a
+/// once it has spent `evaluations`, or as soon as it crawls at a pace that would spend them
+/// by its end ([`solver::Integrator::set_evaluation_budget`]; `u64::MAX`: no budget, as
+/// [`run`]). For a
 /// caller of many runs (a calibration) that gives up on a parameter point where the model
 /// crawls rather than wait for it.
 pub fn run_within(

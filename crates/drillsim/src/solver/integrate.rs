@@ -991,9 +991,13 @@ impl Integrator {
 }
 
 /// A run under an evaluation budget crawls when its pace over a hundredth of its span is
-/// this many times its pace before: a bit creeping along the stick band's edge at
-/// microsecond steps runs at 60 to 500 times its pace (docs/recorded-data.md), the slip
-/// phases of a stick-slip cycle at a few times the stick phases'.
+/// this many times its pace before: the J well's bit creeping along the stick band's edge
+/// (docs/recorded-data.md) made 11.5 M evaluations in the last 26 s of 60 against about
+/// 0.25 M in the first 34, some 60 times the pace, and BS3 there stepped at 1 µs against
+/// its usual 0.5 ms; the slip phases of a stick-slip cycle run at a few times the stick
+/// phases' pace. A window that closes early on its evaluations measures the pace of a
+/// burst: one dense enough to make twenty windows' worth counts as a crawl, if the budget
+/// could not hold its pace to the end.
 pub const CRAWL_FACTOR: f64 = 20.0;
 
 /// Accepted steps between looks at the work: the mean step over the last this many
