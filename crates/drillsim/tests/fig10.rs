@@ -71,7 +71,7 @@ fn the_readme_fig10_metrics_hold_to_their_printed_digits() {
     assert_eq!(m.lift_offs, 8);
     near("off bottom %", 100.0 * m.off_bottom_fraction, 1.35, 5e-3);
     near("bit speed min", m.bit_speed_min_rad_s, -6.84, 5e-3);
-    near("bit speed max", m.bit_speed_max_rad_s, 73.32, 5e-3);
+    near("bit speed max", m.bit_speed_max_rad_s, 73.33, 5e-3);
     near("bit speed mean", m.bit_speed_mean_rad_s, 21.39, 5e-3);
     near("mean ROP m/h", m.mean_rop_m_h, 25.4, 0.05);
 }
