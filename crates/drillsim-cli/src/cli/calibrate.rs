@@ -442,6 +442,26 @@ fn report_md(r: &Report) -> String {
             if c.walks > 0 { " and walks on" } else { " (they are kept)" }
         );
     }
+    for a in &c.abandoned {
+        let at = |values: &[f64]| {
+            c.fields
+                .iter()
+                .zip(values)
+                .map(|(f, v)| format!("{} = {v:.4e}", f.field))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let _ = writeln!(
+            s,
+            "A refinement from {} was left at the window to {:.2} s, at {}: it fitted that window at a misfit of {:.4} against the best refinement's {:.4}, more than {} times worse (the doubled window had put it in another basin).\n",
+            at(&a.start),
+            a.window_s,
+            at(&a.values),
+            a.misfit,
+            a.best_misfit,
+            drillsim::calibrate::ABANDON_FACTOR
+        );
+    }
     if c.walks > 0 {
         let _ = writeln!(
             s,

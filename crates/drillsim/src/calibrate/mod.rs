@@ -22,7 +22,9 @@ use crate::scenario::WobChannel;
 use crate::sim::{Column, RunResult};
 use std::path::PathBuf;
 
-pub use search::{calibrate, Calibration, Objective, Options, Progress};
+pub use search::{
+    calibrate, AbandonedRefinement, Calibration, Objective, Options, Progress, ABANDON_FACTOR,
+};
 
 /// A field to fit, with its bounds.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -196,6 +196,9 @@ pub struct Calibration {
     pub stages: Vec<StageReport>,
     /// Every refinement's end, the best first.
     pub refinements: Vec<Refinement>,
+    /// The refinements left on the way, each at a window it fitted far worse than the
+    /// best one.
+    pub abandoned: Vec<AbandonedRefinement>,
     /// The fitted values in the order of the fields.
     pub values: Vec<f64>,
     /// Walks taken along a flat valley from the best refinement's end.
@@ -260,6 +263,36 @@ struct State {
     /// The end (index into `ends`) the refinement now running continues: a walk.
     #[serde(default)]
     walking: Option<usize>,
+    /// Where the refinement now running started (u).
+    #[serde(default)]
+    running_start: Vec<f64>,
+    /// Refinements still to run on the current window, the next first.
+    #[serde(default)]
+    pending: Vec<Parked>,
+    /// Refinements that ended the current window, waiting for the next.
+    #[serde(default)]
+    parked: Vec<Parked>,
+    /// Refinements left at a window they fitted far worse than the best one.
+    #[serde(default)]
+    abandoned: Vec<Abandoned>,
+}
+
+/// A refinement between two windows.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Parked {
+    start: Vec<f64>,
+    u: Vec<f64>,
+    stages: Vec<StageReport>,
+}
+
+/// A refinement left at the start of a window (in u).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Abandoned {
+    start: Vec<f64>,
+    u: Vec<f64>,
+    window_s: f64,
+    misfit: f64,
+    best_misfit: f64,
 }
 
 /// Where one refinement ended.
@@ -272,6 +305,22 @@ struct End {
     /// The start values kept: they fitted better than every refinement's end.
     #[serde(default)]
     from_start: bool,
+}
+
+/// A refinement left at the start of a window, in the fields' units: on that window it
+/// fitted more than [`ABANDON_FACTOR`] times worse than the best refinement there.
+#[derive(Clone, Debug, Serialize)]
+pub struct AbandonedRefinement {
+    /// Where it started.
+    pub start: Vec<f64>,
+    /// Where it was left.
+    pub values: Vec<f64>,
+    /// The window (s from its start) it was left at.
+    pub window_s: f64,
+    /// Its misfit on that window.
+    pub misfit: f64,
+    /// The best refinement's misfit there.
+    pub best_misfit: f64,
 }
 
 /// One refinement's end, in the fields' units.
@@ -310,6 +359,13 @@ const WALK_DAMPINGS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 /// Dampings tried at once in each Levenberg–Marquardt round.
 const LAMBDA_CANDIDATES: usize = 2;
 
+/// At the start of each window after the first, a refinement whose misfit there exceeds
+/// the best refinement's by this factor is left: the doubled window put it into another
+/// basin (on the J well's record the three start the whole window at 0.064, 0.68 and 4.3
+/// and end at 0.045, 0.67 and 1.5), and a window's refinement within one basin gains
+/// well under this much (1.4 times there).
+pub const ABANDON_FACTOR: f64 = 4.0;
+
 /// Refinements start at least this far apart (in u, in some coordinate).
 const START_SEPARATION: f64 = 0.15;
 /// Refinements whose misfits lie within this fraction of the best one's fit as well.
@@ -334,8 +390,9 @@ struct Searcher<'a> {
     options: &'a Options,
     state: State,
     progress: &'a mut dyn FnMut(&Progress) -> bool,
-    /// The last accepted point's residuals (u, window, r): the next Jacobian's centre.
-    last: Option<(Vec<f64>, f64, Vec<f64>)>,
+    /// Residuals already known at points the search stands on (u, window, r): the last
+    /// accepted point, the refinements' points at a new window; the next Jacobian's centre.
+    known: Vec<(Vec<f64>, f64, Vec<f64>)>,
 }
 
 /// Runs the calibration; `progress` is told after each batch of runs and stops the
@@ -350,8 +407,10 @@ pub fn calibrate(
         0 => String::new(),
         n => format!("/w{n}"),
     };
+    // `/ww`: the refinements go window by window together (a checkpoint of the earlier
+    // one-refinement-after-another search is another search's).
     let options_key = format!(
-        "{}/{}/{}/{}/{}{walks_key}",
+        "{}/{}/{}/{}/{}{walks_key}/ww",
         options.global_evaluations,
         options.stages,
         options.max_iterations,
@@ -374,7 +433,7 @@ pub fn calibrate(
         } else {
             vec![]
         },
-        u: u0,
+        u: u0.clone(),
         stage: 0,
         iteration: 0,
         lambda: LAMBDA_START,
@@ -385,6 +444,10 @@ pub fn calibrate(
         done: false,
         walks: 0,
         walking: None,
+        running_start: u0.clone(),
+        pending: vec![],
+        parked: vec![],
+        abandoned: vec![],
     };
     let state = match &options.checkpoint {
         Some(path) if path.exists() => {
@@ -412,7 +475,7 @@ pub fn calibrate(
         options,
         state,
         progress,
-        last: None,
+        known: vec![],
     };
     s.run()
 }
@@ -608,10 +671,20 @@ impl Searcher<'_> {
             let best = self.best_member().1;
             self.tell("global", best)?;
         }
-        let (u, best) = self.best_member();
-        self.state.u = u;
+        let (_, best) = self.best_member();
         self.state.global_misfit = Some(best);
         self.state.starts = self.distinct_members();
+        // The best member first; the others wait for the first window.
+        self.state.u = self.state.starts[0].clone();
+        self.state.running_start = self.state.starts[0].clone();
+        self.state.pending = self.state.starts[1..]
+            .iter()
+            .map(|u| Parked {
+                start: u.clone(),
+                u: u.clone(),
+                stages: vec![],
+            })
+            .collect();
         self.state.global_done = true;
         self.state.misfit = None;
         Ok(())
@@ -719,10 +792,11 @@ impl Searcher<'_> {
     /// bound), with the residuals there.
     fn jacobian(&mut self, u: &[f64], until: f64) -> Option<Jacobian> {
         let p = u.len();
-        let cached = match &self.last {
-            Some((v, w, r)) if v.as_slice() == u && *w == until => Some(r.clone()),
-            _ => None,
-        };
+        let cached = self
+            .known
+            .iter()
+            .find(|(v, w, _)| v.as_slice() == u && *w == until)
+            .map(|(_, _, r)| r.clone());
         let mut points = if cached.is_some() {
             vec![]
         } else {
@@ -794,7 +868,7 @@ impl Searcher<'_> {
                     let m = misfit(r);
                     if m < m0 && accepted.as_ref().is_none_or(|best| m < best.1) {
                         accepted = Some((c.clone(), m, *l));
-                        self.last = Some((c.clone(), until, r.clone()));
+                        self.remember(c.clone(), until, r.clone());
                     }
                 }
             }
@@ -826,23 +900,23 @@ impl Searcher<'_> {
                 misfit_start: self.state.stage_misfit_start.unwrap_or(m0),
                 misfit_end: misfit_now,
             });
-            self.state.stage += 1;
             self.state.iteration = 0;
             self.state.lambda = LAMBDA_START;
             self.state.misfit = None;
             self.state.stage_misfit_start = None;
-            if self.state.stage >= self.options.stages {
-                let stages = std::mem::take(&mut self.state.stages);
+            let last_window = self.state.stage + 1 >= self.options.stages;
+            let stages = std::mem::take(&mut self.state.stages);
+            if let Some(k) = self.state.walking.take() {
+                // A walk continues its end: the same refinement, further along.
+                let end = &mut self.state.ends[k];
+                end.u = self.state.u.clone();
+                end.misfit = misfit_now;
+                end.stages.extend(stages);
                 self.state.stage = 0;
-                if let Some(k) = self.state.walking.take() {
-                    // A walk continues its end: the same refinement, further along.
-                    let end = &mut self.state.ends[k];
-                    end.u = self.state.u.clone();
-                    end.misfit = misfit_now;
-                    end.stages.extend(stages);
-                    self.state.done = true;
-                } else {
-                    let start = self.state.starts[self.state.ends.len()].clone();
+                self.state.done = true;
+            } else {
+                let start = std::mem::take(&mut self.state.running_start);
+                if last_window {
                     self.state.ends.push(End {
                         start,
                         u: self.state.u.clone(),
@@ -850,14 +924,81 @@ impl Searcher<'_> {
                         stages,
                         from_start: false,
                     });
-                    match self.state.starts.get(self.state.ends.len()) {
-                        Some(next) => self.state.u = next.clone(),
-                        None => self.state.done = true,
-                    }
+                } else {
+                    self.state.parked.push(Parked {
+                        start,
+                        u: self.state.u.clone(),
+                        stages,
+                    });
+                }
+                if self.state.pending.is_empty() && !last_window {
+                    self.next_window()?;
+                }
+                if self.state.pending.is_empty() {
+                    self.state.stage = 0;
+                    self.state.done = true;
+                } else {
+                    let next = self.state.pending.remove(0);
+                    self.state.u = next.u;
+                    self.state.stages = next.stages;
+                    self.state.running_start = next.start;
                 }
             }
         }
         self.tell("local", misfit_now)
+    }
+
+    /// Moves the refinements that ended the current window to the next: each is evaluated
+    /// there (together, one batch), and one that fits it more than [`ABANDON_FACTOR`] times
+    /// worse than the best is left.
+    fn next_window(&mut self) -> Result<(), CalibrateError> {
+        self.state.stage += 1;
+        let until = self.window(self.state.stage);
+        let parked = std::mem::take(&mut self.state.parked);
+        let points: Vec<Vec<f64>> = parked.iter().map(|p| p.u.clone()).collect();
+        let mut rs = self.batch(&points, until);
+        for (r, u) in rs.iter_mut().zip(&points) {
+            if r.is_none() {
+                *r = self.unbounded(u, until);
+            }
+        }
+        let misfits: Vec<f64> = rs
+            .iter()
+            .map(|r| r.as_ref().map_or(f64::INFINITY, |r| misfit(r)))
+            .collect();
+        let best = misfits.iter().copied().fold(f64::INFINITY, f64::min);
+        if !best.is_finite() {
+            return Err(CalibrateError::Scenario(format!(
+                "the model fails at every refinement's point on the window to {until} s"
+            )));
+        }
+        self.known.retain(|(_, w, _)| *w == until);
+        for ((p, r), m) in parked.into_iter().zip(rs).zip(misfits) {
+            if m > ABANDON_FACTOR * best {
+                self.state.abandoned.push(Abandoned {
+                    start: p.start,
+                    u: p.u,
+                    window_s: until,
+                    misfit: m,
+                    best_misfit: best,
+                });
+            } else {
+                if let Some(r) = r {
+                    self.known.push((p.u.clone(), until, r));
+                }
+                self.state.pending.push(p);
+            }
+        }
+        Ok(())
+    }
+
+    /// Keeps the residuals at a point the search stands on, for the next Jacobian's centre.
+    fn remember(&mut self, u: Vec<f64>, until: f64, r: Vec<f64>) {
+        const KEPT: usize = 8;
+        if self.known.len() >= KEPT {
+            self.known.remove(0);
+        }
+        self.known.push((u, until, r));
     }
 
     /// The uncertainty and the valley probe at the best end; `None` where a probe fits
@@ -962,7 +1103,7 @@ impl Searcher<'_> {
                         .min_by(|a, b| a.1.misfit.total_cmp(&b.1.misfit))
                         .map(|(k, _)| k)
                         .expect("an end");
-                    self.last = Some((point.clone(), full, r.clone()));
+                    self.remember(point.clone(), full, r.clone());
                     self.state.walks += 1;
                     self.state.walking = Some(k);
                     self.state.u = point.clone();
@@ -1059,6 +1200,18 @@ impl Searcher<'_> {
                     start: self.x_of(&e.start),
                     values: self.x_of(&e.u),
                     misfit: e.misfit,
+                })
+                .collect(),
+            abandoned: self
+                .state
+                .abandoned
+                .iter()
+                .map(|a| AbandonedRefinement {
+                    start: self.x_of(&a.start),
+                    values: self.x_of(&a.u),
+                    window_s: a.window_s,
+                    misfit: a.misfit,
+                    best_misfit: a.best_misfit,
                 })
                 .collect(),
             kept_start: ends[0].from_start,
@@ -1310,6 +1463,91 @@ mod tests {
         assert_eq!(resumed.values, whole.values);
         assert_eq!(resumed.walks, whole.walks);
         assert_eq!(resumed.misfit_final, whole.misfit_final);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Basins that fit the first window alike (sin πa = 0 at a = 1, 2, 3, 4), the whole
+    /// window 6 and more times apart (best at a = 2): the refinements from the others are
+    /// left at the whole window, and each, refined there to its end, fits worse.
+    fn basins() -> ClosedForm<impl Fn(&[f64], f64) -> Vec<f64> + Sync> {
+        ClosedForm::new(&[2.6], |x, until| {
+            let a = x[0];
+            let ripple = (std::f64::consts::PI * a).sin();
+            if until < 1.0 {
+                vec![ripple, 0.05]
+            } else {
+                vec![ripple, 0.3 * (a - 2.0), 0.05]
+            }
+        })
+    }
+
+    fn basin_options(checkpoint: Option<PathBuf>) -> Options {
+        Options {
+            jobs: 1,
+            global_evaluations: 24,
+            stages: 2,
+            starts: 3,
+            walks: 0,
+            checkpoint,
+            ..Options::default()
+        }
+    }
+
+    #[test]
+    fn a_refinement_that_fits_a_window_far_worse_than_the_best_is_left() {
+        let problem = basins();
+        let c = calibrate(&problem, &basin_options(None), &mut |_| true).unwrap();
+        eprintln!(
+            "answer {:?} (misfit {:.4}); ends {:?}; left {:?}",
+            c.values, c.misfit_final, c.refinements, c.abandoned
+        );
+        assert!((c.values[0] - 2.0).abs() < 0.01, "{c:?}");
+        assert!(!c.abandoned.is_empty(), "{c:?}");
+        for a in &c.abandoned {
+            assert_eq!(a.window_s, 1.0);
+            assert!(a.misfit > ABANDON_FACTOR * a.best_misfit, "{a:?}");
+            assert!(c.refinements.iter().all(|r| r.start != a.start));
+            // Refined on the whole window from where it was left, it ends worse.
+            let alone = ClosedForm::new(&a.values, |x, until| (basins().r)(x, until));
+            let options = Options {
+                global_evaluations: 0,
+                stages: 1,
+                starts: 1,
+                ..basin_options(None)
+            };
+            let end = calibrate(&alone, &options, &mut |_| true).unwrap();
+            assert!(end.misfit_final > 4.0 * c.misfit_final, "{end:?}");
+        }
+    }
+
+    /// Stopped at any step, between two windows too, the search resumes to the answer of
+    /// one never stopped.
+    #[test]
+    fn a_search_stopped_between_windows_resumes_to_the_same_answer() {
+        let problem = basins();
+        let whole = calibrate(&problem, &basin_options(None), &mut |_| true).unwrap();
+        let dir =
+            std::env::temp_dir().join(format!("drillsim-window-resume-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cp = dir.join("checkpoint.json");
+        for stop_at in 1..40 {
+            let _ = std::fs::remove_file(&cp);
+            let mut told = 0;
+            let stopped = calibrate(&problem, &basin_options(Some(cp.clone())), &mut |_| {
+                told += 1;
+                told < stop_at
+            });
+            if stopped.is_ok() {
+                break;
+            }
+            let resumed =
+                calibrate(&problem, &basin_options(Some(cp.clone())), &mut |_| true).unwrap();
+            assert_eq!(
+                resumed.values, whole.values,
+                "stopped at step {stop_at}: {resumed:?} against {whole:?}"
+            );
+            assert_eq!(resumed.abandoned.len(), whole.abandoned.len());
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 
