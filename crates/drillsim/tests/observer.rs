@@ -135,8 +135,18 @@ fn the_friction_estimator_converges_under_persistent_excitation() {
     let phi = still.regressors(175e3, 15.0);
     let want = law.sliding(175e3, 15.0).friction;
     assert!((phi[0] * m + phi[1] * m * a - want).abs() < 0.01 * want);
-    // …and not beyond the projection's bounds.
+    // …and not beyond the projection's bounds. One speed does not show the friction's
+    // weakening with speed: α keeps its start, μ₀ takes the level.
     assert!(m > 0.005 && m < 0.5 && (0.0..=20.0).contains(&a), "{m} {a}");
+    assert!((a - 3.0).abs() < 1e-9, "α moved to {a} at one speed");
+    // A speed with noise of 1 rad/s about 15 is one speed too.
+    let fit = FitSet::resolve(&law, &law.default_fit()).unwrap();
+    let mut noisy = FrictionEstimator::new(&params(&s), start(0.09, 3.0), fit, 0.01);
+    for k in 0..3000 {
+        let w = 15.0 + (k as f64 * 2.399).sin();
+        noisy.update(w, law.sliding(175e3, w).total, 175e3);
+    }
+    assert!((noisy.alpha() - 3.0).abs() < 1e-9, "α {}", noisy.alpha());
 }
 
 #[test]

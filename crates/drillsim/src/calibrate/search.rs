@@ -230,7 +230,40 @@ impl Calibration {
 struct Population {
     generation: usize,
     members: Vec<Vec<f64>>,
+    #[serde(with = "non_finite_as_null::vec")]
     misfits: Vec<f64>,
+}
+
+/// A failed run's misfit is infinite, which JSON cannot hold: written as null, read back as
+/// infinity (serde_json writes null for it and refuses null for a number).
+mod non_finite_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    fn wrap(v: f64) -> Option<f64> {
+        v.is_finite().then_some(v)
+    }
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        wrap(*v).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
+
+    pub mod vec {
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+            let w: Vec<Option<f64>> = v.iter().map(|&x| super::wrap(x)).collect();
+            w.serialize(s)
+        }
+
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+            let w = Vec::<Option<f64>>::deserialize(d)?;
+            Ok(w.into_iter().map(|x| x.unwrap_or(f64::INFINITY)).collect())
+        }
+    }
 }
 
 /// The whole state between two steps: what the checkpoint holds.
@@ -291,6 +324,7 @@ struct Abandoned {
     start: Vec<f64>,
     u: Vec<f64>,
     window_s: f64,
+    #[serde(with = "non_finite_as_null")]
     misfit: f64,
     best_misfit: f64,
 }
@@ -361,9 +395,10 @@ const LAMBDA_CANDIDATES: usize = 2;
 
 /// At the start of each window after the first, a refinement whose misfit there exceeds
 /// the best refinement's by this factor is left: the doubled window put it into another
-/// basin (on the J well's record the three start the whole window at 0.064, 0.68 and 4.3
-/// and end at 0.045, 0.67 and 1.5), and a window's refinement within one basin gains
-/// well under this much (1.4 times there).
+/// basin. On the J well's record the three start the whole window at 0.064, 0.68 and 4.3
+/// and, refined to their ends, end at 0.045, 0.67 and 1.5: the best gains 1.4 times, the
+/// others end 15 and 33 times worse than it. A judgement, not a bound: a refinement left
+/// could have ended better only by gaining over four times more than the best one.
 pub const ABANDON_FACTOR: f64 = 4.0;
 
 /// Refinements start at least this far apart (in u, in some coordinate).
@@ -390,8 +425,10 @@ struct Searcher<'a> {
     options: &'a Options,
     state: State,
     progress: &'a mut dyn FnMut(&Progress) -> bool,
-    /// Residuals already known at points the search stands on (u, window, r): the last
-    /// accepted point, the refinements' points at a new window; the next Jacobian's centre.
+    /// The last accepted point's residuals (u, window, r): the next Jacobian's centre.
+    last: Option<(Vec<f64>, f64, Vec<f64>)>,
+    /// The residuals of the refinements waiting on the current window at their points,
+    /// run together when the window began: their first Jacobians' centres.
     known: Vec<(Vec<f64>, f64, Vec<f64>)>,
 }
 
@@ -402,7 +439,7 @@ pub fn calibrate(
     options: &Options,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Calibration, CalibrateError> {
-    // Without walks the key is the one checkpoints had before walks existed: they resume.
+    // Without walks the key has no walks part, as before walks existed.
     let walks_key = match options.walks {
         0 => String::new(),
         n => format!("/w{n}"),
@@ -475,6 +512,7 @@ pub fn calibrate(
         options,
         state,
         progress,
+        last: None,
         known: vec![],
     };
     s.run()
@@ -793,8 +831,9 @@ impl Searcher<'_> {
     fn jacobian(&mut self, u: &[f64], until: f64) -> Option<Jacobian> {
         let p = u.len();
         let cached = self
-            .known
+            .last
             .iter()
+            .chain(&self.known)
             .find(|(v, w, _)| v.as_slice() == u && *w == until)
             .map(|(_, _, r)| r.clone());
         let mut points = if cached.is_some() {
@@ -868,7 +907,7 @@ impl Searcher<'_> {
                     let m = misfit(r);
                     if m < m0 && accepted.as_ref().is_none_or(|best| m < best.1) {
                         accepted = Some((c.clone(), m, *l));
-                        self.remember(c.clone(), until, r.clone());
+                        self.last = Some((c.clone(), until, r.clone()));
                     }
                 }
             }
@@ -972,7 +1011,7 @@ impl Searcher<'_> {
                 "the model fails at every refinement's point on the window to {until} s"
             )));
         }
-        self.known.retain(|(_, w, _)| *w == until);
+        self.known.clear();
         for ((p, r), m) in parked.into_iter().zip(rs).zip(misfits) {
             if m > ABANDON_FACTOR * best {
                 self.state.abandoned.push(Abandoned {
@@ -990,15 +1029,6 @@ impl Searcher<'_> {
             }
         }
         Ok(())
-    }
-
-    /// Keeps the residuals at a point the search stands on, for the next Jacobian's centre.
-    fn remember(&mut self, u: Vec<f64>, until: f64, r: Vec<f64>) {
-        const KEPT: usize = 8;
-        if self.known.len() >= KEPT {
-            self.known.remove(0);
-        }
-        self.known.push((u, until, r));
     }
 
     /// The uncertainty and the valley probe at the best end; `None` where a probe fits
@@ -1103,7 +1133,7 @@ impl Searcher<'_> {
                         .min_by(|a, b| a.1.misfit.total_cmp(&b.1.misfit))
                         .map(|(k, _)| k)
                         .expect("an end");
-                    self.remember(point.clone(), full, r.clone());
+                    self.last = Some((point.clone(), full, r.clone()));
                     self.state.walks += 1;
                     self.state.walking = Some(k);
                     self.state.u = point.clone();
@@ -1549,6 +1579,30 @@ mod tests {
             assert_eq!(resumed.abandoned.len(), whole.abandoned.len());
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A failed run's infinite misfit goes into the checkpoint and comes back: JSON has no
+    /// infinity, and a null read as a number had made every later checkpoint unreadable.
+    #[test]
+    fn a_failed_runs_misfit_survives_the_checkpoint() {
+        let pop = Population {
+            generation: 2,
+            members: vec![vec![0.5], vec![0.25]],
+            misfits: vec![f64::INFINITY, 0.125],
+        };
+        let left = Abandoned {
+            start: vec![0.5],
+            u: vec![0.5],
+            window_s: 1.0,
+            misfit: f64::INFINITY,
+            best_misfit: 0.125,
+        };
+        let pop2: Population = serde_json::from_str(&serde_json::to_string(&pop).unwrap()).unwrap();
+        assert_eq!(pop2.misfits, pop.misfits);
+        let left2: Abandoned =
+            serde_json::from_str(&serde_json::to_string(&left).unwrap()).unwrap();
+        assert_eq!(left2.misfit, f64::INFINITY);
+        assert_eq!(left2.best_misfit, 0.125);
     }
 
     /// More walks than the budget allows are refused naming the flag.

@@ -6,10 +6,12 @@
 //! TOB − TOB_c = φᵀ θ,  φ = W r (tanh ω + ν ω, ω / (1 + β ω^{2γ})), with the cutting part
 //! TOB_c (Eq. 7, 9, 10) and β, γ, ν taken as known. θ is the exponentially weighted
 //! least-squares fit over the estimator's memory, regularised towards its own last value
-//! (a Levenberg–Marquardt anchor): along a direction the data do not excite (steady
-//! drilling, one speed) the information decays with the memory and the anchor keeps the
-//! estimate where it was instead of letting it drift; along the excited directions the
-//! data decide. Projection keeps μ₀ ∈ [0.005, 0.5] and α ∈ [0, 20].
+//! (a Levenberg–Marquardt anchor): along a direction the data do not excite the
+//! information decays with the memory and the anchor holds the estimate; along the excited
+//! directions the data decide. At one speed (steady drilling) the excited direction mixes
+//! μ₀ and μ₀ α, and the level's bias moved α along it to its bound: there μ₀ alone is
+//! fitted at the α held ([`MIN_SPEED_SPREAD`]). Projection keeps μ₀ ∈ [0.005, 0.5] and
+//! α ∈ [0, 20].
 //!
 //! Any other law or fit set: the same weighted, anchored least squares on the named
 //! parameters p scaled by their start values (z = p / p_start, each of order one),
@@ -62,7 +64,21 @@ pub struct FrictionEstimator {
     /// Least bit speed (rad/s) at which a sample is used: above the stick band.
     min_speed: f64,
     max_speed: f64,
+    /// The used samples' bit speeds over the memory: weight, weighted sum and sum of
+    /// squares (their spread decides whether α is seen: [`MIN_SPEED_SPREAD`]).
+    speed_weight: f64,
+    speed_sum: f64,
+    speed_square_sum: f64,
 }
+
+/// The paper's law's α (the friction's weakening with speed) is fitted only while the used
+/// samples' bit speeds, weighted as the fit weights them, spread by at least this fraction
+/// of their mean (standard deviation over mean; the paper's law on its exact path only); below it — steady drilling, one speed and its noise — the torque sees the
+/// friction at one speed, a level, and only μ₀ is fitted at the α held. Without this the
+/// level's bias moved θ = (μ₀, μ₀ α) along the one excited direction and took α to its
+/// bound 0 in 33 s of steady drilling (`scenarios/observer-formation.toml`, starting at the
+/// truth). Stick-slip sweeps the bit speed over 2–45 rad/s (a spread near 0.6 of the mean).
+pub const MIN_SPEED_SPREAD: f64 = 0.2;
 
 impl FrictionEstimator {
     /// An estimator of the parameters `fit` of `start` (the law at the start values, at its
@@ -96,6 +112,9 @@ impl FrictionEstimator {
             scale,
             min_speed: 2.0 * s.observer().stick_speed_rad_s,
             max_speed: 3.0 * s.operation().rotary_speed_rad_s,
+            speed_weight: 0.0,
+            speed_sum: 0.0,
+            speed_square_sum: 0.0,
         }
     }
 
@@ -137,6 +156,25 @@ impl FrictionEstimator {
                 self.r[i][j] = lam * self.r[i][j] + phi[i] * phi[j];
             }
             self.f[i] = lam * self.f[i] + phi[i] * y;
+        }
+        self.speed_weight = lam * self.speed_weight + 1.0;
+        self.speed_sum = lam * self.speed_sum + w;
+        self.speed_square_sum = lam * self.speed_square_sum + w * w;
+        let mean = self.speed_sum / self.speed_weight;
+        let variance = (self.speed_square_sum / self.speed_weight - mean * mean).max(0.0);
+        if variance.sqrt() < MIN_SPEED_SPREAD * mean {
+            // One speed: the level alone, μ₀ at the α held (θ = μ₀ (1, α)).
+            let alpha = self.alpha();
+            let u = [1.0, alpha];
+            let ruu = u[0] * (self.r[0][0] * u[0] + self.r[0][1] * u[1])
+                + u[1] * (self.r[1][0] * u[0] + self.r[1][1] * u[1]);
+            let fu = self.f[0] * u[0] + self.f[1] * u[1];
+            let rho = 1e-3 * ruu + 1e-30;
+            let mu0 = ((fu + rho * self.theta[0]) / (ruu + rho)).clamp(0.005, 0.5);
+            if mu0.is_finite() {
+                self.theta = [mu0, mu0 * alpha, 0.0, 0.0];
+            }
+            return;
         }
         // (R + ρ I) θ = f + ρ θ_last, ρ a small fraction of R's scale.
         let rho = 1e-3 * (self.r[0][0] + self.r[1][1]) + 1e-30;
