@@ -397,7 +397,7 @@ const LAMBDA_CANDIDATES: usize = 2;
 /// the best refinement's by this factor is left: the doubled window put it into another
 /// basin. On the J well's record the three start the whole window at 0.064, 0.68 and 4.3
 /// and, refined to their ends, end at 0.045, 0.67 and 1.5: the best gains 1.4 times, the
-/// others end 15 and 33 times worse than it. A judgement, not a bound: a refinement left
+/// others end 15 and 34 times worse than it. A judgement, not a bound: a refinement left
 /// could have ended better only by gaining over four times more than the best one.
 pub const ABANDON_FACTOR: f64 = 4.0;
 
