@@ -285,8 +285,6 @@ struct State {
     misfit: Option<f64>,
     stage_misfit_start: Option<f64>,
     stages: Vec<StageReport>,
-    /// The refinements' starting points (u), chosen after the global search.
-    starts: Vec<Vec<f64>>,
     /// The refinements that ended.
     ends: Vec<End>,
     done: bool,
@@ -465,11 +463,6 @@ pub fn calibrate(
         population: None,
         global_done: options.global_evaluations == 0,
         global_misfit: None,
-        starts: if options.global_evaluations == 0 {
-            vec![u0.clone()]
-        } else {
-            vec![]
-        },
         u: u0.clone(),
         stage: 0,
         iteration: 0,
@@ -711,11 +704,11 @@ impl Searcher<'_> {
         }
         let (_, best) = self.best_member();
         self.state.global_misfit = Some(best);
-        self.state.starts = self.distinct_members();
+        let starts = self.distinct_members();
         // The best member first; the others wait for the first window.
-        self.state.u = self.state.starts[0].clone();
-        self.state.running_start = self.state.starts[0].clone();
-        self.state.pending = self.state.starts[1..]
+        self.state.u = starts[0].clone();
+        self.state.running_start = starts[0].clone();
+        self.state.pending = starts[1..]
             .iter()
             .map(|u| Parked {
                 start: u.clone(),

@@ -399,7 +399,7 @@ pub struct Integrator {
     /// The simulated time between looks at the budget (a hundredth of the first call's
     /// span; NaN until then).
     budget_span: f64,
-    /// Where the budget's looks began.
+    /// Where the budget's looks began (the integration's start).
     budget_start: f64,
     system_changed: bool,
 }
@@ -933,7 +933,6 @@ impl Integrator {
         let (t0, e0) = self.budget_mark;
         if self.budget_span.is_nan() {
             self.budget_span = (t_end - t0) / 100.0;
-            self.budget_start = t0;
         }
         let spent = evaluations >= self.eval_budget;
         // The window closes after its span of simulated time, or as soon as it has made
